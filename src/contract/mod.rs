@@ -1,0 +1,12 @@
+//! The public JSON contract of API.md: parsing and validation of requests into engine types,
+//! and the response shapes, shared by the command line and the service.
+
+pub mod dataset;
+pub mod json;
+pub mod matrix;
+pub mod model;
+pub mod options;
+pub mod problem;
+
+pub use json::parse_json_lenient;
+pub use problem::{FieldError, Problem};

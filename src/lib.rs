@@ -1,0 +1,7 @@
+//! aerorom: reduced-order state-space models from sampled frequency-response data.
+//!
+//! `numerics` is the pure engine (Loewner realization, ODE form, evaluation);
+//! `contract` turns the public JSON contract (`../shared/API.md`) into engine types and back.
+
+pub mod contract;
+pub mod numerics;

@@ -1,0 +1,43 @@
+//! The engine's one error type: every failure a caller can act on, typed.
+
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Error {
+    #[error("invalid data: {0}")]
+    InvalidData(String),
+    #[error("invalid option `{option}`: {message}")]
+    InvalidOption { option: String, message: String },
+    #[error("not supported: {0}")]
+    Unsupported(String),
+    #[error("the model is singular at s = {re} + {im}i")]
+    SingularAt { re: f64, im: f64 },
+    #[error("{0} did not converge")]
+    NoConvergence(&'static str),
+    #[error("the Loewner pencil has numerical rank 0: the data carries no dynamics to realize")]
+    ZeroRank,
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl Error {
+    /// A short, stable title for problem documents and job errors.
+    pub fn title(&self) -> &'static str {
+        match self {
+            Error::InvalidData(_) => "invalid data",
+            Error::InvalidOption { .. } => "invalid option",
+            Error::Unsupported(_) => "not supported",
+            Error::SingularAt { .. } => "singular model",
+            Error::NoConvergence(_) => "no convergence",
+            Error::ZeroRank => "rank zero pencil",
+            Error::Cancelled => "cancelled",
+        }
+    }
+
+    pub fn option(option: &str, message: impl Into<String>) -> Self {
+        Error::InvalidOption {
+            option: option.to_string(),
+            message: message.into(),
+        }
+    }
+}

@@ -1,0 +1,28 @@
+//! Progress reporting and cancellation: the engine calls a monitor at its checkpoints.
+
+use crate::numerics::Error;
+
+/// Receives progress (0..=1) and is asked at every checkpoint whether to stop.
+pub trait Monitor: Sync {
+    fn progress(&self, fraction: f64);
+    fn is_cancelled(&self) -> bool;
+}
+
+/// A monitor that ignores progress and never cancels.
+pub struct NoMonitor;
+
+impl Monitor for NoMonitor {
+    fn progress(&self, _fraction: f64) {}
+    fn is_cancelled(&self) -> bool {
+        false
+    }
+}
+
+/// Report progress and stop with `Error::Cancelled` if the caller asked for it.
+pub fn checkpoint(monitor: &dyn Monitor, fraction: f64) -> Result<(), Error> {
+    if monitor.is_cancelled() {
+        return Err(Error::Cancelled);
+    }
+    monitor.progress(fraction.clamp(0.0, 1.0));
+    Ok(())
+}

@@ -1,0 +1,359 @@
+//! Descriptor → stable ODE form: paper 000 §4.1 and paper 002 §3.1 (eqs. 15–16). Finite poles
+//! of (A, E), stabilized, fixed; residues and the real polynomial part D0 + D1 s + D2 s² by one
+//! linear least-squares problem; a Gilbert realization of the strictly proper part.
+
+use faer::{c64, Mat};
+
+use crate::numerics::linalg::{generalized_eigenvalues, least_squares};
+use crate::numerics::loewner::Descriptor;
+use crate::numerics::stability::{stabilize_poles, Stabilize};
+use crate::numerics::Error;
+
+/// A residue direction is dropped when its singular value is below this fraction of the
+/// residue's largest: such directions carry rounding noise of the least-squares step, and
+/// keeping them multiplies the order by up to min(n_y, n_u) without changing the response.
+const GILBERT_RELATIVE_TOLERANCE: f64 = 1e-9;
+/// Poles closer than this (relative) are one pole: mirroring can make two coincide.
+const DUPLICATE_POLE_TOLERANCE: f64 = 1e-9;
+/// An eigenvalue whose imaginary part is below this fraction of its modulus is real.
+const REAL_POLE_TOLERANCE: f64 = 1e-8;
+
+/// H(s) = Σ real terms cᵣbᵣ/(s − pᵣ) + Σ pairs [c b/(s − p) + c̄ b̄/(s − p̄)] + D0 + D1 s + D2 s².
+#[derive(Debug, Clone)]
+pub struct PoleResidue {
+    pub real_terms: Vec<RealTerm>,
+    pub pair_terms: Vec<PairTerm>,
+    pub d0: Mat<f64>,
+    pub d1: Mat<f64>,
+    pub d2: Mat<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct RealTerm {
+    pub pole: f64,
+    pub c: Mat<f64>,
+    pub b: Mat<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct PairTerm {
+    /// the pole with positive imaginary part
+    pub pole: c64,
+    pub c: Mat<c64>,
+    pub b: Mat<c64>,
+}
+
+pub struct OdeSettings {
+    /// poles with |λ| above this are infinite (same variable as the descriptor)
+    pub cutoff: f64,
+    pub stabilize: Stabilize,
+    pub polynomial_degree: usize,
+}
+
+/// Points on the imaginary axis (s = iω) and the matrices to fit there.
+pub struct FitSet<'a> {
+    pub omegas: &'a [f64],
+    pub values: &'a [Mat<c64>],
+}
+
+pub fn ode_form(
+    descriptor: &Descriptor,
+    fit: &FitSet<'_>,
+    settings: &OdeSettings,
+) -> Result<PoleResidue, Error> {
+    let poles = finite_poles(descriptor, settings.cutoff)?;
+    let poles = merge_duplicates(stabilize_poles(poles, settings.stabilize));
+    fit_residues(&poles, fit, settings.polynomial_degree)
+}
+
+/// Finite generalized eigenvalues of (A, E) below the cut-off: real ones, and one
+/// representative with Im > 0 of every conjugate pair.
+pub fn finite_poles(descriptor: &Descriptor, cutoff: f64) -> Result<Vec<c64>, Error> {
+    let eigenvalues = generalized_eigenvalues(descriptor.a.as_ref(), descriptor.e.as_ref())?;
+    Ok(eigenvalues
+        .into_iter()
+        .filter(|(alpha, beta)| beta.norm() != 0.0 && alpha.norm() < cutoff * beta.norm())
+        .map(|(alpha, beta)| snap_to_real(alpha / beta))
+        .filter(|p| p.im >= 0.0 && p.re.is_finite() && p.im.is_finite())
+        .collect())
+}
+
+/// The complex QZ leaves rounding-size imaginary parts on real eigenvalues of a real pencil.
+pub fn snap_to_real(p: c64) -> c64 {
+    if p.im.abs() <= REAL_POLE_TOLERANCE * p.norm() {
+        c64::new(p.re, 0.0)
+    } else {
+        p
+    }
+}
+
+fn merge_duplicates(poles: Vec<c64>) -> Vec<c64> {
+    let mut kept: Vec<c64> = Vec::with_capacity(poles.len());
+    for p in poles {
+        let duplicate = kept
+            .iter()
+            .any(|q| (p - q).norm() <= DUPLICATE_POLE_TOLERANCE * p.norm().max(q.norm()));
+        if !duplicate {
+            kept.push(p);
+        }
+    }
+    kept
+}
+
+/// Basis functions at s: one per real pole, two per pair (for Re and Im of its residue), then
+/// 1, s, s² up to the degree. Their coefficients are real, so the fitted model is real.
+fn basis_row(s: c64, poles: &[c64], degree: usize) -> Vec<c64> {
+    let mut row = Vec::with_capacity(2 * poles.len() + degree + 1);
+    let i = c64::new(0.0, 1.0);
+    for &p in poles {
+        if p.im == 0.0 {
+            row.push(1.0 / (s - p));
+        } else {
+            let (f, g) = (1.0 / (s - p), 1.0 / (s - p.conj()));
+            row.push(f + g);
+            row.push(i * (f - g));
+        }
+    }
+    let mut power = c64::new(1.0, 0.0);
+    for _ in 0..=degree {
+        row.push(power);
+        power *= s;
+    }
+    row
+}
+
+fn fit_residues(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Result<PoleResidue, Error> {
+    let n_y = fit.values[0].nrows();
+    let n_u = fit.values[0].ncols();
+    let n_points = fit.omegas.len();
+    let rows: Vec<Vec<c64>> = fit
+        .omegas
+        .iter()
+        .map(|&w| basis_row(c64::new(0.0, w), poles, degree))
+        .collect();
+    let n_unknowns = rows.first().map_or(0, |r| r.len());
+    if 2 * n_points < n_unknowns {
+        return Err(Error::InvalidData(format!(
+            "{n_points} frequencies cannot determine {n_unknowns} real coefficients of the ODE form; \
+             lower `order` or `polynomial_degree`, or raise `tolerance`"
+        )));
+    }
+    let design = Mat::from_fn(2 * n_points, n_unknowns, |r, c| {
+        let z = rows[r / 2][c];
+        if r % 2 == 0 {
+            z.re
+        } else {
+            z.im
+        }
+    });
+    let rhs = Mat::from_fn(2 * n_points, n_y * n_u, |r, e| {
+        let z = fit.values[r / 2][(e / n_u, e % n_u)];
+        if r % 2 == 0 {
+            z.re
+        } else {
+            z.im
+        }
+    });
+    let coefficients = least_squares(design.as_ref(), rhs.as_ref());
+    Ok(assemble(poles, &coefficients, degree, n_y, n_u))
+}
+
+fn coefficient_matrix(coefficients: &Mat<f64>, row: usize, n_y: usize, n_u: usize) -> Mat<f64> {
+    Mat::from_fn(n_y, n_u, |i, j| coefficients[(row, i * n_u + j)])
+}
+
+fn assemble(
+    poles: &[c64],
+    coefficients: &Mat<f64>,
+    degree: usize,
+    n_y: usize,
+    n_u: usize,
+) -> PoleResidue {
+    let mut real_terms = Vec::new();
+    let mut pair_terms = Vec::new();
+    let mut row = 0;
+    for &p in poles {
+        if p.im == 0.0 {
+            let residue = coefficient_matrix(coefficients, row, n_y, n_u);
+            if let Some((c, b)) = real_factors(&residue) {
+                real_terms.push(RealTerm { pole: p.re, c, b });
+            }
+            row += 1;
+        } else {
+            let re = coefficient_matrix(coefficients, row, n_y, n_u);
+            let im = coefficient_matrix(coefficients, row + 1, n_y, n_u);
+            let residue = Mat::from_fn(n_y, n_u, |i, j| c64::new(re[(i, j)], im[(i, j)]));
+            if let Some((c, b)) = complex_factors(&residue) {
+                pair_terms.push(PairTerm { pole: p, c, b });
+            }
+            row += 2;
+        }
+    }
+    let mut poly = (0..3).map(|k| {
+        if k <= degree {
+            coefficient_matrix(coefficients, row + k, n_y, n_u)
+        } else {
+            Mat::zeros(n_y, n_u)
+        }
+    });
+    let (d0, d1, d2) = (
+        poly.next().unwrap_or_else(|| Mat::zeros(n_y, n_u)),
+        poly.next().unwrap_or_else(|| Mat::zeros(n_y, n_u)),
+        poly.next().unwrap_or_else(|| Mat::zeros(n_y, n_u)),
+    );
+    PoleResidue {
+        real_terms,
+        pair_terms,
+        d0,
+        d1,
+        d2,
+    }
+}
+
+/// Gilbert rank factorization R = c b of a real residue, negligible directions dropped.
+fn real_factors(residue: &Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
+    let svd = residue.thin_svd().ok()?;
+    let sigmas: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+    let rank = kept_rank(&sigmas);
+    if rank == 0 {
+        return None;
+    }
+    let c = Mat::from_fn(residue.nrows(), rank, |i, k| {
+        svd.U()[(i, k)] * sigmas[k].sqrt()
+    });
+    let b = Mat::from_fn(rank, residue.ncols(), |k, j| {
+        svd.V()[(j, k)] * sigmas[k].sqrt()
+    });
+    Some((c, b))
+}
+
+fn complex_factors(residue: &Mat<c64>) -> Option<(Mat<c64>, Mat<c64>)> {
+    let svd = residue.thin_svd().ok()?;
+    let sigmas: Vec<f64> = svd.S().column_vector().iter().map(|s| s.re).collect();
+    let rank = kept_rank(&sigmas);
+    if rank == 0 {
+        return None;
+    }
+    let c = Mat::from_fn(residue.nrows(), rank, |i, k| {
+        svd.U()[(i, k)] * sigmas[k].sqrt()
+    });
+    let b = Mat::from_fn(rank, residue.ncols(), |k, j| {
+        svd.V()[(j, k)].conj() * sigmas[k].sqrt()
+    });
+    Some((c, b))
+}
+
+fn kept_rank(sigmas: &[f64]) -> usize {
+    let first = sigmas.first().copied().unwrap_or(0.0);
+    if first <= 0.0 || !first.is_finite() {
+        return 0;
+    }
+    sigmas
+        .iter()
+        .take_while(|&&s| s > GILBERT_RELATIVE_TOLERANCE * first)
+        .count()
+}
+
+impl PoleResidue {
+    /// The same model in the variable s = scale·x (the fit ran in x = s/scale).
+    pub fn rescaled(mut self, scale: f64) -> Self {
+        for t in &mut self.real_terms {
+            t.pole *= scale;
+            t.b = &t.b * faer::Scale(scale);
+        }
+        for t in &mut self.pair_terms {
+            t.pole *= scale;
+            t.b = &t.b * faer::Scale(c64::new(scale, 0.0));
+        }
+        self.d1 = &self.d1 * faer::Scale(1.0 / scale);
+        self.d2 = &self.d2 * faer::Scale(1.0 / (scale * scale));
+        self
+    }
+
+    pub fn order(&self) -> usize {
+        self.real_terms.iter().map(|t| t.c.ncols()).sum::<usize>()
+            + self
+                .pair_terms
+                .iter()
+                .map(|t| 2 * t.c.ncols())
+                .sum::<usize>()
+    }
+
+    /// All poles of the realization, with multiplicity (one per state).
+    pub fn poles(&self) -> Vec<c64> {
+        let mut poles = Vec::with_capacity(self.order());
+        for t in &self.real_terms {
+            poles.extend(std::iter::repeat_n(c64::new(t.pole, 0.0), t.c.ncols()));
+        }
+        for t in &self.pair_terms {
+            for _ in 0..t.c.ncols() {
+                poles.push(t.pole);
+                poles.push(t.pole.conj());
+            }
+        }
+        poles
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With the poles fixed, the least-squares step recovers residues and the polynomial part of
+    /// an exactly representable H(s) = R₁/(s+0.5) + R/(s−p) + R̄/(s−p̄) + D0 + D1 s + D2 s².
+    #[test]
+    fn least_squares_recovers_known_residues_and_polynomial_part() {
+        let p = c64::new(-0.2, 3.0);
+        let r1 = [[1.0, -2.0], [0.5, 0.0]];
+        let r = [
+            [c64::new(0.3, 1.0), c64::new(-1.0, 0.2)],
+            [c64::new(0.0, 0.7), c64::new(2.0, -1.0)],
+        ];
+        let d = [
+            [[1.0, 0.0], [0.0, -1.0]],
+            [[0.1, 0.2], [0.3, 0.4]],
+            [[0.01, 0.0], [-0.02, 0.03]],
+        ];
+        let omegas: Vec<f64> = (0..40).map(|k| 0.05 * 1.15f64.powi(k)).collect();
+        let values: Vec<Mat<c64>> = omegas
+            .iter()
+            .map(|&w| {
+                let s = c64::new(0.0, w);
+                Mat::from_fn(2, 2, |i, j| {
+                    r1[i][j] / (s + 0.5)
+                        + r[i][j] / (s - p)
+                        + r[i][j].conj() / (s - p.conj())
+                        + d[0][i][j]
+                        + s * d[1][i][j]
+                        + s * s * d[2][i][j]
+                })
+            })
+            .collect();
+        let fit = FitSet {
+            omegas: &omegas,
+            values: &values,
+        };
+        let model = fit_residues(&[c64::new(-0.5, 0.0), p], &fit, 2).unwrap();
+        for (k, expected) in d.iter().enumerate() {
+            let got = [&model.d0, &model.d1, &model.d2][k];
+            for i in 0..2 {
+                for j in 0..2 {
+                    assert!(
+                        (got[(i, j)] - expected[i][j]).abs() < 1e-9,
+                        "D{k}[{i}][{j}]"
+                    );
+                }
+            }
+        }
+        let real = &model.real_terms[0];
+        let residue = &real.c * &real.b;
+        let pair = &model.pair_terms[0];
+        let complex_residue = &pair.c * &pair.b;
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((residue[(i, j)] - r1[i][j]).abs() < 1e-9);
+                assert!((complex_residue[(i, j)] - r[i][j]).norm() < 1e-9);
+            }
+        }
+    }
+}

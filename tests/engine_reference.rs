@@ -1,0 +1,229 @@
+//! Accuracy of the Loewner engine on the reference data of ../shared/data, with every figure
+//! computed from the returned matrices by the test's own evaluation.
+
+mod engine_support;
+
+use engine_support::*;
+use serde_json::{json, Value};
+
+use aerorom::contract::model::run_realize;
+use aerorom::contract::options::parse_realize_options;
+use aerorom::numerics::NoMonitor;
+
+/// Realizes `name` with `options` and returns the state-space JSON of `form`.
+fn realize(name: &str, options: Value, form: &str) -> Value {
+    let dataset = load_dataset(name);
+    let options = parse_realize_options(Some(&options)).expect("valid options");
+    let model = run_realize(&dataset, &options, &NoMonitor).expect("realization succeeds");
+    model
+        .instantiate(None, Some(form))
+        .expect("instance")
+        .state_space_with_quality_json(None)
+}
+
+fn response(ss: &Value, data: &Value) -> Vec<Vec<Vec<C>>> {
+    let m = Matrices::from_json(ss);
+    let unit = data["frequency_unit"].as_str().unwrap();
+    data["frequencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| m.eval(point(unit, f.as_f64().unwrap())))
+        .collect()
+}
+
+fn all_real(ss: &Value) -> bool {
+    ["E", "A", "B", "C", "D", "D1", "D2"].iter().all(|k| {
+        ss[*k].is_null()
+            || ss[*k].as_array().is_some_and(|rows| {
+                rows.iter()
+                    .all(|r| r.as_array().is_some_and(|r| r.iter().all(Value::is_f64)))
+            })
+    })
+}
+
+fn poles(ss: &Value) -> Vec<C> {
+    let re = ss["poles"]["re"].as_array().unwrap();
+    let im = ss["poles"]["im"].as_array().unwrap();
+    re.iter()
+        .zip(im)
+        .map(|(r, i)| C::new(r.as_f64().unwrap(), i.as_f64().unwrap()))
+        .collect()
+}
+
+/// Paper 001 §VII.A: damping 0.1, natural frequencies 0.1–5 Hz in 20 equal steps.
+fn generating_poles() -> Vec<C> {
+    let zeta: f64 = 0.1;
+    (0..20)
+        .flat_map(|k| {
+            let f = 0.1 + (5.0 - 0.1) * k as f64 / 19.0;
+            let w = std::f64::consts::TAU * f;
+            let (re, im) = (-zeta * w, w * (1.0 - zeta * zeta).sqrt());
+            [C::new(re, im), C::new(re, -im)]
+        })
+        .collect()
+}
+
+#[test]
+fn random40_block_recovers_order_47_and_the_generating_poles() {
+    let data = load_json("random40.json");
+    let descriptor = realize(
+        "random40.json",
+        json!({"tangential": "block", "tolerance": 1e-10, "form": "descriptor"}),
+        "descriptor",
+    );
+    assert_eq!(
+        descriptor["order"], 47,
+        "descriptor order = 40 + min(n_y, n_u)"
+    );
+    assert!(all_real(&descriptor));
+    let e_desc = normalized_error(&samples(&data, 0), &response(&descriptor, &data));
+    assert!(e_desc < 1e-9, "descriptor normalized error {e_desc}");
+
+    let ode = realize(
+        "random40.json",
+        json!({"tangential": "block", "tolerance": 1e-10}),
+        "ode",
+    );
+    assert!(all_real(&ode));
+    assert!(ode["E"].is_null());
+    let found = poles(&ode);
+    assert_eq!(found.len(), 40, "40 finite poles");
+    let expected = generating_poles();
+    for p in &found {
+        let nearest = expected
+            .iter()
+            .map(|q| p.sub(*q).abs() / q.abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            nearest < 1e-6,
+            "pole {p:?} is {nearest} from the generating ones"
+        );
+    }
+    for q in &expected {
+        assert!(
+            found.iter().any(|p| p.sub(*q).abs() / q.abs() < 1e-6),
+            "generating pole {q:?} missing"
+        );
+    }
+    let e_ode = normalized_error(&samples(&data, 0), &response(&ode, &data));
+    assert!(e_ode < 1e-9, "ODE normalized error {e_ode}");
+    assert_eq!(ode["stable"], true);
+}
+
+#[test]
+fn random40_one_direction_per_point_recovers_the_system() {
+    let data = load_json("random40.json");
+    for tangential in ["svd", "random"] {
+        let ode = realize(
+            "random40.json",
+            json!({"tangential": tangential, "tolerance": 1e-10}),
+            "ode",
+        );
+        assert!(all_real(&ode));
+        let e = normalized_error(&samples(&data, 0), &response(&ode, &data));
+        assert!(e < 1e-8, "{tangential}: normalized error {e}");
+        assert_eq!(poles(&ode).len(), 40, "{tangential}: 40 poles");
+    }
+}
+
+#[test]
+fn theodorsen_order_8_is_stable_with_real_negative_poles() {
+    let data = load_json("theodorsen.json");
+    let ode = realize("theodorsen.json", json!({"order": 8}), "ode");
+    assert_eq!(ode["stable"], true);
+    let found = poles(&ode);
+    assert!(!found.is_empty());
+    for p in &found {
+        assert!(
+            p.im == 0.0 && p.re < 0.0,
+            "pole {p:?} is not real and negative"
+        );
+    }
+    // paper 002 Appendix A's 8-state model reaches 4.2e-4 on this interval
+    let worst = max_abs_error(&samples(&data, 0), &response(&ode, &data));
+    assert!(worst < 2e-4, "maximum absolute error {worst}");
+}
+
+#[test]
+fn airfoil_second_degree_coefficient_matches_theory() {
+    use std::f64::consts::PI;
+    let data = load_json("airfoil_incompressible.json");
+    let ode = realize(
+        "airfoil_incompressible.json",
+        json!({"polynomial_degree": 2}),
+        "ode",
+    );
+    // ../shared/data/README.md, from paper 002 eq. (9) with a = 0.1
+    let exact = [[PI, -0.1 * PI], [-PI / 4.0, -(0.125 - 0.05) * PI / 2.0]];
+    let d2 = matrix(&ode["D2"]);
+    for i in 0..2 {
+        for j in 0..2 {
+            let rel = (d2[i][j] - exact[i][j]).abs() / exact[i][j].abs();
+            assert!(rel < 1e-3, "D2[{i}][{j}] = {} vs {}", d2[i][j], exact[i][j]);
+        }
+    }
+    for p in poles(&ode) {
+        assert!(
+            p.re < 0.0,
+            "strictly proper part has an unstable pole {p:?}"
+        );
+    }
+    let e = normalized_error(&samples(&data, 0), &response(&ode, &data));
+    assert!(e < 1e-4, "normalized error {e}");
+}
+
+#[test]
+fn engine_evaluator_agrees_with_an_independent_dense_solve() {
+    for (name, options, form) in [
+        (
+            "random40.json",
+            json!({"tangential": "svd", "tolerance": 1e-10}),
+            "ode",
+        ),
+        (
+            "random40.json",
+            json!({"tangential": "svd", "tolerance": 1e-10, "form": "descriptor"}),
+            "descriptor",
+        ),
+        ("theodorsen.json", json!({"order": 8}), "ode"),
+        ("airfoil_incompressible.json", json!({}), "ode"),
+    ] {
+        let dataset = load_dataset(name);
+        let parsed = parse_realize_options(Some(&options)).unwrap();
+        let model = run_realize(&dataset, &parsed, &NoMonitor).unwrap();
+        let instance = model.instantiate(None, Some(form)).unwrap();
+        let ss = instance.state_space_json("m");
+        let data = load_json(name);
+        let unit = data["frequency_unit"].as_str().unwrap();
+        // the data's frequencies and others between and beyond them
+        let mut frequencies: Vec<f64> = data["frequencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f.as_f64().unwrap())
+            .collect();
+        let top = *frequencies.last().unwrap();
+        frequencies.extend((0..50).map(|k| top * (0.013 + 2.0 * k as f64 / 50.0)));
+        let engine = instance
+            .evaluate_json(&json!({"frequencies": frequencies}))
+            .unwrap();
+        let own = Matrices::from_json(&ss);
+        for (k, &f) in frequencies.iter().enumerate() {
+            let h = own.eval(point(unit, f));
+            for (i, row) in h.iter().enumerate() {
+                for (j, z) in row.iter().enumerate() {
+                    let e = C::new(
+                        engine["re"][k][i][j].as_f64().unwrap(),
+                        engine["im"][k][i][j].as_f64().unwrap(),
+                    );
+                    let scale = h.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
+                    assert!(
+                        e.sub(*z).abs() <= 1e-10 * scale,
+                        "{name} {form} f={f} ({i},{j}): engine {e:?} vs own {z:?}"
+                    );
+                }
+            }
+        }
+    }
+}
