@@ -115,14 +115,14 @@ pub fn orthonormal_columns(y: MatRef<'_, f64>) -> Mat<f64> {
 }
 
 /// Generalized eigenvalues of the real pencil (A, E) as (α, β) pairs, λ = α/β; β = 0 is an
-/// infinite eigenvalue. The pencil is handed to the complex QZ iteration on purpose: faer's
-/// real variant reports one shared β per 2 × 2 block, leaving one eigenvalue of a pair inexact.
+/// infinite eigenvalue. The real QZ iteration returns complex eigenvalues in exact conjugate
+/// pairs and real ones with zero imaginary part, which the pole bookkeeping relies on.
 pub fn generalized_eigenvalues(
     a: MatRef<'_, f64>,
     e: MatRef<'_, f64>,
 ) -> Result<Vec<(c64, c64)>, Error> {
-    let decomposition = to_complex(a)
-        .generalized_eigen(to_complex(e))
+    let decomposition = a
+        .generalized_eigen(e)
         .map_err(|_| Error::NoConvergence("QZ iteration"))?;
     let (alpha, beta) = (decomposition.S_a(), decomposition.S_b());
     Ok((0..a.nrows()).map(|i| (alpha[i], beta[i])).collect())
