@@ -183,3 +183,126 @@ fn an_unreadable_file_is_a_problem_with_exit_2() {
     let problem: Value = serde_json::from_slice(&out.stderr).unwrap();
     assert_eq!(problem["status"], 400);
 }
+
+/// H(s, M) = 1/(s + 1 + M) at 10 frequencies and the given Mach values.
+fn parametric_dataset(machs: &[f64]) -> Value {
+    let frequencies: Vec<f64> = (0..10).map(|k| 0.1 * 1.6f64.powi(k)).collect();
+    let samples: Vec<Value> = machs
+        .iter()
+        .map(|&m| {
+            let (re, im): (Vec<_>, Vec<_>) = frequencies
+                .iter()
+                .map(|&f| {
+                    let a = 1.0 + m;
+                    let d = a * a + f * f;
+                    (vec![vec![a / d]], vec![vec![-f / d]])
+                })
+                .unzip();
+            json!({"mach": m, "re": re, "im": im})
+        })
+        .collect();
+    json!({"name": "lag over Mach", "frequency_unit": "reduced", "frequencies": frequencies,
+           "parameter": "mach", "samples": samples})
+}
+
+fn run_parametric(dataset: &Value, options: &str, machs: &[&str]) -> (i32, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("data.json");
+    std::fs::write(&path, serde_json::to_string(dataset).unwrap()).unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_aerorom"));
+    cmd.arg("realize").arg(&path).arg("--options").arg(options);
+    for m in machs {
+        cmd.arg("--mach").arg(m);
+    }
+    let out = cmd.output().unwrap();
+    let text = if out.status.success() {
+        &out.stdout
+    } else {
+        &out.stderr
+    };
+    (
+        out.status.code().unwrap_or(-1),
+        serde_json::from_slice(text).unwrap_or(Value::Null),
+    )
+}
+
+const GLOBAL_BASIS: &str = r#"{"parametric": {"method": "global_basis"}, "polynomial_degree": 0}"#;
+
+#[test]
+fn a_parametric_dataset_gives_one_state_space_per_mach() {
+    let (code, out) = run_parametric(
+        &parametric_dataset(&[0.1, 0.3, 0.5]),
+        GLOBAL_BASIS,
+        &["0.3", "0.5"],
+    );
+    assert_eq!(code, 0, "{out}");
+    let list = out.as_array().expect("an array");
+    assert_eq!(list.len(), 2);
+    for (ss, mach) in list.iter().zip([0.3, 0.5]) {
+        assert_eq!(ss["mach"], mach);
+        // at a training Mach the local realization is exact: it has the pole −(1 + M)
+        let re = ss["poles"]["re"].as_array().unwrap();
+        let im = ss["poles"]["im"].as_array().unwrap();
+        let nearest = re
+            .iter()
+            .zip(im)
+            .map(|(r, i)| (r.as_f64().unwrap() + 1.0 + mach).hypot(i.as_f64().unwrap()))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            nearest < 1e-6,
+            "no pole at −{} (nearest {nearest})",
+            1.0 + mach
+        );
+        assert_eq!(ss["stable"], true);
+    }
+}
+
+fn assert_parametric_rejected(dataset: &Value, machs: &[&str], field: &str) {
+    let (code, problem) = run_parametric(dataset, GLOBAL_BASIS, machs);
+    assert_eq!(code, 2, "{problem}");
+    let fields: Vec<&str> = problem["errors"]
+        .as_array()
+        .map(|e| e.iter().filter_map(|x| x["field"].as_str()).collect())
+        .unwrap_or_default();
+    assert!(fields.contains(&field), "expected {field} in {fields:?}");
+}
+
+#[test]
+fn one_mach_value_only_is_rejected() {
+    assert_parametric_rejected(&parametric_dataset(&[0.3]), &["0.3"], "samples");
+}
+
+#[test]
+fn a_duplicated_mach_is_rejected() {
+    assert_parametric_rejected(
+        &parametric_dataset(&[0.1, 0.3, 0.3]),
+        &["0.2"],
+        "samples[2].mach",
+    );
+}
+
+#[test]
+fn a_mach_outside_the_unit_interval_is_rejected() {
+    assert_parametric_rejected(
+        &parametric_dataset(&[0.1, 1.2]),
+        &["0.2"],
+        "samples[1].mach",
+    );
+}
+
+#[test]
+fn mismatched_frequency_grids_are_rejected() {
+    let mut d = parametric_dataset(&[0.1, 0.3]);
+    d["samples"][1]["re"].as_array_mut().unwrap().pop();
+    assert_parametric_rejected(&d, &["0.2"], "samples[1].re");
+}
+
+#[test]
+fn a_requested_mach_outside_the_training_range_is_rejected() {
+    assert_parametric_rejected(&parametric_dataset(&[0.1, 0.3, 0.5]), &["0.7"], "mach");
+}
+
+#[test]
+fn a_parametric_dataset_needs_a_mach() {
+    assert_parametric_rejected(&parametric_dataset(&[0.1, 0.3, 0.5]), &[], "--mach");
+}

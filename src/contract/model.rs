@@ -8,10 +8,15 @@ use serde_json::{json, Value};
 
 use crate::contract::dataset::Dataset;
 use crate::contract::matrix::{finite_number, matrix_json, number, read_matrix};
-use crate::contract::options::{check_against_dataset, RealizeOptions};
+use crate::contract::options::{
+    check_against_dataset, parse_realize_options, resolved_options_json, ParametricMethod,
+    RealizeOptions,
+};
 use crate::contract::problem::Errors;
 use crate::contract::Problem;
 use crate::numerics::evaluate::Evaluator;
+use crate::numerics::loewner::Descriptor;
+use crate::numerics::parametric::{Instance as ParametricInstance, Method, ParametricModel};
 use crate::numerics::realize::descriptor_poles;
 use crate::numerics::stability::is_stable;
 use crate::numerics::{self, Form, FrequencyUnit, Monitor, StateSpace};
@@ -33,6 +38,8 @@ pub struct StoredModel {
     pub realizations: Realizations,
 }
 
+// one value per stored model: the size difference of the variants costs nothing worth boxing
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Realizations {
@@ -40,6 +47,7 @@ pub enum Realizations {
         ode: Option<MatrixSet>,
         descriptor: Option<MatrixSet>,
     },
+    Parametric(Box<ParametricSet>),
 }
 
 /// A state space as stored: dimensions explicit so that empty matrices round-trip.
@@ -114,6 +122,9 @@ pub fn run_realize(
 ) -> Result<StoredModel, numerics::Error> {
     check_against_dataset(options, dataset.parameter.is_some())
         .map_err(|p| numerics::Error::option("parametric", p.detail))?;
+    if let Some(method) = options.parametric {
+        return run_parametric(dataset, options, method, monitor);
+    }
     let model = numerics::realize(&dataset.data, &options.engine, monitor)?;
     let q = &model.quality;
     let quality = json!({
@@ -151,6 +162,7 @@ impl StoredModel {
     pub fn kind(&self) -> &'static str {
         match self.realizations {
             Realizations::StateSpace { .. } => "state_space",
+            Realizations::Parametric(_) => "parametric",
         }
     }
 
@@ -171,7 +183,9 @@ impl StoredModel {
     }
 
     fn built(&self) -> &MatrixSet {
-        let Realizations::StateSpace { ode, descriptor } = &self.realizations;
+        let Realizations::StateSpace { ode, descriptor } = &self.realizations else {
+            return &EMPTY;
+        };
         let (first, second) = if self.form == "ode" {
             (ode, descriptor)
         } else {
@@ -181,19 +195,31 @@ impl StoredModel {
     }
 
     pub fn order(&self) -> usize {
-        self.built().n_states
+        match &self.realizations {
+            Realizations::Parametric(p) => p.order,
+            _ => self.built().n_states,
+        }
     }
 
     pub fn n_inputs(&self) -> usize {
-        self.built().n_inputs
+        match &self.realizations {
+            Realizations::Parametric(p) => p.n_inputs,
+            _ => self.built().n_inputs,
+        }
     }
 
     pub fn n_outputs(&self) -> usize {
-        self.built().n_outputs
+        match &self.realizations {
+            Realizations::Parametric(p) => p.n_outputs,
+            _ => self.built().n_outputs,
+        }
     }
 
     pub fn mach_range(&self) -> Option<[f64; 2]> {
-        None
+        match &self.realizations {
+            Realizations::Parametric(p) => Some([p.mach[0], p.mach[p.mach.len() - 1]]),
+            _ => None,
+        }
     }
 
     pub fn quality_json(&self) -> Option<Value> {
@@ -202,12 +228,6 @@ impl StoredModel {
 
     /// One realization of this model at `mach` in `form` (default: the built form).
     pub fn instantiate(&self, mach: Option<f64>, form: Option<&str>) -> Result<Instance, Problem> {
-        if mach.is_some() {
-            return Err(Problem::invalid_field(
-                "mach",
-                "this model is not parametric: omit `mach`",
-            ));
-        }
         let form = match form.unwrap_or(&self.form) {
             "ode" => Form::Ode,
             "descriptor" => Form::Descriptor,
@@ -218,12 +238,34 @@ impl StoredModel {
                 ))
             }
         };
+        if let Realizations::Parametric(set) = &self.realizations {
+            let Some(mach) = mach else {
+                return Err(Problem::invalid_field(
+                    "mach",
+                    "is required for a parametric model",
+                ));
+            };
+            let ss = set.instantiate(mach)?.state_space(form);
+            return Instance::new(self, Some(mach), form, ss);
+        }
+        if mach.is_some() {
+            return Err(Problem::invalid_field(
+                "mach",
+                "this model is not parametric: omit `mach`",
+            ));
+        }
         let ss = self.state_space_in(form)?;
         Instance::new(self, None, form, ss)
     }
 
     fn state_space_in(&self, form: Form) -> Result<StateSpace, Problem> {
-        let Realizations::StateSpace { ode, descriptor } = &self.realizations;
+        let Realizations::StateSpace { ode, descriptor } = &self.realizations else {
+            return Err(Problem::new(
+                500,
+                "corrupt model",
+                "a parametric model needs a Mach value",
+            ));
+        };
         match (form, ode, descriptor) {
             (Form::Ode, Some(set), _) => set.to_state_space(),
             (Form::Descriptor, _, Some(set)) => set.to_state_space(),
@@ -629,4 +671,206 @@ fn import_names(
         }
         (Some(n), _) => Some(n),
     }
+}
+
+/// A parametric model as stored: everything its instances need, nothing they recompute.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ParametricSet {
+    pub method: String,
+    /// resolved options, as recorded on the job
+    pub options: Value,
+    pub mach: Vec<f64>,
+    pub weights: Vec<f64>,
+    pub omegas: Vec<f64>,
+    pub scale: f64,
+    pub n_outputs: usize,
+    pub n_inputs: usize,
+    /// training data per Mach, [k][i][j] flattened
+    pub samples_re: Vec<Vec<f64>>,
+    pub samples_im: Vec<Vec<f64>>,
+    /// projected local realizations (global basis), in s/scale
+    pub local: Vec<MatrixSet>,
+    pub singular_values: Vec<f64>,
+    /// the order of the built form at the middle training Mach
+    pub order: usize,
+    /// poles kept at every Mach (global basis)
+    #[serde(default)]
+    pub pole_count: Option<usize>,
+    /// the engine model, rebuilt once from the fields above
+    #[serde(skip)]
+    engine: std::sync::OnceLock<std::sync::Arc<ParametricModel>>,
+}
+
+impl ParametricSet {
+    fn from_engine(model: &ParametricModel, options: &RealizeOptions) -> Self {
+        let flatten = |part: fn(&c64) -> f64| -> Vec<Vec<f64>> {
+            model
+                .samples
+                .iter()
+                .map(|values| {
+                    values
+                        .iter()
+                        .flat_map(|m| {
+                            (0..m.nrows())
+                                .flat_map(move |i| (0..m.ncols()).map(move |j| part(&m[(i, j)])))
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let local = model
+            .local
+            .iter()
+            .map(|d| {
+                MatrixSet::from_state_space(&StateSpace {
+                    e: Some(d.e.clone()),
+                    a: d.a.clone(),
+                    b: d.b.clone(),
+                    c: d.c.clone(),
+                    d: Mat::zeros(d.c.nrows(), d.b.ncols()),
+                    d1: None,
+                    d2: None,
+                })
+            })
+            .collect();
+        let middle = model.mach[model.mach.len() / 2];
+        let order = model
+            .instantiate(middle)
+            .map(|i| i.state_space(options.engine.form).order())
+            .unwrap_or(0);
+        ParametricSet {
+            method: match model.method {
+                Method::GlobalBasis => "global_basis",
+                Method::TmInterpolation => "tm_interpolation",
+            }
+            .to_string(),
+            options: resolved_options_json(options),
+            mach: model.mach.clone(),
+            weights: model.weights.clone(),
+            omegas: model.omegas.clone(),
+            scale: model.scale,
+            n_outputs: model.n_outputs(),
+            n_inputs: model.n_inputs(),
+            samples_re: flatten(|z| z.re),
+            samples_im: flatten(|z| z.im),
+            local,
+            singular_values: model.singular_values.clone(),
+            order,
+            pole_count: model.pole_count,
+            engine: std::sync::OnceLock::new(),
+        }
+    }
+
+    fn engine(&self) -> Result<std::sync::Arc<ParametricModel>, Problem> {
+        if let Some(model) = self.engine.get() {
+            return Ok(model.clone());
+        }
+        let model = std::sync::Arc::new(self.to_engine()?);
+        Ok(self.engine.get_or_init(|| model).clone())
+    }
+
+    fn to_engine(&self) -> Result<ParametricModel, Problem> {
+        let corrupt = |what: &str| Problem::new(500, "corrupt model", what.to_string());
+        let options =
+            parse_realize_options(Some(&self.options)).map_err(|_| corrupt("stored options"))?;
+        let (p, m) = (self.n_outputs, self.n_inputs);
+        let samples = self
+            .samples_re
+            .iter()
+            .zip(&self.samples_im)
+            .map(|(re, im)| {
+                (0..self.omegas.len())
+                    .map(|k| {
+                        Mat::from_fn(p, m, |i, j| {
+                            c64::new(re[k * p * m + i * m + j], im[k * p * m + i * m + j])
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        let local = self
+            .local
+            .iter()
+            .map(|set| {
+                let ss = set.to_state_space()?;
+                Ok(Descriptor {
+                    e: ss.e.ok_or_else(|| corrupt("local realization without E"))?,
+                    a: ss.a,
+                    b: ss.b,
+                    c: ss.c,
+                })
+            })
+            .collect::<Result<Vec<_>, Problem>>()?;
+        let sizes_ok = self
+            .samples_re
+            .iter()
+            .chain(&self.samples_im)
+            .all(|v| v.len() == self.omegas.len() * p * m);
+        if !sizes_ok || self.samples_re.len() != self.mach.len() {
+            return Err(corrupt("stored samples have the wrong size"));
+        }
+        Ok(ParametricModel {
+            method: if self.method == "global_basis" {
+                Method::GlobalBasis
+            } else {
+                Method::TmInterpolation
+            },
+            options: options.engine,
+            mach: self.mach.clone(),
+            weights: self.weights.clone(),
+            omegas: self.omegas.clone(),
+            scale: self.scale,
+            samples,
+            local,
+            singular_values: self.singular_values.clone(),
+            per_mach: Vec::new(),
+            pole_count: self.pole_count,
+        })
+    }
+
+    fn instantiate(&self, mach: f64) -> Result<ParametricInstance, Problem> {
+        let model = self.engine()?;
+        model.instantiate(mach).map_err(|e| match e {
+            numerics::Error::InvalidOption { option, message } => {
+                Problem::invalid_field(option, message)
+            }
+            other => Problem::new(422, other.title(), other.to_string()),
+        })
+    }
+}
+
+fn run_parametric(
+    dataset: &Dataset,
+    options: &RealizeOptions,
+    method: ParametricMethod,
+    monitor: &dyn Monitor,
+) -> Result<StoredModel, numerics::Error> {
+    let method = match method {
+        ParametricMethod::GlobalBasis => Method::GlobalBasis,
+        ParametricMethod::TmInterpolation => Method::TmInterpolation,
+    };
+    let model = numerics::parametric::build(&dataset.data, method, &options.engine, monitor)?;
+    let worst = |f: fn(&numerics::parametric::TrainingFit) -> f64| {
+        model.per_mach.iter().map(f).fold(0.0, f64::max)
+    };
+    let quality = json!({
+        "normalized_error": number(worst(|t| t.normalized_error)),
+        "max_abs_error": number(worst(|t| t.max_abs_error)),
+        "singular_values": model.singular_values.iter().take(REPORTED_SINGULAR_VALUES).map(|&s| number(s)).collect::<Vec<_>>(),
+        "stable": model.per_mach.iter().all(|t| t.stable),
+        "per_mach": model.per_mach.iter().map(|t| json!({"mach": t.mach, "normalized_error": number(t.normalized_error)})).collect::<Vec<_>>(),
+    });
+    Ok(StoredModel {
+        name: dataset.name.clone(),
+        time: "continuous".to_string(),
+        sampling_time: None,
+        frequency_unit: dataset.frequency_unit.as_str().to_string(),
+        inputs: dataset.inputs.clone(),
+        outputs: dataset.outputs.clone(),
+        form: options.engine.form.as_str().to_string(),
+        quality: Some(quality),
+        realizations: Realizations::Parametric(Box::new(ParametricSet::from_engine(
+            &model, options,
+        ))),
+    })
 }

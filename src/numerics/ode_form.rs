@@ -48,6 +48,13 @@ pub struct OdeSettings {
     pub cutoff: f64,
     pub stabilize: Stabilize,
     pub polynomial_degree: usize,
+    /// instead of the cut-off: keep this many poles (with multiplicity), the smallest ones; a
+    /// parametric model keeps its pole count fixed so that no pole appears or vanishes
+    /// between two Mach values
+    pub pole_count: Option<usize>,
+    /// drop negligible residue directions (a parametric model keeps them all, so that its
+    /// order does not change with Mach)
+    pub truncate_residues: bool,
 }
 
 /// Points on the imaginary axis (s = iω) and the matrices to fit there.
@@ -61,9 +68,17 @@ pub fn ode_form(
     fit: &FitSet<'_>,
     settings: &OdeSettings,
 ) -> Result<PoleResidue, Error> {
-    let poles = finite_poles(descriptor, settings.cutoff)?;
+    let poles = match settings.pole_count {
+        None => finite_poles(descriptor, settings.cutoff)?,
+        Some(count) => smallest_poles(descriptor, count)?,
+    };
     let poles = merge_duplicates(stabilize_poles(poles, settings.stabilize));
-    fit_residues(&poles, fit, settings.polynomial_degree)
+    fit_residues(
+        &poles,
+        fit,
+        settings.polynomial_degree,
+        settings.truncate_residues,
+    )
 }
 
 /// Finite generalized eigenvalues of (A, E) below the cut-off: real ones, and one
@@ -72,10 +87,31 @@ pub fn finite_poles(descriptor: &Descriptor, cutoff: f64) -> Result<Vec<c64>, Er
     let eigenvalues = generalized_eigenvalues(descriptor.a.as_ref(), descriptor.e.as_ref())?;
     Ok(eigenvalues
         .into_iter()
-        .filter(|(alpha, beta)| beta.norm() != 0.0 && alpha.norm() < cutoff * beta.norm())
+        .filter(|(alpha, beta)| beta.norm() != 0.0 && (alpha.norm() < cutoff * beta.norm()))
         .map(|(alpha, beta)| snap_to_real(alpha / beta))
         .filter(|p| p.im >= 0.0 && p.re.is_finite() && p.im.is_finite())
         .collect())
+}
+
+/// The `count` eigenvalues of smallest modulus (a pair counts twice and is never split).
+pub fn smallest_poles(descriptor: &Descriptor, count: usize) -> Result<Vec<c64>, Error> {
+    let mut candidates = finite_poles(descriptor, f64::INFINITY)?;
+    candidates.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+    let mut kept = Vec::new();
+    let mut total = 0;
+    for p in candidates {
+        if total >= count {
+            break;
+        }
+        total += if p.im == 0.0 { 1 } else { 2 };
+        kept.push(p);
+    }
+    Ok(kept)
+}
+
+/// Number of poles (with multiplicity) below the cut-off.
+pub fn pole_multiplicity(poles: &[c64]) -> usize {
+    poles.iter().map(|p| if p.im == 0.0 { 1 } else { 2 }).sum()
 }
 
 /// The complex QZ leaves rounding-size imaginary parts on real eigenvalues of a real pencil.
@@ -122,7 +158,12 @@ fn basis_row(s: c64, poles: &[c64], degree: usize) -> Vec<c64> {
     row
 }
 
-fn fit_residues(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Result<PoleResidue, Error> {
+fn fit_residues(
+    poles: &[c64],
+    fit: &FitSet<'_>,
+    degree: usize,
+    truncate: bool,
+) -> Result<PoleResidue, Error> {
     let n_y = fit.values[0].nrows();
     let n_u = fit.values[0].ncols();
     let n_points = fit.omegas.len();
@@ -155,7 +196,7 @@ fn fit_residues(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Result<PoleRe
         }
     });
     let coefficients = least_squares(design.as_ref(), rhs.as_ref());
-    Ok(assemble(poles, &coefficients, degree, n_y, n_u))
+    Ok(assemble(poles, &coefficients, degree, n_y, n_u, truncate))
 }
 
 fn coefficient_matrix(coefficients: &Mat<f64>, row: usize, n_y: usize, n_u: usize) -> Mat<f64> {
@@ -168,14 +209,20 @@ fn assemble(
     degree: usize,
     n_y: usize,
     n_u: usize,
+    truncate: bool,
 ) -> PoleResidue {
+    let tolerance = if truncate {
+        GILBERT_RELATIVE_TOLERANCE
+    } else {
+        0.0
+    };
     let mut real_terms = Vec::new();
     let mut pair_terms = Vec::new();
     let mut row = 0;
     for &p in poles {
         if p.im == 0.0 {
             let residue = coefficient_matrix(coefficients, row, n_y, n_u);
-            if let Some((c, b)) = real_factors(&residue) {
+            if let Some((c, b)) = real_factors(&residue, tolerance) {
                 real_terms.push(RealTerm { pole: p.re, c, b });
             }
             row += 1;
@@ -183,7 +230,7 @@ fn assemble(
             let re = coefficient_matrix(coefficients, row, n_y, n_u);
             let im = coefficient_matrix(coefficients, row + 1, n_y, n_u);
             let residue = Mat::from_fn(n_y, n_u, |i, j| c64::new(re[(i, j)], im[(i, j)]));
-            if let Some((c, b)) = complex_factors(&residue) {
+            if let Some((c, b)) = complex_factors(&residue, tolerance) {
                 pair_terms.push(PairTerm { pole: p, c, b });
             }
             row += 2;
@@ -211,10 +258,10 @@ fn assemble(
 }
 
 /// Gilbert rank factorization R = c b of a real residue, negligible directions dropped.
-fn real_factors(residue: &Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
+fn real_factors(residue: &Mat<f64>, tolerance: f64) -> Option<(Mat<f64>, Mat<f64>)> {
     let svd = residue.thin_svd().ok()?;
     let sigmas: Vec<f64> = svd.S().column_vector().iter().copied().collect();
-    let rank = kept_rank(&sigmas);
+    let rank = kept_rank(&sigmas, tolerance);
     if rank == 0 {
         return None;
     }
@@ -227,10 +274,10 @@ fn real_factors(residue: &Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
     Some((c, b))
 }
 
-fn complex_factors(residue: &Mat<c64>) -> Option<(Mat<c64>, Mat<c64>)> {
+fn complex_factors(residue: &Mat<c64>, tolerance: f64) -> Option<(Mat<c64>, Mat<c64>)> {
     let svd = residue.thin_svd().ok()?;
     let sigmas: Vec<f64> = svd.S().column_vector().iter().map(|s| s.re).collect();
-    let rank = kept_rank(&sigmas);
+    let rank = kept_rank(&sigmas, tolerance);
     if rank == 0 {
         return None;
     }
@@ -243,14 +290,14 @@ fn complex_factors(residue: &Mat<c64>) -> Option<(Mat<c64>, Mat<c64>)> {
     Some((c, b))
 }
 
-fn kept_rank(sigmas: &[f64]) -> usize {
+fn kept_rank(sigmas: &[f64], tolerance: f64) -> usize {
     let first = sigmas.first().copied().unwrap_or(0.0);
     if first <= 0.0 || !first.is_finite() {
         return 0;
     }
     sigmas
         .iter()
-        .take_while(|&&s| s > GILBERT_RELATIVE_TOLERANCE * first)
+        .take_while(|&&s| s > tolerance * first)
         .count()
 }
 
@@ -333,7 +380,7 @@ mod tests {
             omegas: &omegas,
             values: &values,
         };
-        let model = fit_residues(&[c64::new(-0.5, 0.0), p], &fit, 2).unwrap();
+        let model = fit_residues(&[c64::new(-0.5, 0.0), p], &fit, 2, true).unwrap();
         for (k, expected) in d.iter().enumerate() {
             let got = [&model.d0, &model.d1, &model.d2][k];
             for i in 0..2 {

@@ -9,7 +9,10 @@ use crate::numerics::linalg::{generalized_eigenvalues, RankRule};
 use crate::numerics::loewner::{build_pencil, projection_bases, Descriptor, Side};
 use crate::numerics::metrics::{max_abs_error, normalized_error};
 use crate::numerics::monitor::checkpoint;
-use crate::numerics::ode_form::{ode_form, snap_to_real, FitSet, OdeSettings, PoleResidue};
+use crate::numerics::ode_form::{
+    finite_poles, ode_form, snap_to_real, FitSet, OdeSettings, PoleResidue,
+};
+use crate::numerics::parametric::{descriptor_response, fit_grid};
 use crate::numerics::stability::is_stable;
 pub use crate::numerics::stability::Stabilize;
 use crate::numerics::state_space::StateSpace;
@@ -180,9 +183,10 @@ pub fn realize_response(
     checkpoint(monitor, 0.7)?;
 
     let settings = ode_settings(options, scale);
+    let (fit_omegas, fit_values) = fit_points(&descriptor, &scaled, &response.values, &settings)?;
     let fit = FitSet {
-        omegas: &scaled,
-        values: &response.values,
+        omegas: &fit_omegas,
+        values: &fit_values,
     };
     let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(scale);
     checkpoint(monitor, 0.9)?;
@@ -205,6 +209,38 @@ pub fn realize_response(
     Ok(model)
 }
 
+/// The least-squares step of the ODE form needs several times more equations than unknowns,
+/// or it oscillates between the samples: with fewer, the descriptor model's own response (which
+/// interpolates the data) is added between consecutive samples.
+const EQUATIONS_PER_UNKNOWN: usize = 4;
+
+fn fit_points(
+    descriptor: &Descriptor,
+    scaled: &[f64],
+    values: &[Mat<c64>],
+    settings: &OdeSettings,
+) -> Result<(Vec<f64>, Vec<Mat<c64>>), Error> {
+    let poles = finite_poles(descriptor, settings.cutoff)?;
+    let unknowns: usize = poles
+        .iter()
+        .map(|p| if p.im == 0.0 { 1 } else { 2 })
+        .sum::<usize>()
+        + settings.polynomial_degree
+        + 1;
+    if 2 * scaled.len() >= EQUATIONS_PER_UNKNOWN * unknowns {
+        return Ok((scaled.to_vec(), values.to_vec()));
+    }
+    let between: Vec<f64> = fit_grid(scaled, 1.0)
+        .into_iter()
+        .filter(|w| scaled.binary_search_by(|x| x.total_cmp(w)).is_err())
+        .collect();
+    let mut omegas = scaled.to_vec();
+    let mut fit_values = values.to_vec();
+    omegas.extend_from_slice(&between);
+    fit_values.extend(descriptor_response(descriptor, &between)?);
+    Ok((omegas, fit_values))
+}
+
 /// The largest sampled |s|: the pencil is built in s/scale so that 𝕃 and 𝕃σ are of one size.
 pub fn frequency_scale(omegas: &[f64]) -> f64 {
     let top = omegas.iter().copied().fold(0.0, f64::max);
@@ -222,6 +258,8 @@ pub fn ode_settings(options: &RealizeOptions, scale: f64) -> OdeSettings {
             .map_or(DEFAULT_CUTOFF_FACTOR, |c| c / scale),
         stabilize: options.stabilize,
         polynomial_degree: options.polynomial_degree,
+        pole_count: None,
+        truncate_residues: true,
     }
 }
 

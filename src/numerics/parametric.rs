@@ -1,0 +1,331 @@
+//! Parametric models over Mach (paper 000 §3.3, eqs. 9–10): the model object built once from
+//! the training data, barycentric Lagrange interpolation on the training nodes, and instances —
+//! a realization at one Mach — that reuse everything that does not depend on Mach.
+
+use faer::{c64, Mat};
+
+use crate::numerics::data::Response;
+use crate::numerics::global_basis;
+use crate::numerics::loewner::Descriptor;
+use crate::numerics::metrics::{max_abs_error, normalized_error};
+use crate::numerics::monitor::checkpoint;
+use crate::numerics::ode_form::{ode_form, FitSet, PoleResidue};
+use crate::numerics::realize::{
+    descriptor_poles, frequency_scale, ode_settings, realize_response, Form,
+};
+use crate::numerics::stability::is_stable;
+use crate::numerics::state_space::StateSpace;
+use crate::numerics::tm_interpolation;
+use crate::numerics::{Error, FrequencyData, Monitor, RealizeOptions};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    GlobalBasis,
+    TmInterpolation,
+}
+
+/// Between two training frequencies the global-basis ODE form is fitted at this many extra
+/// points: fitting only at the training frequencies lets it oscillate in between.
+pub const FIT_POINTS_PER_INTERVAL: usize = 7;
+
+#[derive(Debug, Clone)]
+pub struct ParametricModel {
+    pub method: Method,
+    pub options: RealizeOptions,
+    /// training Mach values, increasing, and their barycentric weights
+    pub mach: Vec<f64>,
+    pub weights: Vec<f64>,
+    /// training frequencies as ω (model variable) and the s-scale of the pencils
+    pub omegas: Vec<f64>,
+    pub scale: f64,
+    /// training data, one response per Mach (TM interpolation realizes from it; both methods
+    /// measure their quality on it)
+    pub samples: Vec<Vec<Mat<c64>>>,
+    /// global basis: the projected local realizations (in s/scale), one per Mach
+    pub local: Vec<Descriptor>,
+    /// σᵢ/σ₁ of the global horizontal pencil (global basis) or of the pencil at the middle Mach
+    pub singular_values: Vec<f64>,
+    pub per_mach: Vec<TrainingFit>,
+    /// global basis: poles kept at every Mach (the most any training Mach has below the
+    /// cut-off), so that the order is the same at every Mach
+    pub pole_count: Option<usize>,
+}
+
+/// How an instance at a training Mach reproduces that Mach's data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainingFit {
+    pub mach: f64,
+    pub normalized_error: f64,
+    pub max_abs_error: f64,
+    pub stable: bool,
+}
+
+/// One realization of a parametric model at one Mach.
+#[derive(Debug, Clone)]
+pub struct Instance {
+    pub mach: f64,
+    pub descriptor: StateSpace,
+    pub ode: PoleResidue,
+}
+
+impl Instance {
+    pub fn state_space(&self, form: Form) -> StateSpace {
+        match form {
+            Form::Descriptor => self.descriptor.clone(),
+            Form::Ode => self.ode.to_state_space(),
+        }
+    }
+}
+
+/// Builds a parametric model from two or more samples sharing one frequency grid.
+pub fn build(
+    data: &FrequencyData,
+    method: Method,
+    options: &RealizeOptions,
+    monitor: &dyn Monitor,
+) -> Result<ParametricModel, Error> {
+    options.check()?;
+    let mut order: Vec<usize> = (0..data.samples.len()).collect();
+    let mach_of = |k: usize| data.samples[k].mach.unwrap_or(f64::NAN);
+    order.sort_by(|&a, &b| mach_of(a).total_cmp(&mach_of(b)));
+    let mach: Vec<f64> = order.iter().map(|&k| mach_of(k)).collect();
+    if mach.len() < 2 || mach.iter().any(|m| !m.is_finite()) {
+        return Err(Error::InvalidData(
+            "a parametric model needs two or more samples, each with a Mach value".into(),
+        ));
+    }
+    let omegas = data.angular_frequencies();
+    let mut model = ParametricModel {
+        method,
+        options: options.clone(),
+        weights: barycentric_weights(&mach),
+        mach,
+        scale: frequency_scale(&omegas),
+        omegas,
+        samples: order
+            .iter()
+            .map(|&k| data.samples[k].values.clone())
+            .collect(),
+        local: Vec::new(),
+        singular_values: Vec::new(),
+        per_mach: Vec::new(),
+        pole_count: None,
+    };
+    match method {
+        Method::GlobalBasis => global_basis::build(&mut model, monitor)?,
+        Method::TmInterpolation => tm_interpolation::build(&mut model, monitor)?,
+    }
+    checkpoint(monitor, 0.8)?;
+    model.per_mach = training_errors(&model)?;
+    checkpoint(monitor, 1.0)?;
+    Ok(model)
+}
+
+/// w_j = 1 / Π_{k≠j}(x_j − x_k), scaled to a largest magnitude of 1 (the scale cancels in
+/// the formula). Products of many small differences underflow, so the logarithm is summed.
+pub fn barycentric_weights(nodes: &[f64]) -> Vec<f64> {
+    let signed_logs: Vec<(f64, f64)> = nodes
+        .iter()
+        .enumerate()
+        .map(|(j, &xj)| {
+            nodes.iter().enumerate().filter(|(k, _)| *k != j).fold(
+                (1.0, 0.0),
+                |(sign, log), (_, &xk)| {
+                    let d = xj - xk;
+                    (sign * d.signum(), log - d.abs().ln())
+                },
+            )
+        })
+        .collect();
+    let top = signed_logs
+        .iter()
+        .map(|(_, log)| *log)
+        .fold(f64::NEG_INFINITY, f64::max);
+    signed_logs
+        .iter()
+        .map(|(sign, log)| sign * (log - top).exp())
+        .collect()
+}
+
+/// φ_l(x) of the barycentric Lagrange formula (second form); exact at the nodes.
+pub fn lagrange_coefficients(nodes: &[f64], weights: &[f64], x: f64) -> Vec<f64> {
+    if let Some(j) = nodes.iter().position(|&n| n == x) {
+        return (0..nodes.len()).map(|k| (k == j) as u8 as f64).collect();
+    }
+    let terms: Vec<f64> = nodes
+        .iter()
+        .zip(weights)
+        .map(|(&n, &w)| w / (x - n))
+        .collect();
+    let total: f64 = terms.iter().sum();
+    terms.iter().map(|t| t / total).collect()
+}
+
+impl ParametricModel {
+    pub fn mach_range(&self) -> (f64, f64) {
+        (self.mach[0], self.mach[self.mach.len() - 1])
+    }
+
+    pub fn n_outputs(&self) -> usize {
+        self.samples[0][0].nrows()
+    }
+
+    pub fn n_inputs(&self) -> usize {
+        self.samples[0][0].ncols()
+    }
+
+    /// The realization at `mach`, which must lie in the training range.
+    pub fn instantiate(&self, mach: f64) -> Result<Instance, Error> {
+        let (lo, hi) = self.mach_range();
+        if !(mach >= lo && mach <= hi) {
+            return Err(Error::option(
+                "mach",
+                format!("{mach} is outside the training range [{lo}, {hi}]"),
+            ));
+        }
+        let phi = lagrange_coefficients(&self.mach, &self.weights, mach);
+        match self.method {
+            Method::GlobalBasis => self.instantiate_global_basis(mach, &phi),
+            Method::TmInterpolation => tm_interpolation::instantiate(self, mach, &phi),
+        }
+    }
+
+    fn instantiate_global_basis(&self, mach: f64, phi: &[f64]) -> Result<Instance, Error> {
+        let descriptor = global_basis::interpolate(&self.local, phi);
+        let grid = fit_grid(&self.omegas, self.scale);
+        let values = descriptor_response(&descriptor, &grid)?;
+        let fit = FitSet {
+            omegas: &grid,
+            values: &values,
+        };
+        let mut settings = ode_settings(&self.options, self.scale);
+        settings.pole_count = self.pole_count;
+        settings.truncate_residues = false;
+        let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(self.scale);
+        Ok(Instance {
+            mach,
+            descriptor: physical(descriptor, self.scale),
+            ode,
+        })
+    }
+
+    /// Interpolated training data at `mach` (transfer-matrix interpolation).
+    pub fn interpolated_response(&self, phi: &[f64]) -> Response {
+        let values = (0..self.omegas.len())
+            .map(|k| {
+                let (n_y, n_u) = (self.n_outputs(), self.n_inputs());
+                Mat::from_fn(n_y, n_u, |i, j| {
+                    self.samples
+                        .iter()
+                        .zip(phi)
+                        .map(|(s, &w)| s[k][(i, j)] * w)
+                        .sum::<c64>()
+                })
+            })
+            .collect();
+        Response {
+            omegas: self.omegas.clone(),
+            values,
+        }
+    }
+
+    pub fn realize_options(&self) -> &RealizeOptions {
+        &self.options
+    }
+}
+
+/// The training frequencies (scaled) with FIT_POINTS_PER_INTERVAL geometric points between
+/// each pair (arithmetic where an interval starts at 0).
+pub fn fit_grid(omegas: &[f64], scale: f64) -> Vec<f64> {
+    let mut grid = Vec::with_capacity(omegas.len() * (FIT_POINTS_PER_INTERVAL + 1));
+    for pair in omegas.windows(2) {
+        let (a, b) = (pair[0] / scale, pair[1] / scale);
+        grid.push(a);
+        for k in 1..=FIT_POINTS_PER_INTERVAL {
+            let t = k as f64 / (FIT_POINTS_PER_INTERVAL + 1) as f64;
+            grid.push(if a > 0.0 {
+                a * (b / a).powf(t)
+            } else {
+                a + t * (b - a)
+            });
+        }
+    }
+    if let Some(&last) = omegas.last() {
+        grid.push(last / scale);
+    }
+    grid
+}
+
+/// H(iω) = C (iωE − A)⁻¹ B of a descriptor realization at each ω.
+pub fn descriptor_response(d: &Descriptor, omegas: &[f64]) -> Result<Vec<Mat<c64>>, Error> {
+    let ss = StateSpace {
+        e: Some(d.e.clone()),
+        a: d.a.clone(),
+        b: d.b.clone(),
+        c: d.c.clone(),
+        d: Mat::zeros(d.c.nrows(), d.b.ncols()),
+        d1: None,
+        d2: None,
+    };
+    crate::numerics::evaluate::Evaluator::from_state_space(&ss).eval_imaginary_axis(omegas)
+}
+
+/// In s = scale·x the pencil xE − A becomes s(E/scale) − A.
+pub fn physical(d: Descriptor, scale: f64) -> StateSpace {
+    let n_y = d.c.nrows();
+    let n_u = d.b.ncols();
+    StateSpace {
+        e: Some(&d.e * faer::Scale(1.0 / scale)),
+        a: d.a,
+        b: d.b,
+        c: d.c,
+        d: Mat::zeros(n_y, n_u),
+        d1: None,
+        d2: None,
+    }
+}
+
+/// Errors and stability of the instance at each training Mach against that Mach's data.
+fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
+    let form = model.options.form;
+    model
+        .mach
+        .iter()
+        .zip(&model.samples)
+        .map(|(&mach, data)| {
+            let instance = model.instantiate(mach)?;
+            let values = instance_response(&instance, form, &model.omegas)?;
+            let poles = match form {
+                Form::Ode => instance.ode.poles(),
+                Form::Descriptor => descriptor_poles(&instance.descriptor)?,
+            };
+            Ok(TrainingFit {
+                mach,
+                normalized_error: normalized_error(data, &values),
+                max_abs_error: max_abs_error(data, &values),
+                stable: is_stable(&poles),
+            })
+        })
+        .collect()
+}
+
+pub fn instance_response(
+    instance: &Instance,
+    form: Form,
+    omegas: &[f64],
+) -> Result<Vec<Mat<c64>>, Error> {
+    use crate::numerics::evaluate::Evaluator;
+    let evaluator = match form {
+        Form::Ode => Evaluator::from_pole_residue(&instance.ode),
+        Form::Descriptor => Evaluator::from_state_space(&instance.descriptor),
+    };
+    evaluator.eval_imaginary_axis(omegas)
+}
+
+/// Non-parametric realization of one response with the model's options (used by TM).
+pub fn realize_at(
+    model: &ParametricModel,
+    response: &Response,
+) -> Result<crate::numerics::RealizedModel, Error> {
+    realize_response(response, &model.options, &crate::numerics::NoMonitor)
+}

@@ -1,0 +1,196 @@
+//! Parametric models over Mach (paper 000 §3.3) on possio_train.json, checked against
+//! possio_check.json with errors computed from the returned matrices.
+
+mod engine_support;
+
+use engine_support::*;
+use serde_json::{json, Value};
+
+use aerorom::contract::dataset::validate_dataset;
+use aerorom::contract::model::{run_realize, StoredModel};
+use aerorom::contract::options::parse_realize_options;
+use aerorom::numerics::NoMonitor;
+
+fn build(options: Value) -> StoredModel {
+    let dataset = load_dataset("possio_train.json");
+    let options = parse_realize_options(Some(&options)).expect("valid options");
+    run_realize(&dataset, &options, &NoMonitor).expect("parametric model")
+}
+
+fn state_space(model: &StoredModel, mach: f64) -> Value {
+    model
+        .instantiate(Some(mach), None)
+        .expect("instance")
+        .state_space_json("m")
+}
+
+/// Normalized error of the realization at each Mach of possio_check.json.
+fn check_errors(model: &StoredModel) -> Vec<(f64, f64, Value)> {
+    let check = load_json("possio_check.json");
+    (0..2)
+        .map(|k| {
+            let mach = check["samples"][k]["mach"].as_f64().unwrap();
+            let ss = state_space(model, mach);
+            let m = Matrices::from_json(&ss);
+            let response: Vec<_> = check["frequencies"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|f| m.eval(point("reduced", f.as_f64().unwrap())))
+                .collect();
+            (mach, normalized_error(&samples(&check, k), &response), ss)
+        })
+        .collect()
+}
+
+fn poles(ss: &Value) -> Vec<C> {
+    let re = ss["poles"]["re"].as_array().unwrap();
+    let im = ss["poles"]["im"].as_array().unwrap();
+    re.iter()
+        .zip(im)
+        .map(|(r, i)| C::new(r.as_f64().unwrap(), i.as_f64().unwrap()))
+        .collect()
+}
+
+#[test]
+fn global_basis_meets_the_check_data_at_new_mach_values() {
+    let model = build(json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}));
+    assert_eq!(model.kind(), "parametric");
+    let errors = check_errors(&model);
+    let limits = [(0.15, 2e-4), (0.52, 5e-4)];
+    for ((mach, error, ss), (expected_mach, limit)) in errors.iter().zip(limits) {
+        assert_eq!(*mach, expected_mach);
+        assert!(
+            *error <= limit,
+            "Mach {mach}: normalized error {error} > {limit}"
+        );
+        assert_eq!(ss["stable"], true, "Mach {mach}");
+        assert!(poles(ss).iter().all(|p| p.re < 0.0));
+        assert_eq!(ss["mach"], *mach);
+    }
+    assert_eq!(
+        errors[0].2["order"], errors[1].2["order"],
+        "the same order at every Mach"
+    );
+}
+
+#[test]
+fn transfer_matrix_interpolation_meets_the_check_data() {
+    let model = build(json!({"parametric": {"method": "tm_interpolation"}, "tolerance": 1e-8}));
+    for (mach, error, ss) in check_errors(&model) {
+        assert!(error <= 1e-3, "Mach {mach}: normalized error {error}");
+        assert_eq!(ss["stable"], true, "Mach {mach}");
+    }
+}
+
+/// The training data at one Mach as a non-parametric dataset.
+fn single_mach_dataset(index: usize) -> Value {
+    let mut data = load_json("possio_train.json");
+    let sample = data["samples"][index].clone();
+    data["samples"] = json!([{"re": sample["re"], "im": sample["im"]}]);
+    data.as_object_mut().unwrap().remove("parameter");
+    data
+}
+
+#[test]
+fn at_a_training_mach_the_global_basis_matches_the_non_parametric_engine() {
+    let model = build(json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}));
+    let train = load_json("possio_train.json");
+    let order = model
+        .instantiate(Some(0.4), Some("descriptor"))
+        .unwrap()
+        .state_space_json("m")["order"]
+        .as_u64()
+        .unwrap();
+    for index in [0, 6, 9, 18] {
+        let mach = train["samples"][index]["mach"].as_f64().unwrap();
+        let reference = samples(&train, index);
+        let frequencies: Vec<f64> = train["frequencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f.as_f64().unwrap())
+            .collect();
+        let error_of = |ss: &Value| {
+            let m = Matrices::from_json(ss);
+            let response: Vec<_> = frequencies
+                .iter()
+                .map(|&f| m.eval(point("reduced", f)))
+                .collect();
+            normalized_error(&reference, &response)
+        };
+        let parametric = error_of(&state_space(&model, mach));
+        let single = validate_dataset(&single_mach_dataset(index)).unwrap();
+        let options = parse_realize_options(Some(&json!({"order": order}))).unwrap();
+        let alone = run_realize(&single, &options, &NoMonitor).unwrap();
+        let non_parametric =
+            error_of(&alone.instantiate(None, None).unwrap().state_space_json("m"));
+        assert!(
+            parametric <= 2.0 * non_parametric,
+            "Mach {mach}: global basis {parametric} vs non-parametric {non_parametric} at order {order}"
+        );
+    }
+}
+
+/// Largest displacement of any pole between two instances, relative to its modulus.
+fn worst_relative_step(from: &[C], to: &[C]) -> f64 {
+    to.iter()
+        .map(|p| {
+            from.iter()
+                .map(|q| p.sub(*q).abs())
+                .fold(f64::INFINITY, f64::min)
+                / p.abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// 100 instances over [0.1, 0.7]: all stable, one order, and poles that move continuously.
+///
+/// The poles of this irrational data spread from 1e-7 to 1e2 and several sweep fast (a real
+/// pole passing near the origin moves by several times its own modulus in one step of 0.006),
+/// so a fixed bound on the step relative to the modulus would test the step size, not
+/// continuity. Continuity is tested instead by refinement: on the neighbouring pair with the
+/// largest relative step, 16 sub-steps must divide that step by at least 8 — a pole that
+/// appears, vanishes or jumps (a cut-off crossing, a lost conjugate partner) would not shrink.
+#[test]
+fn instances_over_the_mach_range_are_stable_and_their_poles_move_continuously() {
+    let model = build(json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}));
+    let machs: Vec<f64> = (0..100).map(|k| 0.1 + 0.6 * k as f64 / 99.0).collect();
+    let instances: Vec<Value> = machs.iter().map(|&m| state_space(&model, m)).collect();
+    let order = &instances[0]["order"];
+    for (m, ss) in machs.iter().zip(&instances) {
+        assert_eq!(ss["stable"], true, "Mach {m}");
+        assert_eq!(&ss["order"], order, "Mach {m}");
+    }
+    let all_poles: Vec<Vec<C>> = instances.iter().map(poles).collect();
+    let (worst_index, worst) = (1..machs.len())
+        .map(|k| (k, worst_relative_step(&all_poles[k - 1], &all_poles[k])))
+        .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let (lo, hi) = (machs[worst_index - 1], machs[worst_index]);
+    let fine: Vec<Vec<C>> = (0..=16)
+        .map(|k| poles(&state_space(&model, lo + (hi - lo) * k as f64 / 16.0)))
+        .collect();
+    let refined = (1..fine.len())
+        .map(|k| worst_relative_step(&fine[k - 1], &fine[k]))
+        .fold(0.0, f64::max);
+    assert!(
+        refined * 8.0 <= worst,
+        "between Mach {lo} and {hi}: step {worst}, after 16× refinement {refined}"
+    );
+}
+
+#[test]
+fn mach_outside_the_training_range_is_rejected_naming_mach() {
+    let model = build(json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}));
+    let problem = model
+        .instantiate(Some(0.8), None)
+        .err()
+        .expect("outside the range");
+    assert_eq!(problem.status, 422);
+    assert_eq!(problem.errors[0].field, "mach");
+    let problem = model
+        .instantiate(None, None)
+        .err()
+        .expect("mach is required");
+    assert_eq!(problem.errors[0].field, "mach");
+}
