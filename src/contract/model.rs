@@ -133,23 +133,34 @@ pub fn run_realize(
         "singular_values": q.singular_values.iter().take(REPORTED_SINGULAR_VALUES).map(|&s| number(s)).collect::<Vec<_>>(),
         "stable": q.stable,
     });
-    Ok(StoredModel {
-        name: dataset.name.clone(),
-        time: "continuous".to_string(),
-        sampling_time: None,
-        frequency_unit: dataset.frequency_unit.as_str().to_string(),
-        inputs: dataset.inputs.clone(),
-        outputs: dataset.outputs.clone(),
-        form: model.form.as_str().to_string(),
-        quality: Some(quality),
-        realizations: Realizations::StateSpace {
-            ode: Some(MatrixSet::from_state_space(&model.state_space(Form::Ode))),
-            descriptor: Some(MatrixSet::from_state_space(&model.descriptor)),
-        },
-    })
+    let realizations = Realizations::StateSpace {
+        ode: Some(MatrixSet::from_state_space(&model.state_space(Form::Ode))),
+        descriptor: Some(MatrixSet::from_state_space(&model.descriptor)),
+    };
+    Ok(StoredModel::realized(
+        dataset,
+        model.form,
+        quality,
+        realizations,
+    ))
 }
 
 impl StoredModel {
+    /// A model realized from `dataset`: continuous-time, in the dataset's variable and names.
+    fn realized(dataset: &Dataset, form: Form, quality: Value, realizations: Realizations) -> Self {
+        StoredModel {
+            name: dataset.name.clone(),
+            time: "continuous".to_string(),
+            sampling_time: None,
+            frequency_unit: dataset.frequency_unit.as_str().to_string(),
+            inputs: dataset.inputs.clone(),
+            outputs: dataset.outputs.clone(),
+            form: form.as_str().to_string(),
+            quality: Some(quality),
+            realizations,
+        }
+    }
+
     /// Validates the body of `POST /v1/models`.
     pub fn import(v: &Value) -> Result<StoredModel, Problem> {
         import_model(v)
@@ -860,17 +871,12 @@ fn run_parametric(
         "stable": model.per_mach.iter().all(|t| t.stable),
         "per_mach": model.per_mach.iter().map(|t| json!({"mach": t.mach, "normalized_error": number(t.normalized_error)})).collect::<Vec<_>>(),
     });
-    Ok(StoredModel {
-        name: dataset.name.clone(),
-        time: "continuous".to_string(),
-        sampling_time: None,
-        frequency_unit: dataset.frequency_unit.as_str().to_string(),
-        inputs: dataset.inputs.clone(),
-        outputs: dataset.outputs.clone(),
-        form: options.engine.form.as_str().to_string(),
-        quality: Some(quality),
-        realizations: Realizations::Parametric(Box::new(ParametricSet::from_engine(
-            &model, options,
-        ))),
-    })
+    let realizations =
+        Realizations::Parametric(Box::new(ParametricSet::from_engine(&model, options)));
+    Ok(StoredModel::realized(
+        dataset,
+        options.engine.form,
+        quality,
+        realizations,
+    ))
 }

@@ -329,6 +329,22 @@ impl LoewnerPencil {
     }
 }
 
+impl Descriptor {
+    /// The pencil was built in x = s/scale: xE − A is s(E/scale) − A, with D = 0.
+    pub fn into_physical(self, scale: f64) -> crate::numerics::StateSpace {
+        let (n_y, n_u) = (self.c.nrows(), self.b.ncols());
+        crate::numerics::StateSpace {
+            e: Some(&self.e * faer::Scale(1.0 / scale)),
+            a: self.a,
+            b: self.b,
+            c: self.c,
+            d: Mat::zeros(n_y, n_u),
+            d1: None,
+            d2: None,
+        }
+    }
+}
+
 pub fn concat_columns(parts: &[MatRef<'_, f64>]) -> Mat<f64> {
     let rows = parts[0].nrows();
     let cols = parts.iter().map(|p| p.ncols()).sum();

@@ -204,7 +204,7 @@ impl ParametricModel {
         let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(self.scale);
         Ok(Instance {
             mach,
-            descriptor: physical(descriptor, self.scale),
+            descriptor: descriptor.into_physical(self.scale),
             ode,
         })
     }
@@ -268,21 +268,6 @@ pub fn descriptor_response(d: &Descriptor, omegas: &[f64]) -> Result<Vec<Mat<c64
         d2: None,
     };
     crate::numerics::evaluate::Evaluator::from_state_space(&ss).eval_imaginary_axis(omegas)
-}
-
-/// In s = scale·x the pencil xE − A becomes s(E/scale) − A.
-pub fn physical(d: Descriptor, scale: f64) -> StateSpace {
-    let n_y = d.c.nrows();
-    let n_u = d.b.ncols();
-    StateSpace {
-        e: Some(&d.e * faer::Scale(1.0 / scale)),
-        a: d.a,
-        b: d.b,
-        c: d.c,
-        d: Mat::zeros(n_y, n_u),
-        d1: None,
-        d2: None,
-    }
 }
 
 /// Errors and stability of the instance at each training Mach against that Mach's data.

@@ -191,7 +191,7 @@ pub fn realize_response(
     let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(scale);
     checkpoint(monitor, 0.9)?;
 
-    let descriptor = physical_descriptor(descriptor, scale);
+    let descriptor = descriptor.into_physical(scale);
     let mut model = RealizedModel {
         form: options.form,
         descriptor,
@@ -295,21 +295,6 @@ fn descriptor_realization(
         pencil.project(bases.y.as_ref(), bases.x.as_ref()),
         bases.singular_values,
     ))
-}
-
-/// In s = scale·x the pencil xE − A becomes s(E/scale) − A.
-fn physical_descriptor(d: Descriptor, scale: f64) -> StateSpace {
-    let n_y = d.c.nrows();
-    let n_u = d.b.ncols();
-    StateSpace {
-        e: Some(&d.e * faer::Scale(1.0 / scale)),
-        a: d.a,
-        b: d.b,
-        c: d.c,
-        d: Mat::zeros(n_y, n_u),
-        d1: None,
-        d2: None,
-    }
 }
 
 /// Finite eigenvalues of (A, E) (β ≠ 0 and not astronomically large).
