@@ -227,3 +227,62 @@ fn engine_evaluator_agrees_with_an_independent_dense_solve() {
         }
     }
 }
+
+#[test]
+fn random40_halves_partition_recovers_the_system() {
+    let data = load_json("random40.json");
+    let ode = realize(
+        "random40.json",
+        json!({"tangential": "block", "tolerance": 1e-10, "partition": "halves"}),
+        "ode",
+    );
+    assert_eq!(poles(&ode).len(), 40);
+    let e = normalized_error(&samples(&data, 0), &response(&ode, &data));
+    assert!(e < 1e-9, "normalized error {e}");
+}
+
+/// H(s) = 1/(s − 0.5) + 1/(s + 2): an unstable pole at 0.5 that the rules treat differently.
+fn unstable_dataset() -> aerorom::contract::dataset::Dataset {
+    let frequencies: Vec<f64> = (0..40).map(|k| 0.01 * 1.25f64.powi(k)).collect();
+    let h = |w: f64| {
+        let term = |a: f64| {
+            let d = a * a + w * w;
+            (-a / d, -w / d) // 1/(iw − a) with a the pole
+        };
+        let (r1, i1) = term(0.5);
+        let (r2, i2) = term(-2.0);
+        (vec![vec![r1 + r2]], vec![vec![i1 + i2]])
+    };
+    let (re, im): (Vec<_>, Vec<_>) = frequencies.iter().map(|&w| h(w)).unzip();
+    let v = json!({"name": "unstable", "frequency_unit": "rad/s", "frequencies": frequencies,
+                   "samples": [{"re": re, "im": im}]});
+    aerorom::contract::dataset::validate_dataset(&v).unwrap()
+}
+
+#[test]
+fn stabilization_rules_mirror_drop_or_keep_the_unstable_pole() {
+    let dataset = unstable_dataset();
+    let real_poles = |stabilize: &str| {
+        let options = parse_realize_options(Some(
+            &json!({"stabilize": stabilize, "polynomial_degree": 0}),
+        ))
+        .unwrap();
+        let model = run_realize(&dataset, &options, &NoMonitor).unwrap();
+        let ss = model.instantiate(None, None).unwrap().state_space_json("m");
+        let mut p: Vec<f64> = poles(&ss).iter().map(|p| p.re).collect();
+        p.sort_by(f64::total_cmp);
+        (p, ss["stable"].clone())
+    };
+    let close = |a: &[f64], b: &[f64]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-8)
+    };
+    let (mirror, stable) = real_poles("mirror");
+    assert!(close(&mirror, &[-2.0, -0.5]), "mirror: {mirror:?}");
+    assert_eq!(stable, true);
+    let (dropped, stable) = real_poles("drop");
+    assert!(close(&dropped, &[-2.0]), "drop: {dropped:?}");
+    assert_eq!(stable, true);
+    let (kept, stable) = real_poles("none");
+    assert!(close(&kept, &[-2.0, 0.5]), "none: {kept:?}");
+    assert_eq!(stable, false);
+}
