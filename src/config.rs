@@ -1,0 +1,244 @@
+//! Typed configuration: `config/default.toml`, then an optional file, then `AEROROM_*`
+//! environment variables (API.md, Configuration).
+//!
+//! The defaults are the committed `config/default.toml` itself, embedded at compile time, so
+//! the documented file and the behaviour with no configuration cannot drift apart.
+
+use std::path::Path;
+
+use serde::Deserialize;
+use toml::{Table, Value};
+
+const DEFAULTS: &str = include_str!("../config/default.toml");
+const PREFIX: &str = "AEROROM_";
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub server: ServerConfig,
+    pub store: StoreConfig,
+    pub jobs: JobsConfig,
+    pub cache: CacheConfig,
+    pub log: LogConfig,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServerConfig {
+    pub listen: String,
+    pub body_limit_bytes: usize,
+    pub evaluate_max_points: usize,
+    pub shutdown_grace_seconds: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StoreConfig {
+    pub database_url: String,
+    pub max_connections: u32,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobsConfig {
+    pub workers: usize,
+    pub queue_length: u64,
+    pub time_limit_seconds: f64,
+    pub max_attempts: u32,
+    pub lease_seconds: f64,
+    pub poll_interval_seconds: f64,
+    pub retry_after_seconds: u64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CacheConfig {
+    pub capacity: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogConfig {
+    pub format: LogFormat,
+    pub filter: String,
+}
+
+impl Config {
+    /// Defaults, then `file` if given, then the process environment.
+    pub fn load(file: Option<&Path>) -> Result<Config, String> {
+        let file_text = match file {
+            Some(path) => Some(
+                std::fs::read_to_string(path)
+                    .map_err(|e| format!("cannot read {}: {e}", path.display()))?,
+            ),
+            None => None,
+        };
+        Self::from_sources(file_text.as_deref(), std::env::vars())
+    }
+
+    /// The same merge with explicit sources, so it can be tested without touching the process.
+    pub fn from_sources(
+        file_text: Option<&str>,
+        env: impl IntoIterator<Item = (String, String)>,
+    ) -> Result<Config, String> {
+        let mut table: Table = toml::from_str(DEFAULTS)
+            .map_err(|e| format!("built-in config/default.toml is invalid: {e}"))?;
+        if let Some(text) = file_text {
+            let overlay: Table =
+                toml::from_str(text).map_err(|e| format!("invalid configuration file: {e}"))?;
+            merge(&mut table, overlay);
+        }
+        for (name, raw) in env {
+            if let Some((section, key)) = env_target(&name) {
+                set(&mut table, &section, &key, parse_env_value(&raw));
+            }
+        }
+        let config: Config = Value::Table(table)
+            .try_into()
+            .map_err(|e| format!("invalid configuration: {e}"))?;
+        config.check()?;
+        Ok(config)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let positive = [
+            ("jobs.workers", self.jobs.workers as f64),
+            ("jobs.max_attempts", f64::from(self.jobs.max_attempts)),
+            ("jobs.lease_seconds", self.jobs.lease_seconds),
+            ("jobs.time_limit_seconds", self.jobs.time_limit_seconds),
+            (
+                "jobs.poll_interval_seconds",
+                self.jobs.poll_interval_seconds,
+            ),
+            (
+                "store.max_connections",
+                f64::from(self.store.max_connections),
+            ),
+            (
+                "server.body_limit_bytes",
+                self.server.body_limit_bytes as f64,
+            ),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(format!("invalid configuration: {name} must be positive"));
+            }
+        }
+        if !(self.server.shutdown_grace_seconds.is_finite()
+            && self.server.shutdown_grace_seconds >= 0.0)
+        {
+            return Err("invalid configuration: server.shutdown_grace_seconds must be >= 0".into());
+        }
+        if self.server.evaluate_max_points < 100_000 {
+            return Err(
+                "invalid configuration: server.evaluate_max_points must be at least 100000".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Which (section, key) an environment variable sets, if it is one of ours.
+fn env_target(name: &str) -> Option<(String, String)> {
+    match name {
+        "AEROROM_LISTEN" => return Some(("server".into(), "listen".into())),
+        "AEROROM_DATABASE_URL" => return Some(("store".into(), "database_url".into())),
+        _ => {}
+    }
+    // Single-underscore names (AEROROM_TEST_*, AEROROM_LOG) are not settings.
+    let rest = name.strip_prefix(PREFIX)?;
+    let (section, key) = rest.split_once("__")?;
+    if section.is_empty() || key.is_empty() {
+        return None;
+    }
+    Some((section.to_ascii_lowercase(), key.to_ascii_lowercase()))
+}
+
+/// `4` is a number and `true` a boolean, anything that is not a TOML value is a string, so
+/// `AEROROM_LOG__FORMAT=json` needs no quotes.
+fn parse_env_value(raw: &str) -> Value {
+    let probe = format!("v = {raw}");
+    match toml::from_str::<Table>(&probe) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| Value::String(raw.to_string())),
+        Err(_) => Value::String(raw.to_string()),
+    }
+}
+
+fn set(table: &mut Table, section: &str, key: &str, value: Value) {
+    let entry = table
+        .entry(section.to_string())
+        .or_insert_with(|| Value::Table(Table::new()));
+    if let Value::Table(inner) = entry {
+        inner.insert(key.to_string(), value);
+    } else {
+        *entry = Value::Table(Table::from_iter([(key.to_string(), value)]));
+    }
+}
+
+fn merge(base: &mut Table, overlay: Table) {
+    for (key, value) in overlay {
+        match (base.get_mut(&key), value) {
+            (Some(Value::Table(b)), Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(key, v);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn defaults_match_the_contract() {
+        let c = Config::from_sources(None, env(&[])).unwrap();
+        assert_eq!(c.server.listen, "127.0.0.1:8080");
+        assert_eq!(c.store.database_url, "sqlite://./data/aerorom.db?mode=rwc");
+        assert!(c.server.evaluate_max_points >= 100_000);
+        assert_eq!(c.log.format, LogFormat::Text);
+    }
+
+    #[test]
+    fn environment_wins_over_file() {
+        let file = "[jobs]\nworkers = 3\nqueue_length = 7\n[log]\nformat = \"json\"\n";
+        let vars = env(&[
+            ("AEROROM_JOBS__WORKERS", "5"),
+            ("AEROROM_LISTEN", "0.0.0.0:9000"),
+            ("AEROROM_DATABASE_URL", "sqlite://x.db"),
+            ("AEROROM_TEST_JOB_DELAY_MS", "10"),
+            ("HOME", "/root"),
+        ]);
+        let c = Config::from_sources(Some(file), vars).unwrap();
+        assert_eq!(c.jobs.workers, 5);
+        assert_eq!(c.jobs.queue_length, 7);
+        assert_eq!(c.server.listen, "0.0.0.0:9000");
+        assert_eq!(c.store.database_url, "sqlite://x.db");
+        assert_eq!(c.log.format, LogFormat::Json);
+    }
+
+    #[test]
+    fn unknown_or_bad_settings_are_errors() {
+        assert!(Config::from_sources(Some("[jobs]\nworkerz = 1\n"), env(&[])).is_err());
+        assert!(Config::from_sources(None, env(&[("AEROROM_JOBS__WORKERS", "0")])).is_err());
+        assert!(Config::from_sources(None, env(&[("AEROROM_LOG__FORMAT", "xml")])).is_err());
+        let c = Config::from_sources(None, env(&[("AEROROM_JOBS__LEASE_SECONDS", "2")])).unwrap();
+        assert_eq!(c.jobs.lease_seconds, 2.0);
+    }
+}

@@ -1,0 +1,331 @@
+//! The store: one trait over the persistence of datasets, models and jobs.
+//!
+//! Everything above this trait (handlers, workers) is backend-neutral: the job queue's
+//! claim, lease and requeue rules are store operations, so a PostgreSQL implementation can do
+//! them with `FOR UPDATE SKIP LOCKED` while SQLite does them with single-statement updates.
+//! Futures are boxed so the trait is object-safe and the app holds an `Arc<dyn Store>`.
+
+pub mod sqlite;
+
+#[cfg(test)]
+mod conformance;
+
+use std::future::Future;
+use std::pin::Pin;
+
+use base64::Engine as _;
+use chrono::{DateTime, SecondsFormat, Utc};
+use serde_json::Value;
+
+pub type StoreResult<T> = Result<T, StoreError>;
+pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = StoreResult<T>> + Send + 'a>>;
+
+/// A failure of the backend itself (never a client's fault).
+#[derive(Debug, Clone)]
+pub struct StoreError(pub String);
+
+impl std::fmt::Display for StoreError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "store error: {}", self.0)
+    }
+}
+
+impl std::error::Error for StoreError {}
+
+/// The one timestamp format of the store and the API: fixed width, so text order is time order.
+pub fn timestamp(t: DateTime<Utc>) -> String {
+    t.to_rfc3339_opts(SecondsFormat::Micros, true)
+}
+
+pub fn parse_timestamp(text: &str) -> StoreResult<DateTime<Utc>> {
+    DateTime::parse_from_rfc3339(text)
+        .map(|t| t.with_timezone(&Utc))
+        .map_err(|e| StoreError(format!("bad timestamp {text:?}: {e}")))
+}
+
+#[derive(Debug, Clone)]
+pub struct DatasetRecord {
+    pub id: String,
+    pub name: String,
+    pub description: Option<String>,
+    pub n_inputs: u64,
+    pub n_outputs: u64,
+    pub n_frequencies: u64,
+    pub frequency_unit: String,
+    pub parameter: Option<String>,
+    pub mach: Option<Vec<f64>>,
+    pub size_bytes: u64,
+    pub created_at: DateTime<Utc>,
+}
+
+#[derive(Debug, Clone)]
+pub struct ModelRecord {
+    pub id: String,
+    pub name: String,
+    pub kind: String,
+    pub time: String,
+    pub sampling_time: Option<f64>,
+    pub frequency_unit: String,
+    pub form: String,
+    pub order: u64,
+    pub n_inputs: u64,
+    pub n_outputs: u64,
+    pub mach_range: Option<[f64; 2]>,
+    /// `{"job_id", "dataset_id", "options"}` for a model built by a job.
+    pub source: Option<Value>,
+    pub quality: Option<Value>,
+    pub created_at: DateTime<Utc>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JobStatus {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+impl JobStatus {
+    pub const ALL: [JobStatus; 5] = [
+        JobStatus::Queued,
+        JobStatus::Running,
+        JobStatus::Succeeded,
+        JobStatus::Failed,
+        JobStatus::Cancelled,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Succeeded => "succeeded",
+            JobStatus::Failed => "failed",
+            JobStatus::Cancelled => "cancelled",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<JobStatus> {
+        JobStatus::ALL.into_iter().find(|s| s.as_str() == text)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobError {
+    pub title: String,
+    pub detail: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct JobRecord {
+    pub id: String,
+    pub kind: String,
+    pub dataset_id: Option<String>,
+    pub status: JobStatus,
+    pub progress: f64,
+    /// The options as the client sent them: what the worker parses again.
+    pub request_options: Value,
+    /// The options with defaults filled in: what the API shows.
+    pub resolved_options: Value,
+    pub error: Option<JobError>,
+    pub model_id: Option<String>,
+    pub attempts: u32,
+    pub cancel_requested: bool,
+    pub created_at: DateTime<Utc>,
+    pub started_at: Option<DateTime<Utc>>,
+    pub finished_at: Option<DateTime<Utc>>,
+}
+
+#[derive(Debug, Clone)]
+pub struct NewJob {
+    pub id: String,
+    pub kind: String,
+    pub dataset_id: String,
+    pub request_options: Value,
+    pub resolved_options: Value,
+    pub created_at: DateTime<Utc>,
+}
+
+/// Where a page starts: just after (older than) this item.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cursor {
+    pub created_at: DateTime<Utc>,
+    pub id: String,
+}
+
+impl Cursor {
+    pub fn encode(&self) -> String {
+        let raw = format!("{}|{}", timestamp(self.created_at), self.id);
+        base64::engine::general_purpose::URL_SAFE_NO_PAD.encode(raw)
+    }
+
+    pub fn decode(text: &str) -> Option<Cursor> {
+        let raw = base64::engine::general_purpose::URL_SAFE_NO_PAD
+            .decode(text)
+            .ok()?;
+        let raw = String::from_utf8(raw).ok()?;
+        let (time, id) = raw.split_once('|')?;
+        let created_at = parse_timestamp(time).ok()?;
+        Some(Cursor {
+            created_at,
+            id: id.to_string(),
+        })
+    }
+}
+
+/// Newest first; `limit` items at most, starting after `after`.
+#[derive(Debug, Clone)]
+pub struct PageRequest {
+    pub limit: u32,
+    pub after: Option<Cursor>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeleteOutcome {
+    Deleted,
+    NotFound,
+    InUse,
+}
+
+#[derive(Debug, Clone)]
+pub enum EnqueueOutcome {
+    Queued,
+    QueueFull,
+    DatasetMissing,
+}
+
+#[derive(Debug, Clone)]
+pub enum CancelOutcome {
+    NotFound,
+    /// It was queued and is now cancelled.
+    Cancelled(JobRecord),
+    /// It is running; its worker stops it at the next checkpoint.
+    Requested(JobRecord),
+    /// It had already finished.
+    Finished(JobRecord),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Heartbeat {
+    Held {
+        cancel_requested: bool,
+    },
+    /// The lease expired and the job was requeued or finished elsewhere: drop the work.
+    Lost,
+}
+
+/// One value per finished job: boxing the large variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum JobOutcome {
+    Succeeded { model: ModelRecord, body: String },
+    Failed(JobError),
+    Cancelled,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct RequeueReport {
+    pub requeued: u64,
+    pub failed: u64,
+}
+
+pub trait Store: Send + Sync {
+    fn ping(&self) -> BoxFuture<'_, ()>;
+
+    fn insert_dataset<'a>(&'a self, record: &'a DatasetRecord, body: &'a str) -> BoxFuture<'a, ()>;
+    fn get_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<DatasetRecord>>;
+    /// The dataset exactly as posted.
+    fn get_dataset_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>>;
+    fn list_datasets<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<DatasetRecord>>;
+    /// Refuses (InUse) while a queued or running job names the dataset.
+    fn delete_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome>;
+
+    fn insert_model<'a>(&'a self, record: &'a ModelRecord, body: &'a str) -> BoxFuture<'a, ()>;
+    fn get_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>>;
+    /// The serialized engine model.
+    fn get_model_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>>;
+    fn list_models<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<ModelRecord>>;
+    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool>;
+
+    /// Inserts the job as queued unless `queue_limit` jobs are queued already or the dataset
+    /// does not exist, atomically with both checks.
+    fn enqueue_job<'a>(
+        &'a self,
+        job: &'a NewJob,
+        queue_limit: u64,
+    ) -> BoxFuture<'a, EnqueueOutcome>;
+    fn get_job<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<JobRecord>>;
+    fn list_jobs<'a>(
+        &'a self,
+        status: Option<JobStatus>,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<JobRecord>>;
+    fn cancel_job<'a>(&'a self, id: &'a str, now: DateTime<Utc>) -> BoxFuture<'a, CancelOutcome>;
+
+    /// Takes the oldest queued job for `worker`, marks it running and leases it until
+    /// `lease_until`; each claim counts one attempt.
+    fn claim_next_job<'a>(
+        &'a self,
+        worker: &'a str,
+        now: DateTime<Utc>,
+        lease_until: DateTime<Utc>,
+    ) -> BoxFuture<'a, Option<JobRecord>>;
+    /// Renews the lease and records progress; tells whether a cancel was requested.
+    fn heartbeat<'a>(
+        &'a self,
+        job_id: &'a str,
+        worker: &'a str,
+        progress: f64,
+        lease_until: DateTime<Utc>,
+    ) -> BoxFuture<'a, Heartbeat>;
+    /// Ends a job the worker still holds (false: it no longer does, nothing changed); a
+    /// succeeded job's model is inserted in the same transaction.
+    fn finish_job<'a>(
+        &'a self,
+        job_id: &'a str,
+        worker: &'a str,
+        outcome: &'a JobOutcome,
+        now: DateTime<Utc>,
+    ) -> BoxFuture<'a, bool>;
+    /// Gives a held job back to the queue without counting the interrupted attempt.
+    fn release_job<'a>(&'a self, job_id: &'a str, worker: &'a str) -> BoxFuture<'a, bool>;
+    /// Running jobs whose lease expired go back to the queue, or fail once they used up
+    /// `max_attempts`; those whose cancel was requested end cancelled.
+    fn requeue_expired(
+        &self,
+        now: DateTime<Utc>,
+        max_attempts: u32,
+    ) -> BoxFuture<'_, RequeueReport>;
+    /// Number of jobs by (kind, status), for /metrics.
+    fn job_counts(&self) -> BoxFuture<'_, Vec<(String, JobStatus, u64)>>;
+}
+
+/// Opens the store a URL names and brings its schema up to date.
+pub async fn open(url: &str, max_connections: u32) -> StoreResult<std::sync::Arc<dyn Store>> {
+    if url.starts_with("sqlite:") {
+        let store = sqlite::SqliteStore::open(url, max_connections).await?;
+        Ok(std::sync::Arc::new(store))
+    } else if url.starts_with("postgres:") || url.starts_with("postgresql:") {
+        Err(StoreError(
+            "the PostgreSQL store is not implemented yet; use a sqlite:// URL".into(),
+        ))
+    } else {
+        Err(StoreError(format!("unsupported database URL {url:?}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cursor_round_trips_and_rejects_garbage() {
+        let c = Cursor {
+            created_at: parse_timestamp("2026-01-02T03:04:05.123456Z").unwrap(),
+            id: "abc|def".into(),
+        };
+        assert_eq!(Cursor::decode(&c.encode()), Some(c));
+        assert_eq!(Cursor::decode("!!"), None);
+        assert_eq!(Cursor::decode("Zm9v"), None);
+    }
+}
