@@ -1,7 +1,10 @@
 //! aerorom: reduced-order state-space models from sampled frequency-response data.
 //!
 //! `numerics` is the pure engine (Loewner realization, ODE form, evaluation);
-//! `contract` turns the public JSON contract (`../shared/API.md`) into engine types and back.
+//! `contract` turns the public JSON contract (`../shared/API.md`) into engine types and back;
+//! `service` is the HTTP shell (jobs, store, cache).
 
+pub mod config;
 pub mod contract;
 pub mod numerics;
+pub mod service;

@@ -1,4 +1,5 @@
-//! The aerorom command line: `realize` (the main job, in-process).
+//! The aerorom command line: `serve` (the HTTP service), `realize` (the main job, in-process),
+//! `openapi` (the published document).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -26,6 +27,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the HTTP service (embedded SQLite store by default)
+    Serve {
+        /// configuration file in the format of config/default.toml
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Realize a dataset file and print its state space as JSON
     Realize {
         /// dataset in the format of POST /v1/datasets
@@ -37,11 +44,24 @@ enum Command {
         #[arg(long)]
         mach: Vec<f64>,
     },
+    /// Print the OpenAPI document
+    Openapi,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Serve { config } => match aerorom::service::serve(config) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(message) => {
+                eprintln!("aerorom serve: {message}");
+                ExitCode::FAILURE
+            }
+        },
+        Command::Openapi => {
+            println!("{}", aerorom::service::openapi_json());
+            ExitCode::SUCCESS
+        }
         Command::Realize {
             dataset,
             options,

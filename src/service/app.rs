@@ -1,0 +1,104 @@
+//! The router: routes, shared state, and the layers every request passes (request id,
+//! tracing span, metrics, body limit, panic guard).
+
+use std::sync::Arc;
+
+use axum::extract::DefaultBodyLimit;
+use axum::http::{HeaderName, Request, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::Router;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+
+use crate::config::Config;
+use crate::service::cache::Cache;
+use crate::service::engine::Instance;
+use crate::service::error::ApiError;
+use crate::service::handlers::{datasets, health, jobs, models};
+use crate::service::jobs::JobSystem;
+use crate::service::metrics::{self, Metrics};
+use crate::service::store::Store;
+
+pub const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
+
+#[derive(Clone)]
+pub struct AppState {
+    pub config: Arc<Config>,
+    pub store: Arc<dyn Store>,
+    pub jobs: Arc<JobSystem>,
+    pub cache: Arc<Cache<Instance>>,
+    pub metrics: Arc<Metrics>,
+    /// The OpenAPI document, rendered once.
+    pub openapi: Arc<String>,
+}
+
+pub fn router(state: AppState) -> Router {
+    let body_limit = state.config.server.body_limit_bytes;
+    Router::new()
+        .route("/healthz", get(health::healthz))
+        .route("/readyz", get(health::readyz))
+        .route("/metrics", get(health::metrics))
+        .route("/openapi.json", get(health::openapi))
+        .route("/docs", get(health::docs))
+        .route("/v1/datasets", get(datasets::list).post(datasets::create))
+        .route(
+            "/v1/datasets/{id}",
+            get(datasets::get).delete(datasets::delete),
+        )
+        .route("/v1/datasets/{id}/data", get(datasets::data))
+        .route("/v1/models", get(models::list).post(models::import))
+        .route("/v1/models/{id}", get(models::get).delete(models::delete))
+        .route("/v1/models/{id}/state-space", get(models::state_space))
+        .route(
+            "/v1/models/{id}/evaluate",
+            axum::routing::post(models::evaluate),
+        )
+        .route("/v1/jobs", get(jobs::list).post(jobs::create))
+        .route("/v1/jobs/{id}", get(jobs::get).delete(jobs::cancel))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            metrics::track,
+        ))
+        .layer(CatchPanicLayer::custom(panic_response))
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(request_span)
+                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO)),
+        )
+        .layer(PropagateRequestIdLayer::new(REQUEST_ID))
+        .layer(SetRequestIdLayer::new(REQUEST_ID, MakeRequestUuid))
+        .with_state(state)
+}
+
+fn request_span<B>(req: &Request<B>) -> tracing::Span {
+    let id = req
+        .headers()
+        .get(REQUEST_ID)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-");
+    tracing::info_span!("request", request_id = %id, method = %req.method(), path = %req.uri().path())
+}
+
+async fn not_found() -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "no such endpoint (see /openapi.json)",
+    )
+}
+
+async fn method_not_allowed() -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method not allowed on this endpoint",
+    )
+}
+
+fn panic_response(_payload: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    tracing::error!("a request handler panicked");
+    ApiError::internal("the request failed inside the service").into_response()
+}

@@ -1,0 +1,218 @@
+//! The one place the service touches the contract layer and the engine: parsing and
+//! validating bodies, building store records from engine models, instantiating models and
+//! running a realize job on its thread.
+
+use std::time::Duration;
+
+use chrono::{DateTime, Utc};
+use serde_json::{json, Value};
+
+use crate::contract::dataset::validate_dataset;
+use crate::contract::model::{run_realize, StoredModel};
+use crate::contract::options::{
+    check_against_dataset, parse_realize_options, resolved_options_json,
+};
+use crate::contract::parse_json_lenient;
+use crate::numerics::Monitor;
+use crate::service::error::{ApiError, ApiResult};
+use crate::service::jobs::JobMonitor;
+use crate::service::store::{DatasetRecord, JobError, ModelRecord};
+
+pub use crate::contract::model::Instance;
+
+impl Monitor for JobMonitor {
+    fn progress(&self, fraction: f64) {
+        self.set_progress(fraction);
+    }
+
+    fn is_cancelled(&self) -> bool {
+        self.should_stop()
+    }
+}
+
+/// Runs CPU work on the blocking pool, so request handling threads stay free.
+pub async fn blocking<T: Send + 'static>(
+    work: impl FnOnce() -> ApiResult<T> + Send + 'static,
+) -> ApiResult<T> {
+    tokio::task::spawn_blocking(work)
+        .await
+        .map_err(|e| ApiError::internal(format!("the request's computation failed: {e}")))?
+}
+
+pub fn parse_json(body: &[u8]) -> ApiResult<Value> {
+    Ok(parse_json_lenient(body)?)
+}
+
+/// Validates a posted dataset completely and summarizes it; the text is stored as posted.
+pub fn dataset_record(
+    id: &str,
+    body: &[u8],
+    now: DateTime<Utc>,
+) -> ApiResult<(DatasetRecord, String)> {
+    let value = parse_json(body)?;
+    let dataset = validate_dataset(&value)?;
+    let text = String::from_utf8(body.to_vec())
+        .map_err(|_| ApiError::new(axum::http::StatusCode::BAD_REQUEST, "body is not UTF-8"))?;
+    let record = DatasetRecord {
+        id: id.to_string(),
+        name: dataset.name.clone(),
+        description: dataset.description.clone(),
+        n_inputs: dataset.n_inputs as u64,
+        n_outputs: dataset.n_outputs as u64,
+        n_frequencies: dataset.n_frequencies as u64,
+        frequency_unit: dataset.frequency_unit.as_str().to_string(),
+        parameter: dataset.parameter.clone(),
+        mach: dataset.mach.clone(),
+        size_bytes: body.len() as u64,
+        created_at: now,
+    };
+    Ok((record, text))
+}
+
+/// The options as sent (what the worker parses again) and resolved (what the job shows),
+/// checked against the kind of dataset they are for.
+pub fn realize_options(
+    options: Option<&Value>,
+    parametric_data: bool,
+) -> ApiResult<(Value, Value)> {
+    let parsed = parse_realize_options(options)?;
+    check_against_dataset(&parsed, parametric_data)?;
+    let sent = options.cloned().unwrap_or_else(|| json!({}));
+    Ok((sent, resolved_options_json(&parsed)))
+}
+
+pub fn import_model(id: &str, body: &[u8], now: DateTime<Utc>) -> ApiResult<(ModelRecord, String)> {
+    let value = parse_json(body)?;
+    let model = StoredModel::import(&value)?;
+    model_record(id, &model, None, now).map_err(ApiError::internal)
+}
+
+/// The store row of an engine model and the model's serialized form.
+fn model_record(
+    id: &str,
+    model: &StoredModel,
+    source: Option<Value>,
+    now: DateTime<Utc>,
+) -> Result<(ModelRecord, String), String> {
+    let body =
+        serde_json::to_string(model).map_err(|e| format!("cannot serialize the model: {e}"))?;
+    let record = ModelRecord {
+        id: id.to_string(),
+        name: model.name().to_string(),
+        kind: model.kind().to_string(),
+        time: model.time().to_string(),
+        sampling_time: model.sampling_time(),
+        frequency_unit: model.frequency_unit().to_string(),
+        form: model.form().to_string(),
+        order: model.order() as u64,
+        n_inputs: model.n_inputs() as u64,
+        n_outputs: model.n_outputs() as u64,
+        mach_range: model.mach_range(),
+        source,
+        quality: model.quality_json(),
+        created_at: now,
+    };
+    Ok((record, body))
+}
+
+pub fn instantiate(body: &str, mach: Option<f64>, form: Option<&str>) -> ApiResult<Instance> {
+    let model: StoredModel = serde_json::from_str(body)
+        .map_err(|e| ApiError::internal(format!("the stored model cannot be read: {e}")))?;
+    Ok(model.instantiate(mach, form)?)
+}
+
+pub fn state_space(instance: &Instance, model_id: &str) -> Value {
+    instance.state_space_json(model_id)
+}
+
+pub fn evaluate(instance: &Instance, request: &Value) -> ApiResult<Value> {
+    Ok(instance.evaluate_json(request)?)
+}
+
+/// Undocumented hooks for the fault tests, read once at start-up.
+#[doc(hidden)]
+#[derive(Debug, Clone, Default)]
+pub struct TestHooks {
+    /// `AEROROM_TEST_JOB_DELAY_MS`: every job sleeps this long first (cancellable).
+    delay: Option<Duration>,
+    /// `AEROROM_TEST_PANIC_DATASET_NAME`: a job on a dataset of this name panics.
+    panic_dataset: Option<String>,
+}
+
+impl TestHooks {
+    pub fn from_env() -> TestHooks {
+        let delay = std::env::var("AEROROM_TEST_JOB_DELAY_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+            .map(Duration::from_millis);
+        let panic_dataset = std::env::var("AEROROM_TEST_PANIC_DATASET_NAME").ok();
+        TestHooks {
+            delay,
+            panic_dataset,
+        }
+    }
+
+    /// False when the job was stopped during the delay.
+    fn wait(&self, monitor: &dyn Monitor) -> bool {
+        let Some(delay) = self.delay else {
+            return true;
+        };
+        let end = std::time::Instant::now() + delay;
+        while std::time::Instant::now() < end {
+            if monitor.is_cancelled() {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        true
+    }
+}
+
+/// What a realize job needs on its thread.
+pub struct JobInput {
+    pub job_id: String,
+    pub dataset_id: String,
+    pub dataset_body: String,
+    pub request_options: Value,
+    pub resolved_options: Value,
+}
+
+fn job_error(title: &str, detail: impl Into<String>) -> JobError {
+    JobError {
+        title: title.to_string(),
+        detail: detail.into(),
+    }
+}
+
+/// The body of a realize job's thread: validate again (the stored text is the truth, and
+/// the contract may have grown stricter since it was posted), run the engine, build the
+/// model's row.
+pub fn run_job(
+    input: &JobInput,
+    monitor: &JobMonitor,
+    hooks: &TestHooks,
+) -> Result<(ModelRecord, String), JobError> {
+    if !hooks.wait(monitor) {
+        return Err(job_error("cancelled", "stopped before it started"));
+    }
+    let problem = |p: crate::contract::Problem| job_error(&p.title, p.detail);
+    let value = parse_json_lenient(input.dataset_body.as_bytes()).map_err(problem)?;
+    let dataset = validate_dataset(&value).map_err(problem)?;
+    if hooks.panic_dataset.as_deref() == Some(dataset.name.as_str()) {
+        panic!(
+            "AEROROM_TEST_PANIC_DATASET_NAME matched dataset {:?}",
+            dataset.name
+        );
+    }
+    let options = Some(&input.request_options).filter(|v| !v.is_null());
+    let options = parse_realize_options(options).map_err(problem)?;
+    let model = run_realize(&dataset, &options, monitor)
+        .map_err(|e| job_error(e.title(), e.to_string()))?;
+    let source = json!({
+        "job_id": input.job_id,
+        "dataset_id": input.dataset_id,
+        "options": input.resolved_options,
+    });
+    let id = uuid::Uuid::new_v4().to_string();
+    model_record(&id, &model, Some(source), Utc::now()).map_err(|e| job_error("internal error", e))
+}

@@ -1,0 +1,141 @@
+//! `/v1/datasets`: create (validated completely), list, get, get as posted, delete.
+
+use axum::extract::State;
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+
+use crate::service::app::AppState;
+use crate::service::engine;
+use crate::service::error::{ApiError, ApiResult};
+use crate::service::extract::{JsonBytes, PathId, QueryPairs};
+use crate::service::handlers::{finish_page, page_request, with_location};
+use crate::service::schema::{DatasetInput, DatasetPage, DatasetSummary, Problem};
+use crate::service::store::{Cursor, DeleteOutcome};
+
+#[utoipa::path(
+    post, path = "/v1/datasets", operation_id = "create_dataset", tag = "datasets",
+    summary = "Store a dataset after validating it completely",
+    request_body(content = DatasetInput, content_type = "application/json"),
+    responses(
+        (status = 201, description = "stored", body = DatasetSummary,
+         headers(("Location" = String, description = "/v1/datasets/{id}"))),
+        (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid; every error with its field path", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn create(
+    State(state): State<AppState>,
+    JsonBytes(body): JsonBytes,
+) -> ApiResult<Response> {
+    let id = uuid::Uuid::new_v4().to_string();
+    let now = chrono::Utc::now();
+    let (record, text) = engine::blocking(move || engine::dataset_record(&id, &body, now)).await?;
+    state.store.insert_dataset(&record, &text).await?;
+    let location = format!("/v1/datasets/{}", record.id);
+    Ok(with_location(
+        StatusCode::CREATED,
+        &location,
+        DatasetSummary::from(&record),
+    ))
+}
+
+#[utoipa::path(
+    get, path = "/v1/datasets", operation_id = "list_datasets", tag = "datasets",
+    summary = "List dataset summaries, newest first",
+    params(
+        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("cursor" = Option<String>, Query, description = "next_cursor of the previous page"),
+    ),
+    responses(
+        (status = 200, body = DatasetPage),
+        (status = 422, description = "bad limit or cursor", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list(
+    State(state): State<AppState>,
+    query: QueryPairs,
+) -> ApiResult<Json<DatasetPage>> {
+    query.only(&["limit", "cursor"])?;
+    let (page, limit) = page_request(&query)?;
+    let records = state.store.list_datasets(&page).await?;
+    let (records, next_cursor) = finish_page(records, limit, |d| Cursor {
+        created_at: d.created_at,
+        id: d.id.clone(),
+    });
+    let items = records.iter().map(DatasetSummary::from).collect();
+    Ok(Json(DatasetPage { items, next_cursor }))
+}
+
+#[utoipa::path(
+    get, path = "/v1/datasets/{id}", operation_id = "get_dataset", tag = "datasets",
+    summary = "A dataset's summary",
+    params(("id" = String, Path, description = "dataset id")),
+    responses(
+        (status = 200, body = DatasetSummary),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Json<DatasetSummary>> {
+    query.only(&[])?;
+    let record = state
+        .store
+        .get_dataset(&id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("dataset", &id))?;
+    Ok(Json(DatasetSummary::from(&record)))
+}
+
+#[utoipa::path(
+    get, path = "/v1/datasets/{id}/data", operation_id = "get_dataset_data", tag = "datasets",
+    summary = "The dataset exactly as posted",
+    params(("id" = String, Path, description = "dataset id")),
+    responses(
+        (status = 200, body = DatasetInput),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn data(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Response> {
+    query.only(&[])?;
+    let body = state
+        .store
+        .get_dataset_body(&id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("dataset", &id))?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+}
+
+#[utoipa::path(
+    delete, path = "/v1/datasets/{id}", operation_id = "delete_dataset", tag = "datasets",
+    summary = "Delete a dataset no queued or running job uses",
+    params(("id" = String, Path, description = "dataset id")),
+    responses(
+        (status = 204, description = "deleted"),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "a queued or running job uses it", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<StatusCode> {
+    query.only(&[])?;
+    match state.store.delete_dataset(&id).await? {
+        DeleteOutcome::Deleted => Ok(StatusCode::NO_CONTENT),
+        DeleteOutcome::NotFound => Err(ApiError::not_found("dataset", &id)),
+        DeleteOutcome::InUse => Err(ApiError::conflict(format!(
+            "dataset {id} is used by a queued or running job; cancel it or wait for it to finish"
+        ))),
+    }
+}

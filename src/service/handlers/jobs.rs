@@ -1,0 +1,227 @@
+//! `/v1/jobs`: queue a job (202), list, get, cancel.
+
+use axum::extract::State;
+use axum::http::StatusCode;
+use axum::response::Response;
+use axum::Json;
+use serde_json::{Map, Value};
+
+use crate::service::app::AppState;
+use crate::service::engine;
+use crate::service::error::{ApiError, ApiResult};
+use crate::service::extract::{JsonBytes, PathId, QueryPairs};
+use crate::service::handlers::{finish_page, page_request, with_location};
+use crate::service::schema::{Job, JobPage, JobRequest, JobState, Problem};
+use crate::service::store::{CancelOutcome, Cursor, EnqueueOutcome, JobRecord, JobStatus, NewJob};
+
+const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
+
+#[utoipa::path(
+    post, path = "/v1/jobs", operation_id = "create_job", tag = "jobs",
+    summary = "Queue a job; the work runs on the worker pool",
+    request_body(content = JobRequest, content_type = "application/json"),
+    responses(
+        (status = 202, description = "queued", body = Job,
+         headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "unknown dataset_id", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request or options (unknown names included); reduce and discretize are not supported yet", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "queue full", body = Problem, content_type = "application/problem+json",
+         headers(("Retry-After" = u64, description = "seconds"))),
+    )
+)]
+pub async fn create(
+    State(state): State<AppState>,
+    query: QueryPairs,
+    JsonBytes(body): JsonBytes,
+) -> ApiResult<Response> {
+    query.only(&[])?;
+    let request = engine::parse_json(&body)?;
+    let fields = request
+        .as_object()
+        .ok_or_else(|| ApiError::invalid("", "the body must be a JSON object"))?;
+    let dataset_id = realize_dataset_id(fields)?;
+    let dataset = state
+        .store
+        .get_dataset(&dataset_id)
+        .await?
+        .ok_or_else(|| unknown_dataset(&dataset_id))?;
+    let options = fields.get("options").filter(|v| !v.is_null());
+    let parametric = dataset.parameter.is_some();
+    let (request_options, resolved_options) = engine::realize_options(options, parametric)?;
+    let job = NewJob {
+        id: uuid::Uuid::new_v4().to_string(),
+        kind: "realize".into(),
+        dataset_id,
+        request_options,
+        resolved_options,
+        created_at: chrono::Utc::now(),
+    };
+    let queue_length = state.config.jobs.queue_length;
+    match state.store.enqueue_job(&job, queue_length).await? {
+        EnqueueOutcome::Queued => {}
+        EnqueueOutcome::QueueFull => {
+            return Err(ApiError::too_many(
+                format!("the job queue is full ({queue_length} queued); retry later"),
+                state.config.jobs.retry_after_seconds,
+            ))
+        }
+        EnqueueOutcome::DatasetMissing => return Err(unknown_dataset(&job.dataset_id)),
+    }
+    state.jobs.job_queued();
+    let location = format!("/v1/jobs/{}", job.id);
+    Ok(with_location(
+        StatusCode::ACCEPTED,
+        &location,
+        Job::from(&queued(job)),
+    ))
+}
+
+fn unknown_dataset(id: &str) -> ApiError {
+    let mut e = ApiError::not_found("dataset", id);
+    e.problem.errors.push(crate::contract::FieldError {
+        field: "dataset_id".into(),
+        message: "no dataset with this id".into(),
+    });
+    e
+}
+
+/// Checks the request's top-level fields and returns the dataset of a realize job.
+fn realize_dataset_id(fields: &Map<String, Value>) -> ApiResult<String> {
+    if let Some(name) = fields.keys().find(|k| !FIELDS.contains(&k.as_str())) {
+        return Err(ApiError::invalid(name, "unknown field"));
+    }
+    match fields.get("kind").and_then(Value::as_str) {
+        Some("realize") => {}
+        Some(kind @ ("reduce" | "discretize")) => {
+            return Err(ApiError::invalid(
+                "kind",
+                format!("{kind} jobs are not supported yet"),
+            ))
+        }
+        Some(_) => return Err(ApiError::invalid("kind", "must be \"realize\"")),
+        None => return Err(ApiError::invalid("kind", "required: \"realize\"")),
+    }
+    if fields.contains_key("model_id") {
+        return Err(ApiError::invalid(
+            "model_id",
+            "not a field of a realize job",
+        ));
+    }
+    match fields.get("dataset_id") {
+        Some(Value::String(id)) => Ok(id.clone()),
+        Some(_) => Err(ApiError::invalid("dataset_id", "must be a string")),
+        None => Err(ApiError::invalid(
+            "dataset_id",
+            "required for a realize job",
+        )),
+    }
+}
+
+fn queued(job: NewJob) -> JobRecord {
+    JobRecord {
+        id: job.id,
+        kind: job.kind,
+        dataset_id: Some(job.dataset_id),
+        status: JobStatus::Queued,
+        progress: 0.0,
+        request_options: job.request_options,
+        resolved_options: job.resolved_options,
+        error: None,
+        model_id: None,
+        attempts: 0,
+        cancel_requested: false,
+        created_at: job.created_at,
+        started_at: None,
+        finished_at: None,
+    }
+}
+
+#[utoipa::path(
+    get, path = "/v1/jobs", operation_id = "list_jobs", tag = "jobs",
+    summary = "List jobs, newest first",
+    params(
+        ("status" = Option<JobState>, Query, description = "only jobs in this state"),
+        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("cursor" = Option<String>, Query, description = "next_cursor of the previous page"),
+    ),
+    responses(
+        (status = 200, body = JobPage),
+        (status = 422, description = "bad status, limit or cursor", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult<Json<JobPage>> {
+    query.only(&["status", "limit", "cursor"])?;
+    let status = match query.get("status") {
+        None => None,
+        Some(text) => Some(JobStatus::parse(text).ok_or_else(|| {
+            ApiError::invalid(
+                "status",
+                "one of queued, running, succeeded, failed, cancelled",
+            )
+        })?),
+    };
+    let (page, limit) = page_request(&query)?;
+    let records = state.store.list_jobs(status, &page).await?;
+    let (records, next_cursor) = finish_page(records, limit, |j| Cursor {
+        created_at: j.created_at,
+        id: j.id.clone(),
+    });
+    let items = records.iter().map(Job::from).collect();
+    Ok(Json(JobPage { items, next_cursor }))
+}
+
+#[utoipa::path(
+    get, path = "/v1/jobs/{id}", operation_id = "get_job", tag = "jobs",
+    summary = "A job: status, progress, result or error",
+    params(("id" = String, Path, description = "job id")),
+    responses(
+        (status = 200, body = Job),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Json<Job>> {
+    query.only(&[])?;
+    let job = state
+        .store
+        .get_job(&id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", &id))?;
+    Ok(Json(Job::from(&job)))
+}
+
+#[utoipa::path(
+    delete, path = "/v1/jobs/{id}", operation_id = "cancel_job", tag = "jobs",
+    summary = "Cancel a queued job (at once) or a running one (at its next checkpoint)",
+    params(("id" = String, Path, description = "job id")),
+    responses(
+        (status = 200, description = "the job was queued and is cancelled", body = Job),
+        (status = 202, description = "the job is running; it ends cancelled at its next checkpoint", body = Job),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "the job already finished", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<(StatusCode, Json<Job>)> {
+    query.only(&[])?;
+    match state.store.cancel_job(&id, chrono::Utc::now()).await? {
+        CancelOutcome::Cancelled(job) => Ok((StatusCode::OK, Json(Job::from(&job)))),
+        CancelOutcome::Requested(job) => {
+            state.jobs.cancel_local(&id);
+            Ok((StatusCode::ACCEPTED, Json(Job::from(&job))))
+        }
+        CancelOutcome::Finished(job) => Err(ApiError::conflict(format!(
+            "job {id} already finished ({})",
+            job.status.as_str()
+        ))),
+        CancelOutcome::NotFound => Err(ApiError::not_found("job", &id)),
+    }
+}

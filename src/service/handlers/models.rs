@@ -1,0 +1,241 @@
+//! `/v1/models`: import, list, get, delete, and the realization and response of a model at
+//! a Mach number (through the instance cache).
+
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::http::StatusCode;
+use axum::response::Response;
+use axum::Json;
+use serde_json::Value;
+
+use crate::service::app::AppState;
+use crate::service::cache::InstanceKey;
+use crate::service::engine::{self, Instance};
+use crate::service::error::{ApiError, ApiResult};
+use crate::service::extract::{JsonBytes, PathId, QueryPairs};
+use crate::service::handlers::{finish_page, page_request, with_location};
+use crate::service::schema::{
+    EvaluateRequest, EvaluateResponse, Form, ModelImport, ModelPage, ModelSummary, Problem,
+    StateSpace,
+};
+use crate::service::store::Cursor;
+
+/// Evaluations with more points than this run on the blocking pool.
+const INLINE_POINTS: usize = 256;
+
+#[utoipa::path(
+    post, path = "/v1/models", operation_id = "import_model", tag = "models",
+    summary = "Import a state-space model",
+    request_body(content = ModelImport, content_type = "application/json"),
+    responses(
+        (status = 201, description = "stored", body = ModelSummary,
+         headers(("Location" = String, description = "/v1/models/{id}"))),
+        (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "body over the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid model", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn import(
+    State(state): State<AppState>,
+    JsonBytes(body): JsonBytes,
+) -> ApiResult<Response> {
+    let id = uuid::Uuid::new_v4().to_string();
+    let now = chrono::Utc::now();
+    let (record, text) = engine::blocking(move || engine::import_model(&id, &body, now)).await?;
+    state.store.insert_model(&record, &text).await?;
+    let location = format!("/v1/models/{}", record.id);
+    Ok(with_location(
+        StatusCode::CREATED,
+        &location,
+        ModelSummary::from(&record),
+    ))
+}
+
+#[utoipa::path(
+    get, path = "/v1/models", operation_id = "list_models", tag = "models",
+    summary = "List model summaries, newest first",
+    params(
+        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("cursor" = Option<String>, Query, description = "next_cursor of the previous page"),
+    ),
+    responses(
+        (status = 200, body = ModelPage),
+        (status = 422, description = "bad limit or cursor", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult<Json<ModelPage>> {
+    query.only(&["limit", "cursor"])?;
+    let (page, limit) = page_request(&query)?;
+    let records = state.store.list_models(&page).await?;
+    let (records, next_cursor) = finish_page(records, limit, |m| Cursor {
+        created_at: m.created_at,
+        id: m.id.clone(),
+    });
+    let items = records.iter().map(ModelSummary::from).collect();
+    Ok(Json(ModelPage { items, next_cursor }))
+}
+
+#[utoipa::path(
+    get, path = "/v1/models/{id}", operation_id = "get_model", tag = "models",
+    summary = "A model's summary",
+    params(("id" = String, Path, description = "model id")),
+    responses(
+        (status = 200, body = ModelSummary),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Json<ModelSummary>> {
+    query.only(&[])?;
+    let record = state
+        .store
+        .get_model(&id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    Ok(Json(ModelSummary::from(&record)))
+}
+
+#[utoipa::path(
+    delete, path = "/v1/models/{id}", operation_id = "delete_model", tag = "models",
+    summary = "Delete a model and its cached instances",
+    params(("id" = String, Path, description = "model id")),
+    responses(
+        (status = 204, description = "deleted"),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<StatusCode> {
+    query.only(&[])?;
+    let deleted = state.store.delete_model(&id).await?;
+    // Purged after the delete, and barred from coming back, so no instance outlives it.
+    state.cache.remove_model(&id);
+    if deleted {
+        Ok(StatusCode::NO_CONTENT)
+    } else {
+        Err(ApiError::not_found("model", &id))
+    }
+}
+
+#[utoipa::path(
+    get, path = "/v1/models/{id}/state-space", operation_id = "get_state_space", tag = "models",
+    summary = "The realization, at a Mach number for a parametric model",
+    params(
+        ("id" = String, Path, description = "model id"),
+        ("mach" = Option<f64>, Query, description = "required for a parametric model (within mach_range), forbidden otherwise"),
+        ("form" = Option<Form>, Query, description = "default: the form the model was built in"),
+    ),
+    responses(
+        (status = 200, body = StateSpace),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn state_space(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Json<Value>> {
+    query.only(&["mach", "form"])?;
+    let mach = match query.get("mach") {
+        None => None,
+        Some(text) => Some(parse_mach(text)?),
+    };
+    let form = match query.get("form") {
+        None => None,
+        Some(f @ ("descriptor" | "ode")) => Some(f.to_string()),
+        Some(_) => {
+            return Err(ApiError::invalid(
+                "form",
+                "must be \"descriptor\" or \"ode\"",
+            ))
+        }
+    };
+    let instance = instance(&state, &id, mach, form).await?;
+    Ok(Json(engine::state_space(&instance, &id)))
+}
+
+#[utoipa::path(
+    post, path = "/v1/models/{id}/evaluate", operation_id = "evaluate_model", tag = "models",
+    summary = "The frequency response at given frequencies",
+    params(("id" = String, Path, description = "model id")),
+    request_body(content = EvaluateRequest, content_type = "application/json"),
+    responses(
+        (status = 200, body = EvaluateResponse),
+        (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request, too many points, mach rules, unit conversion", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn evaluate(
+    State(state): State<AppState>,
+    PathId(id): PathId,
+    query: QueryPairs,
+    JsonBytes(body): JsonBytes,
+) -> ApiResult<Json<Value>> {
+    query.only(&[])?;
+    let request = engine::blocking(move || engine::parse_json(&body)).await?;
+    let points = request
+        .get("frequencies")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let limit = state.config.server.evaluate_max_points;
+    if points > limit {
+        return Err(ApiError::invalid(
+            "frequencies",
+            format!("{points} points; at most {limit} per request (server.evaluate_max_points)"),
+        ));
+    }
+    let mach = match request.get("mach") {
+        None | Some(Value::Null) => None,
+        Some(Value::Number(n)) => n.as_f64(),
+        Some(_) => return Err(ApiError::invalid("mach", "must be a number")),
+    };
+    let instance = instance(&state, &id, mach, None).await?;
+    if points > INLINE_POINTS {
+        engine::blocking(move || engine::evaluate(&instance, &request))
+            .await
+            .map(Json)
+    } else {
+        engine::evaluate(&instance, &request).map(Json)
+    }
+}
+
+fn parse_mach(text: &str) -> ApiResult<f64> {
+    match text.parse::<f64>() {
+        Ok(m) if m.is_finite() => Ok(m),
+        _ => Err(ApiError::invalid("mach", "must be a finite number")),
+    }
+}
+
+/// The model at (mach, form): from the cache, or instantiated off the async threads and
+/// cached.
+async fn instance(
+    state: &AppState,
+    id: &str,
+    mach: Option<f64>,
+    form: Option<String>,
+) -> ApiResult<Arc<Instance>> {
+    let key = InstanceKey::new(id, mach, form.as_deref());
+    if let Some(hit) = state.cache.get(&key) {
+        return Ok(hit);
+    }
+    let body = state
+        .store
+        .get_model_body(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", id))?;
+    let built = engine::blocking(move || engine::instantiate(&body, mach, form.as_deref())).await?;
+    let built = Arc::new(built);
+    state.cache.insert(key, built.clone());
+    Ok(built)
+}

@@ -1,0 +1,501 @@
+//! The job queue's workers: claim a job from the store with a lease, run it on a dedicated
+//! thread, keep the lease alive and the progress current, and record how it ended.
+//!
+//! Each worker is an async task that only supervises; the engine runs on a thread of its own
+//! (never on the runtime's threads), so a long realization cannot stall request handling and
+//! a panic in it is caught on that thread.
+
+use std::collections::HashMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU64, AtomicU8, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use chrono::Utc;
+use tokio::sync::{oneshot, watch, Notify};
+use tokio::task::JoinHandle;
+use tracing::Instrument;
+
+use crate::config::JobsConfig;
+use crate::service::engine::{self, JobInput, TestHooks};
+use crate::service::store::{Heartbeat, JobError, JobOutcome, JobRecord, ModelRecord, Store};
+
+/// Why a running job was asked to stop; the first reason given wins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum StopReason {
+    None = 0,
+    User = 1,
+    TimeLimit = 2,
+    Shutdown = 3,
+    LeaseLost = 4,
+}
+
+/// Progress and cancellation shared between a job's thread and its supervisor.
+pub struct JobMonitor {
+    progress: AtomicU64,
+    reason: AtomicU8,
+    deadline: Instant,
+}
+
+impl JobMonitor {
+    pub fn new(deadline: Instant) -> JobMonitor {
+        JobMonitor {
+            progress: AtomicU64::new(0f64.to_bits()),
+            reason: AtomicU8::new(StopReason::None as u8),
+            deadline,
+        }
+    }
+
+    pub fn set_progress(&self, fraction: f64) {
+        if fraction.is_finite() {
+            let f = fraction.clamp(0.0, 1.0);
+            self.progress.store(f.to_bits(), Ordering::Relaxed);
+        }
+    }
+
+    pub fn progress(&self) -> f64 {
+        f64::from_bits(self.progress.load(Ordering::Relaxed))
+    }
+
+    pub fn stop(&self, reason: StopReason) {
+        let _ = self.reason.compare_exchange(
+            StopReason::None as u8,
+            reason as u8,
+            Ordering::SeqCst,
+            Ordering::SeqCst,
+        );
+    }
+
+    pub fn reason(&self) -> StopReason {
+        match self.reason.load(Ordering::SeqCst) {
+            1 => StopReason::User,
+            2 => StopReason::TimeLimit,
+            3 => StopReason::Shutdown,
+            4 => StopReason::LeaseLost,
+            _ => StopReason::None,
+        }
+    }
+
+    /// What the engine's checkpoints ask: stop requested, or the time limit passed.
+    pub fn should_stop(&self) -> bool {
+        if self.reason() == StopReason::None && Instant::now() >= self.deadline {
+            self.stop(StopReason::TimeLimit);
+        }
+        self.reason() != StopReason::None
+    }
+}
+
+type ThreadResult = Result<Result<(ModelRecord, String), JobError>, String>;
+
+// One value per job: boxing the large variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
+enum Supervised {
+    Done(Option<ThreadResult>),
+    Abandoned(StopReason),
+    Lost,
+}
+
+#[allow(clippy::large_enum_variant)]
+enum Decision {
+    Finish(JobOutcome),
+    Release,
+    Drop,
+}
+
+pub struct JobSystem {
+    store: Arc<dyn Store>,
+    config: JobsConfig,
+    notify: Notify,
+    running: Mutex<HashMap<String, Arc<JobMonitor>>>,
+    busy: AtomicUsize,
+    alive: AtomicUsize,
+    /// `Some(t)`: shutting down; jobs still running at `t` give their lease back.
+    shutdown: watch::Sender<Option<Instant>>,
+    instance: String,
+    hooks: TestHooks,
+}
+
+impl JobSystem {
+    pub fn new(store: Arc<dyn Store>, config: JobsConfig) -> Arc<JobSystem> {
+        let instance = uuid::Uuid::new_v4().simple().to_string();
+        Arc::new(JobSystem {
+            store,
+            config,
+            notify: Notify::new(),
+            running: Mutex::new(HashMap::new()),
+            busy: AtomicUsize::new(0),
+            alive: AtomicUsize::new(0),
+            shutdown: watch::channel(None).0,
+            instance: instance[..12].to_string(),
+            hooks: TestHooks::from_env(),
+        })
+    }
+
+    /// Spawns the workers and the lease reaper on the current runtime.
+    pub fn start(self: &Arc<Self>) -> Vec<JoinHandle<()>> {
+        let mut handles = vec![tokio::spawn(self.clone().reaper())];
+        for index in 0..self.config.workers {
+            self.alive.fetch_add(1, Ordering::SeqCst);
+            handles.push(tokio::spawn(self.clone().worker(index)));
+        }
+        handles
+    }
+
+    pub fn workers(&self) -> usize {
+        self.config.workers
+    }
+
+    pub fn busy(&self) -> usize {
+        self.busy.load(Ordering::SeqCst)
+    }
+
+    /// Ready: every worker is alive and the pool is not shutting down.
+    pub fn is_running(&self) -> bool {
+        self.shutdown.borrow().is_none() && self.alive.load(Ordering::SeqCst) == self.config.workers
+    }
+
+    /// A job was queued: wake an idle worker now instead of at its next poll.
+    pub fn job_queued(&self) {
+        self.notify.notify_one();
+    }
+
+    /// A cancel was recorded in the store: stop the job at once if it runs in this process
+    /// (elsewhere its worker sees the flag at its next heartbeat).
+    pub fn cancel_local(&self, job_id: &str) {
+        if let Some(m) = self.lock_running().get(job_id) {
+            m.stop(StopReason::User);
+        }
+    }
+
+    pub fn begin_shutdown(&self, grace: Duration) {
+        self.shutdown.send_replace(Some(Instant::now() + grace));
+        self.notify.notify_waiters();
+    }
+
+    fn lock_running(&self) -> MutexGuard<'_, HashMap<String, Arc<JobMonitor>>> {
+        self.running.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn lease(&self) -> Duration {
+        Duration::from_secs_f64(self.config.lease_seconds)
+    }
+
+    fn lease_until(&self) -> chrono::DateTime<Utc> {
+        Utc::now() + chrono::Duration::milliseconds(self.lease().as_millis() as i64)
+    }
+
+    /// Renewal (and progress) interval: a third of the lease, at most a second so the
+    /// progress a client sees is fresh.
+    fn heartbeat_interval(&self) -> Duration {
+        (self.lease() / 3).clamp(Duration::from_millis(20), Duration::from_secs(1))
+    }
+
+    async fn reaper(self: Arc<Self>) {
+        let period = (self.lease() / 2).clamp(Duration::from_millis(100), Duration::from_secs(5));
+        let mut shutdown = self.shutdown.subscribe();
+        loop {
+            match self
+                .store
+                .requeue_expired(Utc::now(), self.config.max_attempts)
+                .await
+            {
+                Ok(r) if r.requeued + r.failed > 0 => {
+                    tracing::info!(requeued = r.requeued, failed = r.failed, "expired leases");
+                    self.notify.notify_waiters();
+                }
+                Ok(_) => {}
+                Err(e) => tracing::warn!(error = %e, "requeue of expired leases failed"),
+            }
+            tokio::select! {
+                _ = tokio::time::sleep(period) => {}
+                _ = shutdown.changed() => return,
+            }
+        }
+    }
+
+    async fn worker(self: Arc<Self>, index: usize) {
+        // Counted down however the task ends, so readiness sees a worker that died.
+        let _alive = AliveGuard(&self.alive);
+        let worker_id = format!("{}-{index}", self.instance);
+        let poll = Duration::from_secs_f64(self.config.poll_interval_seconds);
+        let mut shutdown = self.shutdown.subscribe();
+        while shutdown.borrow().is_none() {
+            let claimed = self
+                .store
+                .claim_next_job(&worker_id, Utc::now(), self.lease_until())
+                .await;
+            match claimed {
+                Ok(Some(job)) => self.run(&worker_id, job).await,
+                Ok(None) => {
+                    tokio::select! {
+                        _ = self.notify.notified() => {}
+                        _ = tokio::time::sleep(poll) => {}
+                        _ = shutdown.changed() => {}
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(error = %e, worker = %worker_id, "claiming a job failed");
+                    tokio::time::sleep(poll).await;
+                }
+            }
+        }
+    }
+
+    async fn run(&self, worker: &str, job: JobRecord) {
+        let span =
+            tracing::info_span!("job", job_id = %job.id, kind = %job.kind, attempt = job.attempts);
+        async {
+            self.busy.fetch_add(1, Ordering::SeqCst);
+            tracing::info!("claimed");
+            let limit = Duration::from_secs_f64(self.config.time_limit_seconds);
+            let monitor = Arc::new(JobMonitor::new(Instant::now() + limit));
+            if job.cancel_requested {
+                monitor.stop(StopReason::User);
+            }
+            self.lock_running().insert(job.id.clone(), monitor.clone());
+            let supervised = match self.spawn_thread(&job, &monitor).await {
+                Ok(rx) => self.supervise(worker, &job.id, &monitor, rx).await,
+                Err(e) => Supervised::Done(Some(Ok(Err(e)))),
+            };
+            let decision = decide(supervised, monitor.reason(), limit);
+            self.apply(worker, &job.id, decision).await;
+            self.lock_running().remove(&job.id);
+            self.busy.fetch_sub(1, Ordering::SeqCst);
+        }
+        .instrument(span)
+        .await
+    }
+
+    async fn spawn_thread(
+        &self,
+        job: &JobRecord,
+        monitor: &Arc<JobMonitor>,
+    ) -> Result<oneshot::Receiver<ThreadResult>, JobError> {
+        let input = self.job_input(job).await?;
+        let (tx, rx) = oneshot::channel();
+        let monitor = monitor.clone();
+        let hooks = self.hooks.clone();
+        let span = tracing::Span::current();
+        std::thread::Builder::new()
+            .name(format!("job-{}", &job.id[..job.id.len().min(8)]))
+            .stack_size(16 << 20)
+            .spawn(move || {
+                let _entered = span.enter();
+                let result = catch_unwind(AssertUnwindSafe(|| {
+                    engine::run_job(&input, &monitor, &hooks)
+                }))
+                .map_err(panic_message);
+                let _ = tx.send(result);
+            })
+            .map_err(|e| JobError {
+                title: "internal error".into(),
+                detail: format!("cannot start a job thread: {e}"),
+            })?;
+        Ok(rx)
+    }
+
+    async fn job_input(&self, job: &JobRecord) -> Result<JobInput, JobError> {
+        let internal = |detail: String| JobError {
+            title: "internal error".into(),
+            detail,
+        };
+        let dataset_id = job
+            .dataset_id
+            .clone()
+            .ok_or_else(|| internal("the job names no dataset".into()))?;
+        let body = self
+            .store
+            .get_dataset_body(&dataset_id)
+            .await
+            .map_err(|e| internal(e.to_string()))?
+            .ok_or_else(|| JobError {
+                title: "dataset missing".into(),
+                detail: format!("dataset {dataset_id} no longer exists"),
+            })?;
+        Ok(JobInput {
+            job_id: job.id.clone(),
+            dataset_id,
+            dataset_body: body,
+            request_options: job.request_options.clone(),
+            resolved_options: job.resolved_options.clone(),
+        })
+    }
+
+    async fn supervise(
+        &self,
+        worker: &str,
+        job_id: &str,
+        monitor: &JobMonitor,
+        mut rx: oneshot::Receiver<ThreadResult>,
+    ) -> Supervised {
+        let mut ticks = tokio::time::interval(self.heartbeat_interval());
+        ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        // An engine that never reaches a checkpoint is given up on some time after its limit.
+        let hard_deadline = monitor.deadline + self.lease().max(Duration::from_secs(5));
+        let shutdown = self.shutdown.subscribe();
+        loop {
+            tokio::select! {
+                result = &mut rx => return Supervised::Done(result.ok()),
+                _ = ticks.tick() => {}
+            }
+            let beat = self
+                .store
+                .heartbeat(job_id, worker, monitor.progress(), self.lease_until())
+                .await;
+            match beat {
+                Ok(Heartbeat::Held { cancel_requested }) if cancel_requested => {
+                    monitor.stop(StopReason::User)
+                }
+                Ok(Heartbeat::Held { .. }) => {}
+                Ok(Heartbeat::Lost) => {
+                    monitor.stop(StopReason::LeaseLost);
+                    return Supervised::Lost;
+                }
+                Err(e) => tracing::warn!(error = %e, "lease renewal failed"),
+            }
+            let now = Instant::now();
+            if now >= hard_deadline {
+                monitor.stop(StopReason::TimeLimit);
+                return Supervised::Abandoned(StopReason::TimeLimit);
+            }
+            let grace = *shutdown.borrow();
+            if grace.is_some_and(|t| now >= t) {
+                monitor.stop(StopReason::Shutdown);
+                return Supervised::Abandoned(StopReason::Shutdown);
+            }
+        }
+    }
+
+    async fn apply(&self, worker: &str, job_id: &str, decision: Decision) {
+        let result = match &decision {
+            Decision::Finish(outcome) => {
+                log_outcome(outcome);
+                self.store
+                    .finish_job(job_id, worker, outcome, Utc::now())
+                    .await
+            }
+            Decision::Release => {
+                tracing::info!("shutdown grace over: lease released");
+                self.store.release_job(job_id, worker).await
+            }
+            Decision::Drop => {
+                tracing::warn!("lease lost: result dropped");
+                Ok(true)
+            }
+        };
+        match result {
+            Ok(true) => {}
+            Ok(false) => tracing::warn!("the job was no longer ours to finish"),
+            Err(e) => tracing::error!(error = %e, "recording the job's end failed"),
+        }
+    }
+}
+
+struct AliveGuard<'a>(&'a AtomicUsize);
+
+impl Drop for AliveGuard<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+fn log_outcome(outcome: &JobOutcome) {
+    match outcome {
+        JobOutcome::Succeeded { model, .. } => tracing::info!(model_id = %model.id, "succeeded"),
+        JobOutcome::Failed(e) => tracing::warn!(title = %e.title, detail = %e.detail, "failed"),
+        JobOutcome::Cancelled => tracing::info!("cancelled"),
+    }
+}
+
+fn decide(supervised: Supervised, reason: StopReason, limit: Duration) -> Decision {
+    let time_limit = || {
+        Decision::Finish(JobOutcome::Failed(JobError {
+            title: "time limit exceeded".into(),
+            detail: format!(
+                "the job ran longer than jobs.time_limit_seconds ({} s)",
+                limit.as_secs_f64()
+            ),
+        }))
+    };
+    match supervised {
+        Supervised::Lost => Decision::Drop,
+        Supervised::Abandoned(_) if reason == StopReason::User => {
+            Decision::Finish(JobOutcome::Cancelled)
+        }
+        Supervised::Abandoned(StopReason::TimeLimit) => time_limit(),
+        Supervised::Abandoned(_) => Decision::Release,
+        Supervised::Done(None) => Decision::Finish(JobOutcome::Failed(JobError {
+            title: "internal error".into(),
+            detail: "the job's thread ended without a result".into(),
+        })),
+        Supervised::Done(Some(Err(panic))) => Decision::Finish(JobOutcome::Failed(JobError {
+            title: "internal error".into(),
+            detail: format!("the engine panicked: {panic}"),
+        })),
+        // A cancel wins over whatever the engine returned: the client no longer wants it.
+        Supervised::Done(Some(Ok(_))) if reason == StopReason::User => {
+            Decision::Finish(JobOutcome::Cancelled)
+        }
+        Supervised::Done(Some(Ok(Err(_)))) if reason == StopReason::TimeLimit => time_limit(),
+        Supervised::Done(Some(Ok(Err(_)))) if reason == StopReason::Shutdown => Decision::Release,
+        Supervised::Done(Some(Ok(Err(e)))) => Decision::Finish(JobOutcome::Failed(e)),
+        Supervised::Done(Some(Ok(Ok((model, body))))) => {
+            Decision::Finish(JobOutcome::Succeeded { model, body })
+        }
+    }
+}
+
+fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_stop_reason_wins_and_deadline_stops() {
+        let m = JobMonitor::new(Instant::now() + Duration::from_secs(60));
+        assert!(!m.should_stop());
+        m.stop(StopReason::User);
+        m.stop(StopReason::Shutdown);
+        assert_eq!(m.reason(), StopReason::User);
+        let late = JobMonitor::new(Instant::now());
+        assert!(late.should_stop());
+        assert_eq!(late.reason(), StopReason::TimeLimit);
+    }
+
+    #[test]
+    fn a_cancel_wins_over_a_result() {
+        let failed = || {
+            Supervised::Done(Some(Ok(Err(JobError {
+                title: "t".into(),
+                detail: "d".into(),
+            }))))
+        };
+        let limit = Duration::from_secs(1);
+        assert!(matches!(
+            decide(failed(), StopReason::User, limit),
+            Decision::Finish(JobOutcome::Cancelled)
+        ));
+        assert!(matches!(
+            decide(failed(), StopReason::Shutdown, limit),
+            Decision::Release
+        ));
+        assert!(matches!(
+            decide(
+                Supervised::Done(Some(Err("boom".into()))),
+                StopReason::None,
+                limit
+            ),
+            Decision::Finish(JobOutcome::Failed(_))
+        ));
+    }
+}

@@ -1,0 +1,135 @@
+//! The HTTP service: `aerorom serve` (API.md) on axum and tokio, an embedded store, a job
+//! queue run by a pool of workers, and a cache of model instances.
+
+pub mod app;
+pub mod cache;
+pub mod docs;
+pub mod engine;
+pub mod error;
+pub mod extract;
+pub mod handlers;
+pub mod jobs;
+pub mod metrics;
+pub mod openapi;
+pub mod schema;
+pub mod store;
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use crate::config::{Config, LogConfig, LogFormat};
+use app::AppState;
+use cache::Cache;
+use jobs::JobSystem;
+
+/// The pretty-printed OpenAPI 3.1 document.
+pub fn openapi_json() -> String {
+    openapi::document()
+}
+
+/// Runs the service until SIGTERM or SIGINT. Prints `listening on ADDR` as the first line of
+/// standard output once the socket is bound (port 0 picks a free port); logs go to stderr.
+pub fn serve(config: Option<PathBuf>) -> Result<(), String> {
+    let config = Config::load(config.as_deref())?;
+    init_logging(&config.log);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("aerorom-rt")
+        .build()
+        .map_err(|e| format!("cannot start the runtime: {e}"))?;
+    let result = runtime.block_on(run(config));
+    // Blocking-pool work still running belongs to requests nobody waits for any more.
+    runtime.shutdown_timeout(Duration::from_secs(1));
+    result
+}
+
+fn init_logging(log: &LogConfig) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .or_else(|_| tracing_subscriber::EnvFilter::try_new(&log.filter))
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    let _ = match log.format {
+        LogFormat::Json => builder.json().with_current_span(true).try_init(),
+        LogFormat::Text => builder.with_ansi(false).try_init(),
+    };
+}
+
+async fn run(config: Config) -> Result<(), String> {
+    let config = Arc::new(config);
+    let store = store::open(&config.store.database_url, config.store.max_connections)
+        .await
+        .map_err(|e| e.to_string())?;
+    let jobs = JobSystem::new(store.clone(), config.jobs.clone());
+    let listener = tokio::net::TcpListener::bind(&config.server.listen)
+        .await
+        .map_err(|e| format!("cannot listen on {}: {e}", config.server.listen))?;
+    let addr = listener.local_addr().map_err(|e| e.to_string())?;
+    announce(addr);
+    let workers = jobs.start();
+    let state = AppState {
+        config: config.clone(),
+        store,
+        jobs: jobs.clone(),
+        cache: Arc::new(Cache::new(config.cache.capacity)),
+        metrics: Arc::default(),
+        openapi: Arc::new(openapi::document()),
+    };
+    let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
+    tracing::info!(%addr, workers = config.jobs.workers, "serving");
+    axum::serve(listener, app::router(state))
+        .with_graceful_shutdown(shutdown_signal(jobs.clone(), grace))
+        .await
+        .map_err(|e| format!("server error: {e}"))?;
+    // Workers finish their jobs within the grace period or give the leases back; the extra
+    // seconds cover the last heartbeat and store write.
+    let all = futures_join(workers);
+    if tokio::time::timeout(grace + Duration::from_secs(5), all)
+        .await
+        .is_err()
+    {
+        tracing::warn!("workers did not stop in time");
+    }
+    tracing::info!("stopped");
+    Ok(())
+}
+
+fn announce(addr: std::net::SocketAddr) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "listening on {addr}");
+    let _ = out.flush();
+}
+
+async fn futures_join(handles: Vec<tokio::task::JoinHandle<()>>) {
+    for h in handles {
+        let _ = h.await;
+    }
+}
+
+/// Resolves on SIGTERM or SIGINT, after telling the workers to stop claiming: the server
+/// then stops accepting connections and drains the requests in flight.
+async fn shutdown_signal(jobs: Arc<JobSystem>, grace: Duration) {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+    }
+    tracing::info!(grace_seconds = grace.as_secs_f64(), "shutting down");
+    jobs.begin_shutdown(grace);
+}

@@ -1,0 +1,503 @@
+//! The JSON shapes of API.md as Rust types for the OpenAPI document.
+//!
+//! Response types the service builds itself (summaries, jobs, pages) are the real serialized
+//! types. Bodies that the contract layer parses or produces (datasets, model imports, state
+//! spaces, evaluations, options) are described here for the document only: the contract
+//! layer is the truth for their validation.
+
+#![allow(dead_code)]
+
+use serde::Serialize;
+use serde_json::Value;
+use utoipa::ToSchema;
+
+use crate::service::store::{timestamp, DatasetRecord, JobRecord, ModelRecord};
+
+#[derive(Serialize, ToSchema)]
+pub enum FrequencyUnit {
+    #[serde(rename = "reduced")]
+    Reduced,
+    #[serde(rename = "rad/s")]
+    RadPerS,
+    #[serde(rename = "hz")]
+    Hz,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Parameter {
+    Mach,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    StateSpace,
+    Parametric,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeDomain {
+    Continuous,
+    Discrete,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Form {
+    Descriptor,
+    Ode,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobKind {
+    Realize,
+    Reduce,
+    Discretize,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobState {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+/// A field-level validation error.
+#[derive(Serialize, ToSchema)]
+pub struct FieldError {
+    /// Path of the offending field, e.g. `samples[3].re[2][0][1]`.
+    pub field: String,
+    pub message: String,
+}
+
+/// An RFC 9457 problem document (`application/problem+json`).
+#[derive(Serialize, ToSchema)]
+pub struct Problem {
+    #[serde(rename = "type")]
+    pub type_: String,
+    pub title: String,
+    pub status: u16,
+    pub detail: String,
+    /// Present for validation errors (422): every error found, with its field path.
+    pub errors: Option<Vec<FieldError>>,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HealthStatus {
+    /// Liveness.
+    Ok,
+    /// Readiness.
+    Ready,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct Health {
+    pub status: HealthStatus,
+}
+
+/// One sample set of a dataset: H at every frequency (for a parametric dataset, at one Mach).
+#[derive(Serialize, ToSchema)]
+pub struct SampleInput {
+    /// The sample's Mach number in [0, 1); only in a parametric dataset.
+    pub mach: Option<f64>,
+    /// `[n_frequencies][n_outputs][n_inputs]`
+    pub re: Vec<Vec<Vec<f64>>>,
+    /// Same shape as `re`.
+    pub im: Vec<Vec<Vec<f64>>>,
+}
+
+/// Body of `POST /v1/datasets`.
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({
+    "name": "possio typical section", "description": "optional free text",
+    "inputs": ["h/b", "theta", "beta"], "outputs": ["c_l", "c_m_theta", "c_m_beta"],
+    "frequency_unit": "reduced", "frequencies": [1e-6, 1.6e-6], "parameter": "mach",
+    "samples": [{"mach": 0.1, "re": [[[0.0]]], "im": [[[0.0]]]}]
+}))]
+pub struct DatasetInput {
+    pub name: String,
+    pub description: Option<String>,
+    /// Optional input names; the length must be n_inputs.
+    pub inputs: Option<Vec<String>>,
+    /// Optional output names; the length must be n_outputs.
+    pub outputs: Option<Vec<String>>,
+    pub frequency_unit: FrequencyUnit,
+    /// At least 2, finite, non-negative, strictly increasing.
+    pub frequencies: Vec<f64>,
+    /// `"mach"` for a parametric dataset (two or more samples with distinct Mach); absent
+    /// for exactly one sample without Mach.
+    pub parameter: Option<Parameter>,
+    pub samples: Vec<SampleInput>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct DatasetSummary {
+    pub id: String,
+    pub name: String,
+    pub description: Option<String>,
+    pub n_inputs: u64,
+    pub n_outputs: u64,
+    pub n_frequencies: u64,
+    #[schema(value_type = FrequencyUnit)]
+    pub frequency_unit: String,
+    #[schema(value_type = Option<Parameter>)]
+    pub parameter: Option<String>,
+    pub mach: Option<Vec<f64>>,
+    /// RFC 3339 UTC.
+    pub created_at: String,
+    /// Size of the dataset as posted.
+    pub size_bytes: u64,
+}
+
+impl From<&DatasetRecord> for DatasetSummary {
+    fn from(d: &DatasetRecord) -> DatasetSummary {
+        DatasetSummary {
+            id: d.id.clone(),
+            name: d.name.clone(),
+            description: d.description.clone(),
+            n_inputs: d.n_inputs,
+            n_outputs: d.n_outputs,
+            n_frequencies: d.n_frequencies,
+            frequency_unit: d.frequency_unit.clone(),
+            parameter: d.parameter.clone(),
+            mach: d.mach.clone(),
+            created_at: timestamp(d.created_at),
+            size_bytes: d.size_bytes,
+        }
+    }
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct DatasetPage {
+    pub items: Vec<DatasetSummary>,
+    /// Pass as `?cursor=` for the next page; null on the last page.
+    pub next_cursor: Option<String>,
+}
+
+/// Body of `POST /v1/models`: a state-space model to import. Matrices are arrays of rows
+/// (a 0 × n matrix is `[]`, an n × 0 matrix n empty rows).
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({
+    "name": "controller", "time": "continuous", "sampling_time": null, "frequency_unit": "rad/s",
+    "inputs": ["y1", "y2"], "outputs": ["u1", "u2"], "E": null,
+    "A": [[-1.0, 0.0], [0.0, -2.0]], "B": [[1.0, 0.0], [0.0, 1.0]],
+    "C": [[1.0, 0.0], [0.0, 1.0]], "D": [[0.0, 0.0], [0.0, 0.0]], "D1": null, "D2": null
+}))]
+pub struct ModelImport {
+    pub name: String,
+    pub time: TimeDomain,
+    /// Required for a discrete-time model, null otherwise.
+    pub sampling_time: Option<f64>,
+    pub frequency_unit: FrequencyUnit,
+    pub inputs: Option<Vec<String>>,
+    pub outputs: Option<Vec<String>>,
+    /// Null or omitted: the identity.
+    #[serde(rename = "E")]
+    pub e: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    pub c: Vec<Vec<f64>>,
+    #[serde(rename = "D")]
+    pub d: Vec<Vec<f64>>,
+    #[serde(rename = "D1")]
+    pub d1: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "D2")]
+    pub d2: Option<Vec<Vec<f64>>>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct PerMach {
+    pub mach: f64,
+    pub normalized_error: f64,
+}
+
+/// Fit of a model built from data (paper 001 eq. 53).
+#[derive(Serialize, ToSchema)]
+pub struct Quality {
+    pub normalized_error: f64,
+    pub max_abs_error: f64,
+    pub singular_values: Vec<f64>,
+    pub stable: bool,
+    /// For a parametric model: the error at every training Mach.
+    pub per_mach: Option<Vec<PerMach>>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ModelSource {
+    pub job_id: String,
+    pub dataset_id: String,
+    /// The job's resolved options.
+    #[schema(value_type = Object)]
+    pub options: Value,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ModelSummary {
+    pub id: String,
+    pub name: String,
+    #[schema(value_type = ModelKind)]
+    pub kind: String,
+    #[schema(value_type = TimeDomain)]
+    pub time: String,
+    pub sampling_time: Option<f64>,
+    #[schema(value_type = FrequencyUnit)]
+    pub frequency_unit: String,
+    #[schema(value_type = Form)]
+    pub form: String,
+    pub order: u64,
+    pub n_inputs: u64,
+    pub n_outputs: u64,
+    /// `[lo, hi]` of a parametric model, null otherwise.
+    #[schema(value_type = Option<Vec<f64>>)]
+    pub mach_range: Option<[f64; 2]>,
+    #[schema(value_type = Option<ModelSource>)]
+    pub source: Option<Value>,
+    #[schema(value_type = Option<Quality>)]
+    pub quality: Option<Value>,
+    pub created_at: String,
+}
+
+impl From<&ModelRecord> for ModelSummary {
+    fn from(m: &ModelRecord) -> ModelSummary {
+        ModelSummary {
+            id: m.id.clone(),
+            name: m.name.clone(),
+            kind: m.kind.clone(),
+            time: m.time.clone(),
+            sampling_time: m.sampling_time,
+            frequency_unit: m.frequency_unit.clone(),
+            form: m.form.clone(),
+            order: m.order,
+            n_inputs: m.n_inputs,
+            n_outputs: m.n_outputs,
+            mach_range: m.mach_range,
+            source: m.source.clone(),
+            quality: m.quality.clone(),
+            created_at: timestamp(m.created_at),
+        }
+    }
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ModelPage {
+    pub items: Vec<ModelSummary>,
+    pub next_cursor: Option<String>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ComplexVector {
+    pub re: Vec<f64>,
+    pub im: Vec<f64>,
+}
+
+/// Body of `GET /v1/models/{id}/state-space`. For `form=ode` E is null and the polynomial
+/// part sits in D, D1, D2; for `form=descriptor` D1 and D2 are null.
+#[derive(Serialize, ToSchema)]
+pub struct StateSpace {
+    pub model_id: String,
+    pub mach: Option<f64>,
+    pub time: TimeDomain,
+    pub sampling_time: Option<f64>,
+    pub frequency_unit: FrequencyUnit,
+    pub form: Form,
+    pub order: u64,
+    pub inputs: Vec<String>,
+    pub outputs: Vec<String>,
+    #[serde(rename = "E")]
+    pub e: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    pub c: Vec<Vec<f64>>,
+    #[serde(rename = "D")]
+    pub d: Vec<Vec<f64>>,
+    #[serde(rename = "D1")]
+    pub d1: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "D2")]
+    pub d2: Option<Vec<Vec<f64>>>,
+    pub poles: ComplexVector,
+    pub stable: bool,
+}
+
+/// Body of `POST /v1/models/{id}/evaluate`.
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({"mach": 0.45, "frequencies": [0.01, 0.1, 1.0], "frequency_unit": "reduced"}))]
+pub struct EvaluateRequest {
+    /// Required for a parametric model (within mach_range), forbidden otherwise.
+    pub mach: Option<f64>,
+    /// At most `server.evaluate_max_points` values.
+    pub frequencies: Vec<f64>,
+    /// Defaults to the model's; rad/s ↔ hz converts, reduced ↔ physical is a 422.
+    pub frequency_unit: Option<FrequencyUnit>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct EvaluateResponse {
+    pub mach: Option<f64>,
+    pub frequency_unit: FrequencyUnit,
+    pub frequencies: Vec<f64>,
+    /// `[n_frequencies][n_outputs][n_inputs]`
+    pub re: Vec<Vec<Vec<f64>>>,
+    /// Same shape as `re`.
+    pub im: Vec<Vec<Vec<f64>>>,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RealizeMethod {
+    Loewner,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Tangential {
+    Auto,
+    Block,
+    Random,
+    Svd,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Partition {
+    Alternate,
+    Halves,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Stabilize {
+    Mirror,
+    Drop,
+    Hinf,
+    None,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ParametricMethod {
+    GlobalBasis,
+    TmInterpolation,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    Lagrange,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ParametricOptions {
+    pub method: ParametricMethod,
+    pub interpolation: Option<Interpolation>,
+}
+
+/// Options of a `realize` job; an unknown name is a 422.
+#[derive(Serialize, ToSchema)]
+pub struct RealizeOptions {
+    /// Default `loewner`.
+    pub method: Option<RealizeMethod>,
+    /// Fixed order ≥ 1; null (default): chosen by `tolerance`.
+    pub order: Option<u64>,
+    /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.
+    pub tolerance: Option<f64>,
+    /// Default `auto`.
+    pub tangential: Option<Tangential>,
+    /// Default `alternate`.
+    pub partition: Option<Partition>,
+    /// Default `ode`.
+    pub form: Option<Form>,
+    /// 0, 1 or 2 (default 2).
+    pub polynomial_degree: Option<u8>,
+    /// > 0; default derived from the data's highest frequency.
+    pub pole_cutoff: Option<f64>,
+    /// Default `mirror`.
+    pub stabilize: Option<Stabilize>,
+    /// Only for a parametric dataset.
+    pub parametric: Option<ParametricOptions>,
+}
+
+/// Body of `POST /v1/jobs`. `reduce` and `discretize` (with `model_id`) are not supported
+/// yet and answer 422.
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({"kind": "realize", "dataset_id": "…", "options": {"tolerance": 1e-6}}))]
+pub struct JobRequest {
+    pub kind: JobKind,
+    /// For `realize`.
+    pub dataset_id: Option<String>,
+    /// For `reduce` and `discretize`.
+    pub model_id: Option<String>,
+    pub options: Option<RealizeOptions>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct JobErrorView {
+    pub title: String,
+    pub detail: String,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct Job {
+    pub id: String,
+    #[schema(value_type = JobKind)]
+    pub kind: String,
+    #[schema(value_type = JobState)]
+    pub status: String,
+    /// 0.0 to 1.0.
+    pub progress: f64,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    /// The model the job built, once it succeeded.
+    pub model_id: Option<String>,
+    pub error: Option<JobErrorView>,
+    /// The resolved options, defaults filled in.
+    #[schema(value_type = Object)]
+    pub options: Value,
+    pub dataset_id: Option<String>,
+    /// Claims so far (a job whose worker died is claimed again).
+    pub attempts: u32,
+    /// A cancel was asked for; the job stops at its next checkpoint.
+    pub cancel_requested: bool,
+}
+
+impl From<&JobRecord> for Job {
+    fn from(j: &JobRecord) -> Job {
+        Job {
+            id: j.id.clone(),
+            kind: j.kind.clone(),
+            status: j.status.as_str().to_string(),
+            progress: j.progress,
+            created_at: timestamp(j.created_at),
+            started_at: j.started_at.map(timestamp),
+            finished_at: j.finished_at.map(timestamp),
+            model_id: j.model_id.clone(),
+            error: j.error.as_ref().map(|e| JobErrorView {
+                title: e.title.clone(),
+                detail: e.detail.clone(),
+            }),
+            options: j.resolved_options.clone(),
+            dataset_id: j.dataset_id.clone(),
+            attempts: j.attempts,
+            cancel_requested: j.cancel_requested,
+        }
+    }
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct JobPage {
+    pub items: Vec<Job>,
+    pub next_cursor: Option<String>,
+}
