@@ -1,0 +1,322 @@
+//! Every kind of bad input gets the status API.md fixes, a problem document naming the
+//! field, and leaves nothing stored.
+
+mod http_support;
+
+use http_support::*;
+use serde_json::{json, Value};
+
+const BODY_LIMIT: usize = 300_000;
+
+async fn start(body_limit: Option<usize>) -> (Server, String, String) {
+    let limit = body_limit.map(|l| l.to_string());
+    let env: Vec<(&str, &str)> = match &limit {
+        Some(l) => vec![("AEROROM_SERVER__BODY_LIMIT_BYTES", l)],
+        None => vec![],
+    };
+    let server = Server::start(&env);
+    let dataset_id = server.create_dataset(&siso_dataset("ok")).await;
+    let model = read_data("controller8.json");
+    let r = server.post("/v1/models", &model).await;
+    assert_eq!(r.status(), 201, "import controller8");
+    let model_id = r.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    (server, dataset_id, model_id)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_datasets_store_nothing() {
+    let (server, _, _) = start(Some(BODY_LIMIT)).await;
+    let before = server.stored().await;
+
+    // Malformed JSON: 400.
+    let r = server
+        .post_raw(
+            "/v1/datasets",
+            "application/json",
+            b"{\"name\": \"x\", ".to_vec(),
+        )
+        .await;
+    assert_problem(r, 400, None).await;
+
+    // Wrong content type: 415.
+    let body = serde_json::to_vec(&siso_dataset("text")).unwrap();
+    let r = server
+        .post_raw("/v1/datasets", "text/plain", body.clone())
+        .await;
+    assert_problem(r, 415, None).await;
+    let r = server.post_raw("/v1/datasets", "", body).await;
+    assert_problem(r, 415, None).await;
+
+    // Body over the limit: 413 (random40.json is about 650 kB).
+    let big = std::fs::read(data_path("random40.json")).unwrap();
+    assert!(big.len() > BODY_LIMIT);
+    let r = server
+        .post_raw("/v1/datasets", "application/json", big)
+        .await;
+    assert_problem(r, 413, None).await;
+
+    // A bare NaN token: well-formed enough to read, invalid: 422 at its field.
+    let text = serde_json::to_string(&siso_dataset("nan")).unwrap();
+    let first_re = text.find("\"re\":[[[").expect("re array") + "\"re\":[[[".len();
+    let end = first_re + text[first_re..].find(']').unwrap();
+    let nan = format!("{}NaN{}", &text[..first_re], &text[end..]);
+    let r = server
+        .post_raw("/v1/datasets", "application/json", nan.into_bytes())
+        .await;
+    assert_problem(r, 422, Some("samples[0].re")).await;
+
+    // A string in place of a number is non-finite too.
+    let mut stringy = siso_dataset("stringy");
+    stringy["frequencies"][3] = json!("Infinity");
+    assert_problem(
+        server.post("/v1/datasets", &stringy).await,
+        422,
+        Some("frequencies"),
+    )
+    .await;
+
+    // Shape mismatch: one frequency's matrix with a missing column.
+    let mut shape = siso_dataset("shape");
+    shape["samples"][0]["re"][5] = json!([[]]);
+    assert_problem(
+        server.post("/v1/datasets", &shape).await,
+        422,
+        Some("samples[0].re"),
+    )
+    .await;
+
+    // Frequencies not increasing.
+    let mut order = siso_dataset("order");
+    order["frequencies"][2] = json!(100.0);
+    assert_problem(
+        server.post("/v1/datasets", &order).await,
+        422,
+        Some("frequencies"),
+    )
+    .await;
+
+    assert_eq!(
+        server.stored().await,
+        before,
+        "a bad dataset left something stored"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_jobs_and_ids_store_nothing() {
+    let (server, dataset_id, _) = start(None).await;
+    let before = server.stored().await;
+
+    // Unknown option name: 422 naming it.
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"tolerence": 1e-6}}),
+        )
+        .await;
+    assert_problem(r, 422, Some("options.tolerence")).await;
+    // Bad option value.
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"tolerance": 2.0}}),
+        )
+        .await;
+    assert_problem(r, 422, Some("options.tolerance")).await;
+    // Parametric options on a non-parametric dataset.
+    let r = server
+        .post("/v1/jobs", &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"parametric": {"method": "global_basis"}}}))
+        .await;
+    assert_problem(r, 422, Some("options.parametric")).await;
+    // Unknown top-level field, unsupported and unknown kinds.
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "realize", "dataset_id": dataset_id, "priority": 1}),
+        )
+        .await;
+    assert_problem(r, 422, Some("priority")).await;
+    for kind in ["reduce", "discretize", "bake"] {
+        let r = server
+            .post("/v1/jobs", &json!({"kind": kind, "model_id": "x"}))
+            .await;
+        assert_problem(r, 422, Some("kind")).await;
+    }
+    // Unknown dataset id in a job: 404 naming dataset_id.
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "realize", "dataset_id": "no-such-dataset"}),
+        )
+        .await;
+    assert_problem(r, 404, Some("dataset_id")).await;
+    // Malformed JSON and wrong content type on jobs too.
+    let r = server
+        .post_raw("/v1/jobs", "application/json", b"[1,".to_vec())
+        .await;
+    assert_problem(r, 400, None).await;
+    let r = server
+        .post_raw(
+            "/v1/jobs",
+            "application/x-www-form-urlencoded",
+            b"kind=realize".to_vec(),
+        )
+        .await;
+    assert_problem(r, 415, None).await;
+
+    // Unknown ids: 404.
+    for path in [
+        "/v1/datasets/nope",
+        "/v1/datasets/nope/data",
+        "/v1/models/nope",
+        "/v1/models/nope/state-space",
+        "/v1/jobs/nope",
+        "/v1/no-such-endpoint",
+    ] {
+        assert_problem(server.get(path).await, 404, None).await;
+    }
+    for path in ["/v1/datasets/nope", "/v1/models/nope", "/v1/jobs/nope"] {
+        assert_problem(server.delete(path).await, 404, None).await;
+    }
+    let r = server
+        .post("/v1/models/nope/evaluate", &json!({"frequencies": [1.0]}))
+        .await;
+    assert_problem(r, 404, None).await;
+
+    // Bad query parameters: 422 naming them.
+    assert_problem(server.get("/v1/datasets?limit=0").await, 422, Some("limit")).await;
+    assert_problem(
+        server.get("/v1/datasets?limit=501").await,
+        422,
+        Some("limit"),
+    )
+    .await;
+    assert_problem(
+        server.get("/v1/datasets?cursor=zzz").await,
+        422,
+        Some("cursor"),
+    )
+    .await;
+    assert_problem(
+        server.get("/v1/jobs?status=done").await,
+        422,
+        Some("status"),
+    )
+    .await;
+    assert_problem(
+        server.get("/v1/models?colour=red").await,
+        422,
+        Some("colour"),
+    )
+    .await;
+
+    assert_eq!(
+        server.stored().await,
+        before,
+        "a bad request left something stored"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_model_requests() {
+    let (server, _, model_id) = start(None).await;
+    let before = server.stored().await;
+
+    // Too many points: 422 naming frequencies (the limit is 100 000 by default).
+    let freqs: Vec<f64> = (0..100_001).map(|k| f64::from(k) * 1e-3).collect();
+    let r = server
+        .post(
+            &format!("/v1/models/{model_id}/evaluate"),
+            &json!({"frequencies": freqs}),
+        )
+        .await;
+    assert_problem(r, 422, Some("frequencies")).await;
+
+    // Mach on a non-parametric model: 422 naming mach.
+    let r = server
+        .get(&format!("/v1/models/{model_id}/state-space?mach=0.5"))
+        .await;
+    assert_problem(r, 422, Some("mach")).await;
+    let r = server
+        .post(
+            &format!("/v1/models/{model_id}/evaluate"),
+            &json!({"mach": 0.5, "frequencies": [1.0]}),
+        )
+        .await;
+    assert_problem(r, 422, Some("mach")).await;
+    let r = server
+        .get(&format!("/v1/models/{model_id}/state-space?mach=abc"))
+        .await;
+    assert_problem(r, 422, Some("mach")).await;
+    let r = server
+        .get(&format!("/v1/models/{model_id}/state-space?form=modal"))
+        .await;
+    assert_problem(r, 422, Some("form")).await;
+
+    // reduced ↔ physical is not a conversion: 422.
+    let r = server
+        .post(
+            &format!("/v1/models/{model_id}/evaluate"),
+            &json!({"frequencies": [1.0], "frequency_unit": "reduced"}),
+        )
+        .await;
+    assert_problem(r, 422, Some("frequency_unit")).await;
+
+    // An invalid model import: 422, nothing stored.
+    let mut broken = read_data("controller8.json");
+    broken["B"] = json!([[1.0]]);
+    assert_problem(server.post("/v1/models", &broken).await, 422, Some("B")).await;
+
+    assert_eq!(
+        server.stored().await,
+        before,
+        "a bad request left something stored"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn odd_bodies_are_client_errors_never_500() {
+    let (server, dataset_id, model_id) = start(None).await;
+    let before = server.stored().await;
+    let deep = format!("{}{}", "[".repeat(5000), "]".repeat(5000));
+    let bodies = [
+        "null".to_string(),
+        "[]".into(),
+        "\"text\"".into(),
+        "1e999".into(),
+        "{}".into(),
+        deep,
+        r#"{"frequencies": "x", "mach": [1], "samples": {}}"#.into(),
+        r#"{"kind": "realize", "dataset_id": 7, "options": []}"#.into(),
+        format!(
+            r#"{{"kind": "realize", "dataset_id": "{dataset_id}", "options": {{"order": -1, "form": "x"}}}}"#
+        ),
+        r#"{"frequencies": [], "frequency_unit": "furlongs"}"#.into(),
+        r#"{"frequencies": [NaN, -Infinity], "mach": NaN}"#.into(),
+        r#"{"name": "x", "A": [[1]], "B": [[1, 2]], "C": [], "D": [[[1]]], "time": "sometimes"}"#
+            .into(),
+    ];
+    let targets = [
+        "/v1/datasets".to_string(),
+        "/v1/models".into(),
+        "/v1/jobs".into(),
+        format!("/v1/models/{model_id}/evaluate"),
+    ];
+    for target in &targets {
+        for body in &bodies {
+            let r = server
+                .post_raw(target, "application/json", body.clone().into_bytes())
+                .await;
+            let status = r.status().as_u16();
+            assert!(
+                (400..500).contains(&status),
+                "POST {target} {body:.60} answered {status}"
+            );
+            assert_problem(r, status, None).await;
+        }
+    }
+    assert_eq!(server.stored().await, before);
+}
