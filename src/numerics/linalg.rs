@@ -56,7 +56,8 @@ pub fn dominant_left_subspace(
         return dense_left_subspace(m, rule);
     }
     let mut rng = Rng::new(seed);
-    let mut sketch = rule.order.map_or(48, |r| r + 16).min(small);
+    // 64 directions resolve the orders typical here (up to ~50) in one pass
+    let mut sketch = rule.order.map_or(64, |r| r + 16).min(small);
     loop {
         let oversampling = (sketch / 4).max(10);
         if 2 * sketch >= small {
