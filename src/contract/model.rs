@@ -785,6 +785,17 @@ impl ParametricSet {
         let options =
             parse_realize_options(Some(&self.options)).map_err(|_| corrupt("stored options"))?;
         let (p, m) = (self.n_outputs, self.n_inputs);
+        let sizes_ok = self
+            .samples_re
+            .iter()
+            .chain(&self.samples_im)
+            .all(|v| v.len() == self.omegas.len() * p * m);
+        let counts_ok = self.mach.len() >= 2
+            && self.samples_re.len() == self.mach.len()
+            && self.samples_im.len() == self.mach.len();
+        if !sizes_ok || !counts_ok {
+            return Err(corrupt("stored samples have the wrong size"));
+        }
         let samples = self
             .samples_re
             .iter()
@@ -812,14 +823,6 @@ impl ParametricSet {
                 })
             })
             .collect::<Result<Vec<_>, Problem>>()?;
-        let sizes_ok = self
-            .samples_re
-            .iter()
-            .chain(&self.samples_im)
-            .all(|v| v.len() == self.omegas.len() * p * m);
-        if !sizes_ok || self.samples_re.len() != self.mach.len() {
-            return Err(corrupt("stored samples have the wrong size"));
-        }
         Ok(ParametricModel {
             method: if self.method == "global_basis" {
                 Method::GlobalBasis
