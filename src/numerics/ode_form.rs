@@ -11,8 +11,12 @@ use crate::numerics::Error;
 
 /// A residue direction is dropped when its singular value is below this fraction of the
 /// residue's largest: such directions carry rounding noise of the least-squares step, and
-/// keeping them multiplies the order by up to min(n_y, n_u) without changing the response.
+/// keeping them multiplies the order by up to min(n_y, n_u) without changing the response…
 const GILBERT_RELATIVE_TOLERANCE: f64 = 1e-9;
+/// …unless its peak gain σ/|Re p| still exceeds this fraction of the data's largest ‖H‖_F:
+/// at high orders nearly cancelling pole pairs carry large residues whose small directions
+/// matter to the sum.
+const GILBERT_PEAK_TOLERANCE: f64 = 1e-10;
 /// Poles closer than this (relative) are one pole: mirroring can make two coincide.
 const DUPLICATE_POLE_TOLERANCE: f64 = 1e-9;
 /// An eigenvalue whose imaginary part is below this fraction of its modulus is real.
@@ -196,7 +200,22 @@ fn fit_residues(
         }
     });
     let coefficients = least_squares(design.as_ref(), rhs.as_ref());
-    Ok(assemble(poles, &coefficients, degree, n_y, n_u, truncate))
+    let truncation = truncate.then(|| Truncation {
+        relative: GILBERT_RELATIVE_TOLERANCE,
+        peak: GILBERT_PEAK_TOLERANCE * largest_norm(fit.values),
+    });
+    Ok(assemble(poles, &coefficients, degree, n_y, n_u, truncation))
+}
+
+/// When a residue direction is negligible: both relatively small and of small peak gain.
+#[derive(Clone, Copy)]
+struct Truncation {
+    relative: f64,
+    peak: f64,
+}
+
+fn largest_norm(values: &[Mat<c64>]) -> f64 {
+    values.iter().map(|h| h.norm_l2()).fold(0.0, f64::max)
 }
 
 fn coefficient_matrix(coefficients: &Mat<f64>, row: usize, n_y: usize, n_u: usize) -> Mat<f64> {
@@ -209,20 +228,15 @@ fn assemble(
     degree: usize,
     n_y: usize,
     n_u: usize,
-    truncate: bool,
+    truncation: Option<Truncation>,
 ) -> PoleResidue {
-    let tolerance = if truncate {
-        GILBERT_RELATIVE_TOLERANCE
-    } else {
-        0.0
-    };
     let mut real_terms = Vec::new();
     let mut pair_terms = Vec::new();
     let mut row = 0;
     for &p in poles {
         if p.im == 0.0 {
             let residue = coefficient_matrix(coefficients, row, n_y, n_u);
-            if let Some((c, b)) = real_factors(&residue, tolerance) {
+            if let Some((c, b)) = real_factors(&residue, truncation, p.re.abs()) {
                 real_terms.push(RealTerm { pole: p.re, c, b });
             }
             row += 1;
@@ -230,7 +244,7 @@ fn assemble(
             let re = coefficient_matrix(coefficients, row, n_y, n_u);
             let im = coefficient_matrix(coefficients, row + 1, n_y, n_u);
             let residue = Mat::from_fn(n_y, n_u, |i, j| c64::new(re[(i, j)], im[(i, j)]));
-            if let Some((c, b)) = complex_factors(&residue, tolerance) {
+            if let Some((c, b)) = complex_factors(&residue, truncation, p.re.abs()) {
                 pair_terms.push(PairTerm { pole: p, c, b });
             }
             row += 2;
@@ -258,10 +272,14 @@ fn assemble(
 }
 
 /// Gilbert rank factorization R = c b of a real residue, negligible directions dropped.
-fn real_factors(residue: &Mat<f64>, tolerance: f64) -> Option<(Mat<f64>, Mat<f64>)> {
+fn real_factors(
+    residue: &Mat<f64>,
+    truncation: Option<Truncation>,
+    damping: f64,
+) -> Option<(Mat<f64>, Mat<f64>)> {
     let svd = residue.thin_svd().ok()?;
     let sigmas: Vec<f64> = svd.S().column_vector().iter().copied().collect();
-    let rank = kept_rank(&sigmas, tolerance);
+    let rank = kept_rank(&sigmas, truncation, damping);
     if rank == 0 {
         return None;
     }
@@ -274,10 +292,14 @@ fn real_factors(residue: &Mat<f64>, tolerance: f64) -> Option<(Mat<f64>, Mat<f64
     Some((c, b))
 }
 
-fn complex_factors(residue: &Mat<c64>, tolerance: f64) -> Option<(Mat<c64>, Mat<c64>)> {
+fn complex_factors(
+    residue: &Mat<c64>,
+    truncation: Option<Truncation>,
+    damping: f64,
+) -> Option<(Mat<c64>, Mat<c64>)> {
     let svd = residue.thin_svd().ok()?;
     let sigmas: Vec<f64> = svd.S().column_vector().iter().map(|s| s.re).collect();
-    let rank = kept_rank(&sigmas, tolerance);
+    let rank = kept_rank(&sigmas, truncation, damping);
     if rank == 0 {
         return None;
     }
@@ -290,14 +312,18 @@ fn complex_factors(residue: &Mat<c64>, tolerance: f64) -> Option<(Mat<c64>, Mat<
     Some((c, b))
 }
 
-fn kept_rank(sigmas: &[f64], tolerance: f64) -> usize {
+/// Directions kept of a residue with singular values `sigmas` at a pole with |Re p| = damping.
+fn kept_rank(sigmas: &[f64], truncation: Option<Truncation>, damping: f64) -> usize {
     let first = sigmas.first().copied().unwrap_or(0.0);
     if first <= 0.0 || !first.is_finite() {
         return 0;
     }
+    let Some(t) = truncation else {
+        return sigmas.iter().take_while(|&&s| s > 0.0).count();
+    };
     sigmas
         .iter()
-        .take_while(|&&s| s > tolerance * first)
+        .take_while(|&&s| s > t.relative * first || s > t.peak * damping)
         .count()
 }
 
