@@ -228,10 +228,6 @@ impl ParametricModel {
             values,
         }
     }
-
-    pub fn realize_options(&self) -> &RealizeOptions {
-        &self.options
-    }
 }
 
 /// The training frequencies (scaled) with FIT_POINTS_PER_INTERVAL geometric points between
