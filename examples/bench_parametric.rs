@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use aerorom::contract::dataset::validate_dataset;
 use aerorom::contract::parse_json_lenient;
-use aerorom::numerics::evaluate::Evaluator;
+use aerorom::numerics::models::evaluate::Evaluator;
 use aerorom::numerics::parametric::{build, Method};
 use aerorom::numerics::{NoMonitor, RealizeOptions};
 

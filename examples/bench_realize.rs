@@ -13,7 +13,7 @@ use faer::{c64, Mat};
 
 use aerorom::contract::dataset::validate_dataset;
 use aerorom::contract::parse_json_lenient;
-use aerorom::numerics::metrics::normalized_error;
+use aerorom::numerics::models::metrics::normalized_error;
 use aerorom::numerics::{
     realize, Form, FrequencyData, FrequencyUnit, Monitor, RealizeOptions, Sample, Tangential,
 };

@@ -14,11 +14,11 @@ use crate::contract::options::{
 };
 use crate::contract::problem::Errors;
 use crate::contract::Problem;
-use crate::numerics::evaluate::Evaluator;
-use crate::numerics::loewner::Descriptor;
+use crate::numerics::models::evaluate::Evaluator;
+use crate::numerics::models::poles::descriptor_poles;
+use crate::numerics::models::stability::is_stable;
+use crate::numerics::models::state_space::Descriptor;
 use crate::numerics::parametric::{Instance as ParametricInstance, Method, ParametricModel};
-use crate::numerics::realize::descriptor_poles;
-use crate::numerics::stability::is_stable;
 use crate::numerics::{self, Form, FrequencyUnit, Monitor, StateSpace};
 
 /// Singular values beyond this many carry no information for choosing an order.

@@ -4,9 +4,11 @@
 
 use faer::{c64, Mat};
 
-use crate::numerics::linalg::{generalized_eigenvalues, least_squares};
-use crate::numerics::loewner::Descriptor;
-use crate::numerics::stability::{stabilize_poles, Stabilize};
+use crate::numerics::linalg::solve::least_squares;
+use crate::numerics::models::pole_residue::{PairTerm, PoleResidue, RealTerm};
+use crate::numerics::models::poles::{finite_poles, smallest_poles};
+use crate::numerics::models::stability::{stabilize_poles, Stabilize};
+use crate::numerics::models::state_space::Descriptor;
 use crate::numerics::Error;
 
 /// A residue direction is dropped when its singular value is below this fraction of the
@@ -19,33 +21,6 @@ const GILBERT_RELATIVE_TOLERANCE: f64 = 1e-9;
 const GILBERT_PEAK_TOLERANCE: f64 = 1e-10;
 /// Poles closer than this (relative) are one pole: mirroring can make two coincide.
 const DUPLICATE_POLE_TOLERANCE: f64 = 1e-9;
-/// An eigenvalue whose imaginary part is below this fraction of its modulus is real.
-const REAL_POLE_TOLERANCE: f64 = 1e-8;
-
-/// H(s) = Σ real terms cᵣbᵣ/(s − pᵣ) + Σ pairs [c b/(s − p) + c̄ b̄/(s − p̄)] + D0 + D1 s + D2 s².
-#[derive(Debug, Clone)]
-pub struct PoleResidue {
-    pub real_terms: Vec<RealTerm>,
-    pub pair_terms: Vec<PairTerm>,
-    pub d0: Mat<f64>,
-    pub d1: Mat<f64>,
-    pub d2: Mat<f64>,
-}
-
-#[derive(Debug, Clone)]
-pub struct RealTerm {
-    pub pole: f64,
-    pub c: Mat<f64>,
-    pub b: Mat<f64>,
-}
-
-#[derive(Debug, Clone)]
-pub struct PairTerm {
-    /// the pole with positive imaginary part
-    pub pole: c64,
-    pub c: Mat<c64>,
-    pub b: Mat<c64>,
-}
 
 pub struct OdeSettings {
     /// poles with |λ| above this are infinite (same variable as the descriptor)
@@ -83,48 +58,6 @@ pub fn ode_form(
         settings.polynomial_degree,
         settings.truncate_residues,
     )
-}
-
-/// Finite generalized eigenvalues of (A, E) below the cut-off: real ones, and one
-/// representative with Im > 0 of every conjugate pair.
-pub fn finite_poles(descriptor: &Descriptor, cutoff: f64) -> Result<Vec<c64>, Error> {
-    let eigenvalues = generalized_eigenvalues(descriptor.a.as_ref(), descriptor.e.as_ref())?;
-    Ok(eigenvalues
-        .into_iter()
-        .filter(|(alpha, beta)| beta.norm() != 0.0 && (alpha.norm() < cutoff * beta.norm()))
-        .map(|(alpha, beta)| snap_to_real(alpha / beta))
-        .filter(|p| p.im >= 0.0 && p.re.is_finite() && p.im.is_finite())
-        .collect())
-}
-
-/// The `count` eigenvalues of smallest modulus (a pair counts twice and is never split).
-pub fn smallest_poles(descriptor: &Descriptor, count: usize) -> Result<Vec<c64>, Error> {
-    let mut candidates = finite_poles(descriptor, f64::INFINITY)?;
-    candidates.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
-    let mut kept = Vec::new();
-    let mut total = 0;
-    for p in candidates {
-        if total >= count {
-            break;
-        }
-        total += if p.im == 0.0 { 1 } else { 2 };
-        kept.push(p);
-    }
-    Ok(kept)
-}
-
-/// Number of poles (with multiplicity) below the cut-off.
-pub fn pole_multiplicity(poles: &[c64]) -> usize {
-    poles.iter().map(|p| if p.im == 0.0 { 1 } else { 2 }).sum()
-}
-
-/// The complex QZ leaves rounding-size imaginary parts on real eigenvalues of a real pencil.
-pub fn snap_to_real(p: c64) -> c64 {
-    if p.im.abs() <= REAL_POLE_TOLERANCE * p.norm() {
-        c64::new(p.re, 0.0)
-    } else {
-        p
-    }
 }
 
 fn merge_duplicates(poles: Vec<c64>) -> Vec<c64> {
@@ -325,47 +258,6 @@ fn kept_rank(sigmas: &[f64], truncation: Option<Truncation>, damping: f64) -> us
         .iter()
         .take_while(|&&s| s > t.relative * first || s > t.peak * damping)
         .count()
-}
-
-impl PoleResidue {
-    /// The same model in the variable s = scale·x (the fit ran in x = s/scale).
-    pub fn rescaled(mut self, scale: f64) -> Self {
-        for t in &mut self.real_terms {
-            t.pole *= scale;
-            t.b = &t.b * faer::Scale(scale);
-        }
-        for t in &mut self.pair_terms {
-            t.pole *= scale;
-            t.b = &t.b * faer::Scale(c64::new(scale, 0.0));
-        }
-        self.d1 = &self.d1 * faer::Scale(1.0 / scale);
-        self.d2 = &self.d2 * faer::Scale(1.0 / (scale * scale));
-        self
-    }
-
-    pub fn order(&self) -> usize {
-        self.real_terms.iter().map(|t| t.c.ncols()).sum::<usize>()
-            + self
-                .pair_terms
-                .iter()
-                .map(|t| 2 * t.c.ncols())
-                .sum::<usize>()
-    }
-
-    /// All poles of the realization, with multiplicity (one per state).
-    pub fn poles(&self) -> Vec<c64> {
-        let mut poles = Vec::with_capacity(self.order());
-        for t in &self.real_terms {
-            poles.extend(std::iter::repeat_n(c64::new(t.pole, 0.0), t.c.ncols()));
-        }
-        for t in &self.pair_terms {
-            for _ in 0..t.c.ncols() {
-                poles.push(t.pole);
-                poles.push(t.pole.conj());
-            }
-        }
-        poles
-    }
 }
 
 #[cfg(test)]

@@ -3,21 +3,19 @@
 
 use faer::{c64, Mat};
 
-use crate::numerics::data::Response;
-use crate::numerics::evaluate::Evaluator;
-use crate::numerics::linalg::{generalized_eigenvalues, RankRule};
-use crate::numerics::loewner::{build_pencil, projection_bases, Descriptor, Side};
-use crate::numerics::metrics::{max_abs_error, normalized_error};
+use crate::numerics::linalg::svd::RankRule;
+use crate::numerics::models::data::Response;
+use crate::numerics::models::evaluate::Evaluator;
+use crate::numerics::models::metrics::{max_abs_error, normalized_error};
+use crate::numerics::models::pole_residue::PoleResidue;
+use crate::numerics::models::poles::{descriptor_poles, finite_poles};
+use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
+use crate::numerics::models::stability::{is_stable, Stabilize};
+use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
-use crate::numerics::ode_form::{
-    finite_poles, ode_form, snap_to_real, FitSet, OdeSettings, PoleResidue,
-};
-use crate::numerics::parametric::{descriptor_response, fit_grid};
-use crate::numerics::stability::is_stable;
-pub use crate::numerics::stability::Stabilize;
-use crate::numerics::state_space::StateSpace;
-use crate::numerics::tangential::{directions, resolve, split};
-pub use crate::numerics::tangential::{Partition, Tangential};
+use crate::numerics::realization::loewner::{build_pencil, projection_bases, Side};
+use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
+use crate::numerics::realization::tangential::{directions, resolve, split, Partition, Tangential};
 use crate::numerics::{Error, FrequencyData, Monitor};
 
 /// The default pole cut-off is this multiple of the largest sampled |s|: about ten keeps the
@@ -241,16 +239,6 @@ fn fit_points(
     Ok((omegas, fit_values))
 }
 
-/// The largest sampled |s|: the pencil is built in s/scale so that 𝕃 and 𝕃σ are of one size.
-pub fn frequency_scale(omegas: &[f64]) -> f64 {
-    let top = omegas.iter().copied().fold(0.0, f64::max);
-    if top > 0.0 {
-        top
-    } else {
-        1.0
-    }
-}
-
 pub fn ode_settings(options: &RealizeOptions, scale: f64) -> OdeSettings {
     OdeSettings {
         cutoff: options
@@ -295,23 +283,6 @@ fn descriptor_realization(
         pencil.project(bases.y.as_ref(), bases.x.as_ref()),
         bases.singular_values,
     ))
-}
-
-/// Finite eigenvalues of (A, E) (β ≠ 0 and not astronomically large).
-pub fn descriptor_poles(model: &StateSpace) -> Result<Vec<c64>, Error> {
-    let identity;
-    let e = match &model.e {
-        Some(e) => e,
-        None => {
-            identity = Mat::<f64>::identity(model.order(), model.order());
-            &identity
-        }
-    };
-    Ok(generalized_eigenvalues(model.a.as_ref(), e.as_ref())?
-        .into_iter()
-        .filter(|(alpha, beta)| beta.norm() != 0.0 && alpha.norm() < 1e12 * beta.norm())
-        .map(|(alpha, beta)| snap_to_real(alpha / beta))
-        .collect())
 }
 
 fn quality(

@@ -4,7 +4,8 @@
 
 use faer::{c64, Mat, MatRef};
 
-use crate::numerics::linalg::{dominant_left_subspace, RankRule};
+use crate::numerics::linalg::svd::{dominant_left_subspace, RankRule};
+use crate::numerics::models::state_space::Descriptor;
 use crate::numerics::Error;
 
 /// The real Loewner quadruple: 𝕃, 𝕃σ (m × n), V (m × n_u), W (n_y × n).
@@ -13,15 +14,6 @@ pub struct LoewnerPencil {
     pub ls: Mat<f64>,
     pub v: Mat<f64>,
     pub w: Mat<f64>,
-}
-
-/// A descriptor realization H(s) = C (sE − A)⁻¹ B.
-#[derive(Debug, Clone)]
-pub struct Descriptor {
-    pub e: Mat<f64>,
-    pub a: Mat<f64>,
-    pub b: Mat<f64>,
-    pub c: Mat<f64>,
 }
 
 /// One side of the data: the nodes' frequencies ω (sample points ±iω), their sampled matrices
@@ -325,22 +317,6 @@ impl LoewnerPencil {
             a: -(yt * &self.ls * x),
             b: yt * &self.v,
             c: &self.w * x,
-        }
-    }
-}
-
-impl Descriptor {
-    /// The pencil was built in x = s/scale: xE − A is s(E/scale) − A, with D = 0.
-    pub fn into_physical(self, scale: f64) -> crate::numerics::StateSpace {
-        let (n_y, n_u) = (self.c.nrows(), self.b.ncols());
-        crate::numerics::StateSpace {
-            e: Some(&self.e * faer::Scale(1.0 / scale)),
-            a: self.a,
-            b: self.b,
-            c: self.c,
-            d: Mat::zeros(n_y, n_u),
-            d1: None,
-            d2: None,
         }
     }
 }

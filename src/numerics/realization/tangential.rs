@@ -3,7 +3,7 @@
 
 use faer::{c64, Mat, MatRef};
 
-use crate::numerics::rng::Rng;
+use crate::numerics::linalg::rng::Rng;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Partition {

@@ -1,38 +1,73 @@
-//! Real state-space models H(s) = C (sE − A)⁻¹ B + D + D1 s + D2 s² (API.md conventions), and
-//! the Gilbert realization of a pole–residue model (Gilbert 1963, as used in paper 000 §4.1).
+//! Pole–residue models H(s) = Σ residues/(s − p) + D0 + D1 s + D2 s² and their Gilbert
+//! realization (Gilbert 1963, as used in paper 000 §4.1 and paper 002 §3.1).
 
 use faer::{c64, Mat};
 
-use crate::numerics::ode_form::PoleResidue;
+use crate::numerics::models::state_space::StateSpace;
 
+/// H(s) = Σ real terms cᵣbᵣ/(s − pᵣ) + Σ pairs [c b/(s − p) + c̄ b̄/(s − p̄)] + D0 + D1 s + D2 s².
 #[derive(Debug, Clone)]
-pub struct StateSpace {
-    /// None is the identity (ODE form)
-    pub e: Option<Mat<f64>>,
-    pub a: Mat<f64>,
-    pub b: Mat<f64>,
-    pub c: Mat<f64>,
-    pub d: Mat<f64>,
-    /// None is zero
-    pub d1: Option<Mat<f64>>,
-    pub d2: Option<Mat<f64>>,
+pub struct PoleResidue {
+    pub real_terms: Vec<RealTerm>,
+    pub pair_terms: Vec<PairTerm>,
+    pub d0: Mat<f64>,
+    pub d1: Mat<f64>,
+    pub d2: Mat<f64>,
 }
 
-impl StateSpace {
+#[derive(Debug, Clone)]
+pub struct RealTerm {
+    pub pole: f64,
+    pub c: Mat<f64>,
+    pub b: Mat<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct PairTerm {
+    /// the pole with positive imaginary part
+    pub pole: c64,
+    pub c: Mat<c64>,
+    pub b: Mat<c64>,
+}
+
+impl PoleResidue {
+    /// The same model in the variable s = scale·x (the fit ran in x = s/scale).
+    pub fn rescaled(mut self, scale: f64) -> Self {
+        for t in &mut self.real_terms {
+            t.pole *= scale;
+            t.b = &t.b * faer::Scale(scale);
+        }
+        for t in &mut self.pair_terms {
+            t.pole *= scale;
+            t.b = &t.b * faer::Scale(c64::new(scale, 0.0));
+        }
+        self.d1 = &self.d1 * faer::Scale(1.0 / scale);
+        self.d2 = &self.d2 * faer::Scale(1.0 / (scale * scale));
+        self
+    }
+
     pub fn order(&self) -> usize {
-        self.a.nrows()
+        self.real_terms.iter().map(|t| t.c.ncols()).sum::<usize>()
+            + self
+                .pair_terms
+                .iter()
+                .map(|t| 2 * t.c.ncols())
+                .sum::<usize>()
     }
 
-    pub fn n_outputs(&self) -> usize {
-        self.c.nrows()
-    }
-
-    pub fn n_inputs(&self) -> usize {
-        self.b.ncols()
-    }
-
-    pub fn is_descriptor(&self) -> bool {
-        self.e.is_some()
+    /// All poles of the realization, with multiplicity (one per state).
+    pub fn poles(&self) -> Vec<c64> {
+        let mut poles = Vec::with_capacity(self.order());
+        for t in &self.real_terms {
+            poles.extend(std::iter::repeat_n(c64::new(t.pole, 0.0), t.c.ncols()));
+        }
+        for t in &self.pair_terms {
+            for _ in 0..t.c.ncols() {
+                poles.push(t.pole);
+                poles.push(t.pole.conj());
+            }
+        }
+        poles
     }
 }
 
@@ -86,28 +121,6 @@ impl PoleResidue {
             d: self.d0.clone(),
             d1: Some(self.d1.clone()),
             d2: Some(self.d2.clone()),
-        }
-    }
-}
-
-/// H(s) of a complex matrix pair, shared by evaluators and tests: C X + D + D1 s + D2 s².
-pub fn add_polynomial(
-    h: &mut Mat<c64>,
-    s: c64,
-    d: &Mat<f64>,
-    d1: Option<&Mat<f64>>,
-    d2: Option<&Mat<f64>>,
-) {
-    for i in 0..h.nrows() {
-        for j in 0..h.ncols() {
-            let mut z = h[(i, j)] + d[(i, j)];
-            if let Some(d1) = d1 {
-                z += s * d1[(i, j)];
-            }
-            if let Some(d2) = d2 {
-                z += s * s * d2[(i, j)];
-            }
-            h[(i, j)] = z;
         }
     }
 }

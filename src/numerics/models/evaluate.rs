@@ -3,9 +3,9 @@
 
 use faer::{c64, Mat};
 
-use crate::numerics::linalg::{solve_complex, to_complex};
-use crate::numerics::ode_form::PoleResidue;
-use crate::numerics::state_space::{add_polynomial, StateSpace};
+use crate::numerics::linalg::solve::{solve_complex, to_complex};
+use crate::numerics::models::pole_residue::PoleResidue;
+use crate::numerics::models::state_space::{add_polynomial, StateSpace};
 use crate::numerics::Error;
 
 /// Above this condition estimate of the eigenvector matrix the modal form would lose digits;
@@ -172,7 +172,7 @@ fn is_finite(h: &Mat<c64>) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::numerics::rng::Rng;
+    use crate::numerics::linalg::rng::Rng;
 
     /// The modal form of a diagonalizable A and one LU solve per point are two routes to the
     /// same H(s); they must agree to rounding.

@@ -1,10 +1,9 @@
-//! Dense building blocks shared by the methods: dominant singular subspaces (dense or
-//! randomized subspace iteration, Halko–Martinsson–Tropp), generalized eigenvalues, least squares.
+//! Dominant singular subspaces: dense SVD, or randomized subspace iteration
+//! (Halko, Martinsson and Tropp 2011, Algorithm 4.4) for large matrices.
 
-use faer::linalg::solvers::{Solve, SolveLstsq};
-use faer::{c64, Mat, MatRef};
+use faer::{Mat, MatRef};
 
-use crate::numerics::rng::Rng;
+use crate::numerics::linalg::rng::Rng;
 use crate::numerics::Error;
 
 /// How many singular directions to keep.
@@ -113,54 +112,6 @@ fn randomized_svd(
 /// An orthonormal basis of the column space of `y` (thin QR).
 pub fn orthonormal_columns(y: MatRef<'_, f64>) -> Mat<f64> {
     y.qr().compute_thin_Q()
-}
-
-/// Generalized eigenvalues of the real pencil (A, E) as (α, β) pairs, λ = α/β; β = 0 is an
-/// infinite eigenvalue. The real QZ iteration returns complex eigenvalues in exact conjugate
-/// pairs and real ones with zero imaginary part, which the pole bookkeeping relies on.
-pub fn generalized_eigenvalues(
-    a: MatRef<'_, f64>,
-    e: MatRef<'_, f64>,
-) -> Result<Vec<(c64, c64)>, Error> {
-    let decomposition = a
-        .generalized_eigen(e)
-        .map_err(|_| Error::NoConvergence("QZ iteration"))?;
-    let (alpha, beta) = (decomposition.S_a(), decomposition.S_b());
-    Ok((0..a.nrows()).map(|i| (alpha[i], beta[i])).collect())
-}
-
-/// Least-squares solution of A x = b, with the columns of A equilibrated first so that
-/// basis functions of very different size (1/(s−p) next to s²) are treated alike.
-pub fn least_squares(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    let scales: Vec<f64> = (0..a.ncols())
-        .map(|j| {
-            let norm = a.col(j).norm_l2();
-            if norm > 0.0 {
-                1.0 / norm
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let scaled = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)] * scales[j]);
-    let x = scaled.col_piv_qr().solve_lstsq(b);
-    Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)] * scales[i])
-}
-
-/// Solve the square complex system M x = rhs by LU with partial pivoting; a non-finite result
-/// means M is singular to working precision.
-pub fn solve_complex(m: MatRef<'_, c64>, rhs: MatRef<'_, c64>) -> Option<Mat<c64>> {
-    let x = m.partial_piv_lu().solve(rhs);
-    let finite = (0..x.ncols()).all(|j| {
-        x.col(j)
-            .iter()
-            .all(|z| z.re.is_finite() && z.im.is_finite())
-    });
-    finite.then_some(x)
-}
-
-pub fn to_complex(m: MatRef<'_, f64>) -> Mat<c64> {
-    Mat::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0))
 }
 
 #[cfg(test)]

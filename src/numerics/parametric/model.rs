@@ -4,18 +4,18 @@
 
 use faer::{c64, Mat};
 
-use crate::numerics::data::Response;
-use crate::numerics::global_basis;
-use crate::numerics::loewner::Descriptor;
-use crate::numerics::metrics::{max_abs_error, normalized_error};
+use crate::numerics::models::data::Response;
+use crate::numerics::models::metrics::{max_abs_error, normalized_error};
+use crate::numerics::models::pole_residue::PoleResidue;
+use crate::numerics::models::poles::descriptor_poles;
+use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
+use crate::numerics::models::stability::is_stable;
+use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
-use crate::numerics::ode_form::{ode_form, FitSet, PoleResidue};
-use crate::numerics::realize::{
-    descriptor_poles, frequency_scale, ode_settings, realize_response, Form,
-};
-use crate::numerics::stability::is_stable;
-use crate::numerics::state_space::StateSpace;
-use crate::numerics::tm_interpolation;
+use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
+use crate::numerics::parametric::{global_basis, tm_interpolation};
+use crate::numerics::realization::ode_form::{ode_form, FitSet};
+use crate::numerics::realization::{ode_settings, realize_response, Form};
 use crate::numerics::{Error, FrequencyData, Monitor, RealizeOptions};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -23,10 +23,6 @@ pub enum Method {
     GlobalBasis,
     TmInterpolation,
 }
-
-/// Between two training frequencies the global-basis ODE form is fitted at this many extra
-/// points: fitting only at the training frequencies lets it oscillate in between.
-pub const FIT_POINTS_PER_INTERVAL: usize = 7;
 
 #[derive(Debug, Clone)]
 pub struct ParametricModel {
@@ -121,46 +117,6 @@ pub fn build(
     Ok(model)
 }
 
-/// w_j = 1 / Π_{k≠j}(x_j − x_k), scaled to a largest magnitude of 1 (the scale cancels in
-/// the formula). Products of many small differences underflow, so the logarithm is summed.
-pub fn barycentric_weights(nodes: &[f64]) -> Vec<f64> {
-    let signed_logs: Vec<(f64, f64)> = nodes
-        .iter()
-        .enumerate()
-        .map(|(j, &xj)| {
-            nodes.iter().enumerate().filter(|(k, _)| *k != j).fold(
-                (1.0, 0.0),
-                |(sign, log), (_, &xk)| {
-                    let d = xj - xk;
-                    (sign * d.signum(), log - d.abs().ln())
-                },
-            )
-        })
-        .collect();
-    let top = signed_logs
-        .iter()
-        .map(|(_, log)| *log)
-        .fold(f64::NEG_INFINITY, f64::max);
-    signed_logs
-        .iter()
-        .map(|(sign, log)| sign * (log - top).exp())
-        .collect()
-}
-
-/// φ_l(x) of the barycentric Lagrange formula (second form); exact at the nodes.
-pub fn lagrange_coefficients(nodes: &[f64], weights: &[f64], x: f64) -> Vec<f64> {
-    if let Some(j) = nodes.iter().position(|&n| n == x) {
-        return (0..nodes.len()).map(|k| (k == j) as u8 as f64).collect();
-    }
-    let terms: Vec<f64> = nodes
-        .iter()
-        .zip(weights)
-        .map(|(&n, &w)| w / (x - n))
-        .collect();
-    let total: f64 = terms.iter().sum();
-    terms.iter().map(|t| t / total).collect()
-}
-
 impl ParametricModel {
     pub fn mach_range(&self) -> (f64, f64) {
         (self.mach[0], self.mach[self.mach.len() - 1])
@@ -230,42 +186,6 @@ impl ParametricModel {
     }
 }
 
-/// The training frequencies (scaled) with FIT_POINTS_PER_INTERVAL geometric points between
-/// each pair (arithmetic where an interval starts at 0).
-pub fn fit_grid(omegas: &[f64], scale: f64) -> Vec<f64> {
-    let mut grid = Vec::with_capacity(omegas.len() * (FIT_POINTS_PER_INTERVAL + 1));
-    for pair in omegas.windows(2) {
-        let (a, b) = (pair[0] / scale, pair[1] / scale);
-        grid.push(a);
-        for k in 1..=FIT_POINTS_PER_INTERVAL {
-            let t = k as f64 / (FIT_POINTS_PER_INTERVAL + 1) as f64;
-            grid.push(if a > 0.0 {
-                a * (b / a).powf(t)
-            } else {
-                a + t * (b - a)
-            });
-        }
-    }
-    if let Some(&last) = omegas.last() {
-        grid.push(last / scale);
-    }
-    grid
-}
-
-/// H(iω) = C (iωE − A)⁻¹ B of a descriptor realization at each ω.
-pub fn descriptor_response(d: &Descriptor, omegas: &[f64]) -> Result<Vec<Mat<c64>>, Error> {
-    let ss = StateSpace {
-        e: Some(d.e.clone()),
-        a: d.a.clone(),
-        b: d.b.clone(),
-        c: d.c.clone(),
-        d: Mat::zeros(d.c.nrows(), d.b.ncols()),
-        d1: None,
-        d2: None,
-    };
-    crate::numerics::evaluate::Evaluator::from_state_space(&ss).eval_imaginary_axis(omegas)
-}
-
 /// Errors and stability of the instance at each training Mach against that Mach's data.
 fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
     let form = model.options.form;
@@ -295,7 +215,7 @@ pub fn instance_response(
     form: Form,
     omegas: &[f64],
 ) -> Result<Vec<Mat<c64>>, Error> {
-    use crate::numerics::evaluate::Evaluator;
+    use crate::numerics::models::evaluate::Evaluator;
     let evaluator = match form {
         Form::Ode => Evaluator::from_pole_residue(&instance.ode),
         Form::Descriptor => Evaluator::from_state_space(&instance.descriptor),

@@ -3,7 +3,7 @@
 //! engine (Loewner, then the stable ODE form fitted to the interpolated data).
 
 use crate::numerics::monitor::checkpoint;
-use crate::numerics::parametric::{realize_at, Instance, ParametricModel};
+use crate::numerics::parametric::model::{realize_at, Instance, ParametricModel};
 use crate::numerics::{Error, Monitor};
 
 /// Nothing to precompute but the data itself; the singular values reported are those of the

@@ -1,0 +1,38 @@
+//! Linear least squares with column equilibration, and square complex solves.
+
+use faer::linalg::solvers::{Solve, SolveLstsq};
+use faer::{c64, Mat, MatRef};
+
+/// Least-squares solution of A x = b, with the columns of A equilibrated first so that
+/// basis functions of very different size (1/(s−p) next to s²) are treated alike.
+pub fn least_squares(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let scales: Vec<f64> = (0..a.ncols())
+        .map(|j| {
+            let norm = a.col(j).norm_l2();
+            if norm > 0.0 {
+                1.0 / norm
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let scaled = Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)] * scales[j]);
+    let x = scaled.col_piv_qr().solve_lstsq(b);
+    Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)] * scales[i])
+}
+
+/// Solve the square complex system M x = rhs by LU with partial pivoting; a non-finite result
+/// means M is singular to working precision.
+pub fn solve_complex(m: MatRef<'_, c64>, rhs: MatRef<'_, c64>) -> Option<Mat<c64>> {
+    let x = m.partial_piv_lu().solve(rhs);
+    let finite = (0..x.ncols()).all(|j| {
+        x.col(j)
+            .iter()
+            .all(|z| z.re.is_finite() && z.im.is_finite())
+    });
+    finite.then_some(x)
+}
+
+pub fn to_complex(m: MatRef<'_, f64>) -> Mat<c64> {
+    Mat::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0))
+}

@@ -1,0 +1,11 @@
+//! Model types and what every method family shares: frequency data, state-space, descriptor
+//! and pole–residue forms, their poles, evaluation, error metrics and stability rules.
+
+pub mod data;
+pub mod evaluate;
+pub mod metrics;
+pub mod pole_residue;
+pub mod poles;
+pub mod response;
+pub mod stability;
+pub mod state_space;

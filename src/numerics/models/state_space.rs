@@ -1,0 +1,82 @@
+//! Real state-space models H(s) = C (sE − A)⁻¹ B + D + D1 s + D2 s² (API.md conventions) and
+//! the descriptor realizations (E, A, B, C) that the Loewner framework produces.
+
+use faer::{c64, Mat};
+
+#[derive(Debug, Clone)]
+pub struct StateSpace {
+    /// None is the identity (ODE form)
+    pub e: Option<Mat<f64>>,
+    pub a: Mat<f64>,
+    pub b: Mat<f64>,
+    pub c: Mat<f64>,
+    pub d: Mat<f64>,
+    /// None is zero
+    pub d1: Option<Mat<f64>>,
+    pub d2: Option<Mat<f64>>,
+}
+
+impl StateSpace {
+    pub fn order(&self) -> usize {
+        self.a.nrows()
+    }
+
+    pub fn n_outputs(&self) -> usize {
+        self.c.nrows()
+    }
+
+    pub fn n_inputs(&self) -> usize {
+        self.b.ncols()
+    }
+
+    pub fn is_descriptor(&self) -> bool {
+        self.e.is_some()
+    }
+}
+
+/// A descriptor realization H(s) = C (sE − A)⁻¹ B.
+#[derive(Debug, Clone)]
+pub struct Descriptor {
+    pub e: Mat<f64>,
+    pub a: Mat<f64>,
+    pub b: Mat<f64>,
+    pub c: Mat<f64>,
+}
+
+impl Descriptor {
+    /// The pencil was built in x = s/scale: xE − A is s(E/scale) − A, with D = 0.
+    pub fn into_physical(self, scale: f64) -> StateSpace {
+        let (n_y, n_u) = (self.c.nrows(), self.b.ncols());
+        StateSpace {
+            e: Some(&self.e * faer::Scale(1.0 / scale)),
+            a: self.a,
+            b: self.b,
+            c: self.c,
+            d: Mat::zeros(n_y, n_u),
+            d1: None,
+            d2: None,
+        }
+    }
+}
+
+/// H(s) of a complex matrix pair, shared by evaluators and tests: C X + D + D1 s + D2 s².
+pub fn add_polynomial(
+    h: &mut Mat<c64>,
+    s: c64,
+    d: &Mat<f64>,
+    d1: Option<&Mat<f64>>,
+    d2: Option<&Mat<f64>>,
+) {
+    for i in 0..h.nrows() {
+        for j in 0..h.ncols() {
+            let mut z = h[(i, j)] + d[(i, j)];
+            if let Some(d1) = d1 {
+                z += s * d1[(i, j)];
+            }
+            if let Some(d2) = d2 {
+                z += s * s * d2[(i, j)];
+            }
+            h[(i, j)] = z;
+        }
+    }
+}

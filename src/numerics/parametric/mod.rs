@@ -1,0 +1,9 @@
+//! Models over Mach (paper 000 §3.3): the parametric model and its instances, barycentric
+//! Lagrange interpolation, the global-basis and transfer-matrix-interpolation methods.
+
+pub mod global_basis;
+pub mod lagrange;
+pub mod model;
+pub mod tm_interpolation;
+
+pub use model::{build, instance_response, Instance, Method, ParametricModel, TrainingFit};

@@ -1,0 +1,14 @@
+//! From data to a model: tangential directions, the Loewner pencil and its projection, the
+//! stable ODE form, and the `realize` pipeline that sequences them.
+
+pub mod loewner;
+pub mod ode_form;
+pub mod realize;
+pub mod tangential;
+
+pub use crate::numerics::models::stability::Stabilize;
+pub use realize::{
+    ode_settings, realize, realize_response, Form, Quality, RealizeOptions, RealizedModel,
+    DEFAULT_CUTOFF_FACTOR,
+};
+pub use tangential::{Partition, Tangential};
