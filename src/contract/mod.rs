@@ -1,12 +1,16 @@
 //! The public JSON contract of API.md: parsing and validation of requests into engine types,
-//! and the response shapes, shared by the command line and the service.
+//! and the response shapes, shared by the command line and the service. It translates; the
+//! engine computes.
 
 pub mod dataset;
+pub mod import;
+pub mod instance;
 pub mod json;
 pub mod matrix;
 pub mod model;
 pub mod options;
 pub mod problem;
+pub mod quality;
 
 pub use json::parse_json_lenient;
 pub use problem::{FieldError, Problem};

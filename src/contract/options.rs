@@ -6,6 +6,8 @@ use serde_json::{json, Map, Value};
 use crate::contract::matrix::finite_number;
 use crate::contract::problem::Errors;
 use crate::contract::Problem;
+use crate::numerics::jobs::RealizeJob;
+use crate::numerics::parametric::Method;
 use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
 
 const NAMES: [&str; 10] = [
@@ -21,27 +23,13 @@ const NAMES: [&str; 10] = [
     "parametric",
 ];
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ParametricMethod {
-    GlobalBasis,
-    TmInterpolation,
-}
-
-impl ParametricMethod {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ParametricMethod::GlobalBasis => "global_basis",
-            ParametricMethod::TmInterpolation => "tm_interpolation",
-        }
-    }
-}
-
 /// Resolved `realize` options: the engine's, plus the parametric choice.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RealizeOptions {
-    pub engine: numerics::RealizeOptions,
-    pub parametric: Option<ParametricMethod>,
-}
+pub type RealizeOptions = RealizeJob;
+
+const PARAMETRIC: [(&str, Method); 2] = [
+    ("global_basis", Method::GlobalBasis),
+    ("tm_interpolation", Method::TmInterpolation),
+];
 
 /// Parses `options` (absent or null: all defaults). Field paths are `options.<name>`.
 pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Problem> {
@@ -87,7 +75,10 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
     }
     let parametric = parametric(body.get("parametric"), &mut errors);
     errors.into_result("the options")?;
-    Ok(RealizeOptions { engine, parametric })
+    Ok(RealizeJob {
+        options: engine,
+        parametric,
+    })
 }
 
 const TANGENTIAL: [(&str, Tangential); 4] = [
@@ -182,7 +173,7 @@ fn cutoff(v: Option<&Value>, errors: &mut Errors) -> Option<f64> {
     }
 }
 
-fn parametric(v: Option<&Value>, errors: &mut Errors) -> Option<ParametricMethod> {
+fn parametric(v: Option<&Value>, errors: &mut Errors) -> Option<Method> {
     let v = match v {
         None | Some(Value::Null) => return None,
         Some(v) => v,
@@ -205,10 +196,10 @@ fn parametric(v: Option<&Value>, errors: &mut Errors) -> Option<ParametricMethod
             errors.push("options.parametric.interpolation", "must be \"lagrange\"");
         }
     }
-    match map.get("method").and_then(Value::as_str) {
-        Some("global_basis") => Some(ParametricMethod::GlobalBasis),
-        Some("tm_interpolation") => Some(ParametricMethod::TmInterpolation),
-        _ => {
+    let method = map.get("method").and_then(Value::as_str);
+    match PARAMETRIC.iter().find(|(name, _)| Some(*name) == method) {
+        Some((_, m)) => Some(*m),
+        None => {
             errors.push(
                 "options.parametric.method",
                 "must be \"global_basis\" or \"tm_interpolation\"",
@@ -220,7 +211,7 @@ fn parametric(v: Option<&Value>, errors: &mut Errors) -> Option<ParametricMethod
 
 /// The options as recorded on a job: every default filled in.
 pub fn resolved_options_json(options: &RealizeOptions) -> Value {
-    let e = &options.engine;
+    let e = &options.options;
     json!({
         "method": "loewner",
         "order": e.order,
@@ -231,7 +222,7 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
         "polynomial_degree": e.polynomial_degree,
         "pole_cutoff": e.pole_cutoff,
         "stabilize": e.stabilize.as_str(),
-        "parametric": options.parametric.map(|m| json!({"method": m.as_str(), "interpolation": "lagrange"})),
+        "parametric": options.parametric.map(|m| json!({"method": name_of(&PARAMETRIC, m), "interpolation": "lagrange"})),
     })
 }
 

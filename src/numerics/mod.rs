@@ -3,13 +3,16 @@
 //! families, one file per method of the papers in `../shared/papers/`.
 
 pub mod error;
+pub mod jobs;
 pub mod linalg;
+pub mod model;
 pub mod models;
 pub mod monitor;
 pub mod parametric;
 pub mod realization;
 
 pub use error::Error;
+pub use model::{LinearModel, Model};
 pub use models::data::{FrequencyData, FrequencyUnit, Sample};
 pub use models::state_space::StateSpace;
 pub use monitor::{Monitor, NoMonitor};

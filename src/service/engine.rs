@@ -18,7 +18,7 @@ use crate::service::error::{ApiError, ApiResult};
 use crate::service::jobs::JobMonitor;
 use crate::service::store::{DatasetRecord, JobError, ModelRecord};
 
-pub use crate::contract::model::Instance;
+pub use crate::contract::instance::Instance;
 
 impl Monitor for JobMonitor {
     fn progress(&self, fraction: f64) {

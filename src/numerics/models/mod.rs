@@ -1,11 +1,13 @@
 //! Model types and what every method family shares: frequency data, state-space, descriptor
-//! and pole–residue forms, their poles, evaluation, error metrics and stability rules.
+//! and pole–residue forms, their poles, evaluation, error metrics, quality and stability rules.
 
 pub mod data;
 pub mod evaluate;
+pub mod instance;
 pub mod metrics;
 pub mod pole_residue;
 pub mod poles;
+pub mod quality;
 pub mod response;
 pub mod stability;
 pub mod state_space;

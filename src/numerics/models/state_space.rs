@@ -3,6 +3,46 @@
 
 use faer::{c64, Mat};
 
+use crate::numerics::Error;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Form {
+    Ode,
+    Descriptor,
+}
+
+impl Form {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Form::Ode => "ode",
+            Form::Descriptor => "descriptor",
+        }
+    }
+}
+
+/// Continuous time (s) or discrete time (z) with a sampling time in seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeDomain {
+    Continuous,
+    Discrete { sampling_time: f64 },
+}
+
+impl TimeDomain {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TimeDomain::Continuous => "continuous",
+            TimeDomain::Discrete { .. } => "discrete",
+        }
+    }
+
+    pub fn sampling_time(self) -> Option<f64> {
+        match self {
+            TimeDomain::Continuous => None,
+            TimeDomain::Discrete { sampling_time } => Some(sampling_time),
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct StateSpace {
     /// None is the identity (ODE form)
@@ -31,6 +71,24 @@ impl StateSpace {
 
     pub fn is_descriptor(&self) -> bool {
         self.e.is_some()
+    }
+
+    /// An ODE-form model without polynomial part as a descriptor model with E = I.
+    pub fn as_descriptor(&self) -> Result<StateSpace, Error> {
+        let nonzero = |m: &Option<Mat<f64>>| m.as_ref().is_some_and(|m| m.norm_max() != 0.0);
+        if nonzero(&self.d1) || nonzero(&self.d2) {
+            return Err(Error::option(
+                "form",
+                "this model has a polynomial part (D1, D2); its descriptor form is not available",
+            ));
+        }
+        let mut ss = self.clone();
+        if ss.e.is_none() {
+            ss.e = Some(Mat::identity(ss.order(), ss.order()));
+        }
+        ss.d1 = None;
+        ss.d2 = None;
+        Ok(ss)
     }
 }
 

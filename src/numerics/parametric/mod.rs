@@ -6,4 +6,4 @@ pub mod lagrange;
 pub mod model;
 pub mod tm_interpolation;
 
-pub use model::{build, instance_response, Instance, Method, ParametricModel, TrainingFit};
+pub use model::{build, instance_response, MachInstance, Method, ParametricModel, TrainingFit};

@@ -58,13 +58,13 @@ pub struct TrainingFit {
 
 /// One realization of a parametric model at one Mach.
 #[derive(Debug, Clone)]
-pub struct Instance {
+pub struct MachInstance {
     pub mach: f64,
     pub descriptor: StateSpace,
     pub ode: PoleResidue,
 }
 
-impl Instance {
+impl MachInstance {
     pub fn state_space(&self, form: Form) -> StateSpace {
         match form {
             Form::Descriptor => self.descriptor.clone(),
@@ -131,7 +131,7 @@ impl ParametricModel {
     }
 
     /// The realization at `mach`, which must lie in the training range.
-    pub fn instantiate(&self, mach: f64) -> Result<Instance, Error> {
+    pub fn instantiate(&self, mach: f64) -> Result<MachInstance, Error> {
         let (lo, hi) = self.mach_range();
         if !(mach >= lo && mach <= hi) {
             return Err(Error::option(
@@ -146,7 +146,7 @@ impl ParametricModel {
         }
     }
 
-    fn instantiate_global_basis(&self, mach: f64, phi: &[f64]) -> Result<Instance, Error> {
+    fn instantiate_global_basis(&self, mach: f64, phi: &[f64]) -> Result<MachInstance, Error> {
         let descriptor = global_basis::interpolate(&self.local, phi);
         let grid = fit_grid(&self.omegas, self.scale);
         let values = descriptor_response(&descriptor, &grid)?;
@@ -158,7 +158,7 @@ impl ParametricModel {
         settings.pole_count = self.pole_count;
         settings.truncate_residues = false;
         let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(self.scale);
-        Ok(Instance {
+        Ok(MachInstance {
             mach,
             descriptor: descriptor.into_physical(self.scale),
             ode,
@@ -211,7 +211,7 @@ fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
 }
 
 pub fn instance_response(
-    instance: &Instance,
+    instance: &MachInstance,
     form: Form,
     omegas: &[f64],
 ) -> Result<Vec<Mat<c64>>, Error> {

@@ -3,7 +3,7 @@
 //! engine (Loewner, then the stable ODE form fitted to the interpolated data).
 
 use crate::numerics::monitor::checkpoint;
-use crate::numerics::parametric::model::{realize_at, Instance, ParametricModel};
+use crate::numerics::parametric::model::{realize_at, MachInstance, ParametricModel};
 use crate::numerics::{Error, Monitor};
 
 /// Nothing to precompute but the data itself; the singular values reported are those of the
@@ -20,9 +20,9 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
     checkpoint(monitor, 0.5)
 }
 
-pub fn instantiate(model: &ParametricModel, mach: f64, phi: &[f64]) -> Result<Instance, Error> {
+pub fn instantiate(model: &ParametricModel, mach: f64, phi: &[f64]) -> Result<MachInstance, Error> {
     let realized = realize_at(model, &model.interpolated_response(phi))?;
-    Ok(Instance {
+    Ok(MachInstance {
         mach,
         descriptor: realized.descriptor,
         ode: realized.ode,

@@ -7,8 +7,8 @@ pub mod realize;
 pub mod tangential;
 
 pub use crate::numerics::models::stability::Stabilize;
+pub use crate::numerics::models::state_space::Form;
 pub use realize::{
-    ode_settings, realize, realize_response, Form, Quality, RealizeOptions, RealizedModel,
-    DEFAULT_CUTOFF_FACTOR,
+    ode_settings, realize, realize_response, RealizeOptions, RealizedModel, DEFAULT_CUTOFF_FACTOR,
 };
 pub use tangential::{Partition, Tangential};

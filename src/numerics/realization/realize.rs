@@ -9,9 +9,10 @@ use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::metrics::{max_abs_error, normalized_error};
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::poles::{descriptor_poles, finite_poles};
+use crate::numerics::models::quality::Quality;
 use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
 use crate::numerics::models::stability::{is_stable, Stabilize};
-use crate::numerics::models::state_space::{Descriptor, StateSpace};
+use crate::numerics::models::state_space::{Descriptor, Form, StateSpace};
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::realization::loewner::{build_pencil, projection_bases, Side};
 use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
@@ -23,21 +24,6 @@ use crate::numerics::{Error, FrequencyData, Monitor};
 pub const DEFAULT_CUTOFF_FACTOR: f64 = 10.0;
 /// Directions and sketches are pseudo-random but fixed: the same request gives the same model.
 const SEED: u64 = 0x0AE9_0F0A_11CE_5EED;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Form {
-    Ode,
-    Descriptor,
-}
-
-impl Form {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Form::Ode => "ode",
-            Form::Descriptor => "descriptor",
-        }
-    }
-}
 
 /// The `realize` options of API.md, defaults resolved.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,15 +92,6 @@ pub struct RealizedModel {
     pub quality: Quality,
     /// the directions actually used (`auto` resolved)
     pub tangential: Tangential,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct Quality {
-    pub normalized_error: f64,
-    pub max_abs_error: f64,
-    /// σᵢ/σ₁ of [𝕃 𝕃σ]
-    pub singular_values: Vec<f64>,
-    pub stable: bool,
 }
 
 impl RealizedModel {
@@ -198,7 +175,7 @@ pub fn realize_response(
             normalized_error: f64::NAN,
             max_abs_error: f64::NAN,
             singular_values,
-            stable: false,
+            ..Quality::default()
         },
         tangential,
     };
@@ -298,5 +275,6 @@ fn quality(
         max_abs_error: max_abs_error(&response.values, &values),
         singular_values,
         stable: is_stable(&model.poles(model.form)),
+        ..Quality::default()
     })
 }

@@ -1,0 +1,154 @@
+//! The JSON of a model instance (API.md): the body of `GET /v1/models/{id}/state-space`, and
+//! the request and response of `POST /v1/models/{id}/evaluate`.
+
+use faer::{c64, Mat};
+use serde_json::{json, Value};
+
+use crate::contract::matrix::{finite_number, matrix_json, number};
+use crate::contract::problem::Errors;
+use crate::contract::Problem;
+use crate::numerics::models::instance::Instance as EngineInstance;
+use crate::numerics::{Form, FrequencyUnit};
+
+/// An engine instance with what the contract shows beside it: names and the model's quality.
+pub struct Instance {
+    pub engine: EngineInstance,
+    pub inputs: Option<Vec<String>>,
+    pub outputs: Option<Vec<String>>,
+    pub quality: Option<Value>,
+}
+
+impl Instance {
+    pub fn stable(&self) -> bool {
+        self.engine.stable()
+    }
+
+    /// The body of `GET /v1/models/{id}/state-space`.
+    pub fn state_space_json(&self, model_id: &str) -> Value {
+        let e = &self.engine;
+        let ss = &e.state_space;
+        let optional = |m: &Option<Mat<f64>>| m.as_ref().map_or(Value::Null, matrix_json);
+        let (d1, d2) = match e.form {
+            Form::Ode => (optional(&ss.d1), optional(&ss.d2)),
+            Form::Descriptor => (Value::Null, Value::Null),
+        };
+        json!({
+            "model_id": model_id,
+            "mach": e.mach,
+            "time": e.time.as_str(),
+            "sampling_time": e.time.sampling_time(),
+            "frequency_unit": e.unit.as_str(),
+            "form": e.form.as_str(),
+            "order": ss.order(),
+            "inputs": self.inputs,
+            "outputs": self.outputs,
+            "E": optional(&ss.e),
+            "A": matrix_json(&ss.a),
+            "B": matrix_json(&ss.b),
+            "C": matrix_json(&ss.c),
+            "D": matrix_json(&ss.d),
+            "D1": d1,
+            "D2": d2,
+            "poles": {
+                "re": e.poles.iter().map(|p| number(p.re)).collect::<Vec<_>>(),
+                "im": e.poles.iter().map(|p| number(p.im)).collect::<Vec<_>>(),
+            },
+            "stable": e.stable(),
+        })
+    }
+
+    /// The state-space body with the model's quality block (the command line's output).
+    pub fn state_space_with_quality_json(&self, model_id: Option<&str>) -> Value {
+        let mut v = self.state_space_json(model_id.unwrap_or(""));
+        v["model_id"] = model_id.map_or(Value::Null, |id| Value::String(id.to_string()));
+        v["quality"] = self.quality.clone().unwrap_or(Value::Null);
+        v
+    }
+
+    /// Body and response of `POST /v1/models/{id}/evaluate`.
+    pub fn evaluate_json(&self, request: &Value) -> Result<Value, Problem> {
+        let (frequencies, unit) = self.evaluation_request(request)?;
+        let model_unit = self.engine.unit;
+        let factor = model_unit.conversion_to(unit).map_or(1.0, |f| 1.0 / f);
+        let mut re = Vec::with_capacity(frequencies.len());
+        let mut im = Vec::with_capacity(frequencies.len());
+        for (k, &f) in frequencies.iter().enumerate() {
+            let omega = model_unit.angular(f * factor);
+            let h = self.engine.response_at(omega).map_err(|_| {
+                Problem::invalid_field(
+                    format!("frequencies[{k}]"),
+                    "the model is singular at this frequency",
+                )
+            })?;
+            re.push(complex_json(&h, |z| z.re));
+            im.push(complex_json(&h, |z| z.im));
+        }
+        Ok(json!({
+            "mach": self.engine.mach,
+            "frequency_unit": unit.as_str(),
+            "frequencies": frequencies,
+            "re": re,
+            "im": im,
+        }))
+    }
+
+    fn evaluation_request(&self, request: &Value) -> Result<(Vec<f64>, FrequencyUnit), Problem> {
+        let model_unit = self.engine.unit;
+        let mut errors = Errors::default();
+        let Some(body) = request.as_object() else {
+            return Err(Problem::invalid_field(
+                "",
+                "the request must be a JSON object",
+            ));
+        };
+        for key in body
+            .keys()
+            .filter(|k| !["mach", "frequencies", "frequency_unit"].contains(&k.as_str()))
+        {
+            errors.push(key.clone(), "unknown field");
+        }
+        let unit = match body.get("frequency_unit") {
+            None | Some(Value::Null) => model_unit,
+            Some(v) => match v.as_str().and_then(FrequencyUnit::parse) {
+                Some(u) if model_unit.conversion_to(u).is_some() => u,
+                Some(u) => {
+                    errors.push(
+                        "frequency_unit",
+                        format!(
+                            "cannot convert between the model's \"{}\" and \"{}\"",
+                            model_unit.as_str(),
+                            u.as_str()
+                        ),
+                    );
+                    model_unit
+                }
+                None => {
+                    errors.push("frequency_unit", "must be \"hz\", \"rad/s\" or \"reduced\"");
+                    model_unit
+                }
+            },
+        };
+        let mut frequencies = Vec::new();
+        match body.get("frequencies").and_then(Value::as_array) {
+            None => errors.push("frequencies", "is required: an array of numbers"),
+            Some(list) => {
+                for (k, x) in list.iter().enumerate() {
+                    match finite_number(x) {
+                        Ok(f) => frequencies.push(f),
+                        Err(message) => errors.push(format!("frequencies[{k}]"), message),
+                    }
+                }
+            }
+        }
+        errors.into_result("the evaluation request")?;
+        Ok((frequencies, unit))
+    }
+}
+
+fn complex_json(h: &Mat<c64>, part: impl Fn(c64) -> f64) -> Value {
+    Value::Array(
+        (0..h.nrows())
+            .map(|i| Value::Array((0..h.ncols()).map(|j| number(part(h[(i, j)]))).collect()))
+            .collect(),
+    )
+}

@@ -1,0 +1,7 @@
+//! The engine's entry points, one per job kind: each takes validated inputs and a
+//! progress/cancellation monitor and returns a model. The command line and the service's
+//! workers call these and nothing else sequences engine steps.
+
+pub mod realize;
+
+pub use realize::{realize, RealizeJob};
