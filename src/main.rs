@@ -9,10 +9,11 @@ use clap::{Parser, Subcommand};
 use serde_json::Value;
 
 use aerorom::contract::dataset::validate_dataset;
+use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::options::{check_against_dataset, parse_realize_options};
 use aerorom::contract::{parse_json_lenient, Problem};
-use aerorom::numerics::{self, Monitor};
+use aerorom::numerics::Monitor;
 
 #[derive(Parser)]
 #[command(
@@ -152,15 +153,4 @@ fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
             .state_space_with_quality_json(None)
     };
     Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
-}
-
-/// Engine errors caused by the request are client errors (exit 2), the others failures.
-fn engine_problem(error: numerics::Error) -> Problem {
-    match &error {
-        numerics::Error::InvalidOption { option, message } => {
-            Problem::invalid_field(format!("options.{option}"), message.clone())
-        }
-        numerics::Error::InvalidData(message) => Problem::invalid_field("samples", message.clone()),
-        _ => Problem::new(500, error.title(), error.to_string()),
-    }
 }

@@ -139,12 +139,25 @@ async fn bad_jobs_and_ids_store_nothing() {
         )
         .await;
     assert_problem(r, 422, Some("priority")).await;
-    for kind in ["reduce", "discretize", "bake"] {
-        let r = server
-            .post("/v1/jobs", &json!({"kind": kind, "model_id": "x"}))
-            .await;
-        assert_problem(r, 422, Some("kind")).await;
-    }
+    let r = server
+        .post("/v1/jobs", &json!({"kind": "bake", "model_id": "x"}))
+        .await;
+    assert_problem(r, 422, Some("kind")).await;
+    // A job on a model names it in model_id; an unknown one is a 404 naming the field.
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "reduce", "model_id": "no-such-model"}),
+        )
+        .await;
+    assert_problem(r, 404, Some("model_id")).await;
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "reduce", "dataset_id": dataset_id}),
+        )
+        .await;
+    assert_problem(r, 422, Some("dataset_id")).await;
     // Unknown dataset id in a job: 404 naming dataset_id.
     let r = server
         .post(

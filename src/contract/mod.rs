@@ -5,6 +5,7 @@
 pub mod dataset;
 pub mod import;
 pub mod instance;
+pub mod jobs;
 pub mod json;
 pub mod matrix;
 pub mod model;

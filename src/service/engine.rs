@@ -8,15 +8,13 @@ use chrono::{DateTime, Utc};
 use serde_json::{json, Value};
 
 use crate::contract::dataset::validate_dataset;
-use crate::contract::model::{run_realize, StoredModel};
-use crate::contract::options::{
-    check_against_dataset, parse_realize_options, resolved_options_json,
-};
+use crate::contract::jobs::{self, InputFacts, JobData, JobKind};
+use crate::contract::model::StoredModel;
 use crate::contract::parse_json_lenient;
 use crate::numerics::Monitor;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::jobs::JobMonitor;
-use crate::service::store::{DatasetRecord, JobError, ModelRecord};
+use crate::service::store::{DatasetRecord, JobError, JobInput as StoreInput, ModelRecord};
 
 pub use crate::contract::instance::Instance;
 
@@ -70,15 +68,13 @@ pub fn dataset_record(
 }
 
 /// The options as sent (what the worker parses again) and resolved (what the job shows),
-/// checked against the kind of dataset they are for.
-pub fn realize_options(
+/// checked against the input they are for.
+pub fn job_options(
+    kind: JobKind,
     options: Option<&Value>,
-    parametric_data: bool,
+    input: &InputFacts,
 ) -> ApiResult<(Value, Value)> {
-    let parsed = parse_realize_options(options)?;
-    check_against_dataset(&parsed, parametric_data)?;
-    let sent = options.cloned().unwrap_or_else(|| json!({}));
-    Ok((sent, resolved_options_json(&parsed)))
+    Ok(jobs::job_options(kind, options, input)?)
 }
 
 pub fn import_model(id: &str, body: &[u8], now: DateTime<Utc>) -> ApiResult<(ModelRecord, String)> {
@@ -152,6 +148,19 @@ impl TestHooks {
         }
     }
 
+    /// Panics when the input is a dataset of the configured name.
+    fn maybe_panic(&self, body: &str) {
+        let Some(name) = &self.panic_dataset else {
+            return;
+        };
+        let named = serde_json::from_str::<Value>(body)
+            .ok()
+            .is_some_and(|v| v["name"].as_str() == Some(name.as_str()));
+        if named {
+            panic!("AEROROM_TEST_PANIC_DATASET_NAME matched dataset {name:?}");
+        }
+    }
+
     /// False when the job was stopped during the delay.
     fn wait(&self, monitor: &dyn Monitor) -> bool {
         let Some(delay) = self.delay else {
@@ -168,11 +177,13 @@ impl TestHooks {
     }
 }
 
-/// What a realize job needs on its thread.
+/// What a job needs on its thread.
 pub struct JobInput {
     pub job_id: String,
-    pub dataset_id: String,
-    pub dataset_body: String,
+    pub kind: JobKind,
+    pub input: StoreInput,
+    /// the dataset as posted, or the serialized model
+    pub input_body: String,
     pub request_options: Value,
     pub resolved_options: Value,
 }
@@ -184,9 +195,8 @@ fn job_error(title: &str, detail: impl Into<String>) -> JobError {
     }
 }
 
-/// The body of a realize job's thread: validate again (the stored text is the truth, and
-/// the contract may have grown stricter since it was posted), run the engine, build the
-/// model's row.
+/// The body of a job's thread: the contract validates the stored input again and runs the
+/// engine's entry point for the kind; the result becomes the model's row.
 pub fn run_job(
     input: &JobInput,
     monitor: &JobMonitor,
@@ -195,24 +205,21 @@ pub fn run_job(
     if !hooks.wait(monitor) {
         return Err(job_error("cancelled", "stopped before it started"));
     }
-    let problem = |p: crate::contract::Problem| job_error(&p.title, p.detail);
-    let value = parse_json_lenient(input.dataset_body.as_bytes()).map_err(problem)?;
-    let dataset = validate_dataset(&value).map_err(problem)?;
-    if hooks.panic_dataset.as_deref() == Some(dataset.name.as_str()) {
-        panic!(
-            "AEROROM_TEST_PANIC_DATASET_NAME matched dataset {:?}",
-            dataset.name
-        );
-    }
-    let options = Some(&input.request_options).filter(|v| !v.is_null());
-    let options = parse_realize_options(options).map_err(problem)?;
-    let model = run_realize(&dataset, &options, monitor)
-        .map_err(|e| job_error(e.title(), e.to_string()))?;
-    let source = json!({
+    hooks.maybe_panic(&input.input_body);
+    let data = match &input.input {
+        StoreInput::Dataset(_) => JobData::Dataset(&input.input_body),
+        StoreInput::Model(_) => JobData::Model(&input.input_body),
+    };
+    let model = jobs::run_job(input.kind, data, &input.request_options, monitor)
+        .map_err(|p| job_error(&p.title, p.detail))?;
+    let mut source = json!({
         "job_id": input.job_id,
-        "dataset_id": input.dataset_id,
         "options": input.resolved_options,
     });
+    match &input.input {
+        StoreInput::Dataset(id) => source["dataset_id"] = json!(id),
+        StoreInput::Model(id) => source["model_id"] = json!(id),
+    }
     let id = uuid::Uuid::new_v4().to_string();
     model_record(&id, &model, Some(source), Utc::now()).map_err(|e| job_error("internal error", e))
 }

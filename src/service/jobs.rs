@@ -17,8 +17,11 @@ use tokio::task::JoinHandle;
 use tracing::Instrument;
 
 use crate::config::JobsConfig;
+use crate::contract::jobs::JobKind;
 use crate::service::engine::{self, JobInput, TestHooks};
-use crate::service::store::{Heartbeat, JobError, JobOutcome, JobRecord, ModelRecord, Store};
+use crate::service::store::{
+    Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, ModelRecord, Store,
+};
 
 /// Why a running job was asked to stop; the first reason given wins.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -300,23 +303,33 @@ impl JobSystem {
             title: "internal error".into(),
             detail,
         };
-        let dataset_id = job
-            .dataset_id
-            .clone()
-            .ok_or_else(|| internal("the job names no dataset".into()))?;
-        let body = self
-            .store
-            .get_dataset_body(&dataset_id)
-            .await
-            .map_err(|e| internal(e.to_string()))?
-            .ok_or_else(|| JobError {
-                title: "dataset missing".into(),
-                detail: format!("dataset {dataset_id} no longer exists"),
-            })?;
+        let kind = JobKind::parse(&job.kind)
+            .ok_or_else(|| internal(format!("unknown job kind {:?}", job.kind)))?;
+        let input = match (&job.dataset_id, &job.input_model_id) {
+            (Some(id), _) if kind == JobKind::Realize => StoreInput::Dataset(id.clone()),
+            (_, Some(id)) if kind != JobKind::Realize => StoreInput::Model(id.clone()),
+            _ => return Err(internal("the job names no input".into())),
+        };
+        let body = match &input {
+            StoreInput::Dataset(id) => self.store.get_dataset_body(id).await,
+            StoreInput::Model(id) => self.store.get_model_body(id).await,
+        }
+        .map_err(|e| internal(e.to_string()))?;
+        let body = body.ok_or_else(|| {
+            let (what, id) = match &input {
+                StoreInput::Dataset(id) => ("dataset", id),
+                StoreInput::Model(id) => ("model", id),
+            };
+            JobError {
+                title: format!("{what} missing"),
+                detail: format!("{what} {id} no longer exists"),
+            }
+        })?;
         Ok(JobInput {
             job_id: job.id.clone(),
-            dataset_id,
-            dataset_body: body,
+            kind,
+            input,
+            input_body: body,
             request_options: job.request_options.clone(),
             resolved_options: job.resolved_options.clone(),
         })

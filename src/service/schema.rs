@@ -235,7 +235,10 @@ pub struct Quality {
 #[derive(Serialize, ToSchema)]
 pub struct ModelSource {
     pub job_id: String,
-    pub dataset_id: String,
+    /// The dataset a realize job read.
+    pub dataset_id: Option<String>,
+    /// The model a reduce or discretize job read.
+    pub model_id: Option<String>,
     /// The job's resolved options.
     #[schema(value_type = Object)]
     pub options: Value,
@@ -466,7 +469,10 @@ pub struct Job {
     /// The resolved options, defaults filled in.
     #[schema(value_type = Object)]
     pub options: Value,
+    /// The dataset a realize job reads.
     pub dataset_id: Option<String>,
+    /// The model a reduce or discretize job reads.
+    pub input_model_id: Option<String>,
     /// Claims so far (a job whose worker died is claimed again).
     pub attempts: u32,
     /// A cancel was asked for; the job stops at its next checkpoint.
@@ -490,6 +496,7 @@ impl From<&JobRecord> for Job {
             }),
             options: j.resolved_options.clone(),
             dataset_id: j.dataset_id.clone(),
+            input_model_id: j.input_model_id.clone(),
             attempts: j.attempts,
             cancel_requested: j.cancel_requested,
         }

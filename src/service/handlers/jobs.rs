@@ -6,13 +6,16 @@ use axum::response::Response;
 use axum::Json;
 use serde_json::{Map, Value};
 
+use crate::contract::jobs::{InputFacts, JobKind};
 use crate::service::app::AppState;
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::{JsonBytes, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
 use crate::service::schema::{Job, JobPage, JobRequest, JobState, Problem};
-use crate::service::store::{CancelOutcome, Cursor, EnqueueOutcome, JobRecord, JobStatus, NewJob};
+use crate::service::store::{
+    CancelOutcome, Cursor, EnqueueOutcome, JobInput, JobRecord, JobStatus, NewJob,
+};
 
 const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
 
@@ -24,7 +27,7 @@ const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
         (status = 202, description = "queued", body = Job,
          headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "unknown dataset_id", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "unknown dataset_id or model_id", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "invalid request or options (unknown names included); reduce and discretize are not supported yet", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "queue full", body = Problem, content_type = "application/problem+json",
@@ -41,19 +44,14 @@ pub async fn create(
     let fields = request
         .as_object()
         .ok_or_else(|| ApiError::invalid("", "the body must be a JSON object"))?;
-    let dataset_id = realize_dataset_id(fields)?;
-    let dataset = state
-        .store
-        .get_dataset(&dataset_id)
-        .await?
-        .ok_or_else(|| unknown_dataset(&dataset_id))?;
+    let (kind, input) = kind_and_input(fields)?;
+    let facts = input_facts(&state, &input).await?;
     let options = fields.get("options").filter(|v| !v.is_null());
-    let parametric = dataset.parameter.is_some();
-    let (request_options, resolved_options) = engine::realize_options(options, parametric)?;
+    let (request_options, resolved_options) = engine::job_options(kind, options, &facts)?;
     let job = NewJob {
         id: uuid::Uuid::new_v4().to_string(),
-        kind: "realize".into(),
-        dataset_id,
+        kind: kind.as_str().into(),
+        input,
         request_options,
         resolved_options,
         created_at: chrono::Utc::now(),
@@ -67,7 +65,7 @@ pub async fn create(
                 state.config.jobs.retry_after_seconds,
             ))
         }
-        EnqueueOutcome::DatasetMissing => return Err(unknown_dataset(&job.dataset_id)),
+        EnqueueOutcome::InputMissing => return Err(unknown_input(&job.input)),
     }
     state.jobs.job_queued();
     let location = format!("/v1/jobs/{}", job.id);
@@ -78,52 +76,91 @@ pub async fn create(
     ))
 }
 
-fn unknown_dataset(id: &str) -> ApiError {
-    let mut e = ApiError::not_found("dataset", id);
+/// What the options are checked against: the kind of dataset or model the job reads.
+async fn input_facts(state: &AppState, input: &JobInput) -> ApiResult<InputFacts> {
+    match input {
+        JobInput::Dataset(id) => {
+            let dataset = state.store.get_dataset(id).await?;
+            let dataset = dataset.ok_or_else(|| unknown_input(input))?;
+            Ok(InputFacts::Dataset {
+                parametric: dataset.parameter.is_some(),
+            })
+        }
+        JobInput::Model(id) => {
+            let model = state.store.get_model(id).await?;
+            let model = model.ok_or_else(|| unknown_input(input))?;
+            Ok(InputFacts::Model {
+                parametric: model.kind == "parametric",
+                time: model.time,
+            })
+        }
+    }
+}
+
+fn unknown_input(input: &JobInput) -> ApiError {
+    let (what, field, id) = match input {
+        JobInput::Dataset(id) => ("dataset", "dataset_id", id),
+        JobInput::Model(id) => ("model", "model_id", id),
+    };
+    let mut e = ApiError::not_found(what, id);
     e.problem.errors.push(crate::contract::FieldError {
-        field: "dataset_id".into(),
-        message: "no dataset with this id".into(),
+        field: field.into(),
+        message: format!("no {what} with this id"),
     });
     e
 }
 
-/// Checks the request's top-level fields and returns the dataset of a realize job.
-fn realize_dataset_id(fields: &Map<String, Value>) -> ApiResult<String> {
+/// Checks the request's top-level fields: the kind, and the one input field it reads.
+fn kind_and_input(fields: &Map<String, Value>) -> ApiResult<(JobKind, JobInput)> {
     if let Some(name) = fields.keys().find(|k| !FIELDS.contains(&k.as_str())) {
         return Err(ApiError::invalid(name, "unknown field"));
     }
-    match fields.get("kind").and_then(Value::as_str) {
-        Some("realize") => {}
-        Some(kind @ ("reduce" | "discretize")) => {
-            return Err(ApiError::invalid(
-                "kind",
-                format!("{kind} jobs are not supported yet"),
-            ))
-        }
-        Some(_) => return Err(ApiError::invalid("kind", "must be \"realize\"")),
-        None => return Err(ApiError::invalid("kind", "required: \"realize\"")),
-    }
-    if fields.contains_key("model_id") {
+    let kinds = "\"realize\", \"reduce\" or \"discretize\"";
+    let kind = match fields.get("kind") {
+        None => return Err(ApiError::invalid("kind", format!("required: {kinds}"))),
+        Some(v) => v
+            .as_str()
+            .and_then(JobKind::parse)
+            .ok_or_else(|| ApiError::invalid("kind", format!("must be {kinds}")))?,
+    };
+    let wanted = kind.input_field();
+    let other = if wanted == "dataset_id" {
+        "model_id"
+    } else {
+        "dataset_id"
+    };
+    if fields.contains_key(other) {
         return Err(ApiError::invalid(
-            "model_id",
-            "not a field of a realize job",
+            other,
+            format!(
+                "not a field of a {} job (it reads `{wanted}`)",
+                kind.as_str()
+            ),
         ));
     }
-    match fields.get("dataset_id") {
-        Some(Value::String(id)) => Ok(id.clone()),
-        Some(_) => Err(ApiError::invalid("dataset_id", "must be a string")),
-        None => Err(ApiError::invalid(
-            "dataset_id",
-            "required for a realize job",
-        )),
-    }
+    let id = match fields.get(wanted) {
+        Some(Value::String(id)) => id.clone(),
+        Some(_) => return Err(ApiError::invalid(wanted, "must be a string")),
+        None => {
+            return Err(ApiError::invalid(
+                wanted,
+                format!("required for a {} job", kind.as_str()),
+            ))
+        }
+    };
+    let input = match kind {
+        JobKind::Realize => JobInput::Dataset(id),
+        JobKind::Reduce | JobKind::Discretize => JobInput::Model(id),
+    };
+    Ok((kind, input))
 }
 
 fn queued(job: NewJob) -> JobRecord {
     JobRecord {
         id: job.id,
         kind: job.kind,
-        dataset_id: Some(job.dataset_id),
+        dataset_id: job.input.dataset_id().map(str::to_string),
+        input_model_id: job.input.model_id().map(str::to_string),
         status: JobStatus::Queued,
         progress: 0.0,
         request_options: job.request_options,

@@ -19,7 +19,7 @@ use crate::service::schema::{
     EvaluateRequest, EvaluateResponse, Form, ModelImport, ModelPage, ModelSummary, Problem,
     StateSpace,
 };
-use crate::service::store::Cursor;
+use crate::service::store::{Cursor, DeleteOutcome};
 
 /// Evaluations with more points than this run on the blocking pool.
 const INLINE_POINTS: usize = 256;
@@ -107,6 +107,7 @@ pub async fn get(
     responses(
         (status = 204, description = "deleted"),
         (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "a queued or running job reads it", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn delete(
@@ -115,13 +116,16 @@ pub async fn delete(
     query: QueryPairs,
 ) -> ApiResult<StatusCode> {
     query.only(&[])?;
-    let deleted = state.store.delete_model(&id).await?;
-    // Purged after the delete, and barred from coming back, so no instance outlives it.
-    state.cache.remove_model(&id);
-    if deleted {
-        Ok(StatusCode::NO_CONTENT)
-    } else {
-        Err(ApiError::not_found("model", &id))
+    match state.store.delete_model(&id).await? {
+        DeleteOutcome::Deleted => {
+            // Purged after the delete, and barred from coming back, so no instance outlives it.
+            state.cache.remove_model(&id);
+            Ok(StatusCode::NO_CONTENT)
+        }
+        DeleteOutcome::NotFound => Err(ApiError::not_found("model", &id)),
+        DeleteOutcome::InUse => Err(ApiError::conflict(format!(
+            "model {id} is read by a queued or running job; cancel it or wait for it to finish"
+        ))),
     }
 }
 

@@ -32,7 +32,7 @@ fn job(id: &str, dataset_id: &str, t: i64) -> NewJob {
     NewJob {
         id: id.into(),
         kind: "realize".into(),
-        dataset_id: dataset_id.into(),
+        input: JobInput::Dataset(dataset_id.into()),
         request_options: json!({"tolerance": 1e-6}),
         resolved_options: json!({"tolerance": 1e-6, "method": "loewner"}),
         created_at: at(t),
@@ -128,7 +128,7 @@ pub async fn queue_rules(store: Arc<dyn Store>) {
     ));
     assert!(matches!(
         store.enqueue_job(&job("j4", "nope", 4), 9).await.unwrap(),
-        EnqueueOutcome::DatasetMissing
+        EnqueueOutcome::InputMissing
     ));
     assert!(store.get_job("j3").await.unwrap().is_none());
     assert_eq!(
@@ -152,6 +152,45 @@ pub async fn queue_rules(store: Arc<dyn Store>) {
         .await
         .unwrap()
         .is_empty());
+}
+
+/// A reduce or discretize job reads a model: the model must exist, and it cannot be deleted
+/// while the job is queued or running.
+pub async fn jobs_on_models(store: Arc<dyn Store>) {
+    store.insert_model(&model("m"), "{}").await.unwrap();
+    let on_model = |id: &str, model_id: &str| NewJob {
+        kind: "reduce".into(),
+        input: JobInput::Model(model_id.into()),
+        ..job(id, "unused", 1)
+    };
+    assert!(matches!(
+        store.enqueue_job(&on_model("r1", "m"), 9).await.unwrap(),
+        EnqueueOutcome::Queued
+    ));
+    assert!(matches!(
+        store
+            .enqueue_job(&on_model("r2", "missing"), 9)
+            .await
+            .unwrap(),
+        EnqueueOutcome::InputMissing
+    ));
+    let queued = store.get_job("r1").await.unwrap().unwrap();
+    assert_eq!(queued.input_model_id.as_deref(), Some("m"));
+    assert_eq!(queued.dataset_id, None);
+    assert_eq!(queued.model_id, None);
+    assert_eq!(store.delete_model("m").await.unwrap(), DeleteOutcome::InUse);
+    assert!(matches!(
+        store.cancel_job("r1", at(2)).await.unwrap(),
+        CancelOutcome::Cancelled(_)
+    ));
+    assert_eq!(
+        store.delete_model("m").await.unwrap(),
+        DeleteOutcome::Deleted
+    );
+    assert_eq!(
+        store.delete_model("m").await.unwrap(),
+        DeleteOutcome::NotFound
+    );
 }
 
 pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
@@ -244,7 +283,10 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
     let counts = store.job_counts().await.unwrap();
     assert!(counts.contains(&("realize".into(), JobStatus::Succeeded, 1)));
     assert!(counts.contains(&("realize".into(), JobStatus::Cancelled, 1)));
-    assert!(store.delete_model("m1").await.unwrap());
+    assert_eq!(
+        store.delete_model("m1").await.unwrap(),
+        DeleteOutcome::Deleted
+    );
     assert_eq!(
         store.delete_dataset("d").await.unwrap(),
         DeleteOutcome::Deleted
@@ -343,6 +385,12 @@ mod sqlite_store {
     async fn queue_rules() {
         let (_dir, store) = open().await;
         super::queue_rules(store).await;
+    }
+
+    #[tokio::test]
+    async fn jobs_on_models() {
+        let (_dir, store) = open().await;
+        super::jobs_on_models(store).await;
     }
 
     #[tokio::test]

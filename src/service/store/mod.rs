@@ -116,11 +116,37 @@ pub struct JobError {
     pub detail: String,
 }
 
+/// What a job works on: a dataset (realize) or a model (reduce, discretize).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum JobInput {
+    Dataset(String),
+    Model(String),
+}
+
+impl JobInput {
+    pub fn dataset_id(&self) -> Option<&str> {
+        match self {
+            JobInput::Dataset(id) => Some(id),
+            JobInput::Model(_) => None,
+        }
+    }
+
+    pub fn model_id(&self) -> Option<&str> {
+        match self {
+            JobInput::Model(id) => Some(id),
+            JobInput::Dataset(_) => None,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct JobRecord {
     pub id: String,
     pub kind: String,
+    /// the dataset a realize job reads
     pub dataset_id: Option<String>,
+    /// the model a reduce or discretize job reads
+    pub input_model_id: Option<String>,
     pub status: JobStatus,
     pub progress: f64,
     /// The options as the client sent them: what the worker parses again.
@@ -128,6 +154,7 @@ pub struct JobRecord {
     /// The options with defaults filled in: what the API shows.
     pub resolved_options: Value,
     pub error: Option<JobError>,
+    /// the model the job built, once it succeeded
     pub model_id: Option<String>,
     pub attempts: u32,
     pub cancel_requested: bool,
@@ -140,7 +167,7 @@ pub struct JobRecord {
 pub struct NewJob {
     pub id: String,
     pub kind: String,
-    pub dataset_id: String,
+    pub input: JobInput,
     pub request_options: Value,
     pub resolved_options: Value,
     pub created_at: DateTime<Utc>,
@@ -191,7 +218,8 @@ pub enum DeleteOutcome {
 pub enum EnqueueOutcome {
     Queued,
     QueueFull,
-    DatasetMissing,
+    /// the dataset or model the job names does not exist
+    InputMissing,
 }
 
 #[derive(Debug, Clone)]
@@ -245,10 +273,11 @@ pub trait Store: Send + Sync {
     /// The serialized engine model.
     fn get_model_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>>;
     fn list_models<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<ModelRecord>>;
-    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool>;
+    /// Refuses (InUse) while a queued or running job reads the model.
+    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome>;
 
-    /// Inserts the job as queued unless `queue_limit` jobs are queued already or the dataset
-    /// does not exist, atomically with both checks.
+    /// Inserts the job as queued unless `queue_limit` jobs are queued already or its input
+    /// (dataset or model) does not exist, atomically with both checks.
     fn enqueue_job<'a>(
         &'a self,
         job: &'a NewJob,

@@ -14,8 +14,8 @@ use sqlx::{Row, SqlitePool};
 
 use super::{
     parse_timestamp, timestamp, BoxFuture, CancelOutcome, DatasetRecord, DeleteOutcome,
-    EnqueueOutcome, Heartbeat, JobError, JobOutcome, JobRecord, JobStatus, ModelRecord, NewJob,
-    PageRequest, RequeueReport, Store, StoreError, StoreResult,
+    EnqueueOutcome, Heartbeat, JobError, JobInput, JobOutcome, JobRecord, JobStatus, ModelRecord,
+    NewJob, PageRequest, RequeueReport, Store, StoreError, StoreResult,
 };
 
 pub struct SqliteStore {
@@ -30,7 +30,7 @@ const DATASET_COLUMNS: &str = "id, name, description, n_inputs, n_outputs, n_fre
      frequency_unit, parameter, mach_json, size_bytes, created_at";
 const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequency_unit, form, \
      model_order, n_inputs, n_outputs, mach_lo, mach_hi, source_json, quality_json, created_at";
-const JOB_COLUMNS: &str = "id, kind, dataset_id, status, progress, request_options, \
+const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, request_options, \
      resolved_options, error_title, error_detail, result_model_id, attempts, cancel_requested, \
      created_at, started_at, finished_at";
 
@@ -140,6 +140,7 @@ fn job_from_row(row: &SqliteRow) -> StoreResult<JobRecord> {
         id: row.try_get("id").map_err(db)?,
         kind: row.try_get("kind").map_err(db)?,
         dataset_id: row.try_get("dataset_id").map_err(db)?,
+        input_model_id: row.try_get("model_id").map_err(db)?,
         status,
         progress: row.try_get("progress").map_err(db)?,
         request_options: parse_json(&row.try_get::<String, _>("request_options").map_err(db)?)?,
@@ -372,29 +373,35 @@ impl SqliteStore {
 
     async fn enqueue(&self, job: &NewJob, queue_limit: u64) -> StoreResult<EnqueueOutcome> {
         let inserted = sqlx::query(
-            "INSERT INTO jobs (id, kind, dataset_id, status, progress, request_options, \
+            "INSERT INTO jobs (id, kind, dataset_id, model_id, status, progress, request_options, \
              resolved_options, created_at) \
-             SELECT ?1, ?2, ?3, 'queued', 0, ?4, ?5, ?6 \
-             WHERE EXISTS (SELECT 1 FROM datasets WHERE id = ?3) \
+             SELECT ?1, ?2, ?3, ?8, 'queued', 0, ?4, ?5, ?6 \
+             WHERE (EXISTS (SELECT 1 FROM datasets WHERE id = ?3) \
+                    OR EXISTS (SELECT 1 FROM models WHERE id = ?8)) \
              AND (SELECT COUNT(*) FROM jobs WHERE status = 'queued') < ?7",
         )
         .bind(&job.id)
         .bind(&job.kind)
-        .bind(&job.dataset_id)
+        .bind(job.input.dataset_id())
         .bind(json_text(&job.request_options))
         .bind(json_text(&job.resolved_options))
         .bind(timestamp(job.created_at))
         .bind(i64::try_from(queue_limit).unwrap_or(i64::MAX))
+        .bind(job.input.model_id())
         .execute(&self.pool)
         .await
         .map_err(db)?
         .rows_affected();
+        let input_exists = match &job.input {
+            JobInput::Dataset(id) => self.exists("datasets", id).await?,
+            JobInput::Model(id) => self.exists("models", id).await?,
+        };
         if inserted == 1 {
             Ok(EnqueueOutcome::Queued)
-        } else if self.exists("datasets", &job.dataset_id).await? {
+        } else if input_exists {
             Ok(EnqueueOutcome::QueueFull)
         } else {
-            Ok(EnqueueOutcome::DatasetMissing)
+            Ok(EnqueueOutcome::InputMissing)
         }
     }
 
@@ -518,15 +525,24 @@ impl Store for SqliteStore {
         })
     }
 
-    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool> {
+    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome> {
         Box::pin(async move {
-            let n = sqlx::query("DELETE FROM models WHERE id = ?1")
-                .bind(id)
-                .execute(&self.pool)
-                .await
-                .map_err(db)?
-                .rows_affected();
-            Ok(n == 1)
+            let n = sqlx::query(
+                "DELETE FROM models WHERE id = ?1 AND NOT EXISTS (SELECT 1 FROM jobs \
+                 WHERE model_id = ?1 AND status IN ('queued', 'running'))",
+            )
+            .bind(id)
+            .execute(&self.pool)
+            .await
+            .map_err(db)?
+            .rows_affected();
+            if n == 1 {
+                Ok(DeleteOutcome::Deleted)
+            } else if self.exists("models", id).await? {
+                Ok(DeleteOutcome::InUse)
+            } else {
+                Ok(DeleteOutcome::NotFound)
+            }
         })
     }
 

@@ -1,0 +1,121 @@
+//! Jobs as the contract sees them: the kinds, which input each reads, the strict parsing of
+//! each kind's options, and running a job on its stored input through the engine's entry point
+//! for that kind.
+
+use serde_json::{json, Value};
+
+use crate::contract::dataset::validate_dataset;
+use crate::contract::model::{run_realize, StoredModel};
+use crate::contract::options::{
+    check_against_dataset, parse_realize_options, resolved_options_json,
+};
+use crate::contract::{parse_json_lenient, Problem};
+use crate::numerics::Monitor;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobKind {
+    Realize,
+    Reduce,
+    Discretize,
+}
+
+impl JobKind {
+    pub const ALL: [JobKind; 3] = [JobKind::Realize, JobKind::Reduce, JobKind::Discretize];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobKind::Realize => "realize",
+            JobKind::Reduce => "reduce",
+            JobKind::Discretize => "discretize",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<JobKind> {
+        JobKind::ALL.into_iter().find(|k| k.as_str() == text)
+    }
+
+    /// The request field naming the job's input: a dataset for realize, a model otherwise.
+    pub fn input_field(self) -> &'static str {
+        match self {
+            JobKind::Realize => "dataset_id",
+            JobKind::Reduce | JobKind::Discretize => "model_id",
+        }
+    }
+}
+
+/// What a job's options are checked against before the job is queued.
+#[derive(Debug, Clone)]
+pub enum InputFacts {
+    Dataset { parametric: bool },
+    Model { parametric: bool, time: String },
+}
+
+/// The options as sent (what the worker parses again) and resolved (what the job shows).
+pub fn job_options(
+    kind: JobKind,
+    options: Option<&Value>,
+    input: &InputFacts,
+) -> Result<(Value, Value), Problem> {
+    let resolved = match (kind, input) {
+        (JobKind::Realize, InputFacts::Dataset { parametric }) => {
+            let parsed = parse_realize_options(options)?;
+            check_against_dataset(&parsed, *parametric)?;
+            resolved_options_json(&parsed)
+        }
+        (JobKind::Reduce | JobKind::Discretize, InputFacts::Model { .. }) => {
+            return Err(Problem::invalid_field(
+                "kind",
+                format!("{} jobs are not supported yet", kind.as_str()),
+            ))
+        }
+        _ => {
+            return Err(Problem::invalid_field(
+                kind.input_field(),
+                format!("a {} job reads a {}", kind.as_str(), kind.input_field()),
+            ))
+        }
+    };
+    let sent = options.cloned().unwrap_or_else(|| json!({}));
+    Ok((sent, resolved))
+}
+
+/// A job's input as stored: the dataset as posted, or the serialized model.
+pub enum JobData<'a> {
+    Dataset(&'a str),
+    Model(&'a str),
+}
+
+/// Validates the stored input again (the contract may have grown stricter since it was
+/// posted), parses the options and runs the engine's entry point for the kind.
+pub fn run_job(
+    kind: JobKind,
+    data: JobData<'_>,
+    request_options: &Value,
+    monitor: &dyn Monitor,
+) -> Result<StoredModel, Problem> {
+    let options = Some(request_options).filter(|v| !v.is_null());
+    match (kind, data) {
+        (JobKind::Realize, JobData::Dataset(body)) => {
+            let dataset = validate_dataset(&parse_json_lenient(body.as_bytes())?)?;
+            let options = parse_realize_options(options)?;
+            run_realize(&dataset, &options, monitor).map_err(engine_problem)
+        }
+        (kind, _) => Err(Problem::new(
+            422,
+            "not supported",
+            format!("{} jobs are not supported yet", kind.as_str()),
+        )),
+    }
+}
+
+/// Engine errors caused by the request are client errors (422), the others failures (500).
+pub fn engine_problem(error: crate::numerics::Error) -> Problem {
+    use crate::numerics::Error;
+    match &error {
+        Error::InvalidOption { option, message } => {
+            Problem::invalid_field(format!("options.{option}"), message.clone())
+        }
+        Error::InvalidData(message) => Problem::invalid_field("samples", message.clone()),
+        _ => Problem::new(500, error.title(), error.to_string()),
+    }
+}
