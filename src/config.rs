@@ -222,7 +222,7 @@ mod tests {
             ("AEROROM_JOBS__WORKERS", "5"),
             ("AEROROM_LISTEN", "0.0.0.0:9000"),
             ("AEROROM_DATABASE_URL", "sqlite://x.db"),
-            ("AEROROM_TEST_JOB_DELAY_MS", "10"),
+            ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "10"),
             ("HOME", "/root"),
         ]);
         let c = Config::from_sources(Some(file), vars).unwrap();

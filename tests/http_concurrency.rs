@@ -10,14 +10,15 @@ use http_support::*;
 use serde_json::{json, Value};
 
 const CLIENTS: usize = 50;
-const JOB_MS: u64 = 8000;
+/// Each job reports progress 6 times: about 8 s each.
+const JOB_MS: u64 = 1300;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn fifty_clients_while_two_jobs_run() {
     let delay = JOB_MS.to_string();
     let server = Arc::new(Server::start(&[
         ("AEROROM_JOBS__WORKERS", "2"),
-        ("AEROROM_TEST_JOB_DELAY_MS", &delay),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", &delay),
     ]));
     let r = server
         .post("/v1/models", &read_data("controller8.json"))

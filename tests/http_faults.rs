@@ -15,7 +15,7 @@ async fn killed_process_job_is_claimed_again_and_succeeds() {
     let mut server = Server::start(&[
         ("AEROROM_JOBS__WORKERS", "1"),
         ("AEROROM_JOBS__LEASE_SECONDS", "1"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "1500"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "1500"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("restart")).await;
     let job_id = server.create_job(&dataset_id, json!({})).await;
@@ -38,7 +38,7 @@ async fn a_job_dying_every_time_fails_after_the_attempt_limit() {
         ("AEROROM_JOBS__WORKERS", "1"),
         ("AEROROM_JOBS__LEASE_SECONDS", "1"),
         ("AEROROM_JOBS__MAX_ATTEMPTS", "2"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "60000"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "60000"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("doomed")).await;
     let job_id = server.create_job(&dataset_id, json!({})).await;
@@ -67,7 +67,7 @@ async fn a_job_dying_every_time_fails_after_the_attempt_limit() {
 async fn cancel_queued_and_running_jobs() {
     let server = Server::start(&[
         ("AEROROM_JOBS__WORKERS", "1"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "30000"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "2000"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("cancel")).await;
     let running = server.create_job(&dataset_id, json!({})).await;
@@ -85,7 +85,7 @@ async fn cancel_queued_and_running_jobs() {
     assert_eq!(job["status"], "cancelled");
     assert!(job["finished_at"].is_string());
 
-    // A running one stops at its next checkpoint, long before its 30 s of work.
+    // A running one stops at the engine's next checkpoint, long before its 12 s of work.
     let started = Instant::now();
     let r = server.delete(&format!("/v1/jobs/{running}")).await;
     assert_eq!(r.status(), 202);
@@ -143,7 +143,7 @@ async fn a_full_queue_answers_429_and_stores_nothing() {
         ("AEROROM_JOBS__WORKERS", "1"),
         ("AEROROM_JOBS__QUEUE_LENGTH", "2"),
         ("AEROROM_JOBS__RETRY_AFTER_SECONDS", "7"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "30000"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "30000"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("queue")).await;
     let first = server.create_job(&dataset_id, json!({})).await;
@@ -171,7 +171,7 @@ async fn a_full_queue_answers_429_and_stores_nothing() {
 async fn sigterm_releases_a_running_job_that_outlives_the_grace_period() {
     let mut server = Server::start(&[
         ("AEROROM_JOBS__WORKERS", "1"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "4000"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "3000"),
         ("AEROROM_SERVER__SHUTDOWN_GRACE_SECONDS", "0.5"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("graceful")).await;
@@ -194,7 +194,7 @@ async fn sigterm_releases_a_running_job_that_outlives_the_grace_period() {
 async fn sigterm_lets_a_short_job_finish() {
     let mut server = Server::start(&[
         ("AEROROM_JOBS__WORKERS", "1"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "1000"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "500"),
         ("AEROROM_SERVER__SHUTDOWN_GRACE_SECONDS", "20"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("short")).await;
@@ -210,7 +210,7 @@ async fn sigterm_lets_a_short_job_finish() {
 async fn a_job_over_its_time_limit_fails() {
     let server = Server::start(&[
         ("AEROROM_JOBS__TIME_LIMIT_SECONDS", "0.5"),
-        ("AEROROM_TEST_JOB_DELAY_MS", "30000"),
+        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "1000"),
     ]);
     let dataset_id = server.create_dataset(&siso_dataset("slow")).await;
     let job_id = server.create_job(&dataset_id, json!({})).await;

@@ -2,8 +2,6 @@
 //! validating bodies, building store records from engine models, instantiating models and
 //! running a realize job on its thread.
 
-use std::time::Duration;
-
 use chrono::{DateTime, Utc};
 use serde_json::{json, Value};
 
@@ -21,6 +19,7 @@ pub use crate::contract::instance::Instance;
 impl Monitor for JobMonitor {
     fn progress(&self, fraction: f64) {
         self.set_progress(fraction);
+        self.hooks.at_checkpoint();
     }
 
     fn is_cancelled(&self) -> bool {
@@ -125,58 +124,6 @@ pub fn evaluate(instance: &Instance, request: &Value) -> ApiResult<Value> {
     Ok(instance.evaluate_json(request)?)
 }
 
-/// Undocumented hooks for the fault tests, read once at start-up.
-#[doc(hidden)]
-#[derive(Debug, Clone, Default)]
-pub struct TestHooks {
-    /// `AEROROM_TEST_JOB_DELAY_MS`: every job sleeps this long first (cancellable).
-    delay: Option<Duration>,
-    /// `AEROROM_TEST_PANIC_DATASET_NAME`: a job on a dataset of this name panics.
-    panic_dataset: Option<String>,
-}
-
-impl TestHooks {
-    pub fn from_env() -> TestHooks {
-        let delay = std::env::var("AEROROM_TEST_JOB_DELAY_MS")
-            .ok()
-            .and_then(|v| v.parse::<u64>().ok())
-            .map(Duration::from_millis);
-        let panic_dataset = std::env::var("AEROROM_TEST_PANIC_DATASET_NAME").ok();
-        TestHooks {
-            delay,
-            panic_dataset,
-        }
-    }
-
-    /// Panics when the input is a dataset of the configured name.
-    fn maybe_panic(&self, body: &str) {
-        let Some(name) = &self.panic_dataset else {
-            return;
-        };
-        let named = serde_json::from_str::<Value>(body)
-            .ok()
-            .is_some_and(|v| v["name"].as_str() == Some(name.as_str()));
-        if named {
-            panic!("AEROROM_TEST_PANIC_DATASET_NAME matched dataset {name:?}");
-        }
-    }
-
-    /// False when the job was stopped during the delay.
-    fn wait(&self, monitor: &dyn Monitor) -> bool {
-        let Some(delay) = self.delay else {
-            return true;
-        };
-        let end = std::time::Instant::now() + delay;
-        while std::time::Instant::now() < end {
-            if monitor.is_cancelled() {
-                return false;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        true
-    }
-}
-
 /// What a job needs on its thread.
 pub struct JobInput {
     pub job_id: String,
@@ -197,15 +144,8 @@ fn job_error(title: &str, detail: impl Into<String>) -> JobError {
 
 /// The body of a job's thread: the contract validates the stored input again and runs the
 /// engine's entry point for the kind; the result becomes the model's row.
-pub fn run_job(
-    input: &JobInput,
-    monitor: &JobMonitor,
-    hooks: &TestHooks,
-) -> Result<(ModelRecord, String), JobError> {
-    if !hooks.wait(monitor) {
-        return Err(job_error("cancelled", "stopped before it started"));
-    }
-    hooks.maybe_panic(&input.input_body);
+pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, String), JobError> {
+    monitor.hooks.before_job(&input.input_body);
     let data = match &input.input {
         StoreInput::Dataset(_) => JobData::Dataset(&input.input_body),
         StoreInput::Model(_) => JobData::Model(&input.input_body),

@@ -3,7 +3,9 @@
 //!
 //! Each worker is an async task that only supervises; the engine runs on a thread of its own
 //! (never on the runtime's threads), so a long realization cannot stall request handling and
-//! a panic in it is caught on that thread.
+//! a panic in it is caught on that thread. A worker never gives up on its thread: to stop a
+//! job (cancel, time limit, shutdown, lost lease) it asks the engine to stop at its next
+//! checkpoint and waits for the thread to return, so no job thread outlives its job.
 
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -18,10 +20,12 @@ use tracing::Instrument;
 
 use crate::config::JobsConfig;
 use crate::contract::jobs::JobKind;
-use crate::service::engine::{self, JobInput, TestHooks};
+use crate::service::engine::{self, JobInput};
 use crate::service::store::{
     Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, ModelRecord, Store,
+    StoreResult,
 };
+use crate::service::test_hooks::TestHooks;
 
 /// Why a running job was asked to stop; the first reason given wins.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,14 +43,20 @@ pub struct JobMonitor {
     progress: AtomicU64,
     reason: AtomicU8,
     deadline: Instant,
+    pub(crate) hooks: TestHooks,
 }
 
 impl JobMonitor {
     pub fn new(deadline: Instant) -> JobMonitor {
+        JobMonitor::with_hooks(deadline, TestHooks::default())
+    }
+
+    pub fn with_hooks(deadline: Instant, hooks: TestHooks) -> JobMonitor {
         JobMonitor {
             progress: AtomicU64::new(0f64.to_bits()),
             reason: AtomicU8::new(StopReason::None as u8),
             deadline,
+            hooks,
         }
     }
 
@@ -92,13 +102,6 @@ impl JobMonitor {
 type ThreadResult = Result<Result<(ModelRecord, String), JobError>, String>;
 
 // One value per job: boxing the large variant would buy nothing.
-#[allow(clippy::large_enum_variant)]
-enum Supervised {
-    Done(Option<ThreadResult>),
-    Abandoned(StopReason),
-    Lost,
-}
-
 #[allow(clippy::large_enum_variant)]
 enum Decision {
     Finish(JobOutcome),
@@ -252,14 +255,17 @@ impl JobSystem {
             self.busy.fetch_add(1, Ordering::SeqCst);
             tracing::info!("claimed");
             let limit = Duration::from_secs_f64(self.config.time_limit_seconds);
-            let monitor = Arc::new(JobMonitor::new(Instant::now() + limit));
+            let monitor = Arc::new(JobMonitor::with_hooks(
+                Instant::now() + limit,
+                self.hooks.clone(),
+            ));
             if job.cancel_requested {
                 monitor.stop(StopReason::User);
             }
             self.lock_running().insert(job.id.clone(), monitor.clone());
             let supervised = match self.spawn_thread(&job, &monitor).await {
                 Ok(rx) => self.supervise(worker, &job.id, &monitor, rx).await,
-                Err(e) => Supervised::Done(Some(Ok(Err(e)))),
+                Err(e) => Some(Ok(Err(e))),
             };
             let decision = decide(supervised, monitor.reason(), limit);
             self.apply(worker, &job.id, decision).await;
@@ -278,17 +284,14 @@ impl JobSystem {
         let input = self.job_input(job).await?;
         let (tx, rx) = oneshot::channel();
         let monitor = monitor.clone();
-        let hooks = self.hooks.clone();
         let span = tracing::Span::current();
         std::thread::Builder::new()
             .name(format!("job-{}", &job.id[..job.id.len().min(8)]))
             .stack_size(16 << 20)
             .spawn(move || {
                 let _entered = span.enter();
-                let result = catch_unwind(AssertUnwindSafe(|| {
-                    engine::run_job(&input, &monitor, &hooks)
-                }))
-                .map_err(panic_message);
+                let result = catch_unwind(AssertUnwindSafe(|| engine::run_job(&input, &monitor)))
+                    .map_err(panic_message);
                 let _ = tx.send(result);
             })
             .map_err(|e| JobError {
@@ -335,49 +338,67 @@ impl JobSystem {
         })
     }
 
+    /// Renews the lease and relays stop requests until the job's thread returns its result
+    /// (None: the thread ended without one).
     async fn supervise(
         &self,
         worker: &str,
         job_id: &str,
         monitor: &JobMonitor,
         mut rx: oneshot::Receiver<ThreadResult>,
-    ) -> Supervised {
+    ) -> Option<ThreadResult> {
         let mut ticks = tokio::time::interval(self.heartbeat_interval());
         ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-        // An engine that never reaches a checkpoint is given up on some time after its limit.
-        let hard_deadline = monitor.deadline + self.lease().max(Duration::from_secs(5));
         let shutdown = self.shutdown.subscribe();
+        let mut renewed = Instant::now();
+        let mut stop_logged = false;
         loop {
             tokio::select! {
-                result = &mut rx => return Supervised::Done(result.ok()),
+                result = &mut rx => return result.ok(),
                 _ = ticks.tick() => {}
             }
-            let beat = self
-                .store
-                .heartbeat(job_id, worker, monitor.progress(), self.lease_until())
-                .await;
-            match beat {
-                Ok(Heartbeat::Held { cancel_requested }) if cancel_requested => {
-                    monitor.stop(StopReason::User)
-                }
-                Ok(Heartbeat::Held { .. }) => {}
-                Ok(Heartbeat::Lost) => {
-                    monitor.stop(StopReason::LeaseLost);
-                    return Supervised::Lost;
-                }
-                Err(e) => tracing::warn!(error = %e, "lease renewal failed"),
+            if monitor.reason() != StopReason::LeaseLost {
+                renewed = self.renew(worker, job_id, monitor, renewed).await;
             }
-            let now = Instant::now();
-            if now >= hard_deadline {
+            if Instant::now() >= monitor.deadline {
                 monitor.stop(StopReason::TimeLimit);
-                return Supervised::Abandoned(StopReason::TimeLimit);
             }
             let grace = *shutdown.borrow();
-            if grace.is_some_and(|t| now >= t) {
+            if grace.is_some_and(|t| Instant::now() >= t) {
                 monitor.stop(StopReason::Shutdown);
-                return Supervised::Abandoned(StopReason::Shutdown);
+            }
+            if monitor.reason() != StopReason::None && !stop_logged {
+                tracing::info!(reason = ?monitor.reason(), "stop requested; waiting for the engine's next checkpoint");
+                stop_logged = true;
             }
         }
+    }
+
+    /// One lease renewal. A lease that the store took back, or that could not be renewed for
+    /// as long as it lasts (another worker may have claimed the job by now), stops the job:
+    /// its result will not be written.
+    async fn renew(
+        &self,
+        worker: &str,
+        job_id: &str,
+        monitor: &JobMonitor,
+        renewed: Instant,
+    ) -> Instant {
+        let beat = self
+            .store
+            .heartbeat(job_id, worker, monitor.progress(), self.lease_until())
+            .await;
+        if let Err(e) = &beat {
+            tracing::warn!(error = %e, "lease renewal failed");
+        }
+        let (renewed, stop) = lease_after(beat, renewed, Instant::now(), self.lease());
+        if let Some(reason) = stop {
+            if reason == StopReason::LeaseLost {
+                tracing::warn!("the lease is no longer ours; stopping the job");
+            }
+            monitor.stop(reason);
+        }
+        renewed
     }
 
     async fn apply(&self, worker: &str, job_id: &str, decision: Decision) {
@@ -421,7 +442,27 @@ fn log_outcome(outcome: &JobOutcome) {
     }
 }
 
-fn decide(supervised: Supervised, reason: StopReason, limit: Duration) -> Decision {
+/// After one renewal attempt: when the lease was last known to be ours, and why the job must
+/// stop, if it must. A store that cannot be reached for as long as a lease lasts means the
+/// lease may have expired and been claimed by another worker: the job stops as if lost.
+fn lease_after(
+    beat: StoreResult<Heartbeat>,
+    renewed: Instant,
+    now: Instant,
+    lease: Duration,
+) -> (Instant, Option<StopReason>) {
+    match beat {
+        Ok(Heartbeat::Held { cancel_requested }) => {
+            (now, cancel_requested.then_some(StopReason::User))
+        }
+        Ok(Heartbeat::Lost) => (renewed, Some(StopReason::LeaseLost)),
+        Err(_) if now.duration_since(renewed) >= lease => (renewed, Some(StopReason::LeaseLost)),
+        Err(_) => (renewed, None),
+    }
+}
+
+/// How a job ends, from what its thread returned and why it was asked to stop (if it was).
+fn decide(result: Option<ThreadResult>, reason: StopReason, limit: Duration) -> Decision {
     let time_limit = || {
         Decision::Finish(JobOutcome::Failed(JobError {
             title: "time limit exceeded".into(),
@@ -431,31 +472,23 @@ fn decide(supervised: Supervised, reason: StopReason, limit: Duration) -> Decisi
             ),
         }))
     };
-    match supervised {
-        Supervised::Lost => Decision::Drop,
-        Supervised::Abandoned(_) if reason == StopReason::User => {
-            Decision::Finish(JobOutcome::Cancelled)
-        }
-        Supervised::Abandoned(StopReason::TimeLimit) => time_limit(),
-        Supervised::Abandoned(_) => Decision::Release,
-        Supervised::Done(None) => Decision::Finish(JobOutcome::Failed(JobError {
+    match (reason, result) {
+        // Another worker may own the job now: whatever this one computed is not written.
+        (StopReason::LeaseLost, _) => Decision::Drop,
+        // A cancel wins over whatever the engine returned: the client no longer wants it.
+        (StopReason::User, _) => Decision::Finish(JobOutcome::Cancelled),
+        (_, None) => Decision::Finish(JobOutcome::Failed(JobError {
             title: "internal error".into(),
             detail: "the job's thread ended without a result".into(),
         })),
-        Supervised::Done(Some(Err(panic))) => Decision::Finish(JobOutcome::Failed(JobError {
+        (_, Some(Err(panic))) => Decision::Finish(JobOutcome::Failed(JobError {
             title: "internal error".into(),
             detail: format!("the engine panicked: {panic}"),
         })),
-        // A cancel wins over whatever the engine returned: the client no longer wants it.
-        Supervised::Done(Some(Ok(_))) if reason == StopReason::User => {
-            Decision::Finish(JobOutcome::Cancelled)
-        }
-        Supervised::Done(Some(Ok(Err(_)))) if reason == StopReason::TimeLimit => time_limit(),
-        Supervised::Done(Some(Ok(Err(_)))) if reason == StopReason::Shutdown => Decision::Release,
-        Supervised::Done(Some(Ok(Err(e)))) => Decision::Finish(JobOutcome::Failed(e)),
-        Supervised::Done(Some(Ok(Ok((model, body))))) => {
-            Decision::Finish(JobOutcome::Succeeded { model, body })
-        }
+        (StopReason::TimeLimit, Some(Ok(Err(_)))) => time_limit(),
+        (StopReason::Shutdown, Some(Ok(Err(_)))) => Decision::Release,
+        (_, Some(Ok(Err(e)))) => Decision::Finish(JobOutcome::Failed(e)),
+        (_, Some(Ok(Ok((model, body))))) => Decision::Finish(JobOutcome::Succeeded { model, body }),
     }
 }
 
@@ -472,6 +505,7 @@ fn panic_message(payload: Box<dyn std::any::Any + Send>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::service::store::StoreError;
 
     #[test]
     fn first_stop_reason_wins_and_deadline_stops() {
@@ -486,12 +520,57 @@ mod tests {
     }
 
     #[test]
+    fn a_lease_that_cannot_be_renewed_for_its_length_stops_the_job() {
+        let lease = Duration::from_secs(3);
+        let t0 = Instant::now();
+        let failed = || Err(StoreError("connection refused".into()));
+        // a failure inside the lease keeps the job running on the old renewal time
+        assert_eq!(
+            lease_after(failed(), t0, t0 + Duration::from_secs(2), lease),
+            (t0, None)
+        );
+        // a whole lease without renewal: another worker may own the job now
+        assert_eq!(
+            lease_after(failed(), t0, t0 + lease, lease),
+            (t0, Some(StopReason::LeaseLost))
+        );
+        let later = t0 + Duration::from_secs(1);
+        assert_eq!(
+            lease_after(Ok(Heartbeat::Lost), t0, later, lease),
+            (t0, Some(StopReason::LeaseLost))
+        );
+        assert_eq!(
+            lease_after(
+                Ok(Heartbeat::Held {
+                    cancel_requested: true
+                }),
+                t0,
+                later,
+                lease
+            ),
+            (later, Some(StopReason::User))
+        );
+        // and a lost lease's result is never written, whatever the engine returned
+        assert!(matches!(
+            decide(
+                Some(Ok(Err(JobError {
+                    title: "t".into(),
+                    detail: "d".into()
+                }))),
+                StopReason::LeaseLost,
+                lease
+            ),
+            Decision::Drop
+        ));
+    }
+
+    #[test]
     fn a_cancel_wins_over_a_result() {
         let failed = || {
-            Supervised::Done(Some(Ok(Err(JobError {
+            Some(Ok(Err(JobError {
                 title: "t".into(),
                 detail: "d".into(),
-            }))))
+            })))
         };
         let limit = Duration::from_secs(1);
         assert!(matches!(
@@ -503,11 +582,7 @@ mod tests {
             Decision::Release
         ));
         assert!(matches!(
-            decide(
-                Supervised::Done(Some(Err("boom".into()))),
-                StopReason::None,
-                limit
-            ),
+            decide(Some(Err("boom".into())), StopReason::None, limit),
             Decision::Finish(JobOutcome::Failed(_))
         ));
     }

@@ -13,6 +13,7 @@ pub mod metrics;
 pub mod openapi;
 pub mod schema;
 pub mod store;
+pub mod test_hooks;
 
 use std::io::Write as _;
 use std::path::PathBuf;

@@ -24,18 +24,26 @@ pub fn finite_poles(descriptor: &Descriptor, cutoff: f64) -> Result<Vec<c64>, Er
 
 /// The `count` eigenvalues of smallest modulus (a pair counts twice and is never split).
 pub fn smallest_poles(descriptor: &Descriptor, count: usize) -> Result<Vec<c64>, Error> {
-    let mut candidates = finite_poles(descriptor, f64::INFINITY)?;
+    Ok(take_smallest(
+        finite_poles(descriptor, f64::INFINITY)?,
+        count,
+    ))
+}
+
+/// Poles in order of modulus until `count` (with multiplicity) are taken; a pair that no longer
+/// fits is passed over for the next real pole, so the count is exact whenever it can be.
+fn take_smallest(mut candidates: Vec<c64>, count: usize) -> Vec<c64> {
     candidates.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
     let mut kept = Vec::new();
     let mut total = 0;
     for p in candidates {
-        if total >= count {
-            break;
+        let size = if p.im == 0.0 { 1 } else { 2 };
+        if total + size <= count {
+            total += size;
+            kept.push(p);
         }
-        total += if p.im == 0.0 { 1 } else { 2 };
-        kept.push(p);
     }
-    Ok(kept)
+    kept
 }
 
 /// Number of poles (with multiplicity) below the cut-off.
@@ -67,4 +75,33 @@ pub fn descriptor_poles(model: &StateSpace) -> Result<Vec<c64>, Error> {
         .filter(|(alpha, beta)| beta.norm() != 0.0 && alpha.norm() < 1e12 * beta.norm())
         .map(|(alpha, beta)| snap_to_real(alpha / beta))
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Poles of increasing modulus: real −1, pair −1 ± 2i, real −5. Three poles are the real
+    /// one and the pair; two cannot take the pair without splitting it, so they are the two
+    /// real poles.
+    #[test]
+    fn smallest_poles_never_exceed_the_count_nor_split_a_pair() {
+        let candidates = vec![
+            c64::new(-5.0, 0.0),
+            c64::new(-1.0, 2.0),
+            c64::new(-1.0, 0.0),
+        ];
+        let multiplicity = |n| pole_multiplicity(&take_smallest(candidates.clone(), n));
+        assert_eq!(
+            take_smallest(candidates.clone(), 3),
+            vec![c64::new(-1.0, 0.0), c64::new(-1.0, 2.0)]
+        );
+        assert_eq!(
+            take_smallest(candidates.clone(), 2),
+            vec![c64::new(-1.0, 0.0), c64::new(-5.0, 0.0)]
+        );
+        for n in 0..6 {
+            assert_eq!(multiplicity(n), n.min(4), "count {n}");
+        }
+    }
 }

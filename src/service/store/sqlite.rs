@@ -303,6 +303,9 @@ impl SqliteStore {
 
     async fn requeue(&self, now: DateTime<Utc>, max_attempts: u32) -> StoreResult<RequeueReport> {
         let now = timestamp(now);
+        // One transaction with the write lock taken up front: the three rules see the same
+        // expired set, and no claim or heartbeat lands between them.
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await.map_err(db)?;
         let expired = "status = 'running' AND lease_expires_at < ?1";
         let cancelled = format!(
             "UPDATE jobs SET status = 'cancelled', finished_at = ?1, lease_owner = NULL, \
@@ -310,7 +313,7 @@ impl SqliteStore {
         );
         sqlx::query(&cancelled)
             .bind(&now)
-            .execute(&self.pool)
+            .execute(&mut *tx)
             .await
             .map_err(db)?;
         let failed = format!(
@@ -322,7 +325,7 @@ impl SqliteStore {
         let failed = sqlx::query(&failed)
             .bind(&now)
             .bind(i64::from(max_attempts))
-            .execute(&self.pool)
+            .execute(&mut *tx)
             .await
             .map_err(db)?
             .rows_affected();
@@ -332,10 +335,11 @@ impl SqliteStore {
         );
         let requeued = sqlx::query(&requeued)
             .bind(&now)
-            .execute(&self.pool)
+            .execute(&mut *tx)
             .await
             .map_err(db)?
             .rows_affected();
+        tx.commit().await.map_err(db)?;
         Ok(RequeueReport { requeued, failed })
     }
 

@@ -1,0 +1,59 @@
+//! Fault-injection hooks for the service's own tests, compiled only with the `test-hooks`
+//! feature (which `cargo test` turns on through the crate's dev-dependency on itself), so the
+//! production binary has none of them.
+//!
+//! - `AEROROM_TEST_CHECKPOINT_DELAY_MS`: every progress report of a job sleeps this long, so
+//!   a small job runs long enough to be cancelled, timed out or interrupted — and it stops at
+//!   the engine's own next checkpoint, as a real long job would.
+//! - `AEROROM_TEST_PANIC_DATASET_NAME`: a job on a dataset of this name panics.
+
+#[cfg(feature = "test-hooks")]
+use std::time::Duration;
+
+#[derive(Debug, Clone, Default)]
+pub struct TestHooks {
+    #[cfg(feature = "test-hooks")]
+    checkpoint_delay: Option<Duration>,
+    #[cfg(feature = "test-hooks")]
+    panic_dataset: Option<String>,
+}
+
+impl TestHooks {
+    #[cfg(feature = "test-hooks")]
+    pub fn from_env() -> TestHooks {
+        let checkpoint_delay = std::env::var("AEROROM_TEST_CHECKPOINT_DELAY_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+            .map(Duration::from_millis);
+        TestHooks {
+            checkpoint_delay,
+            panic_dataset: std::env::var("AEROROM_TEST_PANIC_DATASET_NAME").ok(),
+        }
+    }
+
+    #[cfg(not(feature = "test-hooks"))]
+    pub fn from_env() -> TestHooks {
+        TestHooks::default()
+    }
+
+    /// Called at every progress report of a job.
+    pub fn at_checkpoint(&self) {
+        #[cfg(feature = "test-hooks")]
+        if let Some(delay) = self.checkpoint_delay {
+            std::thread::sleep(delay);
+        }
+    }
+
+    /// Called with the job's input before it runs.
+    pub fn before_job(&self, _input_body: &str) {
+        #[cfg(feature = "test-hooks")]
+        if let Some(name) = &self.panic_dataset {
+            let named = serde_json::from_str::<serde_json::Value>(_input_body)
+                .ok()
+                .is_some_and(|v| v["name"].as_str() == Some(name.as_str()));
+            if named {
+                panic!("AEROROM_TEST_PANIC_DATASET_NAME matched dataset {name:?}");
+            }
+        }
+    }
+}
