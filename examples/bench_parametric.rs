@@ -33,7 +33,7 @@ fn time<T>(repetitions: usize, mut f: impl FnMut() -> T) -> f64 {
 
 fn main() {
     let path = format!(
-        "{}/../shared/data/possio_train.json",
+        "{}/tests/data/possio_train.json",
         env!("CARGO_MANIFEST_DIR")
     );
     let bytes = std::fs::read(path).expect("reference data");

@@ -95,7 +95,7 @@ fn bench(label: &str, data: &FrequencyData, options: &RealizeOptions, repetition
 }
 
 fn load(name: &str) -> FrequencyData {
-    let path = format!("{}/../shared/data/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
     let bytes = std::fs::read(&path).expect("reference data");
     let value = parse_json_lenient(&bytes).expect("JSON");
     validate_dataset(&value).expect("dataset").data

@@ -1,10 +1,10 @@
 //! Parametric models over Mach (paper 000 §3.3) on possio_train.json, checked against
 //! possio_check.json with errors computed from the returned matrices.
 
-mod engine_support;
+mod support;
 
-use engine_support::*;
 use serde_json::{json, Value};
+use support::*;
 
 use aerorom::contract::dataset::validate_dataset;
 use aerorom::contract::model::{run_realize, StoredModel};
@@ -26,17 +26,17 @@ fn state_space(model: &StoredModel, mach: f64) -> Value {
 
 /// Normalized error of the realization at each Mach of possio_check.json.
 fn check_errors(model: &StoredModel) -> Vec<(f64, f64, Value)> {
-    let check = load_json("possio_check.json");
+    let check = read_data("possio_check.json");
     (0..2)
         .map(|k| {
             let mach = check["samples"][k]["mach"].as_f64().unwrap();
             let ss = state_space(model, mach);
-            let m = Matrices::from_json(&ss);
+            let m = &ss;
             let response: Vec<_> = check["frequencies"]
                 .as_array()
                 .unwrap()
                 .iter()
-                .map(|f| m.eval(point("reduced", f.as_f64().unwrap())))
+                .map(|f| dense_response(m, sample_point("reduced", f.as_f64().unwrap())))
                 .collect();
             (mach, normalized_error(&samples(&check, k), &response), ss)
         })
@@ -85,7 +85,7 @@ fn transfer_matrix_interpolation_meets_the_check_data() {
 
 /// The training data at one Mach as a non-parametric dataset.
 fn single_mach_dataset(index: usize) -> Value {
-    let mut data = load_json("possio_train.json");
+    let mut data = read_data("possio_train.json");
     let sample = data["samples"][index].clone();
     data["samples"] = json!([{"re": sample["re"], "im": sample["im"]}]);
     data.as_object_mut().unwrap().remove("parameter");
@@ -95,7 +95,7 @@ fn single_mach_dataset(index: usize) -> Value {
 #[test]
 fn at_a_training_mach_the_global_basis_matches_the_non_parametric_engine() {
     let model = build(json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}));
-    let train = load_json("possio_train.json");
+    let train = read_data("possio_train.json");
     let order = model
         .instantiate(Some(0.4), Some("descriptor"))
         .unwrap()
@@ -112,10 +112,10 @@ fn at_a_training_mach_the_global_basis_matches_the_non_parametric_engine() {
             .map(|f| f.as_f64().unwrap())
             .collect();
         let error_of = |ss: &Value| {
-            let m = Matrices::from_json(ss);
+            let m = ss;
             let response: Vec<_> = frequencies
                 .iter()
-                .map(|&f| m.eval(point("reduced", f)))
+                .map(|&f| dense_response(m, sample_point("reduced", f)))
                 .collect();
             normalized_error(&reference, &response)
         };
@@ -137,7 +137,7 @@ fn worst_relative_step(from: &[C], to: &[C]) -> f64 {
     to.iter()
         .map(|p| {
             from.iter()
-                .map(|q| p.sub(*q).abs())
+                .map(|q| (*p - *q).abs())
                 .fold(f64::INFINITY, f64::min)
                 / p.abs()
         })

@@ -1,10 +1,10 @@
-//! Accuracy of the Loewner engine on the reference data of ../shared/data, with every figure
+//! Accuracy of the Loewner engine on the reference data of tests/data, with every figure
 //! computed from the returned matrices by the test's own evaluation.
 
-mod engine_support;
+mod support;
 
-use engine_support::*;
 use serde_json::{json, Value};
+use support::*;
 
 use aerorom::contract::model::run_realize;
 use aerorom::contract::options::parse_realize_options;
@@ -22,13 +22,13 @@ fn realize(name: &str, options: Value, form: &str) -> Value {
 }
 
 fn response(ss: &Value, data: &Value) -> Vec<Vec<Vec<C>>> {
-    let m = Matrices::from_json(ss);
+    let m = ss;
     let unit = data["frequency_unit"].as_str().unwrap();
     data["frequencies"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|f| m.eval(point(unit, f.as_f64().unwrap())))
+        .map(|f| dense_response(m, sample_point(unit, f.as_f64().unwrap())))
         .collect()
 }
 
@@ -66,7 +66,7 @@ fn generating_poles() -> Vec<C> {
 
 #[test]
 fn random40_block_recovers_order_47_and_the_generating_poles() {
-    let data = load_json("random40.json");
+    let data = read_data("random40.json");
     let descriptor = realize(
         "random40.json",
         json!({"tangential": "block", "tolerance": 1e-10, "form": "descriptor"}),
@@ -93,7 +93,7 @@ fn random40_block_recovers_order_47_and_the_generating_poles() {
     for p in &found {
         let nearest = expected
             .iter()
-            .map(|q| p.sub(*q).abs() / q.abs())
+            .map(|q| (*p - *q).abs() / q.abs())
             .fold(f64::INFINITY, f64::min);
         assert!(
             nearest < 1e-6,
@@ -102,7 +102,7 @@ fn random40_block_recovers_order_47_and_the_generating_poles() {
     }
     for q in &expected {
         assert!(
-            found.iter().any(|p| p.sub(*q).abs() / q.abs() < 1e-6),
+            found.iter().any(|p| (*p - *q).abs() / q.abs() < 1e-6),
             "generating pole {q:?} missing"
         );
     }
@@ -113,7 +113,7 @@ fn random40_block_recovers_order_47_and_the_generating_poles() {
 
 #[test]
 fn random40_one_direction_per_point_recovers_the_system() {
-    let data = load_json("random40.json");
+    let data = read_data("random40.json");
     for tangential in ["svd", "random"] {
         let ode = realize(
             "random40.json",
@@ -129,7 +129,7 @@ fn random40_one_direction_per_point_recovers_the_system() {
 
 #[test]
 fn theodorsen_order_8_is_stable_with_real_negative_poles() {
-    let data = load_json("theodorsen.json");
+    let data = read_data("theodorsen.json");
     let ode = realize("theodorsen.json", json!({"order": 8}), "ode");
     assert_eq!(ode["stable"], true);
     let found = poles(&ode);
@@ -148,13 +148,13 @@ fn theodorsen_order_8_is_stable_with_real_negative_poles() {
 #[test]
 fn airfoil_second_degree_coefficient_matches_theory() {
     use std::f64::consts::PI;
-    let data = load_json("airfoil_incompressible.json");
+    let data = read_data("airfoil_incompressible.json");
     let ode = realize(
         "airfoil_incompressible.json",
         json!({"polynomial_degree": 2}),
         "ode",
     );
-    // ../shared/data/README.md, from paper 002 eq. (9) with a = 0.1
+    // tests/data/README.md, from paper 002 eq. (9) with a = 0.1
     let exact = [[PI, -0.1 * PI], [-PI / 4.0, -(0.125 - 0.05) * PI / 2.0]];
     let d2 = matrix(&ode["D2"]);
     for i in 0..2 {
@@ -194,7 +194,7 @@ fn engine_evaluator_agrees_with_an_independent_dense_solve() {
         let model = run_realize(&dataset, &parsed, &NoMonitor).unwrap();
         let instance = model.instantiate(None, Some(form)).unwrap();
         let ss = instance.state_space_json("m");
-        let data = load_json(name);
+        let data = read_data(name);
         let unit = data["frequency_unit"].as_str().unwrap();
         // the data's frequencies and others between and beyond them
         let mut frequencies: Vec<f64> = data["frequencies"]
@@ -208,9 +208,9 @@ fn engine_evaluator_agrees_with_an_independent_dense_solve() {
         let engine = instance
             .evaluate_json(&json!({"frequencies": frequencies}))
             .unwrap();
-        let own = Matrices::from_json(&ss);
+        let own = &ss;
         for (k, &f) in frequencies.iter().enumerate() {
-            let h = own.eval(point(unit, f));
+            let h = dense_response(own, sample_point(unit, f));
             for (i, row) in h.iter().enumerate() {
                 for (j, z) in row.iter().enumerate() {
                     let e = C::new(
@@ -219,7 +219,7 @@ fn engine_evaluator_agrees_with_an_independent_dense_solve() {
                     );
                     let scale = h.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
                     assert!(
-                        e.sub(*z).abs() <= 1e-10 * scale,
+                        (e - *z).abs() <= 1e-10 * scale,
                         "{name} {form} f={f} ({i},{j}): engine {e:?} vs own {z:?}"
                     );
                 }
@@ -230,7 +230,7 @@ fn engine_evaluator_agrees_with_an_independent_dense_solve() {
 
 #[test]
 fn random40_halves_partition_recovers_the_system() {
-    let data = load_json("random40.json");
+    let data = read_data("random40.json");
     let ode = realize(
         "random40.json",
         json!({"tangential": "block", "tolerance": 1e-10, "partition": "halves"}),

@@ -1,10 +1,11 @@
 //! Every kind of bad input gets the status API.md fixes, a problem document naming the
 //! field, and leaves nothing stored.
 
-mod http_support;
+mod support;
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 const BODY_LIMIT: usize = 300_000;
 

@@ -1,13 +1,14 @@
 //! 50 clients at once on state-space and evaluate requests while two jobs run: every
 //! response is correct and none waits for the jobs.
 
-mod http_support;
+mod support;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 const CLIENTS: usize = 50;
 /// Each job reports progress 6 times: about 8 s each.

@@ -1,12 +1,13 @@
 //! Failure paths of the job queue: a killed process, cancellation, a panicking engine, a
 //! full queue, and a graceful shutdown.
 
-mod http_support;
+mod support;
 
 use std::time::{Duration, Instant};
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 const MINUTE: Duration = Duration::from_secs(60);
 

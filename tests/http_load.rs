@@ -6,13 +6,14 @@
 //! a 100-point evaluate on a 30-state model; the time from posting a job to its first claim;
 //! and the server's resident memory with 100 models and 1000 cached instances.
 
-mod http_support;
+mod support;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 const CONCURRENCY: usize = 16;
 const REQUESTS: usize = 4000;

@@ -1,12 +1,12 @@
 //! The OpenAPI document: the committed file is the generated one, the served one too, and
 //! every path and field API.md names is in it.
 
-mod http_support;
+mod support;
 
 use std::collections::BTreeSet;
 
-use http_support::Server;
 use serde_json::Value;
+use support::server::Server;
 
 fn committed() -> String {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/openapi/openapi.json");
@@ -132,8 +132,8 @@ fn api_md_paths(text: &str) -> BTreeSet<(String, String)> {
 
 #[test]
 fn every_path_and_field_of_api_md_is_documented() {
-    let api = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/API.md"))
-        .expect("../shared/API.md");
+    let api = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/API.md"))
+        .expect("tests/data/API.md (a copy of ../shared/API.md)");
     let doc: Value = serde_json::from_str(&generated()).unwrap();
 
     let paths = api_md_paths(&api);

@@ -1,12 +1,13 @@
 //! A parametric model over Mach: global-basis realization of possio_train.json, instances
 //! cached by Mach, checked against possio_check.json.
 
-mod http_support;
+mod support;
 
 use std::time::Duration;
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn possio_global_basis_at_mach_052() {

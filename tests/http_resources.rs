@@ -1,13 +1,14 @@
 //! Resources and plumbing: paging, deletes, imported models, health, readiness, request
 //! ids, metrics, persistence across a restart.
 
-mod http_support;
+mod support;
 
 use std::collections::HashSet;
 use std::time::Duration;
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn datasets_page_newest_first_and_persist() {

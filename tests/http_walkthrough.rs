@@ -1,12 +1,13 @@
 //! The README walk-through against the real server: random40.json → realize job → state
 //! space → evaluation, checked against the test's own dense evaluation of the matrices.
 
-mod http_support;
+mod support;
 
 use std::time::Duration;
 
-use http_support::*;
 use serde_json::{json, Value};
+use support::server::*;
+use support::*;
 
 fn evaluate_dense(ss: &Value, unit: &str, freqs: &[f64]) -> Vec<Vec<Vec<C>>> {
     freqs

@@ -1,0 +1,317 @@
+//! Shared by every integration test: the reference data in `tests/data/`, a few analytic
+//! datasets, and an evaluation of returned matrices that is independent of the engine (plain
+//! complex Gaussian elimination), with the error measures of the papers.
+
+#![allow(dead_code, clippy::needless_range_loop)]
+
+pub mod server;
+
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Value};
+
+use aerorom::contract::dataset::{validate_dataset, Dataset};
+use aerorom::contract::parse_json_lenient;
+
+/// A file of `tests/data/` (copies of `../shared/data/`, see its README).
+pub fn data_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+pub fn read_data(name: &str) -> Value {
+    let bytes = std::fs::read(data_path(name)).expect("reference data in tests/data");
+    parse_json_lenient(&bytes).expect("reference data is JSON")
+}
+
+pub fn load_dataset(name: &str) -> Dataset {
+    validate_dataset(&read_data(name)).expect("reference data is a valid dataset")
+}
+
+/// A small SISO dataset of H(s) = 0.5 + 1/(s + 1) + 2/(s² + 0.4 s + 4) (3 states), rad/s.
+pub fn siso_dataset(name: &str) -> Value {
+    let freqs: Vec<f64> = (0..40).map(|k| 0.05 * f64::from(k) * 2.0).collect();
+    let (mut re, mut im) = (Vec::new(), Vec::new());
+    for &w in &freqs {
+        let s = C::new(0.0, w);
+        let h = C::new(0.5, 0.0)
+            + C::new(1.0, 0.0) / (s + C::new(1.0, 0.0))
+            + C::new(2.0, 0.0) / (s * s + s * C::new(0.4, 0.0) + C::new(4.0, 0.0));
+        re.push(json!([[h.re]]));
+        im.push(json!([[h.im]]));
+    }
+    json!({
+        "name": name, "frequency_unit": "rad/s", "frequencies": freqs,
+        "samples": [{"re": re, "im": im}]
+    })
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct C {
+    pub re: f64,
+    pub im: f64,
+}
+
+impl C {
+    pub const ZERO: C = C { re: 0.0, im: 0.0 };
+    pub fn new(re: f64, im: f64) -> C {
+        C { re, im }
+    }
+    pub fn abs(self) -> f64 {
+        self.re.hypot(self.im)
+    }
+    pub fn norm_sqr(self) -> f64 {
+        self.re * self.re + self.im * self.im
+    }
+    pub fn scale(self, x: f64) -> C {
+        C::new(self.re * x, self.im * x)
+    }
+    pub fn conj(self) -> C {
+        C::new(self.re, -self.im)
+    }
+}
+
+impl std::ops::Add for C {
+    type Output = C;
+    fn add(self, o: C) -> C {
+        C::new(self.re + o.re, self.im + o.im)
+    }
+}
+impl std::ops::Sub for C {
+    type Output = C;
+    fn sub(self, o: C) -> C {
+        C::new(self.re - o.re, self.im - o.im)
+    }
+}
+impl std::ops::Mul for C {
+    type Output = C;
+    fn mul(self, o: C) -> C {
+        C::new(
+            self.re * o.re - self.im * o.im,
+            self.re * o.im + self.im * o.re,
+        )
+    }
+}
+impl std::ops::Div for C {
+    type Output = C;
+    fn div(self, o: C) -> C {
+        let d = o.norm_sqr();
+        C::new(
+            (self.re * o.re + self.im * o.im) / d,
+            (self.im * o.re - self.re * o.im) / d,
+        )
+    }
+}
+
+pub fn matrix(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .map(|rows| {
+            rows.iter()
+                .map(|r| {
+                    r.as_array()
+                        .expect("row")
+                        .iter()
+                        .map(|x| x.as_f64().expect("number"))
+                        .collect()
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The sample point of a frequency in a unit: s = i·ω (rad/s, reduced) or 2πi·f (hz).
+pub fn sample_point(unit: &str, f: f64) -> C {
+    match unit {
+        "hz" => C::new(0.0, std::f64::consts::TAU * f),
+        _ => C::new(0.0, f),
+    }
+}
+
+/// H(s) = C (sE − A)⁻¹ B + D + D1 s + D2 s² of a state-space body, by dense Gaussian
+/// elimination with partial pivoting: independent of the service's modal evaluation.
+#[allow(clippy::needless_range_loop)] // index loops read like the textbook elimination
+pub fn dense_response(ss: &Value, s: C) -> Vec<Vec<C>> {
+    let a = matrix(&ss["A"]);
+    let b = matrix(&ss["B"]);
+    let c = matrix(&ss["C"]);
+    let d = matrix(&ss["D"]);
+    let n = a.len();
+    let (ny, nu) = (d.len(), d.first().map_or(0, Vec::len));
+    let e = if ss["E"].is_null() {
+        (0..n)
+            .map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
+            .collect()
+    } else {
+        matrix(&ss["E"])
+    };
+    // M = sE − A, right-hand sides B.
+    let mut m: Vec<Vec<C>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| s * C::new(e[i][j], 0.0) - C::new(a[i][j], 0.0))
+                .collect()
+        })
+        .collect();
+    let mut x: Vec<Vec<C>> = (0..n)
+        .map(|i| (0..nu).map(|j| C::new(b[i][j], 0.0)).collect())
+        .collect();
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| m[i][k].abs().total_cmp(&m[j][k].abs()))
+            .expect("pivot");
+        m.swap(k, p);
+        x.swap(k, p);
+        for i in k + 1..n {
+            let f = m[i][k] / m[k][k];
+            for j in k..n {
+                let t = m[k][j];
+                m[i][j] = m[i][j] - f * t;
+            }
+            for j in 0..nu {
+                let t = x[k][j];
+                x[i][j] = x[i][j] - f * t;
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        for j in 0..nu {
+            let mut acc = x[k][j];
+            for l in k + 1..n {
+                acc = acc - m[k][l] * x[l][j];
+            }
+            x[k][j] = acc / m[k][k];
+        }
+    }
+    let poly = |key: &str, power: C| -> Vec<Vec<C>> {
+        let p = matrix(&ss[key]);
+        (0..ny)
+            .map(|i| {
+                (0..nu)
+                    .map(|j| p.get(i).map_or(C::ZERO, |row| C::new(row[j], 0.0) * power))
+                    .collect()
+            })
+            .collect()
+    };
+    let (d1, d2) = (poly("D1", s), poly("D2", s * s));
+    (0..ny)
+        .map(|i| {
+            (0..nu)
+                .map(|j| {
+                    let mut h = C::new(d[i][j], 0.0) + d1[i][j] + d2[i][j];
+                    for k in 0..n {
+                        h = h + C::new(c[i][k], 0.0) * x[k][j];
+                    }
+                    h
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// `re`/`im` arrays `[n_f][n_y][n_u]` as complex matrices.
+pub fn response(re: &Value, im: &Value) -> Vec<Vec<Vec<C>>> {
+    let (re, im) = (re.as_array().expect("re"), im.as_array().expect("im"));
+    re.iter()
+        .zip(im)
+        .map(|(r, i)| {
+            matrix(r)
+                .into_iter()
+                .zip(matrix(i))
+                .map(|(rr, ii)| rr.into_iter().zip(ii).map(|(a, b)| C::new(a, b)).collect())
+                .collect()
+        })
+        .collect()
+}
+
+/// Paper 001 eq. (53): sqrt(Σ‖H − Ĥ‖²_F / Σ‖H‖²_F).
+pub fn normalized_error(reference: &[Vec<Vec<C>>], model: &[Vec<Vec<C>>]) -> f64 {
+    let (mut err, mut norm) = (0.0, 0.0);
+    for (h, m) in reference.iter().zip(model) {
+        for (hr, mr) in h.iter().zip(m) {
+            for (a, b) in hr.iter().zip(mr) {
+                err += (*a - *b).norm_sqr();
+                norm += a.norm_sqr();
+            }
+        }
+    }
+    (err / norm).sqrt()
+}
+
+/// Largest per-frequency relative difference ‖a(s) − b(s)‖_F / ‖b(s)‖_F of two responses.
+pub fn max_relative_difference(a: &[Vec<Vec<C>>], b: &[Vec<Vec<C>>]) -> f64 {
+    assert_eq!(a.len(), b.len(), "number of frequencies");
+    let mut worst: f64 = 0.0;
+    for (x, y) in a.iter().zip(b) {
+        let (mut diff, mut norm) = (0.0, 0.0);
+        for (xr, yr) in x.iter().zip(y) {
+            for (p, q) in xr.iter().zip(yr) {
+                diff += (*p - *q).norm_sqr();
+                norm += q.norm_sqr();
+            }
+        }
+        worst = worst.max((diff / norm.max(f64::MIN_POSITIVE)).sqrt());
+    }
+    worst
+}
+
+/// The sampled data of sample `k` of a dataset body, as complex matrices.
+pub fn samples(dataset: &Value, k: usize) -> Vec<Vec<Vec<C>>> {
+    let s = &dataset["samples"][k];
+    response(&s["re"], &s["im"])
+}
+
+/// The response of a state-space body at every frequency of a list, in `unit`.
+pub fn responses(ss: &Value, unit: &str, frequencies: &[f64]) -> Vec<Vec<Vec<C>>> {
+    frequencies
+        .iter()
+        .map(|&f| dense_response(ss, sample_point(unit, f)))
+        .collect()
+}
+
+/// The frequencies of a dataset body.
+pub fn frequencies(dataset: &Value) -> Vec<f64> {
+    dataset["frequencies"]
+        .as_array()
+        .expect("frequencies")
+        .iter()
+        .map(|f| f.as_f64().expect("number"))
+        .collect()
+}
+
+/// maxₖ maxᵢⱼ |H(sₖ)ᵢⱼ − Ĥ(sₖ)ᵢⱼ|.
+pub fn max_abs_error(reference: &[Vec<Vec<C>>], model: &[Vec<Vec<C>>]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (h, m) in reference.iter().zip(model) {
+        for (hr, mr) in h.iter().zip(m) {
+            for (a, b) in hr.iter().zip(mr) {
+                worst = worst.max((*a - *b).abs());
+            }
+        }
+    }
+    worst
+}
+
+/// The poles of a state-space body computed here from its A (and E): the eigenvalues of A, or
+/// of E⁻¹A for a descriptor model with an invertible E. Not the list the service reports.
+pub fn poles_of(ss: &Value) -> Vec<C> {
+    let a = matrix(&ss["A"]);
+    let n = a.len();
+    let mut m = faer::Mat::<f64>::from_fn(n, n, |i, j| a[i][j]);
+    if !ss["E"].is_null() {
+        let e = matrix(&ss["E"]);
+        let e = faer::Mat::<f64>::from_fn(n, n, |i, j| e[i][j]);
+        use faer::linalg::solvers::Solve;
+        m = e.partial_piv_lu().solve(&m);
+    }
+    m.eigenvalues()
+        .expect("eigenvalues")
+        .into_iter()
+        .map(|z| C::new(z.re, z.im))
+        .collect()
+}
+
+/// Stable in continuous time: every pole computed here in the open left half plane.
+pub fn is_stable(ss: &Value) -> bool {
+    poles_of(ss).iter().all(|p| p.re < 0.0)
+}
