@@ -2,10 +2,13 @@
 
 use crate::numerics::Error;
 
-/// Receives progress (0..=1) and is asked at every checkpoint whether to stop.
+/// Receives progress (0..=1) and the name of the stage being worked on, and is asked at every
+/// checkpoint whether to stop.
 pub trait Monitor: Sync {
     fn progress(&self, fraction: f64);
     fn is_cancelled(&self) -> bool;
+    /// A new stage begins ("pencil", "singular values", "ODE form", …).
+    fn stage(&self, _name: &'static str) {}
 }
 
 /// A monitor that ignores progress and never cancels.
@@ -25,4 +28,10 @@ pub fn checkpoint(monitor: &dyn Monitor, fraction: f64) -> Result<(), Error> {
     }
     monitor.progress(fraction.clamp(0.0, 1.0));
     Ok(())
+}
+
+/// A checkpoint that also starts the named stage.
+pub fn begin_stage(monitor: &dyn Monitor, name: &'static str, fraction: f64) -> Result<(), Error> {
+    monitor.stage(name);
+    checkpoint(monitor, fraction)
 }
