@@ -35,3 +35,12 @@ pub fn begin_stage(monitor: &dyn Monitor, name: &'static str, fraction: f64) -> 
     monitor.stage(name);
     checkpoint(monitor, fraction)
 }
+
+/// Inside a long loop: stop with `Error::Cancelled` if the caller asked for it, without
+/// reporting progress.
+pub fn check_cancelled(monitor: &dyn Monitor) -> Result<(), Error> {
+    if monitor.is_cancelled() {
+        return Err(Error::Cancelled);
+    }
+    Ok(())
+}

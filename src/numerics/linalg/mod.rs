@@ -2,6 +2,8 @@
 //! eigenvalues, least squares and linear solves, a reproducible random generator.
 
 pub mod eigen;
+pub mod jacobi;
+pub mod qr;
 pub mod rng;
 pub mod solve;
 pub mod svd;

@@ -29,13 +29,7 @@ impl Instance {
         unit: FrequencyUnit,
         mach: Option<f64>,
     ) -> Result<Instance, Error> {
-        let poles = match &state_space.e {
-            None => state_space
-                .a
-                .eigenvalues()
-                .map_err(|_| Error::NoConvergence("eigenvalues of A"))?,
-            Some(_) => descriptor_poles(&state_space)?,
-        };
+        let poles = descriptor_poles(&state_space)?;
         Ok(Instance {
             mach,
             form,

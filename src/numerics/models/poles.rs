@@ -1,9 +1,9 @@
 //! Finite poles of descriptor models: the generalized eigenvalues of (A, E) below a cut-off,
 //! with the bookkeeping of real poles and conjugate pairs that the ODE form relies on.
 
-use faer::{c64, Mat};
+use faer::c64;
 
-use crate::numerics::linalg::eigen::generalized_eigenvalues;
+use crate::numerics::linalg::eigen::{eigenvalues, finite_generalized_eigenvalues};
 use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::Error;
 
@@ -13,12 +13,12 @@ const REAL_POLE_TOLERANCE: f64 = 1e-8;
 /// Finite generalized eigenvalues of (A, E) below the cut-off: real ones, and one
 /// representative with Im > 0 of every conjugate pair.
 pub fn finite_poles(descriptor: &Descriptor, cutoff: f64) -> Result<Vec<c64>, Error> {
-    let eigenvalues = generalized_eigenvalues(descriptor.a.as_ref(), descriptor.e.as_ref())?;
+    let eigenvalues = finite_generalized_eigenvalues(descriptor.a.as_ref(), descriptor.e.as_ref())?;
     Ok(eigenvalues
         .into_iter()
-        .filter(|(alpha, beta)| beta.norm() != 0.0 && (alpha.norm() < cutoff * beta.norm()))
-        .map(|(alpha, beta)| snap_to_real(alpha / beta))
-        .filter(|p| p.im >= 0.0 && p.re.is_finite() && p.im.is_finite())
+        .filter(|p| p.norm() < cutoff)
+        .map(snap_to_real)
+        .filter(|p| p.im >= 0.0)
         .collect())
 }
 
@@ -60,21 +60,13 @@ pub fn snap_to_real(p: c64) -> c64 {
     }
 }
 
-/// Finite eigenvalues of (A, E) (β ≠ 0 and not astronomically large).
+/// Every finite pole of a state-space model, with multiplicity: the eigenvalues of A, or the
+/// finite eigenvalues of (A, E) for a descriptor model.
 pub fn descriptor_poles(model: &StateSpace) -> Result<Vec<c64>, Error> {
-    let identity;
-    let e = match &model.e {
-        Some(e) => e,
-        None => {
-            identity = Mat::<f64>::identity(model.order(), model.order());
-            &identity
-        }
-    };
-    Ok(generalized_eigenvalues(model.a.as_ref(), e.as_ref())?
-        .into_iter()
-        .filter(|(alpha, beta)| beta.norm() != 0.0 && alpha.norm() < 1e12 * beta.norm())
-        .map(|(alpha, beta)| snap_to_real(alpha / beta))
-        .collect())
+    match &model.e {
+        None => eigenvalues(model.a.as_ref()),
+        Some(e) => finite_generalized_eigenvalues(model.a.as_ref(), e.as_ref()),
+    }
 }
 
 #[cfg(test)]

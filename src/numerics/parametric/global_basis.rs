@@ -63,6 +63,7 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
         concat_columns(&vertical).as_ref(),
         rule,
         SEED,
+        monitor,
     )?;
     checkpoint(monitor, 0.6)?;
     model.local = pencils

@@ -6,7 +6,7 @@ use faer::{c64, Mat, MatRef};
 
 use crate::numerics::linalg::svd::{dominant_left_subspace, RankRule};
 use crate::numerics::models::state_space::Descriptor;
-use crate::numerics::Error;
+use crate::numerics::{Error, Monitor};
 
 /// The real Loewner quadruple: 𝕃, 𝕃σ (m × n), V (m × n_u), W (n_y × n).
 pub struct LoewnerPencil {
@@ -272,31 +272,52 @@ pub struct Bases {
     pub singular_values: Vec<f64>,
 }
 
+/// Y and X of one rank r for both sides, so that the projected pencil is square: r is chosen
+/// by the rule on [𝕃 𝕃σ] (paper 001 eq. 26) and capped by both sides' dimensions, and X takes
+/// the r leading right directions.
 pub fn projection_bases(
     horizontal: MatRef<'_, f64>,
     vertical_transposed: MatRef<'_, f64>,
     rule: RankRule,
     seed: u64,
+    monitor: &dyn Monitor,
 ) -> Result<Bases, Error> {
-    let left = dominant_left_subspace(horizontal, rule, seed)?;
-    let rank = left.basis.ncols();
-    if rank == 0 {
+    let cap = horizontal.nrows().min(vertical_transposed.nrows());
+    if let Some(order) = rule.order {
+        if order > cap {
+            return Err(order_too_large(cap));
+        }
+    }
+    let left = dominant_left_subspace(horizontal, rule, seed, monitor)?;
+    let rank = left.basis.ncols().min(cap);
+    let first = left.sigmas.first().copied().unwrap_or(0.0);
+    if rank == 0 || first.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::ZeroRank);
     }
     let fixed = RankRule {
         order: Some(rank),
         tolerance: rule.tolerance,
     };
-    let right = dominant_left_subspace(vertical_transposed, fixed, seed ^ 0x5151)?;
-    let first = left.sigmas[0];
+    let right = dominant_left_subspace(vertical_transposed, fixed, seed ^ 0x5151, monitor)?;
+    if right.basis.ncols() < rank {
+        return Err(Error::NoConvergence("right projection basis"));
+    }
     Ok(Bases {
-        y: left.basis,
-        x: right
-            .basis
-            .subcols(0, rank.min(right.basis.ncols()))
-            .to_owned(),
+        y: left.basis.subcols(0, rank).to_owned(),
+        x: right.basis.subcols(0, rank).to_owned(),
         singular_values: left.sigmas.iter().map(|s| s / first).collect(),
     })
+}
+
+/// The error for an order above the largest one the pencil supports.
+pub fn order_too_large(largest: usize) -> Error {
+    Error::option(
+        "order",
+        format!(
+            "the data support an order of at most {largest} with these tangential directions \
+             and partition (the size of the smaller side of the Loewner pencil)"
+        ),
+    )
 }
 
 impl LoewnerPencil {

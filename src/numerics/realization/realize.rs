@@ -254,6 +254,7 @@ fn descriptor_realization(
         pencil.vertical_transposed().as_ref(),
         rule,
         SEED,
+        monitor,
     )?;
     checkpoint(monitor, 0.6)?;
     Ok((

@@ -1,0 +1,219 @@
+//! Householder QR that keeps every direction (Golub and Van Loan, Matrix Computations, 4th ed.,
+//! Algorithms 5.1.1 and 5.2.2 with the compact WY form of §5.1.7). faer 0.24's QR skips a
+//! column whose remainder falls below 16·m·ε of its norm, which cuts the tail of a decaying
+//! spectrum near 1e-12 relative: exactly where Loewner ranks are decided at small tolerances.
+
+use faer::{Mat, MatRef};
+
+/// Columns factored one by one before their reflectors update the rest with one GEMM.
+const PANEL: usize = 32;
+
+/// A = QR of a matrix with at least as many rows as columns, as reflectors.
+pub struct HouseholderQr {
+    /// R on and above the diagonal; below it, the reflectors' vectors (unit first entry implied)
+    factors: Mat<f64>,
+    taus: Vec<f64>,
+}
+
+impl HouseholderQr {
+    pub fn new(a: MatRef<'_, f64>) -> HouseholderQr {
+        let (m, n) = (a.nrows(), a.ncols());
+        let mut factors = a.to_owned();
+        let mut taus = vec![0.0; n.min(m)];
+        let mut start = 0;
+        while start < n.min(m) {
+            let width = PANEL.min(n.min(m) - start);
+            for (j, tau) in taus.iter_mut().enumerate().skip(start).take(width) {
+                *tau = reflect_column(&mut factors, j);
+                apply_reflector(&mut factors, j, *tau, j + 1, start + width);
+            }
+            if start + width < n {
+                let block = Block::of(&factors, &taus, start, width);
+                block.apply_transpose(&mut factors, start + width, n);
+            }
+            start += width;
+        }
+        HouseholderQr { factors, taus }
+    }
+
+    /// The n × n upper triangle R.
+    pub fn r(&self) -> Mat<f64> {
+        let n = self.factors.ncols().min(self.factors.nrows());
+        Mat::from_fn(n, self.factors.ncols(), |i, j| {
+            if i <= j {
+                self.factors[(i, j)]
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// The m × n matrix Q with orthonormal columns: the reflectors applied to [I; 0].
+    pub fn thin_q(&self) -> Mat<f64> {
+        let (m, n) = (self.factors.nrows(), self.taus.len());
+        let mut q = Mat::from_fn(m, n, |i, j| (i == j) as u8 as f64);
+        let mut starts: Vec<usize> = (0..n).step_by(PANEL).collect();
+        starts.reverse();
+        for start in starts {
+            let width = PANEL.min(n - start);
+            Block::of(&self.factors, &self.taus, start, width).apply(&mut q, start, n);
+        }
+        q
+    }
+}
+
+/// Turns column j (rows j..m) into β·e_j by the reflector I − τvvᵀ (v_j = 1, stored below the
+/// diagonal, LAPACK dlarfg); τ = 0 only when the column below the diagonal is exactly zero.
+fn reflect_column(a: &mut Mat<f64>, j: usize) -> f64 {
+    let m = a.nrows();
+    let head = a[(j, j)];
+    let tail_norm = scaled_norm((j + 1..m).map(|i| a[(i, j)]));
+    if tail_norm == 0.0 {
+        return 0.0;
+    }
+    let beta = -head.signum() * head.hypot(tail_norm);
+    let beta = if beta == 0.0 { -tail_norm } else { beta };
+    let tau = (beta - head) / beta;
+    let scale = 1.0 / (head - beta);
+    for i in j + 1..m {
+        a[(i, j)] *= scale;
+    }
+    a[(j, j)] = beta;
+    tau
+}
+
+/// Applies I − τvvᵀ (the reflector stored in column j) to columns from..to, inside a panel.
+fn apply_reflector(a: &mut Mat<f64>, j: usize, tau: f64, from: usize, to: usize) {
+    if tau == 0.0 {
+        return;
+    }
+    let m = a.nrows();
+    for c in from..to {
+        let mut dot = a[(j, c)];
+        for i in j + 1..m {
+            dot += a[(i, j)] * a[(i, c)];
+        }
+        let k = tau * dot;
+        a[(j, c)] -= k;
+        for i in j + 1..m {
+            let vi = a[(i, j)];
+            a[(i, c)] -= k * vi;
+        }
+    }
+}
+
+/// Reflectors start..start+width as I − V T Vᵀ (compact WY form).
+struct Block {
+    start: usize,
+    v: Mat<f64>,
+    t: Mat<f64>,
+}
+
+impl Block {
+    fn of(factors: &Mat<f64>, taus: &[f64], start: usize, width: usize) -> Block {
+        let m = factors.nrows();
+        let rows = m - start;
+        let v = Mat::from_fn(rows, width, |i, k| {
+            let row = start + i;
+            match row.cmp(&(start + k)) {
+                std::cmp::Ordering::Less => 0.0,
+                std::cmp::Ordering::Equal => 1.0,
+                std::cmp::Ordering::Greater => factors[(row, start + k)],
+            }
+        });
+        // T(0..k, k) = −τ_k · T(0..k, 0..k) · V(:, 0..k)ᵀ v_k (Schreiber and Van Loan)
+        let mut t = Mat::<f64>::zeros(width, width);
+        let gram = v.transpose() * &v;
+        for k in 0..width {
+            let tau = taus[start + k];
+            t[(k, k)] = tau;
+            for i in 0..k {
+                let mut sum = 0.0;
+                for l in i..k {
+                    sum += t[(i, l)] * gram[(l, k)];
+                }
+                t[(i, k)] = -tau * sum;
+            }
+        }
+        Block { start, v, t }
+    }
+
+    /// Columns from..to of A (rows start..) ← (I − V T Vᵀ)ᵀ A = A − V Tᵀ (Vᵀ A).
+    fn apply_transpose(&self, a: &mut Mat<f64>, from: usize, to: usize) {
+        let rows = a.nrows() - self.start;
+        let mut part = a.submatrix_mut(self.start, from, rows, to - from);
+        let w = self.t.transpose() * (self.v.transpose() * part.as_ref());
+        part -= &self.v * w;
+    }
+
+    /// Columns from..to of A (rows start..) ← (I − V T Vᵀ) A.
+    fn apply(&self, a: &mut Mat<f64>, from: usize, to: usize) {
+        let rows = a.nrows() - self.start;
+        let mut part = a.submatrix_mut(self.start, from, rows, to - from);
+        let w = &self.t * (self.v.transpose() * part.as_ref());
+        part -= &self.v * w;
+    }
+}
+
+/// ‖x‖₂ without overflow or underflow of the squares.
+fn scaled_norm(x: impl Iterator<Item = f64> + Clone) -> f64 {
+    let largest = x.clone().fold(0.0f64, |m, a| m.max(a.abs()));
+    if largest == 0.0 || !largest.is_finite() {
+        return largest;
+    }
+    largest * x.map(|a| (a / largest).powi(2)).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::rng::Rng;
+
+    /// QR reproduces A to rounding, Q is orthonormal and R triangular, across panel borders.
+    #[test]
+    fn factors_reproduce_the_matrix() {
+        let mut rng = Rng::new(9);
+        for (m, n) in [(1, 1), (5, 3), (70, 70), (300, 75), (120, 33)] {
+            let a = Mat::from_fn(m, n, |_, _| rng.normal());
+            let qr = HouseholderQr::new(a.as_ref());
+            let (q, r) = (qr.thin_q(), qr.r());
+            let back = &q * &r;
+            assert!((&back - &a).norm_max() <= 1e-13 * a.norm_max(), "{m}×{n}");
+            let gram = q.transpose() * &q - Mat::<f64>::identity(n, n);
+            assert!(
+                gram.norm_max() <= 1e-14,
+                "{m}×{n}: orthogonality {}",
+                gram.norm_max()
+            );
+            for j in 0..n {
+                for i in j + 1..n {
+                    assert_eq!(r[(i, j)], 0.0);
+                }
+            }
+        }
+    }
+
+    /// A column whose independent part is 1e-14 of its norm keeps it: |R_jj| equals that part.
+    #[test]
+    fn tiny_independent_parts_are_kept() {
+        let m = 50;
+        let a = Mat::from_fn(m, 2, |i, j| {
+            let base = (i as f64 + 1.0).recip();
+            if (i, j) == (0, 1) {
+                base + 1e-14
+            } else {
+                base
+            }
+        });
+        // the second column is the first plus 1e-14·e₀: its distance to span(a₀) is
+        // 1e-14·√(1 − 1/‖a₀‖²)
+        let norm2: f64 = (0..m).map(|i| (i as f64 + 1.0).powi(-2)).sum();
+        let expected = 1e-14 * (1.0 - 1.0 / norm2).sqrt();
+        let r = HouseholderQr::new(a.as_ref()).r();
+        assert!(
+            (r[(1, 1)].abs() - expected).abs() <= 0.1 * expected,
+            "R11 = {:e}, expected {expected:e}",
+            r[(1, 1)]
+        );
+    }
+}
