@@ -19,7 +19,16 @@ pub struct Config {
     pub store: StoreConfig,
     pub jobs: JobsConfig,
     pub cache: CacheConfig,
+    pub limits: LimitsConfig,
     pub log: LogConfig,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    pub max_points_per_dataset: usize,
+    pub large_body_bytes: usize,
+    pub large_bodies_at_once: usize,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -48,6 +57,7 @@ pub struct JobsConfig {
     pub lease_seconds: f64,
     pub poll_interval_seconds: f64,
     pub retry_after_seconds: u64,
+    pub memory_limit_bytes: u64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -124,6 +134,18 @@ impl Config {
             (
                 "server.body_limit_bytes",
                 self.server.body_limit_bytes as f64,
+            ),
+            (
+                "jobs.memory_limit_bytes",
+                self.jobs.memory_limit_bytes as f64,
+            ),
+            (
+                "limits.max_points_per_dataset",
+                self.limits.max_points_per_dataset as f64,
+            ),
+            (
+                "limits.large_bodies_at_once",
+                self.limits.large_bodies_at_once as f64,
             ),
         ];
         for (name, value) in positive {

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use serde_json::Value;
 
-use aerorom::contract::dataset::validate_dataset;
+use aerorom::contract::dataset::{parse_dataset, DatasetLimits};
 use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::options::{check_against_dataset, parse_realize_options};
@@ -109,7 +109,7 @@ fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
             format!("{}: {e}", path.display()),
         )
     })?;
-    let dataset = validate_dataset(&parse_json_lenient(&bytes)?)?;
+    let dataset = parse_dataset(&bytes, DatasetLimits::default())?;
     let options_value = options
         .map(|text| {
             parse_json_lenient(text.as_bytes()).map_err(|mut p| {

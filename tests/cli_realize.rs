@@ -1,9 +1,12 @@
 //! `aerorom realize`: output shape, and bad input reported as a problem document naming the
 //! field with exit status 2. Small datasets are generated here from analytic models.
 
+mod support;
+
 use std::process::Command;
 
 use serde_json::{json, Value};
+use support::*;
 
 /// H(s) = [1/(s+1), 2/(s+3)] sampled at 12 frequencies in rad/s.
 fn small_dataset() -> Value {
@@ -87,20 +90,29 @@ fn realize_prints_the_state_space_shape_of_the_api() {
     }
     assert_eq!(ss["form"], "ode");
     assert!(ss["E"].is_null());
-    // two first-order lags: two real poles at −1 and −3
-    let mut poles: Vec<f64> = ss["poles"]["re"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p.as_f64().unwrap())
-        .collect();
-    poles.sort_by(f64::total_cmp);
+    // two first-order lags: two real poles at −1 and −3, computed here from the returned A
+    let mut poles = poles_of(&ss);
+    poles.sort_by(|a, b| a.re.total_cmp(&b.re));
     assert_eq!(poles.len(), 2);
     assert!(
-        (poles[0] + 3.0).abs() < 1e-8 && (poles[1] + 1.0).abs() < 1e-8,
+        (poles[0] - C::new(-3.0, 0.0)).abs() < 1e-8 && (poles[1] - C::new(-1.0, 0.0)).abs() < 1e-8,
         "{poles:?}"
     );
-    assert!(ss["quality"]["normalized_error"].as_f64().unwrap() < 1e-10);
+    assert_eq!(ss["stable"], is_stable(&ss));
+    // the returned matrices reproduce the data (evaluated here, not by the engine), and the
+    // reported error is that figure
+    let data = small_dataset();
+    let unit = data["frequency_unit"].as_str().unwrap();
+    let error = normalized_error(
+        &samples(&data, 0),
+        &responses(&ss, unit, &frequencies(&data)),
+    );
+    assert!(error < 1e-10, "error {error:e}");
+    let reported = ss["quality"]["normalized_error"].as_f64().unwrap();
+    assert!(
+        (reported - error).abs() <= 1e-12,
+        "reported {reported:e}, computed {error:e}"
+    );
 }
 
 #[test]
@@ -241,18 +253,16 @@ fn a_parametric_dataset_gives_one_state_space_per_mach() {
     for (ss, mach) in list.iter().zip([0.3, 0.5]) {
         assert_eq!(ss["mach"], mach);
         // at a training Mach the local realization is exact: it has the pole −(1 + M)
-        let re = ss["poles"]["re"].as_array().unwrap();
-        let im = ss["poles"]["im"].as_array().unwrap();
-        let nearest = re
+        let nearest = poles_of(ss)
             .iter()
-            .zip(im)
-            .map(|(r, i)| (r.as_f64().unwrap() + 1.0 + mach).hypot(i.as_f64().unwrap()))
+            .map(|p| (*p - C::new(-1.0 - mach, 0.0)).abs())
             .fold(f64::INFINITY, f64::min);
         assert!(
             nearest < 1e-6,
             "no pole at −{} (nearest {nearest})",
             1.0 + mach
         );
+        assert!(is_stable(ss), "Mach {mach}: {:?}", poles_of(ss));
         assert_eq!(ss["stable"], true);
     }
 }

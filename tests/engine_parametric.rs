@@ -43,13 +43,9 @@ fn check_errors(model: &StoredModel) -> Vec<(f64, f64, Value)> {
         .collect()
 }
 
+/// The poles computed here from the returned A (and E), not the list the engine reports.
 fn poles(ss: &Value) -> Vec<C> {
-    let re = ss["poles"]["re"].as_array().unwrap();
-    let im = ss["poles"]["im"].as_array().unwrap();
-    re.iter()
-        .zip(im)
-        .map(|(r, i)| C::new(r.as_f64().unwrap(), i.as_f64().unwrap()))
-        .collect()
+    poles_of(ss)
 }
 
 #[test]
@@ -65,6 +61,7 @@ fn global_basis_meets_the_check_data_at_new_mach_values() {
             "Mach {mach}: normalized error {error} > {limit}"
         );
         assert_eq!(ss["stable"], true, "Mach {mach}");
+        assert!(is_stable(ss), "Mach {mach}: {:?}", poles_of(ss));
         assert!(poles(ss).iter().all(|p| p.re < 0.0));
         assert_eq!(ss["mach"], *mach);
     }
@@ -80,6 +77,7 @@ fn transfer_matrix_interpolation_meets_the_check_data() {
     for (mach, error, ss) in check_errors(&model) {
         assert!(error <= 1e-3, "Mach {mach}: normalized error {error}");
         assert_eq!(ss["stable"], true, "Mach {mach}");
+        assert!(is_stable(&ss), "Mach {mach}: {:?}", poles_of(&ss));
     }
 }
 
@@ -160,6 +158,7 @@ fn instances_over_the_mach_range_are_stable_and_their_poles_move_continuously() 
     let order = &instances[0]["order"];
     for (m, ss) in machs.iter().zip(&instances) {
         assert_eq!(ss["stable"], true, "Mach {m}");
+        assert!(is_stable(ss), "Mach {m}: {:?}", poles_of(ss));
         assert_eq!(&ss["order"], order, "Mach {m}");
     }
     let all_poles: Vec<Vec<C>> = instances.iter().map(poles).collect();

@@ -42,13 +42,9 @@ fn all_real(ss: &Value) -> bool {
     })
 }
 
+/// The poles computed here from the returned A (and E), not the list the engine reports.
 fn poles(ss: &Value) -> Vec<C> {
-    let re = ss["poles"]["re"].as_array().unwrap();
-    let im = ss["poles"]["im"].as_array().unwrap();
-    re.iter()
-        .zip(im)
-        .map(|(r, i)| C::new(r.as_f64().unwrap(), i.as_f64().unwrap()))
-        .collect()
+    poles_of(ss)
 }
 
 /// Paper 001 §VII.A: damping 0.1, natural frequencies 0.1–5 Hz in 20 equal steps.
@@ -109,6 +105,7 @@ fn random40_block_recovers_order_47_and_the_generating_poles() {
     let e_ode = normalized_error(&samples(&data, 0), &response(&ode, &data));
     assert!(e_ode < 1e-9, "ODE normalized error {e_ode}");
     assert_eq!(ode["stable"], true);
+    assert!(is_stable(&ode));
 }
 
 #[test]
@@ -132,11 +129,14 @@ fn theodorsen_order_8_is_stable_with_real_negative_poles() {
     let data = read_data("theodorsen.json");
     let ode = realize("theodorsen.json", json!({"order": 8}), "ode");
     assert_eq!(ode["stable"], true);
+    assert!(is_stable(&ode));
     let found = poles(&ode);
-    assert!(!found.is_empty());
+    // every state of the ODE form is a pole: one per row of A
+    assert_eq!(found.len(), matrix(&ode["A"]).len());
+    assert!(!found.is_empty() && found.len() <= 8, "{found:?}");
     for p in &found {
         assert!(
-            p.im == 0.0 && p.re < 0.0,
+            p.im.abs() <= 1e-12 * p.abs() && p.re < 0.0,
             "pole {p:?} is not real and negative"
         );
     }
@@ -271,6 +271,11 @@ fn stabilization_rules_mirror_drop_or_keep_the_unstable_pole() {
         let ss = model.instantiate(None, None).unwrap().state_space_json("m");
         let mut p: Vec<f64> = poles(&ss).iter().map(|p| p.re).collect();
         p.sort_by(f64::total_cmp);
+        assert_eq!(
+            ss["stable"],
+            is_stable(&ss),
+            "{stabilize}: reported stability"
+        );
         (p, ss["stable"].clone())
     };
     let close = |a: &[f64], b: &[f64]| {

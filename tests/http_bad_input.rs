@@ -334,3 +334,114 @@ async fn odd_bodies_are_client_errors_never_500() {
     }
     assert_eq!(server.stored().await, before);
 }
+
+/// The smallest imported models answer like any other: a one-state descriptor model
+/// H(s) = c b / (s e − a) + d, checked against that formula.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_state_descriptor_models_are_served() {
+    let (server, _, _) = start(None).await;
+    let (e, a, b, c, d) = (2.0, -3.0, 0.5, 4.0, 0.25);
+    let model = json!({
+        "name": "one state", "time": "continuous",
+        "E": [[e]], "A": [[a]], "B": [[b]], "C": [[c]], "D": [[d]],
+    });
+    let r = server.post("/v1/models", &model).await;
+    assert_eq!(r.status(), 201);
+    let id = r.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let r = server.get(&format!("/v1/models/{id}/state-space")).await;
+    assert_eq!(r.status(), 200);
+    let ss: Value = r.json().await.unwrap();
+    let poles = poles_of(&ss);
+    assert_eq!(poles.len(), 1);
+    assert!((poles[0] - C::new(a / e, 0.0)).abs() < 1e-14, "{poles:?}");
+    let frequencies = [0.0, 0.3, 7.0];
+    let r = server
+        .post(
+            &format!("/v1/models/{id}/evaluate"),
+            &json!({"frequencies": frequencies}),
+        )
+        .await;
+    assert_eq!(r.status(), 200);
+    let body: Value = r.json().await.unwrap();
+    let values = response(&body["re"], &body["im"]);
+    for (w, h) in frequencies.iter().zip(&values) {
+        let s = C::new(0.0, *w);
+        let expected = C::new(c * b, 0.0) / (s * C::new(e, 0.0) - C::new(a, 0.0)) + C::new(d, 0.0);
+        assert!(
+            (h[0][0] - expected).abs() < 1e-14,
+            "at ω = {w}: {:?}",
+            h[0][0]
+        );
+    }
+}
+
+/// A dataset over limits.max_points_per_dataset is a 422 naming the setting; a job whose
+/// pencil would not fit jobs.memory_limit_bytes is refused before it is queued, saying what to
+/// change; nothing is stored by either.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn points_and_memory_limits_are_clear_errors() {
+    let server = Server::start(&[
+        ("AEROROM_LIMITS__MAX_POINTS_PER_DATASET", "1000"),
+        ("AEROROM_JOBS__MEMORY_LIMIT_BYTES", "1000000"),
+    ]);
+    let mut big = siso_dataset("too many");
+    let frequencies: Vec<f64> = (0..1001).map(|k| 0.01 * f64::from(k)).collect();
+    big["frequencies"] = json!(frequencies);
+    big["samples"][0]["re"] = json!(vec![[[0.5]]; 1001]);
+    big["samples"][0]["im"] = json!(vec![[[0.0]]; 1001]);
+    let before = server.stored().await;
+    let problem = assert_problem(server.post("/v1/datasets", &big).await, 422, None).await;
+    assert!(
+        problem
+            .to_string()
+            .contains("limits.max_points_per_dataset"),
+        "{problem}"
+    );
+    assert_eq!(server.stored().await, before);
+
+    // 640 values, under the limit. 40 frequencies of a SISO set: block directions give an 40 × 40 pencil (12.8 kB per
+    // copy); a 4 × 4 set of 40 frequencies with block directions a 160 × 160 one (205 kB per
+    // copy, over a 1 MB limit with ten copies), and with svd directions 40 × 40 again.
+    let mut mimo = siso_dataset("mimo");
+    let block = |x: f64| {
+        json!([
+            [x, 0.1, 0.2, 0.3],
+            [0.0, x, 0.1, 0.2],
+            [0.3, 0.0, x, 0.1],
+            [0.2, 0.3, 0.0, x]
+        ])
+    };
+    mimo["samples"][0]["re"] = json!((0..40)
+        .map(|k| block(1.0 / (1.0 + f64::from(k))))
+        .collect::<Vec<_>>());
+    mimo["samples"][0]["im"] = json!((0..40)
+        .map(|k| block(-0.01 * f64::from(k)))
+        .collect::<Vec<_>>());
+    // a real system is real at s = 0
+    mimo["samples"][0]["im"][0] = json!(vec![vec![0.0; 4]; 4]);
+    let dataset_id = server.create_dataset(&mimo).await;
+    let before = server.stored().await;
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"tangential": "block"}}),
+        )
+        .await;
+    let problem = assert_problem(r, 422, None).await;
+    let text = problem.to_string();
+    assert!(
+        text.contains("memory_limit_bytes") && text.contains("svd"),
+        "{text}"
+    );
+    assert_eq!(server.stored().await, before);
+    let r = server
+        .post(
+            "/v1/jobs",
+            &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"tangential": "svd"}}),
+        )
+        .await;
+    assert_eq!(r.status(), 202, "svd directions fit");
+}

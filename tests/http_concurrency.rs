@@ -1,103 +1,137 @@
-//! 50 clients at once on state-space and evaluate requests while two jobs run: every
-//! response is correct and none waits for the jobs.
+//! 50 clients at once on state-space and evaluate requests while two real realize jobs keep
+//! both workers' cores busy: every response is right (checked against a dense evaluation done
+//! here), each client reads its own model so that no answer comes from the instance cache of
+//! another, and no request waits for a job — the jobs are still running when the burst ends.
+//! The jobs are then cancelled and stop at the engine's own checkpoints (no test hook slows
+//! them).
 
 mod support;
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::{json, Value};
 use support::server::*;
 use support::*;
 
 const CLIENTS: usize = 50;
-/// Each job reports progress 6 times: about 8 s each.
-const JOB_MS: u64 = 1300;
+
+/// A flexible 3 × 2 model with an input delay (paper 004 §2), sampled at `n` frequencies in
+/// rad/s: irrational, so that block directions give a large pencil (3n × 2n) of full rank.
+fn delayed_dataset(n: usize) -> Value {
+    let frequencies: Vec<f64> = (0..n).map(|k| 0.01 + 40.0 * k as f64 / n as f64).collect();
+    let (mut re, mut im) = (Vec::new(), Vec::new());
+    for &w in &frequencies {
+        let s = C::new(0.0, w);
+        let delay = C::new((0.2 * w).cos(), -(0.2 * w).sin());
+        let mut h_re = vec![vec![0.0; 2]; 3];
+        let mut h_im = vec![vec![0.0; 2]; 3];
+        for i in 0..3 {
+            for j in 0..2 {
+                let mut h = C::ZERO;
+                for mode in 0..12 {
+                    let wn = 1.0 + 3.0 * mode as f64;
+                    let gain = ((i + 1) as f64 * (mode + j + 1) as f64).sin();
+                    h = h + C::new(gain, 0.0)
+                        / (s * s + s * C::new(0.04 * wn, 0.0) + C::new(wn * wn, 0.0));
+                }
+                let h = h * delay;
+                h_re[i][j] = h.re;
+                h_im[i][j] = h.im;
+            }
+        }
+        re.push(h_re);
+        im.push(h_im);
+    }
+    json!({"name": "busy", "frequency_unit": "rad/s", "frequencies": frequencies,
+           "samples": [{"re": re, "im": im}]})
+}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn fifty_clients_while_two_jobs_run() {
-    let delay = JOB_MS.to_string();
-    let server = Arc::new(Server::start(&[
-        ("AEROROM_JOBS__WORKERS", "2"),
-        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", &delay),
-    ]));
-    let r = server
-        .post("/v1/models", &read_data("controller8.json"))
-        .await;
-    assert_eq!(r.status(), 201);
-    let model_id = r.json::<Value>().await.unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_string();
-    let ss_path = format!("/v1/models/{model_id}/state-space");
-    let ev_path = format!("/v1/models/{model_id}/evaluate");
+    let server = Arc::new(Server::start(&[("AEROROM_JOBS__WORKERS", "2")]));
+    let controller = read_data("controller8.json");
+    let mut model_ids = Vec::new();
+    for client in 0..CLIENTS {
+        let mut model = controller.clone();
+        model["name"] = json!(format!("controller {client}"));
+        let r = server.post("/v1/models", &model).await;
+        assert_eq!(r.status(), 201);
+        let id = r.json::<Value>().await.unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        model_ids.push(id);
+    }
     let freqs: Vec<f64> = (1..=100).map(|k| 0.6 * f64::from(k)).collect();
     let request = json!({"frequencies": freqs});
-    let expected_ss = server.get_json(&ss_path).await;
-    let expected_ev: Value = server.post(&ev_path, &request).await.json().await.unwrap();
-    let mine: Vec<_> = freqs
-        .iter()
-        .map(|&w| dense_response(&expected_ss, sample_point("rad/s", w)))
-        .collect();
-    let rel = max_relative_difference(&response(&expected_ev["re"], &expected_ev["im"]), &mine);
-    assert!(rel <= 1e-10, "evaluate vs dense: {rel:e}");
+    let expected = Arc::new(
+        freqs
+            .iter()
+            .map(|&w| dense_response(&controller, sample_point("rad/s", w)))
+            .collect::<Vec<_>>(),
+    );
 
-    let dataset_id = server.create_dataset(&siso_dataset("busy")).await;
+    let dataset_id = server.create_dataset(&delayed_dataset(1200)).await;
+    let options = json!({"tangential": "block", "tolerance": 1e-12});
     let jobs = [
-        server.create_job(&dataset_id, json!({})).await,
-        server.create_job(&dataset_id, json!({})).await,
+        server.create_job(&dataset_id, options.clone()).await,
+        server.create_job(&dataset_id, options).await,
     ];
     for id in &jobs {
         server
-            .wait_job(id, Some("running"), Duration::from_secs(30))
+            .wait_job(id, Some("running"), Duration::from_secs(60))
             .await;
     }
-    let burst_started = Instant::now();
 
     let mut tasks = Vec::new();
-    for client in 0..CLIENTS {
+    for model_id in model_ids {
         let server = server.clone();
-        let (ss_path, ev_path, request) = (ss_path.clone(), ev_path.clone(), request.clone());
-        let (expected_ss, expected_ev) = (expected_ss.clone(), expected_ev.clone());
+        let (request, expected) = (request.clone(), expected.clone());
         tasks.push(tokio::spawn(async move {
-            let mut slowest = Duration::ZERO;
-            for round in 0..4 {
-                let started = Instant::now();
-                if (client + round) % 2 == 0 {
-                    assert_eq!(server.get_json(&ss_path).await, expected_ss);
-                } else {
-                    let r = server.post(&ev_path, &request).await;
-                    assert_eq!(r.status(), 200);
-                    assert_eq!(r.json::<Value>().await.unwrap(), expected_ev);
-                }
-                slowest = slowest.max(started.elapsed());
+            // the first request of each model computes its instance: nothing is cached yet
+            let ss = server
+                .get_json(&format!("/v1/models/{model_id}/state-space"))
+                .await;
+            for (k, &w) in freqs_head().iter().enumerate() {
+                let h = dense_response(&ss, sample_point("rad/s", w));
+                let rel = max_relative_difference(&[h], &expected[k..=k]);
+                assert!(rel <= 1e-10, "state space vs the imported one: {rel:e}");
             }
-            slowest
+            for _ in 0..3 {
+                let r = server
+                    .post(&format!("/v1/models/{model_id}/evaluate"), &request)
+                    .await;
+                assert_eq!(r.status(), 200);
+                let ev: Value = r.json().await.unwrap();
+                let got = response(&ev["re"], &ev["im"]);
+                let rel = max_relative_difference(&got, &expected);
+                assert!(rel <= 1e-10, "evaluate vs dense: {rel:e}");
+            }
         }));
     }
-    let mut slowest = Duration::ZERO;
     for t in tasks {
-        slowest = slowest.max(t.await.expect("client task"));
+        t.await.expect("client task");
     }
-    let burst = burst_started.elapsed();
 
-    // The jobs were still running through the whole burst, so no request waited for one.
-    assert!(
-        burst < Duration::from_millis(JOB_MS / 2),
-        "burst took {burst:?}"
-    );
-    assert!(
-        slowest < Duration::from_secs(3),
-        "slowest request {slowest:?}"
-    );
+    // The jobs were still running after the whole burst: no request waited for one.
     for id in &jobs {
         let job = server.get_json(&format!("/v1/jobs/{id}")).await;
         assert_eq!(job["status"], "running", "{job}");
     }
     assert_eq!(server.metric("aerorom_workers_busy").await, 2.0);
-    assert_eq!(server.metric("aerorom_worker_utilization").await, 1.0);
+    // Cancelled, they stop at the engine's checkpoints inside the SVD and pencil loops.
     for id in &jobs {
-        let job = server.wait_job(id, None, Duration::from_secs(60)).await;
-        assert_eq!(job["status"], "succeeded", "{job}");
+        assert_eq!(server.delete(&format!("/v1/jobs/{id}")).await.status(), 202);
     }
+    for id in &jobs {
+        let job = server.wait_job(id, None, Duration::from_secs(120)).await;
+        assert_eq!(job["status"], "cancelled", "{job}");
+    }
+    assert_eq!(server.metric("aerorom_workers_busy").await, 0.0);
+}
+
+/// The first frequencies of the evaluate request.
+fn freqs_head() -> Vec<f64> {
+    (1..=5).map(|k| 0.6 * f64::from(k)).collect()
 }

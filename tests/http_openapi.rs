@@ -150,9 +150,34 @@ fn every_path_and_field_of_api_md_is_documented() {
     names(&doc, &mut documented);
     let wanted = api_md_names(&api);
     assert!(wanted.len() > 60, "API.md names parsed: {wanted:?}");
-    let missing: Vec<_> = wanted.difference(&documented).collect();
+    let missing: BTreeSet<&str> = wanted.difference(&documented).map(String::as_str).collect();
+    let awaited: BTreeSet<&str> = AWAITING_AN_OPEN_ISSUE
+        .iter()
+        .map(|(name, _)| *name)
+        .collect();
+    let unexplained: Vec<_> = missing.difference(&awaited).collect();
     assert!(
-        missing.is_empty(),
-        "named in API.md but not in the document: {missing:?}"
+        unexplained.is_empty(),
+        "named in API.md but not in the document: {unexplained:?}"
+    );
+    let landed: Vec<_> = awaited.difference(&missing).collect();
+    assert!(
+        landed.is_empty(),
+        "now documented, remove from AWAITING_AN_OPEN_ISSUE: {landed:?}"
     );
 }
+
+/// Names API.md already gives for work that has not landed, with the issue that builds it.
+/// The service must not advertise what it does not do; each entry goes when its issue lands
+/// (the test fails until it is removed).
+const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
+    ("minimum_state", 8),
+    ("roger", 8),
+    ("states", 8),
+    ("balanced_truncation", 9),
+    ("irka", 9),
+    ("frequency_limited", 9),
+    ("zoh", 10),
+    ("foh", 10),
+    ("tustin", 10),
+];

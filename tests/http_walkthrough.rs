@@ -106,19 +106,11 @@ async fn random40_walkthrough() {
         assert!(rel <= 1e-10, "service vs dense evaluation: {rel:e}");
     }
 
-    // The error against the data, from the returned evaluation, is the engine's.
-    let ev: Value = server
-        .post(
-            &format!("/v1/models/{model_id}/evaluate"),
-            &json!({"frequencies": data_freqs}),
-        )
-        .await
-        .json()
-        .await
-        .unwrap();
+    // The error against the data, computed here from the returned matrices (dense
+    // elimination, not the service's evaluator), is the one the model reports.
     let sample = &dataset["samples"][0];
     let reference = response(&sample["re"], &sample["im"]);
-    let error = normalized_error(&reference, &response(&ev["re"], &ev["im"]));
+    let error = normalized_error(&reference, &evaluate_dense(&ss, "hz", &data_freqs));
     assert!(
         (error - engine_error).abs() <= 1e-9_f64.max(1e-3 * engine_error),
         "error {error:e} vs quality.normalized_error {engine_error:e}"

@@ -1,12 +1,17 @@
-//! `POST /v1/datasets` bodies: complete validation with a field path for every problem, then
-//! conversion into the engine's `FrequencyData`.
+//! `POST /v1/datasets` bodies: read straight into typed arrays (`contract::stream`), validated
+//! completely with a field path for every problem, then converted into the engine's
+//! `FrequencyData`.
+
+use std::fmt;
 
 use faer::{c64, Mat};
-use serde_json::{Map, Value};
+use serde::de::{DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
+use serde_json::Value;
 
-use crate::contract::matrix::finite_number;
 use crate::contract::problem::Errors;
+use crate::contract::stream::{Array3, Array3Seed, Number, NumberListSeed, NumberSeed};
 use crate::contract::Problem;
+use crate::numerics::models::data::{imaginary_at_zero, REAL_AT_ZERO_TOLERANCE};
 use crate::numerics::{FrequencyData, FrequencyUnit, Sample};
 
 const FIELDS: [&str; 8] = [
@@ -19,6 +24,22 @@ const FIELDS: [&str; 8] = [
     "parameter",
     "samples",
 ];
+
+/// What a dataset may hold.
+#[derive(Debug, Clone, Copy)]
+pub struct DatasetLimits {
+    /// n_f · n_y · n_u summed over the samples
+    pub max_points: usize,
+}
+
+impl Default for DatasetLimits {
+    /// No limit beyond memory: for the command line and for data already stored.
+    fn default() -> Self {
+        DatasetLimits {
+            max_points: usize::MAX / 4,
+        }
+    }
+}
 
 /// A validated dataset: its summary fields and the engine data.
 #[derive(Debug, Clone)]
@@ -36,26 +57,434 @@ pub struct Dataset {
     pub data: FrequencyData,
 }
 
+/// Parses and validates a body (JSON text, NaN and Infinity accepted so that they are
+/// reported as "not finite").
+pub fn parse_dataset(body: &[u8], limits: DatasetLimits) -> Result<Dataset, Problem> {
+    let text = std::str::from_utf8(body)
+        .map_err(|e| Problem::bad_request(format!("the body is not UTF-8: {e}")))?;
+    let raw: Raw =
+        crate::contract::json::parse_lenient_with(text, |d| DatasetSeed { limits }.deserialize(d))?;
+    validate(raw, limits)
+}
+
+/// Validates a dataset already parsed into a JSON value.
 pub fn validate_dataset(v: &Value) -> Result<Dataset, Problem> {
-    let Some(body) = v.as_object() else {
+    let limits = DatasetLimits::default();
+    let raw = DatasetSeed { limits }
+        .deserialize(v)
+        .map_err(|e| Problem::bad_request(e.to_string()))?;
+    validate(raw, limits)
+}
+
+/// A text field as it came.
+#[derive(Debug, Default)]
+enum Text {
+    #[default]
+    Absent,
+    Null,
+    Str(String),
+    Wrong(&'static str),
+}
+
+#[derive(Default)]
+struct RawSample {
+    /// None when absent or null
+    mach: Option<Number>,
+    re: Option<Array3>,
+    im: Option<Array3>,
+    /// field errors found while reading the sample, as (field, message)
+    problems: Vec<(String, String)>,
+    not_an_object: bool,
+}
+
+#[derive(Default)]
+struct Raw {
+    top_level_object: bool,
+    unknown: Vec<String>,
+    name: Text,
+    description: Text,
+    frequency_unit: Text,
+    parameter: Text,
+    inputs: Option<Result<Vec<String>, ()>>,
+    outputs: Option<Result<Vec<String>, ()>>,
+    frequencies: Option<Vec<Number>>,
+    frequencies_given: bool,
+    samples: Option<Vec<RawSample>>,
+    samples_given: bool,
+    errors: Errors,
+    too_large: bool,
+}
+
+struct DatasetSeed {
+    limits: DatasetLimits,
+}
+
+impl<'de> DeserializeSeed<'de> for DatasetSeed {
+    type Value = Raw;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Raw, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for DatasetSeed {
+    type Value = Raw;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a dataset object")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Raw, A::Error> {
+        let mut raw = Raw {
+            top_level_object: true,
+            ..Raw::default()
+        };
+        let mut budget = self.limits.max_points.saturating_mul(2);
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "name" => raw.name = map.next_value_seed(TextSeed)?,
+                "description" => raw.description = map.next_value_seed(TextSeed)?,
+                "frequency_unit" => raw.frequency_unit = map.next_value_seed(TextSeed)?,
+                "parameter" => raw.parameter = map.next_value_seed(TextSeed)?,
+                "inputs" => raw.inputs = map.next_value_seed(NamesSeed)?,
+                "outputs" => raw.outputs = map.next_value_seed(NamesSeed)?,
+                "frequencies" => {
+                    raw.frequencies_given = true;
+                    raw.frequencies = map.next_value_seed(NumberListSeed {
+                        field: "frequencies",
+                        errors: &mut raw.errors,
+                    })?;
+                }
+                "samples" => {
+                    raw.samples_given = true;
+                    raw.samples = map.next_value_seed(SamplesSeed {
+                        budget: &mut budget,
+                    })?;
+                }
+                _ => {
+                    map.next_value::<IgnoredAny>()?;
+                    raw.unknown.push(key);
+                }
+            }
+        }
+        raw.too_large = raw
+            .samples
+            .iter()
+            .flatten()
+            .flat_map(|s| [&s.re, &s.im])
+            .flatten()
+            .any(|a| a.too_large);
+        Ok(raw)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Raw, A::Error> {
+        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        Ok(Raw::default())
+    }
+    fn visit_str<E>(self, _: &str) -> Result<Raw, E> {
+        Ok(Raw::default())
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Raw, E> {
+        Ok(Raw::default())
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Raw, E> {
+        Ok(Raw::default())
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Raw, E> {
+        Ok(Raw::default())
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Raw, E> {
+        Ok(Raw::default())
+    }
+    fn visit_unit<E>(self) -> Result<Raw, E> {
+        Ok(Raw::default())
+    }
+}
+
+struct TextSeed;
+
+impl<'de> DeserializeSeed<'de> for TextSeed {
+    type Value = Text;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Text, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for TextSeed {
+    type Value = Text;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a string")
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Text, E> {
+        Ok(Text::Str(v.to_string()))
+    }
+    fn visit_string<E>(self, v: String) -> Result<Text, E> {
+        Ok(Text::Str(v))
+    }
+    fn visit_unit<E>(self) -> Result<Text, E> {
+        Ok(Text::Null)
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Text, E> {
+        Ok(Text::Wrong("a number"))
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Text, E> {
+        Ok(Text::Wrong("a number"))
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Text, E> {
+        Ok(Text::Wrong("a number"))
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Text, E> {
+        Ok(Text::Wrong("a boolean"))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Text, A::Error> {
+        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        Ok(Text::Wrong("an array"))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Text, A::Error> {
+        while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+        Ok(Text::Wrong("an object"))
+    }
+}
+
+/// `inputs`/`outputs`: Some(Err) when not an array of strings, None when null.
+struct NamesSeed;
+
+impl<'de> DeserializeSeed<'de> for NamesSeed {
+    type Value = Option<Result<Vec<String>, ()>>;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for NamesSeed {
+    type Value = Option<Result<Vec<String>, ()>>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("an array of strings")
+    }
+    fn visit_unit<E>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut names = Vec::new();
+        let mut ok = true;
+        while let Some(t) = seq.next_element_seed(TextSeed)? {
+            match t {
+                Text::Str(s) => names.push(s),
+                _ => ok = false,
+            }
+        }
+        Ok(Some(if ok { Ok(names) } else { Err(()) }))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+        Ok(Some(Err(())))
+    }
+    fn visit_str<E>(self, _: &str) -> Result<Self::Value, E> {
+        Ok(Some(Err(())))
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Self::Value, E> {
+        Ok(Some(Err(())))
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Self::Value, E> {
+        Ok(Some(Err(())))
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Self::Value, E> {
+        Ok(Some(Err(())))
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Self::Value, E> {
+        Ok(Some(Err(())))
+    }
+}
+
+struct SamplesSeed<'a> {
+    budget: &'a mut usize,
+}
+
+impl<'de> DeserializeSeed<'de> for SamplesSeed<'_> {
+    type Value = Option<Vec<RawSample>>;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for SamplesSeed<'_> {
+    type Value = Option<Vec<RawSample>>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("an array of samples")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut out = Vec::new();
+        let budget = self.budget;
+        while let Some(sample) = seq.next_element_seed(SampleSeed {
+            index: out.len(),
+            budget: &mut *budget,
+        })? {
+            out.push(sample);
+        }
+        Ok(Some(out))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+        Ok(None)
+    }
+    fn visit_str<E>(self, _: &str) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_unit<E>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+}
+
+struct SampleSeed<'a> {
+    index: usize,
+    budget: &'a mut usize,
+}
+
+impl<'de> DeserializeSeed<'de> for SampleSeed<'_> {
+    type Value = RawSample;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<RawSample, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for SampleSeed<'_> {
+    type Value = RawSample;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a sample object")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<RawSample, A::Error> {
+        let prefix = format!("samples[{}]", self.index);
+        let mut sample = RawSample::default();
+        let mut errors = Errors::default();
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "mach" => {
+                    sample.mach = match map.next_value_seed(NumberSeed)? {
+                        Number::Null => None,
+                        n => Some(n),
+                    };
+                }
+                "re" | "im" => {
+                    let field = format!("{prefix}.{key}");
+                    let shape = [&sample.re, &sample.im]
+                        .into_iter()
+                        .flatten()
+                        .find_map(|a| a.shape);
+                    let array = map.next_value_seed(Array3Seed {
+                        field: &field,
+                        errors: &mut errors,
+                        shape,
+                        budget: &mut *self.budget,
+                    })?;
+                    if key == "re" {
+                        sample.re = Some(array);
+                    } else {
+                        sample.im = Some(array);
+                    }
+                }
+                _ => {
+                    map.next_value::<IgnoredAny>()?;
+                    errors.push(format!("{prefix}.{key}"), "unknown field");
+                }
+            }
+        }
+        sample.problems = errors.into_list();
+        Ok(sample)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<RawSample, A::Error> {
+        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        Ok(not_an_object())
+    }
+    fn visit_str<E>(self, _: &str) -> Result<RawSample, E> {
+        Ok(not_an_object())
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<RawSample, E> {
+        Ok(not_an_object())
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<RawSample, E> {
+        Ok(not_an_object())
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<RawSample, E> {
+        Ok(not_an_object())
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<RawSample, E> {
+        Ok(not_an_object())
+    }
+    fn visit_unit<E>(self) -> Result<RawSample, E> {
+        Ok(not_an_object())
+    }
+}
+
+fn not_an_object() -> RawSample {
+    RawSample {
+        not_an_object: true,
+        ..RawSample::default()
+    }
+}
+
+/// Every rule of API.md's dataset section, all problems reported together.
+fn validate(raw: Raw, limits: DatasetLimits) -> Result<Dataset, Problem> {
+    if !raw.top_level_object {
         return Err(Problem::invalid_field(
             "",
             "the dataset must be a JSON object",
         ));
-    };
-    let mut errors = Errors::default();
-    for key in body.keys().filter(|k| !FIELDS.contains(&k.as_str())) {
-        errors.push(key.clone(), "unknown field");
     }
-    let name = text_field(body, "name", true, &mut errors);
-    let description = text_field(body, "description", false, &mut errors);
-    let unit = frequency_unit(body, &mut errors);
-    let frequencies = frequencies(body, &mut errors);
-    let parametric = parameter(body, &mut errors);
+    let mut errors = raw.errors;
+    for key in &raw.unknown {
+        errors.push(
+            key.clone(),
+            format!("unknown field; the fields are: {}", FIELDS.join(", ")),
+        );
+    }
+    if raw.too_large {
+        errors.push(
+            "samples",
+            format!(
+                "more than {} values (n_frequencies × n_outputs × n_inputs over all samples): \
+                 the configured limits.max_points_per_dataset",
+                limits.max_points
+            ),
+        );
+        return Err(errors.into_problem("the dataset"));
+    }
+    let name = text_field(&raw.name, "name", true, &mut errors);
+    let description = text_field(&raw.description, "description", false, &mut errors);
+    let unit = frequency_unit(&raw.frequency_unit, &mut errors);
+    let frequencies = frequencies(
+        raw.frequencies.as_deref(),
+        raw.frequencies_given,
+        &mut errors,
+    );
+    let parametric = parameter(&raw.parameter, &mut errors);
+    let n_frequencies = frequencies.as_ref().map(Vec::len);
     let samples = samples(
-        body,
+        raw.samples,
+        raw.samples_given,
         parametric,
-        frequencies.as_ref().map(Vec::len),
+        n_frequencies,
         &mut errors,
     );
     let (n_outputs, n_inputs) = samples
@@ -63,8 +492,23 @@ pub fn validate_dataset(v: &Value) -> Result<Dataset, Problem> {
         .and_then(|s| s.first())
         .and_then(|s| s.values.first())
         .map_or((0, 0), |m| (m.nrows(), m.ncols()));
-    let inputs = names(body, "inputs", n_inputs, samples.is_some(), &mut errors);
-    let outputs = names(body, "outputs", n_outputs, samples.is_some(), &mut errors);
+    let inputs = names(
+        raw.inputs,
+        "inputs",
+        n_inputs,
+        samples.is_some(),
+        &mut errors,
+    );
+    let outputs = names(
+        raw.outputs,
+        "outputs",
+        n_outputs,
+        samples.is_some(),
+        &mut errors,
+    );
+    if let (Some(f), Some(s)) = (&frequencies, &samples) {
+        check_real_at_zero(f, s, &mut errors);
+    }
     errors.into_result("the dataset")?;
 
     let (Some(name), Some(unit), Some(frequencies), Some(samples)) =
@@ -91,49 +535,44 @@ pub fn validate_dataset(v: &Value) -> Result<Dataset, Problem> {
     })
 }
 
-fn text_field(
-    body: &Map<String, Value>,
-    key: &str,
-    required: bool,
-    errors: &mut Errors,
-) -> Option<String> {
-    match body.get(key) {
-        Some(Value::String(s)) if !(required && s.trim().is_empty()) => Some(s.clone()),
-        Some(Value::String(_)) => {
+fn text_field(text: &Text, key: &str, required: bool, errors: &mut Errors) -> Option<String> {
+    match text {
+        Text::Str(s) if !(required && s.trim().is_empty()) => Some(s.clone()),
+        Text::Str(_) => {
             errors.push(key, "must not be empty");
             None
         }
-        None | Some(Value::Null) if !required => None,
-        None => {
+        Text::Absent | Text::Null if !required => None,
+        Text::Absent | Text::Null => {
             errors.push(key, "is required");
             None
         }
-        Some(_) => {
-            errors.push(key, "must be a string");
+        Text::Wrong(found) => {
+            errors.push(key, format!("must be a string, found {found}"));
             None
         }
     }
 }
 
-fn frequency_unit(body: &Map<String, Value>, errors: &mut Errors) -> Option<FrequencyUnit> {
-    match body.get("frequency_unit") {
-        None => {
+fn frequency_unit(text: &Text, errors: &mut Errors) -> Option<FrequencyUnit> {
+    match text {
+        Text::Absent => {
             errors.push("frequency_unit", "is required");
             None
         }
-        Some(v) => {
-            let unit = v.as_str().and_then(FrequencyUnit::parse);
-            if unit.is_none() {
-                errors.push("frequency_unit", "must be \"hz\", \"rad/s\" or \"reduced\"");
-            }
-            unit
+        Text::Str(s) if FrequencyUnit::parse(s).is_some() => FrequencyUnit::parse(s),
+        _ => {
+            errors.push("frequency_unit", "must be \"hz\", \"rad/s\" or \"reduced\"");
+            None
         }
     }
 }
 
-fn frequencies(body: &Map<String, Value>, errors: &mut Errors) -> Option<Vec<f64>> {
-    let Some(list) = body.get("frequencies").and_then(Value::as_array) else {
-        errors.push("frequencies", "is required: an array of numbers");
+fn frequencies(list: Option<&[Number]>, given: bool, errors: &mut Errors) -> Option<Vec<f64>> {
+    let Some(list) = list else {
+        if !given {
+            errors.push("frequencies", "is required: an array of numbers");
+        }
         return None;
     };
     if list.len() < 2 {
@@ -143,22 +582,20 @@ fn frequencies(body: &Map<String, Value>, errors: &mut Errors) -> Option<Vec<f64
     let mut ok = list.len() >= 2;
     for (k, x) in list.iter().enumerate() {
         let field = format!("frequencies[{k}]");
-        match finite_number(x) {
-            Ok(f) if f < 0.0 => {
+        match *x {
+            Number::Finite(f) if f < 0.0 => {
                 errors.push(field, "must not be negative");
                 ok = false;
             }
-            Ok(f) => {
-                if let Some(&previous) = values.last() {
-                    if f <= previous {
-                        errors.push(field, "frequencies must be strictly increasing");
-                        ok = false;
-                    }
+            Number::Finite(f) => {
+                if values.last().is_some_and(|&previous| f <= previous) {
+                    errors.push(field, "frequencies must be strictly increasing");
+                    ok = false;
                 }
                 values.push(f);
             }
-            Err(message) => {
-                errors.push(field, message);
+            other => {
+                errors.push(field, other.message());
                 ok = false;
             }
         }
@@ -167,11 +604,11 @@ fn frequencies(body: &Map<String, Value>, errors: &mut Errors) -> Option<Vec<f64
 }
 
 /// true for a parametric ("mach") dataset.
-fn parameter(body: &Map<String, Value>, errors: &mut Errors) -> bool {
-    match body.get("parameter") {
-        None | Some(Value::Null) => false,
-        Some(Value::String(s)) if s == "mach" => true,
-        Some(_) => {
+fn parameter(text: &Text, errors: &mut Errors) -> bool {
+    match text {
+        Text::Absent | Text::Null => false,
+        Text::Str(s) if s == "mach" => true,
+        _ => {
             errors.push("parameter", "must be \"mach\" or absent");
             false
         }
@@ -179,13 +616,19 @@ fn parameter(body: &Map<String, Value>, errors: &mut Errors) -> bool {
 }
 
 fn samples(
-    body: &Map<String, Value>,
+    list: Option<Vec<RawSample>>,
+    given: bool,
     parametric: bool,
     n_frequencies: Option<usize>,
     errors: &mut Errors,
 ) -> Option<Vec<Sample>> {
-    let Some(list) = body.get("samples").and_then(Value::as_array) else {
-        errors.push("samples", "is required: an array of samples");
+    let Some(list) = list else {
+        let message = if given {
+            "must be an array of samples"
+        } else {
+            "is required: an array of samples"
+        };
+        errors.push("samples", message);
         return None;
     };
     if parametric && list.len() < 2 {
@@ -197,26 +640,26 @@ fn samples(
             "a dataset without `parameter` has exactly one sample",
         );
     }
+    let count_ok = if parametric {
+        list.len() >= 2
+    } else {
+        list.len() == 1
+    };
     let mut shape: Option<(usize, usize)> = None;
     let mut parsed = Vec::with_capacity(list.len());
     let mut ok = !list.is_empty();
-    for (k, sample) in list.iter().enumerate() {
+    for (k, sample) in list.into_iter().enumerate() {
         match one_sample(sample, k, parametric, n_frequencies, &mut shape, errors) {
             Some(s) => parsed.push(s),
             None => ok = false,
         }
     }
     let distinct = check_mach_values(&parsed, errors);
-    let count_ok = if parametric {
-        list.len() >= 2
-    } else {
-        list.len() == 1
-    };
     (ok && distinct && count_ok).then_some(parsed)
 }
 
 fn one_sample(
-    sample: &Value,
+    sample: RawSample,
     k: usize,
     parametric: bool,
     n_frequencies: Option<usize>,
@@ -224,49 +667,76 @@ fn one_sample(
     errors: &mut Errors,
 ) -> Option<Sample> {
     let prefix = format!("samples[{k}]");
-    let Some(object) = sample.as_object() else {
+    if sample.not_an_object {
         errors.push(prefix, "must be an object with `re` and `im`");
         return None;
-    };
-    for key in object
-        .keys()
-        .filter(|key| !["mach", "re", "im"].contains(&key.as_str()))
-    {
-        errors.push(format!("{prefix}.{key}"), "unknown field");
     }
-    let mach = sample_mach(object, &prefix, parametric, errors);
-    let re = complex_part(
-        object.get("re"),
-        &format!("{prefix}.re"),
-        n_frequencies,
-        shape,
-        errors,
-    );
-    let im = complex_part(
-        object.get("im"),
-        &format!("{prefix}.im"),
-        n_frequencies,
-        shape,
-        errors,
-    );
-    let (re, im) = (re?, im?);
-    let values = re
-        .iter()
-        .zip(&im)
-        .map(|(r, i)| Mat::from_fn(r.nrows(), r.ncols(), |a, b| c64::new(r[(a, b)], i[(a, b)])))
+    let problems = !sample.problems.is_empty();
+    for (field, message) in sample.problems {
+        errors.push(field, message);
+    }
+    let mach = sample_mach(sample.mach, &prefix, parametric, errors);
+    let mut parts = Vec::with_capacity(2);
+    for (part, array) in [("re", sample.re), ("im", sample.im)] {
+        let field = format!("{prefix}.{part}");
+        let Some(array) = array else {
+            errors.push(
+                field,
+                "is required: an array [n_frequencies][n_outputs][n_inputs]",
+            );
+            return None;
+        };
+        if let Some(n) = n_frequencies {
+            if array.count != n {
+                errors.push(
+                    field,
+                    format!("expected {n} frequencies, found {}", array.count),
+                );
+                return None;
+            }
+        }
+        match (array.shape, *shape) {
+            (Some(found), Some(expected)) if found != expected => {
+                errors.push(
+                    field,
+                    format!(
+                        "expected {} outputs × {} inputs (as samples[0]), found {} × {}",
+                        expected.0, expected.1, found.0, found.1
+                    ),
+                );
+                return None;
+            }
+            (Some(found), None) => *shape = Some(found),
+            _ => {}
+        }
+        parts.push(array);
+    }
+    if problems || parts.iter().any(|a| !a.ok) {
+        return None;
+    }
+    let (n_y, n_u) = (*shape)?;
+    let (re, im) = (&parts[0].values, &parts[1].values);
+    let values = (0..parts[0].count)
+        .map(|f| {
+            Mat::from_fn(n_y, n_u, |i, j| {
+                let at = (f * n_y + i) * n_u + j;
+                c64::new(re[at], im[at])
+            })
+        })
         .collect();
-    Some(Sample { mach, values })
+    mach.map(|mach| Sample { mach, values })
 }
 
+/// Some(mach) when the sample's Mach field is right for the dataset (Some(None) without one).
 fn sample_mach(
-    object: &Map<String, Value>,
+    mach: Option<Number>,
     prefix: &str,
     parametric: bool,
     errors: &mut Errors,
-) -> Option<f64> {
+) -> Option<Option<f64>> {
     let field = format!("{prefix}.mach");
-    match (object.get("mach"), parametric) {
-        (None | Some(Value::Null), false) => None,
+    match (mach, parametric) {
+        (None, false) => Some(None),
         (Some(_), false) => {
             errors.push(
                 field,
@@ -274,21 +744,19 @@ fn sample_mach(
             );
             None
         }
-        (None | Some(Value::Null), true) => {
+        (None, true) => {
             errors.push(field, "is required in a parametric dataset");
             None
         }
-        (Some(v), true) => match finite_number(v) {
-            Ok(m) if (0.0..1.0).contains(&m) => Some(m),
-            Ok(_) => {
-                errors.push(field, "must lie in [0, 1)");
-                None
-            }
-            Err(message) => {
-                errors.push(field, message);
-                None
-            }
-        },
+        (Some(Number::Finite(m)), true) if (0.0..1.0).contains(&m) => Some(Some(m)),
+        (Some(Number::Finite(_)), true) => {
+            errors.push(field, "must lie in [0, 1)");
+            None
+        }
+        (Some(other), true) => {
+            errors.push(field, other.message());
+            None
+        }
     }
 }
 
@@ -308,120 +776,59 @@ fn check_mach_values(samples: &[Sample], errors: &mut Errors) -> bool {
     distinct
 }
 
-/// Reads one `[n_f][n_y][n_u]` real array; the first one read fixes (n_y, n_u) for all others.
-fn complex_part(
-    v: Option<&Value>,
-    field: &str,
-    n_frequencies: Option<usize>,
-    shape: &mut Option<(usize, usize)>,
-    errors: &mut Errors,
-) -> Option<Vec<Mat<f64>>> {
-    let Some(list) = v.and_then(Value::as_array) else {
-        errors.push(
-            field,
-            "is required: an array [n_frequencies][n_outputs][n_inputs]",
-        );
-        return None;
+/// A real system's response at s = 0 is real: above `REAL_AT_ZERO_TOLERANCE` of the sample's
+/// largest |H|, the largest imaginary entry there is named; below, the engine zeroes it.
+fn check_real_at_zero(frequencies: &[f64], samples: &[Sample], errors: &mut Errors) {
+    let Some(k) = frequencies.iter().position(|&f| f == 0.0) else {
+        return;
     };
-    if let Some(n) = n_frequencies {
-        if list.len() != n {
-            errors.push(
-                field,
-                format!("expected {n} frequencies, found {}", list.len()),
-            );
-            return None;
-        }
-    }
-    let mut out = Vec::with_capacity(list.len());
-    let mut ok = true;
-    for (k, entry) in list.iter().enumerate() {
-        let path = format!("{field}[{k}]");
-        match transfer_matrix(entry, &path, shape, errors) {
-            Some(m) => out.push(m),
-            None => ok = false,
-        }
-    }
-    ok.then_some(out)
-}
-
-fn transfer_matrix(
-    v: &Value,
-    field: &str,
-    shape: &mut Option<(usize, usize)>,
-    errors: &mut Errors,
-) -> Option<Mat<f64>> {
-    let Some(rows) = v.as_array() else {
-        errors.push(field, "must be an array of rows");
-        return None;
-    };
-    let first_width = rows.first().and_then(Value::as_array).map_or(0, Vec::len);
-    let (n_y, n_u) = *shape.get_or_insert((rows.len(), first_width));
-    if n_y == 0 || n_u == 0 {
-        errors.push(
-            field,
-            "transfer matrices need at least one output and one input",
-        );
-        return None;
-    }
-    if rows.len() != n_y {
-        errors.push(
-            field,
-            format!("expected {n_y} outputs (rows), found {}", rows.len()),
-        );
-        return None;
-    }
-    let mut m = Mat::<f64>::zeros(n_y, n_u);
-    let mut ok = true;
-    for (i, row) in rows.iter().enumerate() {
-        let Some(entries) = row.as_array().filter(|r| r.len() == n_u) else {
-            errors.push(
-                format!("{field}[{i}]"),
-                format!("expected {n_u} inputs (columns)"),
-            );
-            ok = false;
+    for (index, sample) in samples.iter().enumerate() {
+        let Some(relative) = imaginary_at_zero(frequencies, &sample.values) else {
             continue;
         };
-        for (j, x) in entries.iter().enumerate() {
-            match finite_number(x) {
-                Ok(x) => m[(i, j)] = x,
-                Err(message) => {
-                    errors.push(format!("{field}[{i}][{j}]"), message);
-                    ok = false;
+        if relative <= REAL_AT_ZERO_TOLERANCE {
+            continue;
+        }
+        let h = &sample.values[k];
+        let mut worst = (0, 0);
+        for i in 0..h.nrows() {
+            for j in 0..h.ncols() {
+                if h[(i, j)].im.abs() > h[worst].im.abs() {
+                    worst = (i, j);
                 }
             }
         }
+        errors.push(
+            format!("samples[{index}].im[{k}][{}][{}]", worst.0, worst.1),
+            format!(
+                "frequency {k} is 0, where a real system's response is real; this imaginary \
+                 part is {relative:.1e} of the sample's largest |H| (at most \
+                 {REAL_AT_ZERO_TOLERANCE:.1e} is taken as rounding and set to zero)"
+            ),
+        );
     }
-    ok.then_some(m)
 }
 
 fn names(
-    body: &Map<String, Value>,
+    names: Option<Result<Vec<String>, ()>>,
     key: &str,
     expected: usize,
     shape_known: bool,
     errors: &mut Errors,
 ) -> Option<Vec<String>> {
-    let v = body.get(key)?;
-    if v.is_null() {
-        return None;
+    match names? {
+        Err(()) => {
+            errors.push(key, "must be an array of strings");
+            None
+        }
+        Ok(names) => {
+            if shape_known && names.len() != expected {
+                errors.push(
+                    key,
+                    format!("has {} names but the data has {expected}", names.len()),
+                );
+            }
+            Some(names)
+        }
     }
-    let Some(list) = v.as_array() else {
-        errors.push(key, "must be an array of strings");
-        return None;
-    };
-    let names: Option<Vec<String>> = list
-        .iter()
-        .map(|n| n.as_str().map(str::to_string))
-        .collect();
-    let Some(names) = names else {
-        errors.push(key, "must be an array of strings");
-        return None;
-    };
-    if shape_known && names.len() != expected {
-        errors.push(
-            key,
-            format!("has {} names but the data has {expected}", names.len()),
-        );
-    }
-    Some(names)
 }

@@ -4,12 +4,13 @@
 
 use serde_json::{json, Value};
 
-use crate::contract::dataset::validate_dataset;
+use crate::contract::dataset::{parse_dataset, DatasetLimits};
 use crate::contract::model::{run_realize, StoredModel};
 use crate::contract::options::{
     check_against_dataset, parse_realize_options, resolved_options_json,
 };
-use crate::contract::{parse_json_lenient, Problem};
+use crate::contract::Problem;
+use crate::numerics::jobs::realize::{check_memory, DataShape};
 use crate::numerics::Monitor;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,20 +47,23 @@ impl JobKind {
 /// What a job's options are checked against before the job is queued.
 #[derive(Debug, Clone)]
 pub enum InputFacts {
-    Dataset { parametric: bool },
+    Dataset { shape: DataShape },
     Model { parametric: bool, time: String },
 }
 
 /// The options as sent (what the worker parses again) and resolved (what the job shows).
+/// A job that would need more than `memory_limit` bytes is refused here, before it is queued.
 pub fn job_options(
     kind: JobKind,
     options: Option<&Value>,
     input: &InputFacts,
+    memory_limit: u64,
 ) -> Result<(Value, Value), Problem> {
     let resolved = match (kind, input) {
-        (JobKind::Realize, InputFacts::Dataset { parametric }) => {
+        (JobKind::Realize, InputFacts::Dataset { shape }) => {
             let parsed = parse_realize_options(options)?;
-            check_against_dataset(&parsed, *parametric)?;
+            check_against_dataset(&parsed, shape.n_mach > 1)?;
+            check_memory(*shape, &parsed, memory_limit).map_err(engine_problem)?;
             resolved_options_json(&parsed)
         }
         (JobKind::Reduce | JobKind::Discretize, InputFacts::Model { .. }) => {
@@ -91,13 +95,17 @@ pub fn run_job(
     kind: JobKind,
     data: JobData<'_>,
     request_options: &Value,
+    memory_limit: u64,
     monitor: &dyn Monitor,
 ) -> Result<StoredModel, Problem> {
     let options = Some(request_options).filter(|v| !v.is_null());
     match (kind, data) {
         (JobKind::Realize, JobData::Dataset(body)) => {
-            let dataset = validate_dataset(&parse_json_lenient(body.as_bytes())?)?;
             let options = parse_realize_options(options)?;
+            // checked against the point limit when it was posted
+            let dataset = parse_dataset(body.as_bytes(), DatasetLimits::default())?;
+            check_memory(DataShape::of(&dataset.data), &options, memory_limit)
+                .map_err(engine_problem)?;
             run_realize(&dataset, &options, monitor).map_err(engine_problem)
         }
         (kind, _) => Err(Problem::new(
@@ -116,6 +124,7 @@ pub fn engine_problem(error: crate::numerics::Error) -> Problem {
             Problem::invalid_field(format!("options.{option}"), message.clone())
         }
         Error::InvalidData(message) => Problem::invalid_field("samples", message.clone()),
+        Error::TooLarge { .. } => Problem::new(422, error.title(), error.to_string()),
         _ => Problem::new(500, error.title(), error.to_string()),
     }
 }

@@ -93,11 +93,24 @@ impl Errors {
         if self.list.is_empty() {
             return Ok(());
         }
+        Err(self.into_problem(what))
+    }
+
+    /// The 422 listing every error recorded (at least one).
+    pub fn into_problem(self, what: &str) -> Problem {
         let count = self.list.len() + self.overflow;
         let mut detail = format!("{what} has {count} invalid field(s)");
         if self.overflow > 0 {
             detail.push_str(&format!("; the first {MAX_REPORTED} are listed"));
         }
-        Err(Problem::unprocessable(detail, self.list))
+        Problem::unprocessable(detail, self.list)
+    }
+
+    /// The errors as (field, message) pairs, to be pushed into another collection.
+    pub fn into_list(self) -> Vec<(String, String)> {
+        self.list
+            .into_iter()
+            .map(|e| (e.field, e.message))
+            .collect()
     }
 }

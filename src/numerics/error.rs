@@ -16,6 +16,14 @@ pub enum Error {
     NoConvergence(&'static str),
     #[error("the Loewner pencil has numerical rank 0: the data carries no dynamics to realize")]
     ZeroRank,
+    #[error("{0} is not finite: the model's response overflows or is undefined there")]
+    NonFinite(&'static str),
+    #[error("the job needs about {needed} bytes, over the limit of {limit} bytes: {advice}")]
+    TooLarge {
+        needed: u64,
+        limit: u64,
+        advice: String,
+    },
     #[error("cancelled")]
     Cancelled,
 }
@@ -30,6 +38,8 @@ impl Error {
             Error::SingularAt { .. } => "singular model",
             Error::NoConvergence(_) => "no convergence",
             Error::ZeroRank => "rank zero pencil",
+            Error::NonFinite(_) => "not finite",
+            Error::TooLarge { .. } => "job too large",
             Error::Cancelled => "cancelled",
         }
     }

@@ -32,6 +32,8 @@ pub struct AppState {
     pub metrics: Arc<Metrics>,
     /// The OpenAPI document, rendered once.
     pub openapi: Arc<String>,
+    /// how many large dataset bodies are parsed at once
+    pub parsing: Arc<crate::service::gate::ParseGate>,
 }
 
 pub fn router(state: AppState) -> Router {

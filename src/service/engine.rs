@@ -5,7 +5,7 @@
 use chrono::{DateTime, Utc};
 use serde_json::{json, Value};
 
-use crate::contract::dataset::validate_dataset;
+use crate::contract::dataset::{parse_dataset, DatasetLimits};
 use crate::contract::jobs::{self, InputFacts, JobData, JobKind};
 use crate::contract::model::StoredModel;
 use crate::contract::parse_json_lenient;
@@ -44,10 +44,10 @@ pub fn parse_json(body: &[u8]) -> ApiResult<Value> {
 pub fn dataset_record(
     id: &str,
     body: &[u8],
+    limits: DatasetLimits,
     now: DateTime<Utc>,
 ) -> ApiResult<(DatasetRecord, String)> {
-    let value = parse_json(body)?;
-    let dataset = validate_dataset(&value)?;
+    let dataset = parse_dataset(body, limits)?;
     let text = String::from_utf8(body.to_vec())
         .map_err(|_| ApiError::new(axum::http::StatusCode::BAD_REQUEST, "body is not UTF-8"))?;
     let record = DatasetRecord {
@@ -72,8 +72,9 @@ pub fn job_options(
     kind: JobKind,
     options: Option<&Value>,
     input: &InputFacts,
+    memory_limit: u64,
 ) -> ApiResult<(Value, Value)> {
-    Ok(jobs::job_options(kind, options, input)?)
+    Ok(jobs::job_options(kind, options, input, memory_limit)?)
 }
 
 pub fn import_model(id: &str, body: &[u8], now: DateTime<Utc>) -> ApiResult<(ModelRecord, String)> {
@@ -133,6 +134,8 @@ pub struct JobInput {
     pub input_body: String,
     pub request_options: Value,
     pub resolved_options: Value,
+    /// jobs.memory_limit_bytes
+    pub memory_limit: u64,
 }
 
 fn job_error(title: &str, detail: impl Into<String>) -> JobError {
@@ -150,8 +153,14 @@ pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, S
         StoreInput::Dataset(_) => JobData::Dataset(&input.input_body),
         StoreInput::Model(_) => JobData::Model(&input.input_body),
     };
-    let model = jobs::run_job(input.kind, data, &input.request_options, monitor)
-        .map_err(|p| job_error(&p.title, p.detail))?;
+    let model = jobs::run_job(
+        input.kind,
+        data,
+        &input.request_options,
+        input.memory_limit,
+        monitor,
+    )
+    .map_err(|p| job_error(&p.title, p.detail))?;
     let mut source = json!({
         "job_id": input.job_id,
         "options": input.resolved_options,

@@ -335,6 +335,7 @@ impl JobSystem {
             input_body: body,
             request_options: job.request_options.clone(),
             resolved_options: job.resolved_options.clone(),
+            memory_limit: self.config.memory_limit_bytes,
         })
     }
 

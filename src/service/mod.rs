@@ -7,6 +7,7 @@ pub mod docs;
 pub mod engine;
 pub mod error;
 pub mod extract;
+pub mod gate;
 pub mod handlers;
 pub mod jobs;
 pub mod metrics;
@@ -78,6 +79,7 @@ async fn run(config: Config) -> Result<(), String> {
         cache: Arc::new(Cache::new(config.cache.capacity)),
         metrics: Arc::default(),
         openapi: Arc::new(openapi::document()),
+        parsing: Arc::new(gate::ParseGate::new(&config.limits)),
     };
     let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
     tracing::info!(%addr, workers = config.jobs.workers, "serving");

@@ -230,6 +230,9 @@ pub struct Quality {
     pub stable: bool,
     /// For a parametric model: the error at every training Mach.
     pub per_mach: Option<Vec<PerMach>>,
+    /// What was changed in the data to make them usable (e.g. imaginary parts at s = 0 of
+    /// rounding size set to zero), in words; absent when nothing was.
+    pub warnings: Option<Vec<String>>,
 }
 
 #[derive(Serialize, ToSchema)]

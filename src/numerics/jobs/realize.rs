@@ -5,7 +5,7 @@ use crate::numerics::model::{LinearModel, Model, Parametric};
 use crate::numerics::models::quality::{MachError, Quality};
 use crate::numerics::models::state_space::TimeDomain;
 use crate::numerics::parametric::{self, Method, ParametricModel};
-use crate::numerics::realization::{self, RealizeOptions};
+use crate::numerics::realization::{self, Plan, RealizeOptions, PENCIL_COPIES};
 use crate::numerics::{Error, Form, FrequencyData, Monitor};
 
 /// The resolved options of a realize job.
@@ -48,6 +48,46 @@ pub fn realize(
             }))
         }
     }
+}
+
+/// The shape of a dataset, all a memory estimate needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DataShape {
+    /// per Mach value
+    pub n_frequencies: usize,
+    pub n_outputs: usize,
+    pub n_inputs: usize,
+    /// 1 for a non-parametric dataset
+    pub n_mach: usize,
+}
+
+impl DataShape {
+    pub fn of(data: &FrequencyData) -> DataShape {
+        DataShape {
+            n_frequencies: data.frequencies.len(),
+            n_outputs: data.n_outputs(),
+            n_inputs: data.n_inputs(),
+            n_mach: data.samples.len().max(1),
+        }
+    }
+}
+
+/// Refuses, before anything is allocated, a realize job whose pencils would need more than
+/// `limit` bytes. The global basis holds every Mach value's pencil and their concatenations
+/// at once (about eight copies per Mach value); the other methods one realization at a time.
+pub fn check_memory(shape: DataShape, job: &RealizeJob, limit: u64) -> Result<Plan, Error> {
+    let plan = Plan::of_shape(
+        shape.n_frequencies,
+        shape.n_outputs,
+        shape.n_inputs,
+        &job.options,
+    );
+    let copies = match job.parametric {
+        Some(Method::GlobalBasis) => 8 * shape.n_mach as u64 + 2,
+        _ => PENCIL_COPIES,
+    };
+    plan.check_memory(copies, limit)?;
+    Ok(plan)
 }
 
 /// The worst training-Mach figures, with the error at each.

@@ -80,11 +80,14 @@ fn right_singular(
         .column_vector()
         .iter()
         .fold(0.0f64, |m, s| m.max(*s));
+    // below what the floor asks for, or below rounding (a column of norm √m·ε·σ₁ is noise that
+    // no rotation can make more orthogonal than its own size): not rotated
     let unresolved = (floor * sigma_1).powi(2);
+    let negligible = (tolerance * sigma_1).powi(2);
     let mut accuracy = f64::INFINITY;
     for _ in 0..MAX_SWEEPS {
         check_cancelled(monitor)?;
-        let state = sweep(&mut w, &mut v, tolerance, unresolved);
+        let state = sweep(&mut w, &mut v, tolerance, unresolved, negligible);
         accuracy = state.value_accuracy;
         if state.converged {
             break;
@@ -110,7 +113,13 @@ fn right_singular(
 /// that and p·(largest cosine)·(largest rotation sine) below it — or once the column norms
 /// equal the singular values to VALUE_ACCURACY: inside a cluster of nearly equal singular
 /// values (the noise of data) the vectors converge only linearly, the values quadratically.
-fn sweep(w: &mut Columns, v: &mut Columns, tolerance: f64, unresolved: f64) -> SweepState {
+fn sweep(
+    w: &mut Columns,
+    v: &mut Columns,
+    tolerance: f64,
+    unresolved: f64,
+    negligible: f64,
+) -> SweepState {
     let p = w.count;
     let (mut largest_cosine, mut largest_sine) = (0.0f64, 0.0f64);
 
@@ -120,10 +129,12 @@ fn sweep(w: &mut Columns, v: &mut Columns, tolerance: f64, unresolved: f64) -> S
                 let (x, y) = (w.col(i), w.col(j));
                 (dot(x, x), dot(y, y), dot(x, y))
             };
-            if (a <= unresolved && b <= unresolved) || c == 0.0 {
+            if (a <= unresolved && b <= unresolved) || a.min(b) <= negligible || c == 0.0 {
                 continue;
             }
-            let cosine = c.abs() / (a * b).sqrt();
+            // √a·√b, not √(a·b): the product of a tiny and a large squared norm under- or
+            // overflows, and the cosine with it
+            let cosine = c.abs() / (a.sqrt() * b.sqrt());
             if cosine <= tolerance {
                 continue;
             }

@@ -225,7 +225,13 @@ fn residual_bound(m: MatRef<'_, f64>, q: &Mat<f64>, rng: &mut Rng) -> f64 {
         let coefficients = q.transpose() * &r;
         r -= q * &coefficients;
     }
-    let largest = (0..PROBES).map(|j| r.col(j).norm_l2()).fold(0.0, f64::max);
+    // a NaN must not vanish in the maximum: it makes the bound infinite, so nothing is accepted
+    let largest = (0..PROBES)
+        .map(|j| r.col(j).norm_l2())
+        .fold(
+            0.0,
+            |m: f64, x| if x.is_nan() { f64::INFINITY } else { m.max(x) },
+        );
     10.0 * (2.0 / std::f64::consts::PI).sqrt() * largest
 }
 

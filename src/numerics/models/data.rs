@@ -66,6 +66,34 @@ pub struct FrequencyData {
     pub unit: FrequencyUnit,
     pub frequencies: Vec<f64>,
     pub samples: Vec<Sample>,
+    /// what was changed in the data to make it usable, in words (reported in the quality)
+    pub warnings: Vec<String>,
+}
+
+/// The response of a real system at s = 0 is real. An imaginary part there up to this fraction
+/// of the sample's largest |H| is rounding of the solver that produced it (about √ε: one half
+/// of double precision's digits) and is set to zero; a larger one is an error in the data.
+pub const REAL_AT_ZERO_TOLERANCE: f64 = 1.5e-8;
+
+/// For each sample, the largest |Im H(0)| relative to the sample's largest |H|, if any
+/// frequency is 0; None when the data have no s = 0 point.
+pub fn imaginary_at_zero(frequencies: &[f64], values: &[Mat<c64>]) -> Option<f64> {
+    let k = frequencies.iter().position(|&f| f == 0.0)?;
+    let largest = values
+        .iter()
+        .flat_map(|h| {
+            (0..h.ncols()).flat_map(move |j| (0..h.nrows()).map(move |i| h[(i, j)].norm()))
+        })
+        .fold(0.0f64, f64::max);
+    let h = &values[k];
+    let imaginary = (0..h.ncols())
+        .flat_map(|j| (0..h.nrows()).map(move |i| h[(i, j)].im.abs()))
+        .fold(0.0f64, f64::max);
+    Some(if largest > 0.0 {
+        imaginary / largest
+    } else {
+        0.0
+    })
 }
 
 impl FrequencyData {
@@ -108,15 +136,28 @@ impl FrequencyData {
                 return Err(Error::InvalidData("sample shapes differ".into()));
             }
         }
+        let mut samples = samples;
+        let mut warnings = Vec::new();
+        for (index, sample) in samples.iter_mut().enumerate() {
+            if let Some(warning) = make_real_at_zero(&frequencies, sample, index)? {
+                warnings.push(warning);
+            }
+        }
         Ok(FrequencyData {
             unit,
             frequencies,
             samples,
+            warnings,
         })
     }
 
     pub fn n_outputs(&self) -> usize {
         self.samples[0].values[0].nrows()
+    }
+
+    /// Values in the data: n_f · n_y · n_u per sample.
+    pub fn points(&self) -> usize {
+        self.frequencies.len() * self.n_outputs() * self.n_inputs() * self.samples.len()
     }
 
     pub fn n_inputs(&self) -> usize {
@@ -134,6 +175,38 @@ impl FrequencyData {
     pub fn is_parametric(&self) -> bool {
         self.samples.len() > 1 || self.samples[0].mach.is_some()
     }
+}
+
+/// Zeroes a rounding-size imaginary part at s = 0 (saying so), refuses a larger one.
+fn make_real_at_zero(
+    frequencies: &[f64],
+    sample: &mut Sample,
+    index: usize,
+) -> Result<Option<String>, Error> {
+    let Some(relative) = imaginary_at_zero(frequencies, &sample.values) else {
+        return Ok(None);
+    };
+    if relative > REAL_AT_ZERO_TOLERANCE {
+        return Err(Error::InvalidData(format!(
+            "sample {index}: the response at s = 0 has an imaginary part of {relative:.1e} of \
+             the largest |H|; a real system's response there is real"
+        )));
+    }
+    if relative == 0.0 {
+        return Ok(None);
+    }
+    if let Some(k) = frequencies.iter().position(|&f| f == 0.0) {
+        let h = &mut sample.values[k];
+        for j in 0..h.ncols() {
+            for i in 0..h.nrows() {
+                h[(i, j)].im = 0.0;
+            }
+        }
+    }
+    Ok(Some(format!(
+        "sample {index}: an imaginary part of {relative:.1e} of the largest |H| at s = 0 was set \
+         to zero (a real system's response there is real)"
+    )))
 }
 
 /// Non-parametric response on the imaginary axis: H(i·ω_k) for increasing ω_k ≥ 0.

@@ -1,35 +1,66 @@
 //! Accuracy measures of a model against data: the normalized response error of paper 001
-//! eq. (53) and the largest entrywise absolute error.
+//! eq. (53) and the largest entrywise absolute error. Sums are scaled by the largest magnitude
+//! so that data of 1e-300 or 1e300 neither underflow nor overflow when squared.
 
 use faer::{c64, Mat};
 
-/// sqrt(Σₖ‖H(sₖ) − Ĥ(sₖ)‖²_F / Σₖ‖H(sₖ)‖²_F).
-pub fn normalized_error(reference: &[Mat<c64>], model: &[Mat<c64>]) -> f64 {
+use crate::numerics::Error;
+
+/// sqrt(Σₖ‖H(sₖ) − Ĥ(sₖ)‖²_F / Σₖ‖H(sₖ)‖²_F); with zero data, the model's size.
+pub fn normalized_error(reference: &[Mat<c64>], model: &[Mat<c64>]) -> Result<f64, Error> {
+    let top = largest(reference).max(largest(model));
+    if top == 0.0 {
+        return Ok(0.0);
+    }
     let mut error = 0.0;
     let mut norm = 0.0;
     for (h, m) in reference.iter().zip(model) {
         for j in 0..h.ncols() {
             for i in 0..h.nrows() {
-                error += (h[(i, j)] - m[(i, j)]).norm_sqr();
-                norm += h[(i, j)].norm_sqr();
+                error += ((h[(i, j)] - m[(i, j)]) / top).norm_sqr();
+                norm += (h[(i, j)] / top).norm_sqr();
             }
         }
     }
-    if norm == 0.0 {
-        return error.sqrt();
-    }
-    (error / norm).sqrt()
+    let value = if norm == 0.0 {
+        error.sqrt()
+    } else {
+        (error / norm).sqrt()
+    };
+    finite(value, "normalized error")
 }
 
 /// maxₖ maxᵢⱼ |H(sₖ)ᵢⱼ − Ĥ(sₖ)ᵢⱼ|.
-pub fn max_abs_error(reference: &[Mat<c64>], model: &[Mat<c64>]) -> f64 {
+pub fn max_abs_error(reference: &[Mat<c64>], model: &[Mat<c64>]) -> Result<f64, Error> {
     let mut worst: f64 = 0.0;
     for (h, m) in reference.iter().zip(model) {
         for j in 0..h.ncols() {
             for i in 0..h.nrows() {
-                worst = worst.max((h[(i, j)] - m[(i, j)]).norm());
+                let e = (h[(i, j)] - m[(i, j)]).norm();
+                if !e.is_finite() {
+                    return finite(e, "maximum absolute error");
+                }
+                worst = worst.max(e);
             }
         }
     }
-    worst
+    Ok(worst)
+}
+
+fn largest(values: &[Mat<c64>]) -> f64 {
+    values
+        .iter()
+        .flat_map(|h| (0..h.ncols()).flat_map(move |j| (0..h.nrows()).map(move |i| h[(i, j)])))
+        .map(|z| z.re.abs().max(z.im.abs()))
+        .fold(0.0, f64::max)
+}
+
+/// A NaN or an infinity in an error measure means the model's response was not finite: that
+/// is an error to report, never a number to fold away.
+fn finite(value: f64, what: &'static str) -> Result<f64, Error> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::NonFinite(what))
+    }
 }

@@ -9,5 +9,6 @@ pub mod pole_residue;
 pub mod poles;
 pub mod quality;
 pub mod response;
+pub mod scaling;
 pub mod stability;
 pub mod state_space;

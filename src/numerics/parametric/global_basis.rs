@@ -43,7 +43,8 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
         pencils.push(build_pencil(
             &side(&left, &dirs.left),
             &side(&right, &dirs.right),
-        ));
+            monitor,
+        )?);
         checkpoint(monitor, 0.3 * (l + 1) as f64 / model.samples.len() as f64)?;
     }
     let horizontal: Vec<_> = pencils

@@ -202,8 +202,8 @@ fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
             };
             Ok(TrainingFit {
                 mach,
-                normalized_error: normalized_error(data, &values),
-                max_abs_error: max_abs_error(data, &values),
+                normalized_error: normalized_error(data, &values)?,
+                max_abs_error: max_abs_error(data, &values)?,
                 stable: is_stable(&poles),
             })
         })

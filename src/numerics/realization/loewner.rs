@@ -6,6 +6,7 @@ use faer::{c64, Mat, MatRef};
 
 use crate::numerics::linalg::svd::{dominant_left_subspace, RankRule};
 use crate::numerics::models::state_space::Descriptor;
+use crate::numerics::monitor::check_cancelled;
 use crate::numerics::{Error, Monitor};
 
 /// The real Loewner quadruple: 𝕃, 𝕃σ (m × n), V (m × n_u), W (n_y × n).
@@ -29,7 +30,11 @@ pub struct Side<'a> {
 /// For a left pair (iμ, −iμ) with directions (ℓ, ℓ̄) and a right pair (iλ, −iλ) with (r, r̄),
 /// the complex 2 × 2 block [[a, b], [b̄, ā]] with a = 𝕃(iμ, iλ), b = 𝕃(iμ, −iλ) becomes, after
 /// the transform J = [[1, −i], [1, i]]/√2 on both sides, [[Re(a+b), Im(a−b)], [−Im(a+b), Re(a−b)]].
-pub fn build_pencil(left: &Side<'_>, right: &Side<'_>) -> LoewnerPencil {
+pub fn build_pencil(
+    left: &Side<'_>,
+    right: &Side<'_>,
+    monitor: &dyn Monitor,
+) -> Result<LoewnerPencil, Error> {
     let left_data = tangential_rows(left);
     let right_data = tangential_columns(right);
     let n_y = right.values[0].nrows();
@@ -49,6 +54,7 @@ pub fn build_pencil(left: &Side<'_>, right: &Side<'_>) -> LoewnerPencil {
     let mut ls = Mat::<f64>::zeros(m, n);
 
     for (i, &mu) in left.omegas.iter().enumerate() {
+        check_cancelled(monitor)?;
         for (j, &lambda) in right.omegas.iter().enumerate() {
             let block = BlockIndex {
                 rows: left_data.offsets[i]..left_data.offsets[i + 1],
@@ -87,7 +93,7 @@ pub fn build_pencil(left: &Side<'_>, right: &Side<'_>) -> LoewnerPencil {
         &col_layout,
         n_y,
     );
-    LoewnerPencil { l, ls, v, w }
+    Ok(LoewnerPencil { l, ls, v, w })
 }
 
 /// Left tangential data stacked by node: ℓᵢ (Q × n_y) and vᵢ = ℓᵢ H(iμᵢ) (Q × n_u).
@@ -294,6 +300,12 @@ pub fn projection_bases(
     if rank == 0 || first.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::ZeroRank);
     }
+    if let Some(order) = rule.order {
+        let supported = numerical_rank(&left.sigmas, horizontal.nrows().max(horizontal.ncols()));
+        if supported < order {
+            return Err(order_above_rank(supported, order));
+        }
+    }
     let fixed = RankRule {
         order: Some(rank),
         tolerance: rule.tolerance,
@@ -307,6 +319,26 @@ pub fn projection_bases(
         x: right.basis.subcols(0, rank).to_owned(),
         singular_values: left.sigmas.iter().map(|s| s / first).collect(),
     })
+}
+
+/// Singular values above the rounding level of a pencil with `size` rows or columns (its
+/// entries are computed to about ε relative to its norm, so smaller values are not data).
+fn numerical_rank(sigmas: &[f64], size: usize) -> usize {
+    let first = sigmas.first().copied().unwrap_or(0.0);
+    let level = size as f64 * f64::EPSILON;
+    sigmas.iter().take_while(|&&s| s > level * first).count()
+}
+
+/// Directions past the numerical rank are rounding: the projected pencil would be singular
+/// (det(sE − A) ≡ 0) and its "model" noise.
+fn order_above_rank(supported: usize, order: usize) -> Error {
+    Error::option(
+        "order",
+        format!(
+            "the data determine an order of at most {supported}: the Loewner pencil has \
+             numerical rank {supported}, so {order} states would be rounding noise"
+        ),
+    )
 }
 
 /// The error for an order above the largest one the pencil supports.

@@ -9,6 +9,7 @@ pub mod tangential;
 pub use crate::numerics::models::stability::Stabilize;
 pub use crate::numerics::models::state_space::Form;
 pub use realize::{
-    ode_settings, realize, realize_response, RealizeOptions, RealizedModel, DEFAULT_CUTOFF_FACTOR,
+    ode_settings, realize, realize_response, Plan, RealizeOptions, RealizedModel,
+    DEFAULT_CUTOFF_FACTOR, PENCIL_COPIES,
 };
 pub use tangential::{Partition, Tangential};

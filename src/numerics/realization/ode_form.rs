@@ -137,7 +137,7 @@ fn fit_residues(
         relative: GILBERT_RELATIVE_TOLERANCE,
         peak: GILBERT_PEAK_TOLERANCE * largest_norm(fit.values),
     });
-    Ok(assemble(poles, &coefficients, degree, n_y, n_u, truncation))
+    assemble(poles, &coefficients, degree, n_y, n_u, truncation)
 }
 
 /// When a residue direction is negligible: both relatively small and of small peak gain.
@@ -162,14 +162,14 @@ fn assemble(
     n_y: usize,
     n_u: usize,
     truncation: Option<Truncation>,
-) -> PoleResidue {
+) -> Result<PoleResidue, Error> {
     let mut real_terms = Vec::new();
     let mut pair_terms = Vec::new();
     let mut row = 0;
     for &p in poles {
         if p.im == 0.0 {
             let residue = coefficient_matrix(coefficients, row, n_y, n_u);
-            if let Some((c, b)) = real_factors(&residue, truncation, p.re.abs()) {
+            if let Some((c, b)) = real_factors(&residue, truncation, p.re.abs())? {
                 real_terms.push(RealTerm { pole: p.re, c, b });
             }
             row += 1;
@@ -177,7 +177,7 @@ fn assemble(
             let re = coefficient_matrix(coefficients, row, n_y, n_u);
             let im = coefficient_matrix(coefficients, row + 1, n_y, n_u);
             let residue = Mat::from_fn(n_y, n_u, |i, j| c64::new(re[(i, j)], im[(i, j)]));
-            if let Some((c, b)) = complex_factors(&residue, truncation, p.re.abs()) {
+            if let Some((c, b)) = complex_factors(&residue, truncation, p.re.abs())? {
                 pair_terms.push(PairTerm { pole: p, c, b });
             }
             row += 2;
@@ -195,26 +195,35 @@ fn assemble(
         poly.next().unwrap_or_else(|| Mat::zeros(n_y, n_u)),
         poly.next().unwrap_or_else(|| Mat::zeros(n_y, n_u)),
     );
-    PoleResidue {
+    Ok(PoleResidue {
         real_terms,
         pair_terms,
         d0,
         d1,
         d2,
-    }
+    })
 }
 
-/// Gilbert rank factorization R = c b of a real residue, negligible directions dropped.
+/// (c, b) of a residue R = c b.
+type Factors<T> = (Mat<T>, Mat<T>);
+
+/// Gilbert rank factorization R = c b of a real residue, negligible directions dropped (None:
+/// nothing of it matters). A residue that is not finite is an error, never dropped.
 fn real_factors(
     residue: &Mat<f64>,
     truncation: Option<Truncation>,
     damping: f64,
-) -> Option<(Mat<f64>, Mat<f64>)> {
-    let svd = residue.thin_svd().ok()?;
+) -> Result<Option<Factors<f64>>, Error> {
+    if !residue.is_all_finite() {
+        return Err(Error::NonFinite("a residue of the ODE form"));
+    }
+    let svd = residue
+        .thin_svd()
+        .map_err(|_| Error::NoConvergence("the SVD of a residue"))?;
     let sigmas: Vec<f64> = svd.S().column_vector().iter().copied().collect();
     let rank = kept_rank(&sigmas, truncation, damping);
     if rank == 0 {
-        return None;
+        return Ok(None);
     }
     let c = Mat::from_fn(residue.nrows(), rank, |i, k| {
         svd.U()[(i, k)] * sigmas[k].sqrt()
@@ -222,19 +231,24 @@ fn real_factors(
     let b = Mat::from_fn(rank, residue.ncols(), |k, j| {
         svd.V()[(j, k)] * sigmas[k].sqrt()
     });
-    Some((c, b))
+    Ok(Some((c, b)))
 }
 
 fn complex_factors(
     residue: &Mat<c64>,
     truncation: Option<Truncation>,
     damping: f64,
-) -> Option<(Mat<c64>, Mat<c64>)> {
-    let svd = residue.thin_svd().ok()?;
+) -> Result<Option<Factors<c64>>, Error> {
+    if !residue.is_all_finite() {
+        return Err(Error::NonFinite("a residue of the ODE form"));
+    }
+    let svd = residue
+        .thin_svd()
+        .map_err(|_| Error::NoConvergence("the SVD of a residue"))?;
     let sigmas: Vec<f64> = svd.S().column_vector().iter().map(|s| s.re).collect();
     let rank = kept_rank(&sigmas, truncation, damping);
     if rank == 0 {
-        return None;
+        return Ok(None);
     }
     let c = Mat::from_fn(residue.nrows(), rank, |i, k| {
         svd.U()[(i, k)] * sigmas[k].sqrt()
@@ -242,13 +256,13 @@ fn complex_factors(
     let b = Mat::from_fn(rank, residue.ncols(), |k, j| {
         svd.V()[(j, k)].conj() * sigmas[k].sqrt()
     });
-    Some((c, b))
+    Ok(Some((c, b)))
 }
 
 /// Directions kept of a residue with singular values `sigmas` at a pole with |Re p| = damping.
 fn kept_rank(sigmas: &[f64], truncation: Option<Truncation>, damping: f64) -> usize {
     let first = sigmas.first().copied().unwrap_or(0.0);
-    if first <= 0.0 || !first.is_finite() {
+    if first <= 0.0 {
         return 0;
     }
     let Some(t) = truncation else {

@@ -11,19 +11,24 @@ use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::poles::{descriptor_poles, finite_poles};
 use crate::numerics::models::quality::Quality;
 use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
+use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::{is_stable, Stabilize};
 use crate::numerics::models::state_space::{Descriptor, Form, StateSpace};
-use crate::numerics::monitor::checkpoint;
-use crate::numerics::realization::loewner::{build_pencil, projection_bases, Side};
+use crate::numerics::monitor::{begin_stage, checkpoint};
+use crate::numerics::realization::loewner::{
+    build_pencil, order_too_large, projection_bases, Side,
+};
 use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
-use crate::numerics::realization::tangential::{directions, resolve, split, Partition, Tangential};
+use crate::numerics::realization::tangential::{
+    directions, pencil_size, resolve, split, Partition, Tangential,
+};
 use crate::numerics::{Error, FrequencyData, Monitor};
 
 /// The default pole cut-off is this multiple of the largest sampled |s|: about ten keeps the
 /// accuracy on the reference data, while paper 000's ρ∞ = 2 belongs to its own scaling.
 pub const DEFAULT_CUTOFF_FACTOR: f64 = 10.0;
 /// Directions and sketches are pseudo-random but fixed: the same request gives the same model.
-const SEED: u64 = 0x0AE9_0F0A_11CE_5EED;
+pub const SEED: u64 = 0x0AE9_0F0A_11CE_5EED;
 
 /// The `realize` options of API.md, defaults resolved.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,10 +115,110 @@ impl RealizedModel {
         }
     }
 
-    pub fn poles(&self, form: Form) -> Vec<c64> {
+    pub fn poles(&self, form: Form) -> Result<Vec<c64>, Error> {
         match form {
-            Form::Ode => self.ode.poles(),
-            Form::Descriptor => descriptor_poles(&self.descriptor).unwrap_or_default(),
+            Form::Ode => Ok(self.ode.poles()),
+            Form::Descriptor => descriptor_poles(&self.descriptor),
+        }
+    }
+}
+
+/// Real copies of the pencil a realization holds at its peak: 𝕃 and 𝕃σ, their two stacked
+/// copies and the four complex products they are assembled from.
+pub const PENCIL_COPIES: u64 = 10;
+
+/// What a realization of this data with these options will be like, known before the pencil
+/// is built: the directions `auto` resolves to and the pencil's size.
+#[derive(Debug, Clone, Copy)]
+pub struct Plan {
+    pub tangential: Tangential,
+    pub rows: usize,
+    pub cols: usize,
+}
+
+impl Plan {
+    pub fn new(
+        omegas: &[f64],
+        n_outputs: usize,
+        n_inputs: usize,
+        options: &RealizeOptions,
+    ) -> Plan {
+        let (left, right) = split(omegas.len(), options.partition);
+        let tangential = resolve(
+            options.tangential,
+            omegas,
+            &left,
+            &right,
+            n_outputs,
+            n_inputs,
+        );
+        let (rows, cols) = pencil_size(tangential, omegas, &left, &right, n_outputs, n_inputs);
+        Plan {
+            tangential,
+            rows,
+            cols,
+        }
+    }
+
+    /// The largest order the pencil supports: its smaller side.
+    pub fn largest_order(&self) -> usize {
+        self.rows.min(self.cols)
+    }
+
+    /// Bytes the realization needs at its peak: 𝕃 and 𝕃σ, their two stacked copies and the
+    /// four complex products they are assembled from, about ten real copies of the pencil.
+    pub fn memory_bytes(&self) -> u64 {
+        PENCIL_COPIES.saturating_mul(self.pencil_bytes())
+    }
+
+    /// One real copy of the pencil.
+    pub fn pencil_bytes(&self) -> u64 {
+        8u64.saturating_mul(self.rows as u64)
+            .saturating_mul(self.cols as u64)
+    }
+
+    /// The plan for a data set known only by its shape (before it is read): every frequency
+    /// taken as non-zero, which makes the pencil at most one row and column too large.
+    pub fn of_shape(
+        n_frequencies: usize,
+        n_outputs: usize,
+        n_inputs: usize,
+        options: &RealizeOptions,
+    ) -> Plan {
+        let omegas: Vec<f64> = (1..=n_frequencies).map(|k| k as f64).collect();
+        Plan::new(&omegas, n_outputs, n_inputs, options)
+    }
+
+    /// A realization that would need more than `limit` bytes is refused before it starts,
+    /// saying what would make it fit.
+    pub fn check_memory(&self, copies: u64, limit: u64) -> Result<(), Error> {
+        let needed = copies.saturating_mul(self.pencil_bytes());
+        if needed <= limit {
+            return Ok(());
+        }
+        let directions = match self.tangential {
+            Tangential::Svd | Tangential::Random => String::new(),
+            _ => "\"tangential\": \"svd\" or \"random\" (one row and column per frequency), "
+                .to_string(),
+        };
+        Err(Error::TooLarge {
+            needed,
+            limit,
+            advice: format!(
+                "the Loewner pencil is {} × {}; use {directions}fewer frequencies, or raise \
+                 jobs.memory_limit_bytes",
+                self.rows, self.cols
+            ),
+        })
+    }
+
+    /// An order above what the pencil supports is refused before anything is built.
+    pub fn check_order(&self, options: &RealizeOptions) -> Result<(), Error> {
+        match options.order {
+            Some(order) if order > self.largest_order() => {
+                Err(order_too_large(self.largest_order()))
+            }
+            _ => Ok(()),
         }
     }
 }
@@ -131,55 +236,49 @@ pub fn realize(
             "a parametric data set needs the `parametric` option",
         ));
     }
-    realize_response(&Response::from_data(data, 0), options, monitor)
+    let mut model = realize_response(&Response::from_data(data, 0), options, monitor)?;
+    model.quality.warnings.extend(data.warnings.iter().cloned());
+    Ok(model)
 }
 
 /// Everything of `realize` after the data checks; the parametric methods reuse it.
+///
+/// The data are normalized first (`models::scaling`: units must not change the model) and the
+/// frequencies scaled to a largest |s| of one; both are undone in the returned model.
 pub fn realize_response(
     response: &Response,
     options: &RealizeOptions,
     monitor: &dyn Monitor,
 ) -> Result<RealizedModel, Error> {
-    checkpoint(monitor, 0.0)?;
+    begin_stage(monitor, "pencil", 0.0)?;
     let scale = frequency_scale(&response.omegas);
     let scaled: Vec<f64> = response.omegas.iter().map(|w| w / scale).collect();
-    let (left, right) = split(scaled.len(), options.partition);
-    let tangential = resolve(
-        options.tangential,
-        &scaled,
-        &left,
-        &right,
-        response.n_outputs(),
-        response.n_inputs(),
-    );
-    let (descriptor, singular_values) = descriptor_realization(
-        response, &scaled, &left, &right, tangential, options, monitor,
-    )?;
-    checkpoint(monitor, 0.7)?;
+    let plan = Plan::new(&scaled, response.n_outputs(), response.n_inputs(), options);
+    plan.check_order(options)?;
+    let units = Scaling::of(&response.values);
+    let normalized: Vec<Mat<c64>> = response.values.iter().map(|h| units.normalize(h)).collect();
+    let (descriptor, singular_values) =
+        descriptor_realization(&normalized, &scaled, plan.tangential, options, monitor)?;
+    begin_stage(monitor, "ODE form", 0.7)?;
 
     let settings = ode_settings(options, scale);
-    let (fit_omegas, fit_values) = fit_points(&descriptor, &scaled, &response.values, &settings)?;
+    let (fit_omegas, fit_values) = fit_points(&descriptor, &scaled, &normalized, &settings)?;
     let fit = FitSet {
         omegas: &fit_omegas,
         values: &fit_values,
     };
-    let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(scale);
-    checkpoint(monitor, 0.9)?;
+    let ode = units.restore_pole_residue(ode_form(&descriptor, &fit, &settings)?.rescaled(scale));
+    begin_stage(monitor, "quality", 0.9)?;
 
-    let descriptor = descriptor.into_physical(scale);
+    let descriptor = units.restore_state_space(descriptor.into_physical(scale));
     let mut model = RealizedModel {
         form: options.form,
         descriptor,
         ode,
-        quality: Quality {
-            normalized_error: f64::NAN,
-            max_abs_error: f64::NAN,
-            singular_values,
-            ..Quality::default()
-        },
-        tangential,
+        quality: Quality::default(),
+        tangential: plan.tangential,
     };
-    model.quality = quality(&model, response, model.quality.singular_values.clone())?;
+    model.quality = quality(&model, response, singular_values)?;
     checkpoint(monitor, 1.0)?;
     Ok(model)
 }
@@ -229,22 +328,25 @@ pub fn ode_settings(options: &RealizeOptions, scale: f64) -> OdeSettings {
 }
 
 fn descriptor_realization(
-    response: &Response,
+    values: &[Mat<c64>],
     scaled: &[f64],
-    left: &[usize],
-    right: &[usize],
     tangential: Tangential,
     options: &RealizeOptions,
     monitor: &dyn Monitor,
 ) -> Result<(Descriptor, Vec<f64>), Error> {
-    let dirs = directions(tangential, &response.values, scaled, left, right, SEED);
+    let (left, right) = split(scaled.len(), options.partition);
+    let dirs = directions(tangential, values, scaled, &left, &right, SEED);
     let side = |nodes: &[usize], directions| Side {
         omegas: nodes.iter().map(|&k| scaled[k]).collect(),
-        values: nodes.iter().map(|&k| &response.values[k]).collect(),
+        values: nodes.iter().map(|&k| &values[k]).collect(),
         directions,
     };
-    let pencil = build_pencil(&side(left, &dirs.left), &side(right, &dirs.right));
-    checkpoint(monitor, 0.15)?;
+    let pencil = build_pencil(
+        &side(&left, &dirs.left),
+        &side(&right, &dirs.right),
+        monitor,
+    )?;
+    begin_stage(monitor, "singular values", 0.15)?;
     let rule = RankRule {
         order: options.order,
         tolerance: options.tolerance,
@@ -272,10 +374,89 @@ fn quality(
         .evaluator(model.form)
         .eval_imaginary_axis(&response.omegas)?;
     Ok(Quality {
-        normalized_error: normalized_error(&response.values, &values),
-        max_abs_error: max_abs_error(&response.values, &values),
+        normalized_error: normalized_error(&response.values, &values)?,
+        max_abs_error: max_abs_error(&response.values, &values)?,
         singular_values,
-        stable: is_stable(&model.poles(model.form)),
+        stable: is_stable(&model.poles(model.form)?),
         ..Quality::default()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::jacobi::accurate_left_svd;
+    use crate::numerics::linalg::svd::dominant_left_subspace;
+    use crate::numerics::NoMonitor;
+
+    /// A flexible 3 × 2 model with an input delay (paper 004 §2): irrational, so its Loewner
+    /// singular values decay slowly, with no gap for a rank decision to hide in.
+    fn delayed(n: usize) -> (Vec<f64>, Vec<Mat<c64>>) {
+        let omegas: Vec<f64> = (0..n).map(|k| 0.01 + 40.0 * k as f64 / n as f64).collect();
+        let values = omegas
+            .iter()
+            .map(|&w| {
+                let s = c64::new(0.0, w);
+                let delay = c64::new((0.2 * w).cos(), -(0.2 * w).sin());
+                Mat::from_fn(3, 2, |i, j| {
+                    let mut h = c64::new(0.0, 0.0);
+                    for mode in 0..12 {
+                        let wn = 1.0 + 3.0 * mode as f64;
+                        let gain = ((i + 1) as f64 * (mode + j + 1) as f64).sin();
+                        h += c64::new(gain, 0.0) / (s * s + s * (0.04 * wn) + wn * wn);
+                    }
+                    h * delay
+                })
+            })
+            .collect();
+        (omegas, values)
+    }
+
+    /// The order a tolerance selects on real Loewner pencils (one direction per point, large
+    /// enough for the randomized path) equals the count of a dense, accurate SVD of the same
+    /// pencil at every tolerance down to 1e-12, and every value down to the tolerance is listed.
+    #[test]
+    fn rank_equals_the_dense_rank_on_real_pencils() {
+        for (n, tangential) in [(700, Tangential::Svd), (1000, Tangential::Random)] {
+            let (omegas, values) = delayed(n);
+            let scale = frequency_scale(&omegas);
+            let scaled: Vec<f64> = omegas.iter().map(|w| w / scale).collect();
+            let (left, right) = split(n, Partition::Alternate);
+            let dirs = directions(tangential, &values, &scaled, &left, &right, SEED);
+            let side = |nodes: &[usize], directions| Side {
+                omegas: nodes.iter().map(|&k| scaled[k]).collect(),
+                values: nodes.iter().map(|&k| &values[k]).collect(),
+                directions,
+            };
+            let pencil = build_pencil(
+                &side(&left, &dirs.left),
+                &side(&right, &dirs.right),
+                &NoMonitor,
+            )
+            .expect("pencil");
+            let horizontal = pencil.horizontal();
+            let (_, dense) =
+                accurate_left_svd(horizontal.as_ref(), 1e-13, &NoMonitor).expect("dense");
+            for tolerance in [1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
+                let expected = dense.iter().filter(|&&s| s > tolerance * dense[0]).count();
+                let rule = RankRule {
+                    order: None,
+                    tolerance,
+                };
+                let found = dominant_left_subspace(horizontal.as_ref(), rule, SEED, &NoMonitor)
+                    .expect("subspace");
+                assert_eq!(
+                    found.basis.ncols(),
+                    expected,
+                    "n = {n}, {tangential:?}, tolerance {tolerance:e}"
+                );
+                let listed = found
+                    .sigmas
+                    .iter()
+                    .filter(|&&s| s > tolerance * found.sigmas[0])
+                    .count();
+                assert_eq!(listed, expected, "listed values, tolerance {tolerance:e}");
+            }
+        }
+    }
 }

@@ -49,6 +49,27 @@ pub fn real_size(omegas: &[f64], nodes: &[usize], width: usize) -> usize {
         .sum()
 }
 
+/// Rows and columns of the real Loewner pencil these directions give (paper 001 §III.B for
+/// block directions: n_y rows per left point and n_u columns per right point; one otherwise),
+/// known before anything is allocated.
+pub fn pencil_size(
+    tangential: Tangential,
+    omegas: &[f64],
+    left: &[usize],
+    right: &[usize],
+    n_outputs: usize,
+    n_inputs: usize,
+) -> (usize, usize) {
+    let (rows_per_point, cols_per_point) = match tangential {
+        Tangential::Block | Tangential::Auto => (n_outputs, n_inputs),
+        Tangential::Random | Tangential::Svd => (1, 1),
+    };
+    (
+        real_size(omegas, left, rows_per_point),
+        real_size(omegas, right, cols_per_point),
+    )
+}
+
 /// Resolve `auto` for a data set of this shape.
 pub fn resolve(
     tangential: Tangential,

@@ -5,6 +5,7 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 
+use crate::contract::dataset::DatasetLimits;
 use crate::service::app::AppState;
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
@@ -32,7 +33,14 @@ pub async fn create(
 ) -> ApiResult<Response> {
     let id = uuid::Uuid::new_v4().to_string();
     let now = chrono::Utc::now();
-    let (record, text) = engine::blocking(move || engine::dataset_record(&id, &body, now)).await?;
+    let limits = DatasetLimits {
+        max_points: state.config.limits.max_points_per_dataset,
+    };
+    // Large bodies are parsed a few at a time, so that memory follows the limit, not the
+    // number of clients.
+    let _permit = state.parsing.acquire_for(body.len()).await?;
+    let (record, text) =
+        engine::blocking(move || engine::dataset_record(&id, &body, limits, now)).await?;
     state.store.insert_dataset(&record, &text).await?;
     let location = format!("/v1/datasets/{}", record.id);
     Ok(with_location(

@@ -7,6 +7,7 @@ use axum::Json;
 use serde_json::{Map, Value};
 
 use crate::contract::jobs::{InputFacts, JobKind};
+use crate::numerics::jobs::realize::DataShape;
 use crate::service::app::AppState;
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
@@ -47,7 +48,8 @@ pub async fn create(
     let (kind, input) = kind_and_input(fields)?;
     let facts = input_facts(&state, &input).await?;
     let options = fields.get("options").filter(|v| !v.is_null());
-    let (request_options, resolved_options) = engine::job_options(kind, options, &facts)?;
+    let (request_options, resolved_options) =
+        engine::job_options(kind, options, &facts, state.config.jobs.memory_limit_bytes)?;
     let job = NewJob {
         id: uuid::Uuid::new_v4().to_string(),
         kind: kind.as_str().into(),
@@ -83,7 +85,12 @@ async fn input_facts(state: &AppState, input: &JobInput) -> ApiResult<InputFacts
             let dataset = state.store.get_dataset(id).await?;
             let dataset = dataset.ok_or_else(|| unknown_input(input))?;
             Ok(InputFacts::Dataset {
-                parametric: dataset.parameter.is_some(),
+                shape: DataShape {
+                    n_frequencies: dataset.n_frequencies as usize,
+                    n_outputs: dataset.n_outputs as usize,
+                    n_inputs: dataset.n_inputs as usize,
+                    n_mach: dataset.mach.as_ref().map_or(1, Vec::len),
+                },
             })
         }
         JobInput::Model(id) => {
