@@ -193,3 +193,80 @@ fn mach_outside_the_training_range_is_rejected_naming_mach() {
         .expect("mach is required");
     assert_eq!(problem.errors[0].field, "mach");
 }
+
+/// possio_train.json with every entry H_ij at sample m, frequency k multiplied by factor(m, k, i, j).
+fn scaled_training(factor: impl Fn(usize, usize, usize, usize) -> f64) -> Value {
+    let mut data = read_data("possio_train.json");
+    for (m, sample) in data["samples"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .enumerate()
+    {
+        for part in ["re", "im"] {
+            for (k, h) in sample[part].as_array_mut().unwrap().iter_mut().enumerate() {
+                for (i, row) in h.as_array_mut().unwrap().iter_mut().enumerate() {
+                    for (j, x) in row.as_array_mut().unwrap().iter_mut().enumerate() {
+                        *x = json!(x.as_f64().unwrap() * factor(m, k, i, j));
+                    }
+                }
+            }
+        }
+    }
+    data
+}
+
+fn build_from(data: &Value, options: &Value) -> StoredModel {
+    let dataset = validate_dataset(data).expect("dataset");
+    let parsed = parse_realize_options(Some(options)).unwrap();
+    run_realize(&dataset, &parsed, &NoMonitor).expect("parametric model")
+}
+
+/// Units do not change a parametric model: the training data times α·fᵢ·gⱼ (per output i, per
+/// input j; for the global basis, which keeps the data's channel weights, α alone) give
+/// instances at new Mach values whose responses are the reference's times the same factors —
+/// no further from it than the model of the data perturbed by two ulps (multiplying the data by
+/// a factor rounds them by one).
+#[test]
+fn units_do_not_change_parametric_models() {
+    let check = read_data("possio_check.json");
+    let unit = check["frequency_unit"].as_str().unwrap().to_string();
+    let frequencies = frequencies(&check);
+    let at_check = |model: &StoredModel, k: usize, unscale: &dyn Fn(usize, usize) -> f64| {
+        let mach = check["samples"][k]["mach"].as_f64().unwrap();
+        responses(&state_space(model, mach), &unit, &frequencies)
+            .iter()
+            .map(|h| scale_entries(h, unscale))
+            .collect::<Vec<Vec<Vec<C>>>>()
+    };
+    for method in ["global_basis", "tm_interpolation"] {
+        let (per_output, per_input) = if method == "global_basis" {
+            ([1.0; 3], [1.0; 3])
+        } else {
+            ([1.0, 1e3, 1e-2], [7.0, 1e-3, 1.0])
+        };
+        let options = json!({"parametric": {"method": method}, "tolerance": 1e-6});
+        let reference = build_from(&read_data("possio_train.json"), &options);
+        let perturbed = build_from(
+            &scaled_training(|m, k, i, j| {
+                1.0 + 2.0 * f64::EPSILON * ((m * 31 + k * 7 + i * 3 + j) as f64).sin()
+            }),
+            &options,
+        );
+        for alpha in [1e-290, 1e290] {
+            let factor = |i: usize, j: usize| alpha * per_output[i] * per_input[j];
+            let scaled = build_from(&scaled_training(|_, _, i, j| factor(i, j)), &options);
+            for k in 0..2 {
+                let expected = at_check(&reference, k, &|_, _| 1.0);
+                let rounding =
+                    max_relative_difference(&expected, &at_check(&perturbed, k, &|_, _| 1.0));
+                let got = at_check(&scaled, k, &|i, j| 1.0 / factor(i, j));
+                let difference = max_relative_difference(&expected, &got);
+                assert!(
+                    difference <= 10.0 * rounding.max(1e-14),
+                    "{method}, α = {alpha:e}, check sample {k}: {difference:e}, rounding alone {rounding:e}"
+                );
+            }
+        }
+    }
+}

@@ -391,18 +391,6 @@ fn units_do_not_change_the_model() {
     }
 }
 
-fn scale_entries(h: &[Vec<C>], factor: impl Fn(usize, usize) -> f64) -> Vec<Vec<C>> {
-    h.iter()
-        .enumerate()
-        .map(|(i, row)| {
-            row.iter()
-                .enumerate()
-                .map(|(j, c)| c.scale(factor(i, j)))
-                .collect()
-        })
-        .collect()
-}
-
 // ---------------------------------------------------------------------------------------------
 // Many random small datasets: a model or a typed error, never a panic.
 

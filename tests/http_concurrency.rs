@@ -16,37 +16,6 @@ use support::*;
 
 const CLIENTS: usize = 50;
 
-/// A flexible 3 × 2 model with an input delay (paper 004 §2), sampled at `n` frequencies in
-/// rad/s: irrational, so that block directions give a large pencil (3n × 2n) of full rank.
-fn delayed_dataset(n: usize) -> Value {
-    let frequencies: Vec<f64> = (0..n).map(|k| 0.01 + 40.0 * k as f64 / n as f64).collect();
-    let (mut re, mut im) = (Vec::new(), Vec::new());
-    for &w in &frequencies {
-        let s = C::new(0.0, w);
-        let delay = C::new((0.2 * w).cos(), -(0.2 * w).sin());
-        let mut h_re = vec![vec![0.0; 2]; 3];
-        let mut h_im = vec![vec![0.0; 2]; 3];
-        for i in 0..3 {
-            for j in 0..2 {
-                let mut h = C::ZERO;
-                for mode in 0..12 {
-                    let wn = 1.0 + 3.0 * mode as f64;
-                    let gain = ((i + 1) as f64 * (mode + j + 1) as f64).sin();
-                    h = h + C::new(gain, 0.0)
-                        / (s * s + s * C::new(0.04 * wn, 0.0) + C::new(wn * wn, 0.0));
-                }
-                let h = h * delay;
-                h_re[i][j] = h.re;
-                h_im[i][j] = h.im;
-            }
-        }
-        re.push(h_re);
-        im.push(h_im);
-    }
-    json!({"name": "busy", "frequency_unit": "rad/s", "frequencies": frequencies,
-           "samples": [{"re": re, "im": im}]})
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn fifty_clients_while_two_jobs_run() {
     let server = Arc::new(Server::start(&[("AEROROM_JOBS__WORKERS", "2")]));
@@ -73,7 +42,7 @@ async fn fifty_clients_while_two_jobs_run() {
     );
 
     let dataset_id = server.create_dataset(&delayed_dataset(1200)).await;
-    let options = json!({"tangential": "block", "tolerance": 1e-12});
+    let options = json!({"tangential": "block", "tolerance": 1e-8});
     let jobs = [
         server.create_job(&dataset_id, options.clone()).await,
         server.create_job(&dataset_id, options).await,

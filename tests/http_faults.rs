@@ -209,13 +209,18 @@ async fn sigterm_lets_a_short_job_finish() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_over_its_time_limit_fails() {
-    let server = Server::start(&[
-        ("AEROROM_JOBS__TIME_LIMIT_SECONDS", "0.5"),
-        ("AEROROM_TEST_CHECKPOINT_DELAY_MS", "1000"),
-    ]);
-    let dataset_id = server.create_dataset(&siso_dataset("slow")).await;
-    let job_id = server.create_job(&dataset_id, json!({})).await;
+    // a real job of many seconds (a 6000 × 4000 block pencil), no test hook: the limit is
+    // enforced by the engine's own checkpoints
+    let server = Server::start(&[("AEROROM_JOBS__TIME_LIMIT_SECONDS", "0.5")]);
+    let dataset_id = server.create_dataset(&delayed_dataset(2000)).await;
+    let job_id = server
+        .create_job(
+            &dataset_id,
+            json!({"tangential": "block", "tolerance": 1e-8}),
+        )
+        .await;
     let job = server.wait_job(&job_id, None, MINUTE).await;
     assert_eq!(job["status"], "failed", "{job}");
     assert_eq!(job["error"]["title"], "time limit exceeded");
+    assert_eq!(server.metric("aerorom_workers_busy").await, 0.0);
 }

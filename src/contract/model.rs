@@ -13,6 +13,7 @@ use crate::contract::quality::quality_json;
 use crate::contract::Problem;
 use crate::numerics::jobs::{self, RealizeJob};
 use crate::numerics::model::Parametric;
+use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::state_space::{Descriptor, TimeDomain};
 use crate::numerics::parametric::{Method, ParametricModel};
 use crate::numerics::{self, Form, FrequencyUnit, LinearModel, Model, Monitor, StateSpace};
@@ -329,6 +330,12 @@ pub struct ParametricSet {
     /// poles kept at every Mach (global basis)
     #[serde(default)]
     pub pole_count: Option<usize>,
+    /// the factors H = diag(outputs)·H′·diag(inputs) the local realizations are built in
+    /// (global basis; absent in models stored before it, which used the data's units)
+    #[serde(default)]
+    pub output_scaling: Option<Vec<f64>>,
+    #[serde(default)]
+    pub input_scaling: Option<Vec<f64>>,
 }
 
 impl ParametricSet {
@@ -385,6 +392,29 @@ impl ParametricSet {
             singular_values: model.singular_values.clone(),
             order,
             pole_count: model.pole_count,
+            output_scaling: model.units.as_ref().map(|u| u.outputs.clone()),
+            input_scaling: model.units.as_ref().map(|u| u.inputs.clone()),
+        }
+    }
+
+    /// The stored scaling, checked against the model's sizes.
+    fn units(&self) -> Result<Option<Scaling>, Problem> {
+        match (&self.output_scaling, &self.input_scaling) {
+            (None, None) => Ok(None),
+            (Some(outputs), Some(inputs))
+                if outputs.len() == self.n_outputs
+                    && inputs.len() == self.n_inputs
+                    && outputs
+                        .iter()
+                        .chain(inputs)
+                        .all(|x| x.is_finite() && *x > 0.0) =>
+            {
+                Ok(Some(Scaling {
+                    outputs: outputs.clone(),
+                    inputs: inputs.clone(),
+                }))
+            }
+            _ => Err(Problem::new(500, "corrupt model", "stored scaling")),
         }
     }
 
@@ -447,6 +477,7 @@ impl ParametricSet {
             singular_values: self.singular_values.clone(),
             per_mach: Vec::new(),
             pole_count: self.pole_count,
+            units: self.units()?,
         })
     }
 }

@@ -209,6 +209,50 @@ pub fn dense_response(ss: &Value, s: C) -> Vec<Vec<C>> {
         .collect()
 }
 
+/// A flexible 3 × 2 model with an input delay (paper 004 §2), sampled at `n` frequencies in
+/// rad/s: irrational, so that block directions give a large pencil (3n × 2n) of full rank.
+pub fn delayed_dataset(n: usize) -> Value {
+    let frequencies: Vec<f64> = (0..n).map(|k| 0.01 + 40.0 * k as f64 / n as f64).collect();
+    let (mut re, mut im) = (Vec::new(), Vec::new());
+    for &w in &frequencies {
+        let s = C::new(0.0, w);
+        let delay = C::new((0.2 * w).cos(), -(0.2 * w).sin());
+        let mut h_re = vec![vec![0.0; 2]; 3];
+        let mut h_im = vec![vec![0.0; 2]; 3];
+        for i in 0..3 {
+            for j in 0..2 {
+                let mut h = C::ZERO;
+                for mode in 0..12 {
+                    let wn = 1.0 + 3.0 * mode as f64;
+                    let gain = ((i + 1) as f64 * (mode + j + 1) as f64).sin();
+                    h = h + C::new(gain, 0.0)
+                        / (s * s + s * C::new(0.04 * wn, 0.0) + C::new(wn * wn, 0.0));
+                }
+                let h = h * delay;
+                h_re[i][j] = h.re;
+                h_im[i][j] = h.im;
+            }
+        }
+        re.push(h_re);
+        im.push(h_im);
+    }
+    json!({"name": "busy", "frequency_unit": "rad/s", "frequencies": frequencies,
+           "samples": [{"re": re, "im": im}]})
+}
+
+/// Hᵢⱼ · factor(i, j): data in other units.
+pub fn scale_entries(h: &[Vec<C>], factor: impl Fn(usize, usize) -> f64) -> Vec<Vec<C>> {
+    h.iter()
+        .enumerate()
+        .map(|(i, row)| {
+            row.iter()
+                .enumerate()
+                .map(|(j, c)| c.scale(factor(i, j)))
+                .collect()
+        })
+        .collect()
+}
+
 /// `re`/`im` arrays `[n_f][n_y][n_u]` as complex matrices.
 pub fn response(re: &Value, im: &Value) -> Vec<Vec<Vec<C>>> {
     let (re, im) = (re.as_array().expect("re"), im.as_array().expect("im"));

@@ -66,6 +66,34 @@ impl Scaling {
         }
     }
 
+    /// One factor for every entry: the power of two nearest to the geometric mean of the rᵢ·cⱼ,
+    /// shared between B and C. Scaling by it is exact, so data of ordinary size are computed on
+    /// bit for bit as they are, and data times 10⁻³⁰⁰ on the same numbers up to a factor below
+    /// √2, to which the realization is invariant; the channels keep their relative weights
+    /// (the global basis fits several Mach values in one weighting, and equalized channels cost
+    /// it accuracy at new Mach values: 1.0e-3 against 3.4e-4 at Mach 0.52 on the Possio data).
+    pub fn uniform(&self) -> Scaling {
+        let sum_log2 = |factors: &[f64]| -> (i64, f64) {
+            factors
+                .iter()
+                .map(|x| split_log2(*x))
+                .fold((0i64, 0.0), |(e, f), (ei, fi)| (e + ei, f + fi))
+        };
+        let mean = |(e, f): (i64, f64), n: usize| -> f64 {
+            let n = n.max(1) as i64;
+            // the integer part exactly, then the rest: exact to well below one half
+            e.div_euclid(n) as f64 + (e.rem_euclid(n) as f64 + f) / n as f64
+        };
+        let total = (mean(sum_log2(&self.outputs), self.outputs.len())
+            + mean(sum_log2(&self.inputs), self.inputs.len()))
+        .round() as i64;
+        let half = total.div_euclid(2);
+        Scaling {
+            outputs: vec![exp2_exact(half); self.outputs.len()],
+            inputs: vec![exp2_exact(total - half); self.inputs.len()],
+        }
+    }
+
     /// H′ = diag(outputs)⁻¹·H·diag(inputs)⁻¹, one factor at a time so that no product of
     /// factors over- or underflows.
     pub fn normalize(&self, h: &Mat<c64>) -> Mat<c64> {

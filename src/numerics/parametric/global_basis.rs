@@ -7,6 +7,7 @@ use faer::{c64, Mat};
 
 use crate::numerics::linalg::svd::RankRule;
 use crate::numerics::models::poles::{finite_poles, pole_multiplicity};
+use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::state_space::Descriptor;
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::parametric::ParametricModel;
@@ -31,10 +32,19 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
     );
     // common directions: from the Mach-averaged data, so that none of the training Mach values
     // is preferred
-    let reference = mean_response(&model.samples);
+    // one scaling for every Mach value, so that the local realizations stay comparable; one
+    // factor for all channels (`Scaling::uniform` says why)
+    let all: Vec<Mat<c64>> = model.samples.iter().flatten().cloned().collect();
+    let units = Scaling::of(&all).uniform();
+    let normalized: Vec<Vec<Mat<c64>>> = model
+        .samples
+        .iter()
+        .map(|values| values.iter().map(|h| units.normalize(h)).collect())
+        .collect();
+    let reference = mean_response(&normalized);
     let dirs = directions(tangential, &reference, &scaled, &left, &right, SEED);
-    let mut pencils = Vec::with_capacity(model.samples.len());
-    for (l, values) in model.samples.iter().enumerate() {
+    let mut pencils = Vec::with_capacity(normalized.len());
+    for (l, values) in normalized.iter().enumerate() {
         let side = |nodes: &[usize], directions| Side {
             omegas: nodes.iter().map(|&k| scaled[k]).collect(),
             values: nodes.iter().map(|&k| &values[k]).collect(),
@@ -45,7 +55,7 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
             &side(&right, &dirs.right),
             monitor,
         )?);
-        checkpoint(monitor, 0.3 * (l + 1) as f64 / model.samples.len() as f64)?;
+        checkpoint(monitor, 0.3 * (l + 1) as f64 / normalized.len() as f64)?;
     }
     let horizontal: Vec<_> = pencils
         .iter()
@@ -78,6 +88,7 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
         most = most.max(pole_multiplicity(&finite_poles(local, cutoff)?));
     }
     model.pole_count = Some(most);
+    model.units = Some(units);
     Ok(())
 }
 

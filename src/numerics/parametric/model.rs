@@ -9,6 +9,7 @@ use crate::numerics::models::metrics::{max_abs_error, normalized_error};
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::poles::descriptor_poles;
 use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
+use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
@@ -45,6 +46,9 @@ pub struct ParametricModel {
     /// global basis: poles kept at every Mach (the most any training Mach has below the
     /// cut-off), so that the order is the same at every Mach
     pub pole_count: Option<usize>,
+    /// global basis: the common scaling the local realizations are built in (None: the data's
+    /// own units), undone in every instance
+    pub units: Option<Scaling>,
 }
 
 /// How an instance at a training Mach reproduces that Mach's data.
@@ -106,6 +110,7 @@ pub fn build(
         singular_values: Vec::new(),
         per_mach: Vec::new(),
         pole_count: None,
+        units: None,
     };
     match method {
         Method::GlobalBasis => global_basis::build(&mut model, monitor)?,
@@ -158,10 +163,18 @@ impl ParametricModel {
         settings.pole_count = self.pole_count;
         settings.truncate_residues = false;
         let ode = ode_form(&descriptor, &fit, &settings)?.rescaled(self.scale);
-        Ok(MachInstance {
-            mach,
-            descriptor: descriptor.into_physical(self.scale),
-            ode,
+        let descriptor = descriptor.into_physical(self.scale);
+        Ok(match &self.units {
+            Some(units) => MachInstance {
+                mach,
+                descriptor: units.restore_state_space(descriptor),
+                ode: units.restore_pole_residue(ode),
+            },
+            None => MachInstance {
+                mach,
+                descriptor,
+                ode,
+            },
         })
     }
 
