@@ -127,10 +127,14 @@ async fn a_panicking_job_fails_and_the_next_one_succeeds() {
     let job = server.wait_job(&bad_job, None, MINUTE).await;
     assert_eq!(job["status"], "failed", "{job}");
     assert_eq!(job["error"]["title"], "internal error");
-    assert!(job["error"]["detail"]
-        .as_str()
-        .unwrap()
-        .contains("panicked"));
+    let detail = job["error"]["detail"].as_str().unwrap();
+    assert!(detail.contains("panicked"), "{detail}");
+    // the panic's own text (which may quote source paths) stays in the server's log
+    assert!(
+        !detail.contains("AEROROM_TEST_PANIC_DATASET_NAME"),
+        "{detail}"
+    );
+    assert!(server.log().contains("AEROROM_TEST_PANIC_DATASET_NAME"));
 
     let job = server.wait_job(&good_job, None, MINUTE).await;
     assert_eq!(job["status"], "succeeded", "{job}");

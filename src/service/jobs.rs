@@ -99,7 +99,7 @@ impl JobMonitor {
     }
 }
 
-type ThreadResult = Result<Result<(ModelRecord, String), JobError>, String>;
+type ThreadResult = Result<Result<(ModelRecord, String), JobError>, ()>;
 
 // One value per job: boxing the large variant would buy nothing.
 #[allow(clippy::large_enum_variant)]
@@ -291,7 +291,11 @@ impl JobSystem {
             .spawn(move || {
                 let _entered = span.enter();
                 let result = catch_unwind(AssertUnwindSafe(|| engine::run_job(&input, &monitor)))
-                    .map_err(panic_message);
+                    .map_err(|payload| {
+                        // the message may quote a dependency's source paths: the log keeps
+                        // it, the client gets a plain statement
+                        tracing::error!(panic = %panic_message(payload), "the engine panicked");
+                    });
                 let _ = tx.send(result);
             })
             .map_err(|e| JobError {
@@ -482,9 +486,11 @@ fn decide(result: Option<ThreadResult>, reason: StopReason, limit: Duration) -> 
             title: "internal error".into(),
             detail: "the job's thread ended without a result".into(),
         })),
-        (_, Some(Err(panic))) => Decision::Finish(JobOutcome::Failed(JobError {
+        (_, Some(Err(()))) => Decision::Finish(JobOutcome::Failed(JobError {
             title: "internal error".into(),
-            detail: format!("the engine panicked: {panic}"),
+            detail: "the engine panicked: a defect of aerorom, not of the request; the \
+                     server's log has the details"
+                .into(),
         })),
         (StopReason::TimeLimit, Some(Ok(Err(_)))) => time_limit(),
         (StopReason::Shutdown, Some(Ok(Err(_)))) => Decision::Release,
@@ -583,7 +589,7 @@ mod tests {
             Decision::Release
         ));
         assert!(matches!(
-            decide(Some(Err("boom".into())), StopReason::None, limit),
+            decide(Some(Err(())), StopReason::None, limit),
             Decision::Finish(JobOutcome::Failed(_))
         ));
     }
