@@ -430,7 +430,7 @@ async fn points_and_memory_limits_are_clear_errors() {
             &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"tangential": "block"}}),
         )
         .await;
-    let problem = assert_problem(r, 422, None).await;
+    let problem = assert_problem(r, 422, Some("options.tangential")).await;
     let text = problem.to_string();
     assert!(
         text.contains("memory_limit_bytes") && text.contains("svd"),

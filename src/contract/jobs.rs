@@ -124,7 +124,11 @@ pub fn engine_problem(error: crate::numerics::Error) -> Problem {
             Problem::invalid_field(format!("options.{option}"), message.clone())
         }
         Error::InvalidData(message) => Problem::invalid_field("samples", message.clone()),
-        Error::TooLarge { .. } => Problem::new(422, error.title(), error.to_string()),
+        Error::TooLarge { field, .. } => {
+            let mut problem = Problem::invalid_field(*field, error.to_string());
+            problem.title = error.title().to_string();
+            problem
+        }
         _ => Problem::new(500, error.title(), error.to_string()),
     }
 }

@@ -23,6 +23,8 @@ pub enum Error {
         needed: u64,
         limit: u64,
         advice: String,
+        /// the request field to change first
+        field: &'static str,
     },
     #[error("cancelled")]
     Cancelled,

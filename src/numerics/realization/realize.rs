@@ -196,14 +196,18 @@ impl Plan {
         if needed <= limit {
             return Ok(());
         }
-        let directions = match self.tangential {
-            Tangential::Svd | Tangential::Random => String::new(),
-            _ => "\"tangential\": \"svd\" or \"random\" (one row and column per frequency), "
-                .to_string(),
+        let (directions, field) = match self.tangential {
+            Tangential::Svd | Tangential::Random => (String::new(), "dataset_id"),
+            _ => (
+                "\"tangential\": \"svd\" or \"random\" (one row and column per frequency), "
+                    .to_string(),
+                "options.tangential",
+            ),
         };
         Err(Error::TooLarge {
             needed,
             limit,
+            field,
             advice: format!(
                 "the Loewner pencil is {} × {}; use {directions}fewer frequencies, or raise \
                  jobs.memory_limit_bytes",
