@@ -556,8 +556,22 @@ fn all_finite(ss: &Value) -> bool {
     })
 }
 
+/// 2 000 cases from a fixed seed, so that CI runs the same cases every time; another seed:
+/// PROPTEST_RNG_SEED=N cargo test --test engine_robustness.
+fn property_config() -> ProptestConfig {
+    let mut config = ProptestConfig {
+        cases: 2000,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    };
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        config.rng_seed = proptest::test_runner::RngSeed::Fixed(0xAE20_0007);
+    }
+    config
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(property_config())]
 
     #[test]
     fn random_small_datasets_give_a_model_or_a_typed_error(case in case()) {
@@ -604,5 +618,50 @@ fn the_command_line_exits_0_or_2_on_random_small_datasets() {
             case.options,
             String::from_utf8_lossy(&output.stderr)
         );
+    }
+}
+
+/// Found by the property test: data near 1e297 give B and C near 1e148, and the terms of the
+/// response near a pole overflowed (reported as "singular at s") where the response does not.
+#[test]
+fn data_near_the_largest_double_evaluate_without_overflow() {
+    let c = |re: f64, im: f64| C::new(re, im);
+    let system = Rational {
+        n_y: 2,
+        n_u: 2,
+        poles: vec![c(-1.2677257095729724, 0.0), c(-1.6504905290556071, 0.05)],
+        residues: vec![
+            vec![
+                vec![c(0.0, 0.0), c(0.0, 0.0)],
+                vec![c(0.0, 0.0), c(0.4891543265453915, 0.0)],
+            ],
+            vec![
+                vec![c(0.0, 0.0), c(0.0, 0.5266077262017262)],
+                vec![c(0.0, -0.8408625966457856), c(0.0, 0.0)],
+            ],
+        ],
+        d0: constant(2, 2, 0.0),
+        d1: vec![
+            vec![0.0, 0.3416994836479241],
+            vec![0.08677378980913926, 0.0],
+        ],
+    };
+    let frequencies = [
+        0.2616142295630658,
+        0.9784092216875898,
+        3.659145783782943,
+        13.684813644624212,
+        51.17973853845285,
+        191.4067450888055,
+    ];
+    let options = json!({"partition": "halves", "polynomial_degree": 0, "tolerance": 1e-12});
+    for scale in [1.0, 1e297] {
+        let values: Vec<Vec<Vec<C>>> = system_at(&system, &frequencies)
+            .iter()
+            .map(|h| scale_entries(h, |_, _| scale))
+            .collect();
+        let ss = realize(&dataset(&frequencies, &values), &options)
+            .unwrap_or_else(|p| panic!("scale {scale:e}: {p:?}"));
+        assert!(all_finite(&ss), "scale {scale:e}");
     }
 }

@@ -17,11 +17,16 @@ pub enum Evaluator {
     Direct(Box<StateSpace>),
 }
 
-/// H(s) = Σₖ lₖ rₖ / (s − pₖ) + D + D1 s + D2 s², lₖ a column, rₖ a row.
+/// H(s) = Σₖ lₖ rₖ / (s − pₖ) + D + D1 s + D2 s², lₖ a column, rₖ a row. The sum is formed
+/// with every row of `left` and column of `right` divided by its largest magnitude and the
+/// factors applied to the result: a model of data near 1e300 has B and C near 1e150, and a
+/// term near a pole would overflow where the response itself does not.
 pub struct Modal {
     poles: Vec<c64>,
     left: Mat<c64>,
     right: Mat<c64>,
+    row_factors: Vec<f64>,
+    column_factors: Vec<f64>,
     d: Mat<f64>,
     d1: Option<Mat<f64>>,
     d2: Option<Mat<f64>>,
@@ -63,10 +68,13 @@ impl Evaluator {
                 });
             }
         }
+        let (left, right, row_factors, column_factors) = balanced(left, right);
         Evaluator::Modal(Box::new(Modal {
             poles,
             left,
             right,
+            row_factors,
+            column_factors,
             d: model.d0.clone(),
             d1: Some(model.d1.clone()),
             d2: Some(model.d2.clone()),
@@ -113,10 +121,16 @@ impl Modal {
             return None;
         }
         let poles = (0..n).map(|k| eigen.S()[k]).collect();
+        let (left, right, row_factors, column_factors) = balanced(
+            to_complex(model.c.as_ref()) * &v,
+            v_inv * to_complex(model.b.as_ref()),
+        );
         Some(Modal {
             poles,
-            left: to_complex(model.c.as_ref()) * &v,
-            right: v_inv * to_complex(model.b.as_ref()),
+            left,
+            right,
+            row_factors,
+            column_factors,
             d: model.d.clone(),
             d1: model.d1.clone(),
             d2: model.d2.clone(),
@@ -140,8 +154,48 @@ impl Modal {
                 }
             }
         }
+        unbalance(&mut h, &self.row_factors, &self.column_factors);
         add_polynomial(&mut h, s, &self.d, self.d1.as_ref(), self.d2.as_ref());
         Some(h)
+    }
+}
+
+/// Rows of `left` and columns of `right` divided by their largest magnitudes (one where zero),
+/// with those factors.
+fn balanced(mut left: Mat<c64>, mut right: Mat<c64>) -> (Mat<c64>, Mat<c64>, Vec<f64>, Vec<f64>) {
+    let largest = |values: &mut dyn Iterator<Item = f64>| {
+        let m = values.fold(0.0f64, f64::max);
+        if m > 0.0 && m.is_finite() {
+            m
+        } else {
+            1.0
+        }
+    };
+    let rows: Vec<f64> = (0..left.nrows())
+        .map(|i| largest(&mut (0..left.ncols()).map(|k| left[(i, k)].norm())))
+        .collect();
+    let columns: Vec<f64> = (0..right.ncols())
+        .map(|j| largest(&mut (0..right.nrows()).map(|k| right[(k, j)].norm())))
+        .collect();
+    for k in 0..left.ncols() {
+        for (i, f) in rows.iter().enumerate() {
+            left[(i, k)] /= *f;
+        }
+    }
+    for (j, f) in columns.iter().enumerate() {
+        for k in 0..right.nrows() {
+            right[(k, j)] /= *f;
+        }
+    }
+    (left, right, rows, columns)
+}
+
+fn unbalance(h: &mut Mat<c64>, rows: &[f64], columns: &[f64]) {
+    for (j, cf) in columns.iter().enumerate() {
+        for (i, rf) in rows.iter().enumerate() {
+            // one factor at a time: their product alone may overflow
+            h[(i, j)] = h[(i, j)] * *rf * *cf;
+        }
     }
 }
 
@@ -155,8 +209,11 @@ pub fn direct_eval(model: &StateSpace, s: c64) -> Option<Mat<c64>> {
         };
         s * e - model.a[(i, j)]
     });
-    let x = solve_complex(pencil.as_ref(), to_complex(model.b.as_ref()).as_ref())?;
-    let mut h = to_complex(model.c.as_ref()) * x;
+    let (c, b, rows, columns) =
+        balanced(to_complex(model.c.as_ref()), to_complex(model.b.as_ref()));
+    let x = solve_complex(pencil.as_ref(), b.as_ref())?;
+    let mut h = c * x;
+    unbalance(&mut h, &rows, &columns);
     add_polynomial(&mut h, s, &model.d, model.d1.as_ref(), model.d2.as_ref());
     Some(h)
 }
