@@ -21,9 +21,8 @@ use aerorom::numerics::models::metrics::normalized_error;
 use aerorom::numerics::models::response::frequency_scale;
 use aerorom::numerics::models::scaling::Scaling;
 use aerorom::numerics::models::state_space::StateSpace;
-use aerorom::numerics::realization::loewner::{build_pencil, Side};
-use aerorom::numerics::realization::realize::SEED;
-use aerorom::numerics::realization::tangential::{directions, split, Partition};
+use aerorom::numerics::realization::realize::loewner_pencil;
+use aerorom::numerics::realization::tangential::Partition;
 use aerorom::numerics::{realize, Form, FrequencyData, NoMonitor, RealizeOptions, Tangential};
 
 const TOLERANCE: f64 = 1e-8;
@@ -51,16 +50,11 @@ fn dense_reference(data: &FrequencyData, tangential: Tangential) -> (usize, f64,
         .iter()
         .map(|h| units.normalize(h))
         .collect();
-    let (left, right) = split(scaled.len(), Partition::Alternate);
-    let dirs = directions(tangential, &values, &scaled, &left, &right, SEED);
-    let side = |nodes: &[usize], directions| Side {
-        omegas: nodes.iter().map(|&k| scaled[k]).collect(),
-        values: nodes.iter().map(|&k| &values[k]).collect(),
-        directions,
-    };
-    let pencil = build_pencil(
-        &side(&left, &dirs.left),
-        &side(&right, &dirs.right),
+    let pencil = loewner_pencil(
+        &values,
+        &scaled,
+        tangential,
+        Partition::Alternate,
         &NoMonitor,
     )
     .expect("pencil");

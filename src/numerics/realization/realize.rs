@@ -16,7 +16,7 @@ use crate::numerics::models::stability::{is_stable, Stabilize};
 use crate::numerics::models::state_space::{Descriptor, Form, StateSpace};
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::realization::loewner::{
-    build_pencil, order_too_large, projection_bases, Side,
+    build_pencil, order_too_large, projection_bases, LoewnerPencil, Side,
 };
 use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
 use crate::numerics::realization::tangential::{
@@ -331,6 +331,29 @@ pub fn ode_settings(options: &RealizeOptions, scale: f64) -> OdeSettings {
     }
 }
 
+/// The real Loewner pencil of (normalized) data at scaled frequencies, with the partition and
+/// directions a realization uses: what the rank decision is taken on.
+pub fn loewner_pencil(
+    values: &[Mat<c64>],
+    scaled: &[f64],
+    tangential: Tangential,
+    partition: Partition,
+    monitor: &dyn Monitor,
+) -> Result<LoewnerPencil, Error> {
+    let (left, right) = split(scaled.len(), partition);
+    let dirs = directions(tangential, values, scaled, &left, &right, SEED);
+    let side = |nodes: &[usize], directions| Side {
+        omegas: nodes.iter().map(|&k| scaled[k]).collect(),
+        values: nodes.iter().map(|&k| &values[k]).collect(),
+        directions,
+    };
+    build_pencil(
+        &side(&left, &dirs.left),
+        &side(&right, &dirs.right),
+        monitor,
+    )
+}
+
 fn descriptor_realization(
     values: &[Mat<c64>],
     scaled: &[f64],
@@ -338,18 +361,7 @@ fn descriptor_realization(
     options: &RealizeOptions,
     monitor: &dyn Monitor,
 ) -> Result<(Descriptor, Vec<f64>), Error> {
-    let (left, right) = split(scaled.len(), options.partition);
-    let dirs = directions(tangential, values, scaled, &left, &right, SEED);
-    let side = |nodes: &[usize], directions| Side {
-        omegas: nodes.iter().map(|&k| scaled[k]).collect(),
-        values: nodes.iter().map(|&k| &values[k]).collect(),
-        directions,
-    };
-    let pencil = build_pencil(
-        &side(&left, &dirs.left),
-        &side(&right, &dirs.right),
-        monitor,
-    )?;
+    let pencil = loewner_pencil(values, scaled, tangential, options.partition, monitor)?;
     begin_stage(monitor, "singular values", 0.15)?;
     let rule = RankRule {
         order: options.order,
@@ -425,16 +437,11 @@ mod tests {
             let (omegas, values) = delayed(n);
             let scale = frequency_scale(&omegas);
             let scaled: Vec<f64> = omegas.iter().map(|w| w / scale).collect();
-            let (left, right) = split(n, Partition::Alternate);
-            let dirs = directions(tangential, &values, &scaled, &left, &right, SEED);
-            let side = |nodes: &[usize], directions| Side {
-                omegas: nodes.iter().map(|&k| scaled[k]).collect(),
-                values: nodes.iter().map(|&k| &values[k]).collect(),
-                directions,
-            };
-            let pencil = build_pencil(
-                &side(&left, &dirs.left),
-                &side(&right, &dirs.right),
+            let pencil = loewner_pencil(
+                &values,
+                &scaled,
+                tangential,
+                Partition::Alternate,
                 &NoMonitor,
             )
             .expect("pencil");
