@@ -64,3 +64,34 @@ fn finite(value: f64, what: &'static str) -> Result<f64, Error> {
         Err(Error::NonFinite(what))
     }
 }
+
+/// ‖Ĥ(sₖ) − H(sₖ)‖_F / ‖H(sₖ)‖_F at every point: the relative error of issue 8's figures (fit
+/// error: the worst at the data; held-out error: the worst at left-out points). A point where
+/// H vanishes is measured against the largest ‖H‖_F instead, like any point below the floor of
+/// `relative_weights`.
+pub fn relative_errors(reference: &[Mat<c64>], model: &[Mat<c64>]) -> Result<Vec<f64>, Error> {
+    let weights = relative_weights(reference);
+    reference
+        .iter()
+        .zip(model)
+        .zip(&weights)
+        .map(|((h, m), w)| finite((h - m).norm_l2() * w, "relative error"))
+        .collect()
+}
+
+/// Below this fraction of the largest ‖H‖_F, a point's own norm no longer sets its weight:
+/// √ε, where a relative error measured against the point's norm is mostly rounding of the data.
+const RELATIVE_FLOOR: f64 = 1.490_116_119_384_765_6e-8;
+
+/// 1/‖H(sₖ)‖_F, floored at √ε·maxₖ‖H(sₖ)‖_F: the weights that make a least-squares fit
+/// minimize the relative errors of `relative_errors` (all ones for all-zero data).
+pub fn relative_weights(values: &[Mat<c64>]) -> Vec<f64> {
+    let top = values.iter().map(|h| h.norm_l2()).fold(0.0, f64::max);
+    if !(top > 0.0 && top.is_finite()) {
+        return vec![1.0; values.len()];
+    }
+    values
+        .iter()
+        .map(|h| 1.0 / h.norm_l2().max(RELATIVE_FLOOR * top))
+        .collect()
+}
