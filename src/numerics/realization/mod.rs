@@ -1,9 +1,12 @@
 //! From data to a model: tangential directions, the Loewner pencil and its projection, the
-//! stable ODE form, and the `realize` pipeline that sequences them.
+//! stable ODE form, and the `realize` pipeline that sequences them; the lag-based rational
+//! function approximations of Roger and of Karpel (minimum-state).
 
+pub mod lags;
 pub mod loewner;
 pub mod ode_form;
 pub mod realize;
+pub mod roger;
 pub mod tangential;
 
 pub use crate::numerics::models::stability::Stabilize;
