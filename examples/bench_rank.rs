@@ -112,7 +112,7 @@ fn main() {
             let started = Instant::now();
             let model = realize(&data, &options, &NoMonitor).expect("realization");
             let seconds = started.elapsed().as_secs_f64();
-            let order = model.descriptor.order();
+            let order = model.descriptor.as_ref().map_or(0, |d| d.order());
             let error = error_of(&model.state_space(Form::Descriptor), &data);
             let dense = if rows > DENSE_ROWS_LIMIT {
                 "-\t-\t-".to_string()

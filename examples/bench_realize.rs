@@ -71,7 +71,7 @@ fn bench(label: &str, data: &FrequencyData, options: &RealizeOptions, repetition
         quality = Some((
             model.quality.normalized_error,
             descriptor_error,
-            model.descriptor.order(),
+            model.descriptor.as_ref().map_or(0, |d| d.order()),
             model.ode.order(),
             model.tangential,
         ));

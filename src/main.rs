@@ -1,5 +1,5 @@
 //! The aerorom command line: `serve` (the HTTP service), `realize` (the main job, in-process),
-//! `openapi` (the published document).
+//! `compare` (methods side by side), `openapi` (the published document).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -12,6 +12,7 @@ use aerorom::contract::dataset::{parse_dataset, DatasetLimits};
 use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::options::{check_against_dataset, parse_realize_options};
+use aerorom::contract::quality::comparison_json;
 use aerorom::contract::{parse_json_lenient, Problem};
 use aerorom::numerics::Monitor;
 
@@ -45,6 +46,23 @@ enum Command {
         #[arg(long)]
         mach: Vec<f64>,
     },
+    /// Fit several methods at several numbers of states and print fit and held-out errors
+    Compare {
+        /// dataset in the format of POST /v1/datasets (non-parametric)
+        dataset: PathBuf,
+        /// comma-separated: loewner, minimum_state, roger
+        #[arg(long, default_value = "loewner,minimum_state,roger")]
+        methods: String,
+        /// comma-separated numbers of states
+        #[arg(long, default_value = "4,8,16")]
+        states: String,
+        /// further realize options shared by all methods, e.g. '{"polynomial_degree": 1}'
+        #[arg(long)]
+        options: Option<String>,
+        /// print the table as JSON (the `quality.comparison` shape) instead of text
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the OpenAPI document
     Openapi,
 }
@@ -67,18 +85,141 @@ fn main() -> ExitCode {
             dataset,
             options,
             mach,
-        } => match realize(&dataset, options.as_deref(), &mach) {
-            Ok(output) => {
-                println!("{output}");
-                ExitCode::SUCCESS
-            }
-            Err(problem) => {
-                let text = serde_json::to_string_pretty(&problem.to_json()).unwrap_or_default();
-                eprintln!("{text}");
-                ExitCode::from(if problem.status < 500 { 2 } else { 1 })
-            }
-        },
+        } => report(realize(&dataset, options.as_deref(), &mach)),
+        Command::Compare {
+            dataset,
+            methods,
+            states,
+            options,
+            json,
+        } => report(compare(
+            &dataset,
+            &methods,
+            &states,
+            options.as_deref(),
+            json,
+        )),
     }
+}
+
+/// Prints the output, or the problem document on standard error: exit 2 for invalid input.
+fn report(result: Result<String, Problem>) -> ExitCode {
+    match result {
+        Ok(output) => {
+            println!("{output}");
+            ExitCode::SUCCESS
+        }
+        Err(problem) => {
+            let text = serde_json::to_string_pretty(&problem.to_json()).unwrap_or_default();
+            eprintln!("{text}");
+            ExitCode::from(if problem.status < 500 { 2 } else { 1 })
+        }
+    }
+}
+
+/// `aerorom compare`: the same table as the realize option `compare`, for a person.
+fn compare(
+    path: &PathBuf,
+    methods: &str,
+    states: &str,
+    options: Option<&str>,
+    as_json: bool,
+) -> Result<String, Problem> {
+    let list = |text: &str| -> Vec<Value> {
+        text.split(',')
+            .map(str::trim)
+            .filter(|t| !t.is_empty())
+            .map(|t| t.parse::<u64>().map_or(Value::from(t), Value::from))
+            .collect()
+    };
+    let mut options_value = read_options(options)?.unwrap_or_else(|| serde_json::json!({}));
+    let Some(map) = options_value.as_object_mut() else {
+        return Err(Problem::invalid_field("--options", "must be a JSON object"));
+    };
+    map.insert(
+        "compare".into(),
+        serde_json::json!({"methods": list(methods), "states": list(states)}),
+    );
+    let dataset = read_dataset(path)?;
+    if dataset.parameter.is_some() {
+        return Err(Problem::invalid_field(
+            "dataset",
+            "compare works on a non-parametric dataset",
+        ));
+    }
+    let options = parse_realize_options(Some(&options_value)).map_err(|mut p| {
+        p.detail = p.detail.replace("options.compare.methods", "--methods");
+        p.detail = p.detail.replace("options.compare.states", "--states");
+        p
+    })?;
+    let comparison = options
+        .compare
+        .clone()
+        .unwrap_or(aerorom::numerics::jobs::Comparison {
+            methods: Vec::new(),
+            states: Vec::new(),
+        });
+    let response = aerorom::numerics::models::data::Response::from_data(&dataset.data, 0);
+    let monitor = TerminalProgress {
+        visible: std::io::stderr().is_terminal(),
+    };
+    let rows = aerorom::numerics::realization::model_selection::compare(
+        &response,
+        &options.options,
+        &comparison.methods,
+        &comparison.states,
+        &monitor,
+    )
+    .map_err(engine_problem)?;
+    if as_json {
+        let v: Vec<Value> = rows.iter().map(comparison_json).collect();
+        return Ok(serde_json::to_string_pretty(&v).unwrap_or_default());
+    }
+    let mut out = format!(
+        "{:<14} {:>6} {:>12} {:>12} {:>9}\n",
+        "method", "states", "fit error", "held-out", "seconds"
+    );
+    let cell = |v: Option<f64>| v.map_or("-".to_string(), |e| format!("{e:.3e}"));
+    for r in &rows {
+        out.push_str(&format!(
+            "{:<14} {:>6} {:>12} {:>12} {:>9.2}{}\n",
+            r.method,
+            r.states,
+            cell(r.fit_error),
+            cell(r.validation_error),
+            r.seconds,
+            r.note
+                .as_ref()
+                .map_or(String::new(), |n| format!("  ({n})")),
+        ));
+    }
+    out.push_str(
+        "fit error: worst ‖Ĥ − H‖_F/‖H‖_F at the data; held-out: the same at each interior \
+         frequency, refitted without it\n",
+    );
+    Ok(out)
+}
+
+fn read_options(options: Option<&str>) -> Result<Option<Value>, Problem> {
+    options
+        .map(|text| {
+            parse_json_lenient(text.as_bytes()).map_err(|mut p| {
+                p.detail = format!("--options: {}", p.detail);
+                p
+            })
+        })
+        .transpose()
+}
+
+fn read_dataset(path: &PathBuf) -> Result<aerorom::contract::dataset::Dataset, Problem> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        Problem::new(
+            400,
+            "cannot read the dataset",
+            format!("{}: {e}", path.display()),
+        )
+    })?;
+    parse_dataset(&bytes, DatasetLimits::default())
 }
 
 /// Progress on standard error, for a person watching a terminal.
@@ -102,22 +243,8 @@ impl Monitor for TerminalProgress {
 }
 
 fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
-    let bytes = std::fs::read(path).map_err(|e| {
-        Problem::new(
-            400,
-            "cannot read the dataset",
-            format!("{}: {e}", path.display()),
-        )
-    })?;
-    let dataset = parse_dataset(&bytes, DatasetLimits::default())?;
-    let options_value = options
-        .map(|text| {
-            parse_json_lenient(text.as_bytes()).map_err(|mut p| {
-                p.detail = format!("--options: {}", p.detail);
-                p
-            })
-        })
-        .transpose()?;
+    let dataset = read_dataset(path)?;
+    let options_value = read_options(options)?;
     let options = parse_realize_options(options_value.as_ref())?;
     let parametric = dataset.parameter.is_some();
     check_against_dataset(&options, parametric)?;

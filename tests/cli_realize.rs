@@ -316,3 +316,54 @@ fn a_requested_mach_outside_the_training_range_is_rejected() {
 fn a_parametric_dataset_needs_a_mach() {
     assert_parametric_rejected(&parametric_dataset(&[0.1, 0.3, 0.5]), &[], "--mach");
 }
+
+/// `aerorom compare`: one row per method and number of states, with fit and held-out
+/// errors (Roger has min(n_y, n_u) = 1 state per lag here, so every cell exists). A bad
+/// method is exit 2 naming --methods.
+#[test]
+fn compare_prints_one_row_per_method_and_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("data.json");
+    std::fs::write(&path, serde_json::to_string(&small_dataset()).unwrap()).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_aerorom"))
+        .args(["compare"])
+        .arg(&path)
+        .args([
+            "--methods",
+            "loewner,minimum_state,roger",
+            "--states",
+            "1,2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Value = serde_json::from_slice(&out.stdout).expect("JSON table");
+    let rows = rows.as_array().expect("array");
+    assert_eq!(rows.len(), 6);
+    for r in rows {
+        assert!(r["fit_error"].as_f64().is_some(), "{r}");
+        assert!(r["validation_error"].as_f64().is_some(), "{r}");
+    }
+    // two lags 1/(s+1), 2/(s+3): two states are exact for the Loewner fit
+    let two = rows
+        .iter()
+        .find(|r| r["method"] == "loewner" && r["states"] == 2)
+        .unwrap();
+    assert!(two["fit_error"].as_f64().unwrap() < 1e-8, "{two}");
+    assert!(two["validation_error"].as_f64().unwrap() < 1e-6, "{two}");
+
+    let bad = Command::new(env!("CARGO_BIN_EXE_aerorom"))
+        .args(["compare"])
+        .arg(&path)
+        .args(["--methods", "loewner,vf"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let problem: Value = serde_json::from_slice(&bad.stderr).expect("problem document");
+    assert!(problem.to_string().contains("--methods"), "{problem}");
+}

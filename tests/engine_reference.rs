@@ -291,3 +291,133 @@ fn stabilization_rules_mirror_drop_or_keep_the_unstable_pole() {
     assert!(close(&kept, &[-2.0, 0.5]), "none: {kept:?}");
     assert_eq!(stable, false);
 }
+
+// ---- issue 8: fewest states for the accuracy asked --------------------------------------
+
+/// Realizes a dataset body with `options` (validation off: the test computes its own held-out
+/// error) and returns the ODE state space.
+fn realize_body(dataset: &Value, options: &Value) -> Value {
+    let text = serde_json::to_vec(dataset).expect("JSON");
+    let dataset = aerorom::contract::dataset::parse_dataset(
+        &text,
+        aerorom::contract::dataset::DatasetLimits::default(),
+    )
+    .expect("dataset");
+    let mut options = options.clone();
+    options["validation"] = json!(false);
+    let options = parse_realize_options(Some(&options)).expect("valid options");
+    run_realize(&dataset, &options, &NoMonitor)
+        .expect("realization succeeds")
+        .instantiate(None, None)
+        .expect("instance")
+        .state_space_with_quality_json(None)
+}
+
+fn states_of(ss: &Value) -> usize {
+    ss["A"].as_array().map_or(0, Vec::len)
+}
+
+/// Each method at each number of states: (method, states, fit, held-out), computed here.
+fn comparison(dataset: &Value, states: &[usize]) -> Vec<(String, usize, f64, f64)> {
+    let mut rows = Vec::new();
+    for method in [
+        json!({"method": "loewner"}),
+        json!({"method": "minimum_state"}),
+        json!({"method": "minimum_state", "optimize_lags": true}),
+        json!({"method": "roger"}),
+    ] {
+        for &s in states {
+            let mut options = method.clone();
+            options["states"] = json!(s);
+            let ss = realize_body(dataset, &options);
+            assert_eq!(states_of(&ss), s, "{options}");
+            assert!(is_stable(&ss), "{options}");
+            let (fit, held) = fit_and_held_out(dataset, &|d| realize_body(d, &options));
+            rows.push((options.to_string(), s, fit, held));
+        }
+    }
+    for r in &rows {
+        println!(
+            "{:<55} {:>3} states: fit {:.3e}, held-out {:.3e}",
+            r.0, r.1, r.2, r.3
+        );
+    }
+    rows
+}
+
+/// The Loewner model with s states must generalize better than both incumbents with s.
+fn assert_loewner_wins(rows: &[(String, usize, f64, f64)]) {
+    for (name, s, _, held) in rows.iter().filter(|r| !r.0.contains("loewner")) {
+        let ours = rows
+            .iter()
+            .find(|r| r.0.contains("loewner") && r.1 == *s)
+            .map(|r| r.3)
+            .expect("a loewner row");
+        assert!(
+            ours < *held,
+            "{s} states: loewner {ours:e} against {name} {held:e}"
+        );
+    }
+}
+
+/// HA145A (real doublet-lattice data, 21 frequencies): at 4, 8 and 16 states the held-out
+/// error is below minimum-state's (default and optimized lags) and Roger's; at 4 states it
+/// is below the ≈ 5e-3 the data README quotes for minimum-state with 4 lags.
+#[test]
+fn ha145a_fewer_states_generalize_better_than_the_incumbents() {
+    let data = read_data("ha145a_dlm.json");
+    let rows = comparison(&data, &[4, 8, 16]);
+    assert_loewner_wins(&rows);
+    let four = rows
+        .iter()
+        .find(|r| r.0.contains("loewner") && r.1 == 4)
+        .unwrap();
+    assert!(four.3 < 5e-3, "4 states: held-out {:e}", four.3);
+}
+
+/// The defaults on sparse real data give a model, not an interpolant: on HA145A (21
+/// frequencies, 2 × 2) at most 40 states, whose held-out error computed here is below the
+/// incumbents' best at 4, 8 and 16 states.
+#[test]
+fn ha145a_defaults_give_a_small_model_that_generalizes() {
+    let data = read_data("ha145a_dlm.json");
+    let defaults = realize_body(&data, &json!({}));
+    assert!(
+        states_of(&defaults) <= 40,
+        "{} states",
+        states_of(&defaults)
+    );
+    assert!(is_stable(&defaults));
+    let (fit, held) = fit_and_held_out(&data, &|d| realize_body(d, &json!({})));
+    println!(
+        "defaults: {} states, fit {fit:.3e}, held-out {held:.3e}",
+        states_of(&defaults)
+    );
+    for options in [
+        json!({"method": "minimum_state", "states": 16, "optimize_lags": true}),
+        json!({"method": "roger", "states": 16}),
+    ] {
+        let (_, incumbent) = fit_and_held_out(&data, &|d| realize_body(d, &options));
+        assert!(
+            held < incumbent,
+            "defaults {held:e} against {options}: {incumbent:e}"
+        );
+    }
+}
+
+/// Theodorsen's function with 8 states, fitted for the absolute error: at most 3e-5 over the
+/// 100 points on [1e-3, 10] (paper 002's published 8-state model: 4.2e-4).
+#[test]
+fn theodorsen_with_8_states_is_within_3e_5() {
+    let ss = realize(
+        "theodorsen.json",
+        json!({"states": 8, "weighting": "absolute", "validation": false}),
+        "ode",
+    );
+    assert_eq!(states_of(&ss), 8);
+    assert!(is_stable(&ss));
+    let data = read_data("theodorsen.json");
+    let error = max_abs_error(&samples(&data, 0), &response(&ss, &data));
+    println!("Theodorsen, 8 states: maximum absolute error {error:.3e}");
+    assert!(error <= 3e-5, "{error:e}");
+}

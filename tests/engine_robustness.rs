@@ -473,16 +473,22 @@ fn options() -> impl Strategy<Value = Value> {
         prop::option::of(1..=60usize),
         prop::sample::select(vec![1e-12, 1e-8, 1e-4, 0.1]),
         0..=2usize,
+        prop::option::of(1..=6usize),
     )
         .prop_map(
-            |(tangential, partition, form, stabilize, order, tolerance, degree)| {
+            |(tangential, partition, form, stabilize, order, tolerance, degree, states)| {
+                // the held-out refits are the same fits on fewer points; leaving them out
+                // keeps 2000 cases within the test budget
                 let mut options = json!({
                     "tangential": tangential, "partition": partition, "form": form,
-                    "stabilize": stabilize, "polynomial_degree": degree,
+                    "stabilize": stabilize, "polynomial_degree": degree, "validation": false,
                 });
-                match order {
-                    Some(order) => options["order"] = json!(order),
-                    None => options["tolerance"] = json!(tolerance),
+                match (order, states) {
+                    (_, Some(states)) if form == "ode" && order.is_some_and(|o| o % 2 == 0) => {
+                        options["states"] = json!(states)
+                    }
+                    (Some(order), _) => options["order"] = json!(order),
+                    (None, _) => options["tolerance"] = json!(tolerance),
                 }
                 options
             },
@@ -663,5 +669,104 @@ fn data_near_the_largest_double_evaluate_without_overflow() {
         let ss = realize(&dataset(&frequencies, &values), &options)
             .unwrap_or_else(|p| panic!("scale {scale:e}: {p:?}"));
         assert!(all_finite(&ss), "scale {scale:e}");
+    }
+}
+
+/// Options that size a model exclude each other, and each mistake is a 422 naming the field.
+#[test]
+fn sizing_and_method_options_are_checked_field_by_field() {
+    let cases = [
+        (json!({"states": 4, "order": 3}), "options.order"),
+        (json!({"states": 4, "max_states": 8}), "options.max_states"),
+        (json!({"target_error": 1e-3}), "options.target_error"),
+        (
+            json!({"max_states": 4, "target_error": -1}),
+            "options.target_error",
+        ),
+        (json!({"states": 0}), "options.states"),
+        (json!({"lags": 4}), "options.lags"),
+        (
+            json!({"method": "roger", "lags": [1.0, -2.0]}),
+            "options.lags",
+        ),
+        (
+            json!({"method": "roger", "optimize_lags": true}),
+            "options.optimize_lags",
+        ),
+        (json!({"method": "karpel"}), "options.method"),
+        (json!({"weighting": "l1"}), "options.weighting"),
+        (json!({"validation": "yes"}), "options.validation"),
+        (json!({"order": "best"}), "options.order"),
+        (
+            json!({"compare": {"methods": ["loewner"], "states": []}}),
+            "options.compare.states",
+        ),
+        (
+            json!({"compare": {"methods": ["vf"], "states": [4]}}),
+            "options.compare.methods",
+        ),
+    ];
+    for (options, field) in cases {
+        let problem = parse_realize_options(Some(&options)).expect_err("invalid options");
+        assert_eq!(problem.status, 422, "{options}");
+        assert!(
+            problem.errors.iter().any(|e| e.field == field),
+            "{options}: {problem:?}"
+        );
+    }
+    // a number of states the method cannot make is a 422 naming `options.states` once the
+    // data's shape is known (Roger: min(n_y, n_u) = 4 states per lag here)
+    let data = sampled(&lattice_like(), &log_grid(20, 1e-3, 1.5));
+    let problem = realize(&data, &json!({"method": "roger", "states": 6})).expect_err("6 of 4");
+    assert_eq!(problem.errors[0].field, "options.states", "{problem:?}");
+    let problem =
+        realize(&data, &json!({"states": 4, "form": "descriptor"})).expect_err("ode only");
+    assert_eq!(problem.errors[0].field, "options.form", "{problem:?}");
+}
+
+/// `states` gives exactly that many states, stable, for the Loewner fit and both incumbents,
+/// on odd and even counts of lattice data with and without noise, tiny and huge magnitudes
+/// and s = 0, each better at the data than the zero model.
+#[test]
+fn exact_state_counts_on_ugly_data() {
+    let system = lattice_like();
+    for (count, noise, size) in [(11, 0.0, 1.0), (12, 1e-3, 1e-200), (13, 1e-2, 1e200)] {
+        let mut frequencies = log_grid(count - 1, 1e-3, 1.5);
+        frequencies.insert(0, 0.0);
+        let clean = system_at(&system, &frequencies);
+        let values: Vec<Vec<Vec<C>>> = clean
+            .iter()
+            .enumerate()
+            .map(|(k, h)| {
+                scale_entries(h, |i, j| {
+                    size * (1.0 + noise * ((k * 5 + i * 3 + j) as f64).sin())
+                })
+            })
+            .collect();
+        let data = dataset(&frequencies, &values);
+        for options in [
+            json!({"states": 3}),
+            json!({"states": 8}),
+            json!({"method": "minimum_state", "states": 8}),
+            json!({"method": "roger", "states": 8}),
+        ] {
+            let ss = realize(&data, &options).unwrap_or_else(|p| panic!("{options}: {p:?}"));
+            assert_eq!(
+                order(&ss),
+                options["states"].as_u64().unwrap() as usize,
+                "{options}"
+            );
+            assert!(is_stable(&ss) && all_finite(&ss), "{options}");
+            let got = model_at(&ss, &frequencies);
+            let fit = values
+                .iter()
+                .zip(&got)
+                .map(|(h, m)| relative_frobenius(h, m))
+                .fold(0.0, f64::max);
+            assert!(
+                fit < 1.0,
+                "{count} points, {options}: worst relative error {fit:e}"
+            );
+        }
     }
 }

@@ -171,9 +171,6 @@ fn every_path_and_field_of_api_md_is_documented() {
 /// The service must not advertise what it does not do; each entry goes when its issue lands
 /// (the test fails until it is removed).
 const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
-    ("minimum_state", 8),
-    ("roger", 8),
-    ("states", 8),
     ("balanced_truncation", 9),
     ("irka", 9),
     ("frequency_limited", 9),

@@ -379,6 +379,7 @@ impl ParametricSet {
             options: resolved_options_json(&RealizeJob {
                 options: model.options.clone(),
                 parametric: Some(model.method),
+                compare: None,
             }),
             mach: model.mach.clone(),
             weights: model.weights.clone(),

@@ -6,13 +6,23 @@ use serde_json::{json, Map, Value};
 use crate::contract::matrix::finite_number;
 use crate::contract::problem::Errors;
 use crate::contract::Problem;
-use crate::numerics::jobs::RealizeJob;
+use crate::numerics::jobs::{Comparison, RealizeJob};
 use crate::numerics::parametric::Method;
+use crate::numerics::realization::lags::Lags;
+use crate::numerics::realization::realize::{FitMethod, Selection, Weighting};
 use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
 
-const NAMES: [&str; 10] = [
+const NAMES: [&str; 18] = [
     "method",
     "order",
+    "states",
+    "max_states",
+    "target_error",
+    "lags",
+    "optimize_lags",
+    "weighting",
+    "validation",
+    "compare",
     "tolerance",
     "tangential",
     "partition",
@@ -46,14 +56,17 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
             format!("unknown option; the options are: {}", NAMES.join(", ")),
         );
     }
-    let mut engine = numerics::RealizeOptions::default();
-    if let Some(v) = body.get("method") {
-        if v.as_str() != Some("loewner") {
-            errors.push("options.method", "must be \"loewner\"");
-        }
-    }
-    engine.order = order(body.get("order"), &mut errors);
+    let (order, selection) = size_rule(body, &mut errors);
+    let mut engine = numerics::RealizeOptions {
+        method: method(body, &mut errors),
+        order,
+        selection,
+        ..Default::default()
+    };
     engine.tolerance = tolerance(body.get("tolerance"), &mut errors);
+    engine.weighting = choice(body, "weighting", engine.weighting, &WEIGHTING, &mut errors);
+    engine.validate = flag(body, "validation", true, &mut errors);
+    let compare = compare(body.get("compare"), &mut errors);
     engine.tangential = choice(
         body,
         "tangential",
@@ -74,11 +87,232 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
         );
     }
     let parametric = parametric(body.get("parametric"), &mut errors);
+    if parametric.is_some() && engine.method != FitMethod::Loewner {
+        errors.push(
+            "options.method",
+            "parametric models are built with the Loewner framework (\"loewner\")",
+        );
+    }
+    if parametric.is_some() && compare.is_some() {
+        errors.push("options.compare", "only for a non-parametric dataset");
+    }
     errors.into_result("the options")?;
     Ok(RealizeJob {
         options: engine,
         parametric,
+        compare,
     })
+}
+
+const WEIGHTING: [(&str, Weighting); 2] = [
+    ("relative", Weighting::Relative),
+    ("absolute", Weighting::Absolute),
+];
+const METHODS: [&str; 3] = ["loewner", "minimum_state", "roger"];
+
+fn method(body: &Map<String, Value>, errors: &mut Errors) -> FitMethod {
+    let lags = body.get("lags").and_then(|v| lags(v, errors));
+    let optimize = flag(body, "optimize_lags", false, errors);
+    let name = match body.get("method") {
+        None => "loewner",
+        Some(v) => match v.as_str().filter(|n| METHODS.contains(n)) {
+            Some(n) => n,
+            None => {
+                errors.push(
+                    "options.method",
+                    "must be \"loewner\", \"minimum_state\" or \"roger\"",
+                );
+                "loewner"
+            }
+        },
+    };
+    if name != "minimum_state" && body.contains_key("optimize_lags") {
+        errors.push(
+            "options.optimize_lags",
+            "only for \"method\": \"minimum_state\"",
+        );
+    }
+    match name {
+        "minimum_state" => FitMethod::MinimumState {
+            lags,
+            optimize_lags: optimize,
+        },
+        "roger" => FitMethod::Roger { lags },
+        _ => {
+            if body.contains_key("lags") {
+                errors.push(
+                    "options.lags",
+                    "only for \"method\": \"minimum_state\" or \"roger\"",
+                );
+            }
+            FitMethod::Loewner
+        }
+    }
+}
+
+/// `lags`: a count ≥ 1 or a list of distinct positive roots.
+fn lags(v: &Value, errors: &mut Errors) -> Option<Lags> {
+    if let Some(n) = v.as_u64().filter(|n| *n >= 1) {
+        return Some(Lags::Count(n as usize));
+    }
+    let roots: Option<Vec<f64>> = v.as_array().and_then(|a| {
+        a.iter()
+            .map(|x| finite_number(x).ok().filter(|r| *r > 0.0))
+            .collect()
+    });
+    match roots {
+        Some(r) if !r.is_empty() => Some(Lags::Roots(r)),
+        _ => {
+            errors.push(
+                "options.lags",
+                "must be a number of lags (integer ≥ 1) or a list of positive lag roots",
+            );
+            None
+        }
+    }
+}
+
+fn flag(body: &Map<String, Value>, key: &str, default: bool, errors: &mut Errors) -> bool {
+    match body.get(key) {
+        None => default,
+        Some(Value::Bool(b)) => *b,
+        Some(_) => {
+            errors.push(format!("options.{key}"), "must be true or false");
+            default
+        }
+    }
+}
+
+fn count(body: &Map<String, Value>, key: &str, errors: &mut Errors) -> Option<usize> {
+    let v = body.get(key)?;
+    match v.as_u64().filter(|n| *n >= 1) {
+        Some(n) => Some(n as usize),
+        None => {
+            errors.push(format!("options.{key}"), "must be an integer ≥ 1");
+            None
+        }
+    }
+}
+
+/// `order`, `states`, `max_states`, `target_error`, `tolerance`: at most one way to size the
+/// model. Without any, "auto"; with only `tolerance`, the tolerance rule as before.
+fn size_rule(body: &Map<String, Value>, errors: &mut Errors) -> (Option<usize>, Selection) {
+    let states = count(body, "states", errors);
+    let max_states = count(body, "max_states", errors);
+    let target = body
+        .get("target_error")
+        .and_then(|v| match finite_number(v) {
+            Ok(t) if t > 0.0 => Some(t),
+            _ => {
+                errors.push("options.target_error", "must be a positive number");
+                None
+            }
+        });
+    if target.is_some() && !body.contains_key("max_states") {
+        errors.push("options.target_error", "goes with `max_states`");
+    }
+    if states.is_some() && body.contains_key("max_states") {
+        errors.push(
+            "options.max_states",
+            "give `states` or `max_states`, not both",
+        );
+    }
+    let sized = states.is_some() || max_states.is_some();
+    let order = match body.get("order") {
+        Some(Value::String(s)) if s == "auto" => return (None, auto(states, max_states, target)),
+        Some(v @ Value::Number(_)) if sized => {
+            let _ = order(Some(v), errors);
+            errors.push(
+                "options.order",
+                "the Loewner order and a number of states exclude each other: give one",
+            );
+            return (None, auto(states, max_states, target));
+        }
+        // the descriptor form is the Loewner realization: without a size, its tolerance rule
+        None if sized
+            || !(body.contains_key("tolerance")
+                || body.get("form").and_then(Value::as_str) == Some("descriptor")) =>
+        {
+            return (None, auto(states, max_states, target))
+        }
+        other => order(other, errors),
+    };
+    (order, Selection::Loewner)
+}
+
+fn auto(states: Option<usize>, max_states: Option<usize>, target: Option<f64>) -> Selection {
+    match (states, max_states) {
+        (Some(s), _) => Selection::States(s),
+        (None, Some(max)) => Selection::MaxStates { max, target },
+        (None, None) => Selection::Auto,
+    }
+}
+
+/// `compare`: `{"methods": [...], "states": [...]}`, every method at every number of states.
+fn compare(v: Option<&Value>, errors: &mut Errors) -> Option<Comparison> {
+    let v = v?;
+    let Some(map) = v.as_object() else {
+        errors.push(
+            "options.compare",
+            "must be an object {\"methods\", \"states\"}",
+        );
+        return None;
+    };
+    for key in map
+        .keys()
+        .filter(|k| !["methods", "states"].contains(&k.as_str()))
+    {
+        errors.push(format!("options.compare.{key}"), "unknown option");
+    }
+    let methods: Option<Vec<FitMethod>> = map
+        .get("methods")
+        .and_then(Value::as_array)
+        .filter(|a| !a.is_empty())
+        .and_then(|a| {
+            a.iter()
+                .map(|m| m.as_str().and_then(method_named))
+                .collect()
+        });
+    if methods.is_none() {
+        errors.push(
+            "options.compare.methods",
+            "must be a non-empty list of \"loewner\", \"minimum_state\", \"roger\"",
+        );
+    }
+    let states: Option<Vec<usize>> = map
+        .get("states")
+        .and_then(Value::as_array)
+        .filter(|a| !a.is_empty() && a.len() <= MAX_COMPARED_SIZES)
+        .and_then(|a| {
+            a.iter()
+                .map(|s| s.as_u64().filter(|n| *n >= 1).map(|n| n as usize))
+                .collect()
+        });
+    if states.is_none() {
+        errors.push(
+            "options.compare.states",
+            format!("must be a list of 1 to {MAX_COMPARED_SIZES} integers ≥ 1"),
+        );
+    }
+    Some(Comparison {
+        methods: methods?,
+        states: states?,
+    })
+}
+
+/// A comparison refits every cell once per held-out fold: a bound keeps a job finite.
+pub const MAX_COMPARED_SIZES: usize = 16;
+
+pub fn method_named(name: &str) -> Option<FitMethod> {
+    match name {
+        "loewner" => Some(FitMethod::Loewner),
+        "minimum_state" => Some(FitMethod::MinimumState {
+            lags: None,
+            optimize_lags: false,
+        }),
+        "roger" => Some(FitMethod::Roger { lags: None }),
+        _ => None,
+    }
 }
 
 const TANGENTIAL: [(&str, Tangential); 4] = [
@@ -128,7 +362,7 @@ fn order(v: Option<&Value>, errors: &mut Errors) -> Option<usize> {
         Some(v) => match v.as_u64() {
             Some(n) if n >= 1 => Some(n as usize),
             _ => {
-                errors.push("options.order", "must be an integer ≥ 1 or null");
+                errors.push("options.order", "must be an integer ≥ 1, \"auto\" or null");
                 None
             }
         },
@@ -212,9 +446,12 @@ fn parametric(v: Option<&Value>, errors: &mut Errors) -> Option<Method> {
 /// The options as recorded on a job: every default filled in.
 pub fn resolved_options_json(options: &RealizeOptions) -> Value {
     let e = &options.options;
-    json!({
-        "method": "loewner",
-        "order": e.order,
+    let mut v = json!({
+        "method": e.method.as_str(),
+        "order": match e.selection {
+            Selection::Loewner => json!(e.order),
+            _ => json!("auto"),
+        },
         "tolerance": e.tolerance,
         "tangential": name_of(&TANGENTIAL, e.tangential),
         "partition": name_of(&PARTITION, e.partition),
@@ -223,7 +460,46 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
         "pole_cutoff": e.pole_cutoff,
         "stabilize": e.stabilize.as_str(),
         "parametric": options.parametric.map(|m| json!({"method": name_of(&PARAMETRIC, m), "interpolation": "lagrange"})),
-    })
+        "weighting": e.weighting.as_str(),
+        "validation": e.validate,
+    });
+    match e.selection {
+        Selection::States(s) => v["states"] = json!(s),
+        Selection::MaxStates { max, target } => {
+            v["max_states"] = json!(max);
+            if let Some(t) = target {
+                v["target_error"] = json!(t);
+            }
+        }
+        _ => {}
+    }
+    match &e.method {
+        FitMethod::MinimumState {
+            lags: l,
+            optimize_lags,
+        } => {
+            if let Some(l) = l {
+                v["lags"] = lags_json(l);
+            }
+            v["optimize_lags"] = json!(optimize_lags);
+        }
+        FitMethod::Roger { lags: Some(l) } => v["lags"] = lags_json(l),
+        _ => {}
+    }
+    if let Some(c) = &options.compare {
+        v["compare"] = json!({
+            "methods": c.methods.iter().map(FitMethod::as_str).collect::<Vec<_>>(),
+            "states": c.states,
+        });
+    }
+    v
+}
+
+fn lags_json(lags: &Lags) -> Value {
+    match lags {
+        Lags::Count(n) => json!(n),
+        Lags::Roots(r) => json!(r),
+    }
 }
 
 fn name_of<T: PartialEq + Copy>(table: &[(&'static str, T)], value: T) -> &'static str {

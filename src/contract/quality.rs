@@ -3,7 +3,7 @@
 use serde_json::{json, Value};
 
 use crate::contract::matrix::number;
-use crate::numerics::models::quality::Quality;
+use crate::numerics::models::quality::{ComparisonRow, HeldOut, Quality};
 
 /// Singular values beyond this many carry no information for choosing an order.
 const REPORTED_SINGULAR_VALUES: usize = 200;
@@ -25,5 +25,48 @@ pub fn quality_json(q: &Quality) -> Value {
     if !q.warnings.is_empty() {
         v["warnings"] = json!(q.warnings);
     }
+    if q.states > 0 {
+        v["states"] = json!(q.states);
+        v["fit_error"] = number(q.fit_error);
+        v["validation_error"] = q.validation.as_ref().map_or(Value::Null, held_out_json);
+    }
+    if !q.candidates.is_empty() {
+        v["candidates"] = q
+            .candidates
+            .iter()
+            .map(|c| {
+                json!({
+                    "states": c.states,
+                    "fit_error": number(c.fit_error),
+                    "validation_error": c.validation_error.map(number),
+                })
+            })
+            .collect();
+    }
+    if !q.comparison.is_empty() {
+        v["comparison"] = q.comparison.iter().map(comparison_json).collect();
+    }
     v
+}
+
+fn held_out_json(h: &HeldOut) -> Value {
+    json!({
+        "value": number(h.error),
+        "mean": number(h.mean),
+        "method": h.scheme.as_str(),
+        "refits": h.refits,
+        "points": h.points,
+        "measure": "worst over the left-out frequencies of ‖Ĥ − H‖_F / ‖H‖_F, each refitted without it with the same options",
+    })
+}
+
+pub fn comparison_json(r: &ComparisonRow) -> Value {
+    json!({
+        "method": r.method,
+        "states": r.states,
+        "fit_error": r.fit_error.map(number),
+        "validation_error": r.validation_error.map(number),
+        "seconds": r.seconds,
+        "note": r.note,
+    })
 }

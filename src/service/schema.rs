@@ -233,6 +233,54 @@ pub struct Quality {
     /// What was changed in the data to make them usable (e.g. imaginary parts at s = 0 of
     /// rounding size set to zero), in words; absent when nothing was.
     pub warnings: Option<Vec<String>>,
+    /// States of the returned model (non-parametric models).
+    pub states: Option<usize>,
+    /// The worst relative error ‖Ĥ − H‖_F/‖H‖_F over the data's frequencies.
+    pub fit_error: Option<f64>,
+    /// The held-out error of the same method and options; null when it could not be computed.
+    pub validation_error: Option<ValidationError>,
+    /// The numbers of states an automatic choice (`order: "auto"`, `max_states`) tried.
+    pub candidates: Option<Vec<SelectionCandidate>>,
+    /// The table asked for by the `compare` option.
+    pub comparison: Option<Vec<ComparisonRow>>,
+}
+
+/// Leave interior frequencies out, refit with the same options, measure at them.
+#[derive(Serialize, ToSchema)]
+pub struct ValidationError {
+    /// The worst relative error ‖Ĥ − H‖_F/‖H‖_F at a left-out frequency.
+    pub value: f64,
+    /// The mean of the same ratio over the left-out frequencies.
+    pub mean: f64,
+    /// `leave_one_out` (each interior frequency once, up to 40 of them) or
+    /// `interleaved_folds` (every tenth interior frequency together, 10 refits).
+    pub method: String,
+    pub refits: usize,
+    /// Frequencies left out in all.
+    pub points: usize,
+    /// The definition, in words.
+    pub measure: String,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct SelectionCandidate {
+    pub states: usize,
+    pub fit_error: f64,
+    pub validation_error: Option<f64>,
+}
+
+/// One cell of a comparison: a method at a number of states.
+#[derive(Serialize, ToSchema)]
+pub struct ComparisonRow {
+    /// `loewner`, `minimum_state` or `roger`.
+    pub method: String,
+    pub states: usize,
+    /// Null when the method cannot make this many states from these data (see `note`).
+    pub fit_error: Option<f64>,
+    pub validation_error: Option<f64>,
+    /// Wall time of the fit and its held-out refits.
+    pub seconds: f64,
+    pub note: Option<String>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -364,6 +412,8 @@ pub struct EvaluateResponse {
 #[serde(rename_all = "snake_case")]
 pub enum RealizeMethod {
     Loewner,
+    MinimumState,
+    Roger,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -410,13 +460,52 @@ pub struct ParametricOptions {
     pub interpolation: Option<Interpolation>,
 }
 
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    Relative,
+    Absolute,
+}
+
+/// Every method at every number of states (up to 16 numbers).
+#[derive(Serialize, ToSchema)]
+pub struct CompareOptions {
+    pub methods: Vec<RealizeMethod>,
+    pub states: Vec<u64>,
+}
+
 /// Options of a `realize` job; an unknown name is a 422.
 #[derive(Serialize, ToSchema)]
 pub struct RealizeOptions {
     /// Default `loewner`.
     pub method: Option<RealizeMethod>,
-    /// Fixed order ≥ 1; null (default): chosen by `tolerance`.
-    pub order: Option<u64>,
+    /// Integer ≥ 1: the Loewner step's order (full residues); null: chosen by `tolerance`;
+    /// `"auto"` (the default unless `tolerance` is given): chosen by held-out error — the
+    /// tolerance model when the data determine it (two real equations per unknown or more),
+    /// else the number of states with the smallest held-out error.
+    #[schema(value_type = Option<Object>)]
+    pub order: Option<Value>,
+    /// Exactly this many states in the returned ODE-form model (rank-one residues, explicit
+    /// polynomial part, poles and residues refined together). Excludes an integer `order`.
+    pub states: Option<u64>,
+    /// At most this many states: the fewest whose held-out error is at most `target_error`,
+    /// else the number with the smallest held-out error.
+    pub max_states: Option<u64>,
+    /// With `max_states`: the held-out error to reach.
+    pub target_error: Option<f64>,
+    /// `minimum_state` and `roger`: a number of lags (roots 1.7·k_max·(j/(n+1))², Karpel &
+    /// Strul's placement) or the lag roots themselves, in the data's frequency variable.
+    #[schema(value_type = Option<Object>)]
+    pub lags: Option<Value>,
+    /// `minimum_state` only, default false: move the lag roots to lower the fit cost.
+    pub optimize_lags: Option<bool>,
+    /// What the fits minimize at each frequency: `relative` (default, ‖Ĥ−H‖_F/‖H‖_F) or
+    /// `absolute` (‖Ĥ−H‖_F).
+    pub weighting: Option<Weighting>,
+    /// Default true: compute `quality.validation_error` (one refit per left-out frequency).
+    pub validation: Option<bool>,
+    /// Other methods at other numbers of states, reported in `quality.comparison`.
+    pub compare: Option<CompareOptions>,
     /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.
     pub tolerance: Option<f64>,
     /// Default `auto`.

@@ -359,3 +359,83 @@ pub fn poles_of(ss: &Value) -> Vec<C> {
 pub fn is_stable(ss: &Value) -> bool {
     poles_of(ss).iter().all(|p| p.re < 0.0)
 }
+
+/// ‖A − B‖_F / ‖A‖_F of two complex matrices.
+pub fn relative_frobenius(reference: &[Vec<C>], model: &[Vec<C>]) -> f64 {
+    let mut error = 0.0;
+    let mut norm = 0.0;
+    for (hr, mr) in reference.iter().zip(model) {
+        for (h, m) in hr.iter().zip(mr) {
+            error += (*h - *m).norm_sqr();
+            norm += h.norm_sqr();
+        }
+    }
+    (error / norm).sqrt()
+}
+
+/// The dataset body without the frequency at index `k`.
+pub fn without_frequency(dataset: &Value, k: usize) -> Value {
+    let mut out = dataset.clone();
+    let drop = |v: &Value| -> Value {
+        let mut a = v.as_array().expect("array").clone();
+        a.remove(k);
+        Value::Array(a)
+    };
+    out["frequencies"] = drop(&dataset["frequencies"]);
+    let samples: Vec<Value> = dataset["samples"]
+        .as_array()
+        .expect("samples")
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            s["re"] = drop(&s["re"]);
+            s["im"] = drop(&s["im"]);
+            s
+        })
+        .collect();
+    out["samples"] = Value::Array(samples);
+    out
+}
+
+/// Issue 8's figures, computed here: the worst relative error at the data, and the worst at
+/// each interior frequency of a model refitted by `realize` without it (leave one out), both
+/// evaluated by dense elimination on the returned matrices.
+pub fn fit_and_held_out(dataset: &Value, realize: &dyn Fn(&Value) -> Value) -> (f64, f64) {
+    let unit = dataset["frequency_unit"]
+        .as_str()
+        .unwrap_or("rad/s")
+        .to_string();
+    let freqs = frequencies(dataset);
+    let data = samples(dataset, 0);
+    let full = realize(dataset);
+    let fit = freqs
+        .iter()
+        .zip(&data)
+        .map(|(&f, h)| relative_frobenius(h, &dense_response(&full, sample_point(&unit, f))))
+        .fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..freqs.len()).collect();
+    order.sort_by(|&a, &b| freqs[a].total_cmp(&freqs[b]));
+    let held = order[1..order.len() - 1]
+        .iter()
+        .map(|&k| {
+            let model = realize(&without_frequency(dataset, k));
+            relative_frobenius(
+                &data[k],
+                &dense_response(&model, sample_point(&unit, freqs[k])),
+            )
+        })
+        .fold(0.0, f64::max);
+    (fit, held)
+}
+
+/// A dataset body from frequencies and complex samples.
+pub fn dataset_body(unit: &str, frequencies: &[f64], values: &[Vec<Vec<C>>]) -> Value {
+    let part = |f: fn(&C) -> f64| -> Vec<Vec<Vec<f64>>> {
+        values
+            .iter()
+            .map(|h| h.iter().map(|r| r.iter().map(f).collect()).collect())
+            .collect()
+    };
+    json!({"frequency_unit": unit, "frequencies": frequencies,
+           "samples": [{"re": part(|z| z.re), "im": part(|z| z.im)}]})
+}

@@ -4,4 +4,4 @@
 
 pub mod realize;
 
-pub use realize::{realize, RealizeJob};
+pub use realize::{realize, Comparison, RealizeJob};

@@ -2,9 +2,12 @@
 //! (`realization::realize`), or a parametric one through the chosen method over Mach.
 
 use crate::numerics::model::{LinearModel, Model, Parametric};
+use crate::numerics::models::data::Response;
 use crate::numerics::models::quality::{MachError, Quality};
 use crate::numerics::models::state_space::TimeDomain;
 use crate::numerics::parametric::{self, Method, ParametricModel};
+use crate::numerics::realization::model_selection::compare;
+use crate::numerics::realization::realize::FitMethod;
 use crate::numerics::realization::{self, Plan, RealizeOptions, PENCIL_COPIES};
 use crate::numerics::{Error, Form, FrequencyData, Monitor};
 
@@ -14,6 +17,15 @@ pub struct RealizeJob {
     pub options: RealizeOptions,
     /// required for, and only for, a parametric dataset
     pub parametric: Option<Method>,
+    /// other methods and sizes to fit beside the model, reported in its quality
+    pub compare: Option<Comparison>,
+}
+
+/// Every method at every number of states: `quality.comparison`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    pub methods: Vec<FitMethod>,
+    pub states: Vec<usize>,
 }
 
 pub fn realize(
@@ -37,13 +49,18 @@ pub fn realize(
             })))
         }
         (None, false) => {
-            let realized = realization::realize(data, &job.options, monitor)?;
+            let mut realized = realization::realize(data, &job.options, monitor)?;
+            if let Some(c) = &job.compare {
+                let response = Response::from_data(data, 0);
+                realized.quality.comparison =
+                    compare(&response, &job.options, &c.methods, &c.states, monitor)?;
+            }
             Ok(Model::Linear(LinearModel {
                 time: TimeDomain::Continuous,
                 unit: data.unit,
                 form: realized.form,
                 ode: Some(realized.state_space(Form::Ode)),
-                descriptor: Some(realized.descriptor),
+                descriptor: realized.descriptor,
                 quality: Some(realized.quality),
             }))
         }
@@ -107,6 +124,6 @@ fn parametric_quality(model: &ParametricModel) -> Quality {
                 normalized_error: t.normalized_error,
             })
             .collect(),
-        warnings: Vec::new(),
+        ..Quality::default()
     }
 }

@@ -15,9 +15,11 @@ use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
 use crate::numerics::parametric::{global_basis, tm_interpolation};
+use crate::numerics::realization::model_selection::{choose_count, fit_pole_residue};
 use crate::numerics::realization::ode_form::{ode_form, FitSet};
+use crate::numerics::realization::realize::Selection;
 use crate::numerics::realization::{ode_settings, realize_response, Form};
-use crate::numerics::{Error, FrequencyData, Monitor, RealizeOptions};
+use crate::numerics::{Error, FrequencyData, Monitor, NoMonitor, RealizeOptions};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
@@ -116,6 +118,8 @@ pub fn build(
         Method::GlobalBasis => global_basis::build(&mut model, monitor)?,
         Method::TmInterpolation => tm_interpolation::build(&mut model, monitor)?,
     }
+    checkpoint(monitor, 0.6)?;
+    choose_states(&mut model, monitor)?;
     checkpoint(monitor, 0.8)?;
     model.per_mach = training_errors(&model)?;
     checkpoint(monitor, 1.0)?;
@@ -145,10 +149,39 @@ impl ParametricModel {
             ));
         }
         let phi = lagrange_coefficients(&self.mach, &self.weights, mach);
-        match self.method {
-            Method::GlobalBasis => self.instantiate_global_basis(mach, &phi),
-            Method::TmInterpolation => tm_interpolation::instantiate(self, mach, &phi),
+        let mut instance = match self.method {
+            Method::GlobalBasis => self.instantiate_global_basis(mach, &phi)?,
+            Method::TmInterpolation => tm_interpolation::instantiate(self, mach, &phi)?,
+        };
+        if let Selection::States(states) = self.options.selection {
+            instance.ode = self.states_at(&instance, &phi, states)?;
         }
+        Ok(instance)
+    }
+
+    /// The ODE form with exactly `states` states at one Mach, so that every instance has the
+    /// same order: fitted to the interpolated data (transfer-matrix interpolation) or to the
+    /// interpolated descriptor's response on the fit grid (global basis).
+    fn states_at(
+        &self,
+        instance: &MachInstance,
+        phi: &[f64],
+        states: usize,
+    ) -> Result<PoleResidue, Error> {
+        let response = match self.method {
+            Method::TmInterpolation => self.interpolated_response(phi),
+            Method::GlobalBasis => {
+                let grid = fit_grid(&self.omegas, 1.0);
+                Response {
+                    values: crate::numerics::models::evaluate::Evaluator::from_state_space(
+                        &instance.descriptor,
+                    )
+                    .eval_imaginary_axis(&grid)?,
+                    omegas: grid,
+                }
+            }
+        };
+        fit_pole_residue(&response, &self.options, states, &NoMonitor)
     }
 
     fn instantiate_global_basis(&self, mach: f64, phi: &[f64]) -> Result<MachInstance, Error> {
@@ -197,6 +230,25 @@ impl ParametricModel {
             values,
         }
     }
+}
+
+/// `max_states` is decided once, at the middle training Mach (by held-out error on its data),
+/// and then holds at every Mach; `"auto"` keeps the tolerance rule for parametric models.
+fn choose_states(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), Error> {
+    match model.options.selection {
+        Selection::MaxStates { .. } => {
+            let middle = model.mach.len() / 2;
+            let response = Response {
+                omegas: model.omegas.clone(),
+                values: model.samples[middle].clone(),
+            };
+            let states = choose_count(&response, &model.options, monitor)?;
+            model.options.selection = Selection::States(states);
+        }
+        Selection::Auto => model.options.selection = Selection::Loewner,
+        _ => {}
+    }
+    Ok(())
 }
 
 /// Errors and stability of the instance at each training Mach against that Mach's data.

@@ -24,7 +24,9 @@ pub fn instantiate(model: &ParametricModel, mach: f64, phi: &[f64]) -> Result<Ma
     let realized = realize_at(model, &model.interpolated_response(phi))?;
     Ok(MachInstance {
         mach,
-        descriptor: realized.descriptor,
+        descriptor: realized.descriptor.ok_or(Error::Unsupported(
+            "an instance without its Loewner descriptor".into(),
+        ))?,
         ode: realized.ode,
     })
 }

@@ -4,10 +4,15 @@
 
 pub mod lags;
 pub mod loewner;
+pub mod minimal_state;
+pub mod minimum_state;
+pub mod model_selection;
 pub mod ode_form;
+pub mod pole_refinement;
 pub mod realize;
 pub mod roger;
 pub mod tangential;
+pub mod validation;
 
 pub use crate::numerics::models::stability::Stabilize;
 pub use crate::numerics::models::state_space::Form;

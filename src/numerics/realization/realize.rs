@@ -15,9 +15,11 @@ use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::{is_stable, Stabilize};
 use crate::numerics::models::state_space::{Descriptor, Form, StateSpace};
 use crate::numerics::monitor::{begin_stage, checkpoint};
+use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::loewner::{
     build_pencil, order_too_large, projection_bases, LoewnerPencil, Side,
 };
+use crate::numerics::realization::model_selection::realize_selected;
 use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
 use crate::numerics::realization::tangential::{
     directions, pencil_size, resolve, split, Partition, Tangential,
@@ -42,6 +44,68 @@ pub struct RealizeOptions {
     /// in the model's variable (rad/s for physical units); None: DEFAULT_CUTOFF_FACTOR·max|s|
     pub pole_cutoff: Option<f64>,
     pub stabilize: Stabilize,
+    /// what the fits of `states`, `max_states` and the incumbent methods minimize
+    pub weighting: Weighting,
+    pub method: FitMethod,
+    pub selection: Selection,
+    /// compute the held-out error of the returned model (refits the data once per fold)
+    pub validate: bool,
+}
+
+/// How the model is built: the Loewner framework, or an incumbent rational-function fit.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FitMethod {
+    Loewner,
+    /// Karpel's minimum-state: one state per lag
+    MinimumState {
+        lags: Option<Lags>,
+        optimize_lags: bool,
+    },
+    /// Roger: min(n_y, n_u) states per lag
+    Roger {
+        lags: Option<Lags>,
+    },
+}
+
+impl FitMethod {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FitMethod::Loewner => "loewner",
+            FitMethod::MinimumState { .. } => "minimum_state",
+            FitMethod::Roger { .. } => "roger",
+        }
+    }
+}
+
+/// How the size of the model is decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Selection {
+    /// the Loewner step's `order`, or `tolerance` on its singular values (order: integer/null)
+    Loewner,
+    /// by held-out error (order: "auto")
+    Auto,
+    /// exactly this many states
+    States(usize),
+    /// at most `max` states: the fewest whose held-out error reaches `target`, else the best
+    MaxStates { max: usize, target: Option<f64> },
+}
+
+/// The error a least-squares fit minimizes, point by point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weighting {
+    /// ‖Ĥ − H‖_F / ‖H‖_F at each frequency: every frequency counts alike, however small H is
+    Relative,
+    /// ‖Ĥ − H‖_F: the largest values dominate (for a bound on the absolute error)
+    Absolute,
+}
+
+impl Weighting {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Weighting::Relative => "relative",
+            Weighting::Absolute => "absolute",
+        }
+    }
 }
 
 impl Default for RealizeOptions {
@@ -55,12 +119,18 @@ impl Default for RealizeOptions {
             polynomial_degree: 2,
             pole_cutoff: None,
             stabilize: Stabilize::Mirror,
+            weighting: Weighting::Relative,
+            method: FitMethod::Loewner,
+            // the engine's default is the Loewner step as configured; the API's is "auto"
+            selection: Selection::Loewner,
+            validate: true,
         }
     }
 }
 
 impl RealizeOptions {
     pub fn check(&self) -> Result<(), Error> {
+        self.check_selection()?;
         if self.order == Some(0) {
             return Err(Error::option("order", "must be at least 1"));
         }
@@ -87,12 +157,38 @@ impl RealizeOptions {
     }
 }
 
+impl RealizeOptions {
+    fn check_selection(&self) -> Result<(), Error> {
+        let loewner_only =
+            self.method == FitMethod::Loewner && self.selection == Selection::Loewner;
+        if self.form == Form::Descriptor && !loewner_only {
+            return Err(Error::option(
+                "form",
+                "\"descriptor\" is the Loewner realization (E, A, B, C) of an `order` or                  `tolerance`; models with a chosen number of states and the incumbent methods                  exist in ODE form only",
+            ));
+        }
+        match self.selection {
+            Selection::States(0) => Err(Error::option("states", "must be at least 1")),
+            Selection::MaxStates { max: 0, .. } => {
+                Err(Error::option("max_states", "must be at least 1"))
+            }
+            Selection::MaxStates {
+                target: Some(t), ..
+            } if !(t > 0.0 && t.is_finite()) => {
+                Err(Error::option("target_error", "must be a positive number"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
 /// A model realized from one sample set: both forms are kept, `form` says which was asked for.
 #[derive(Debug, Clone)]
 pub struct RealizedModel {
     pub form: Form,
-    /// (E, A, B, C) with D = 0, in the model's variable
-    pub descriptor: StateSpace,
+    /// (E, A, B, C) with D = 0, in the model's variable; None for the fits that exist in ODE
+    /// form only (a given number of states, minimum-state, Roger)
+    pub descriptor: Option<StateSpace>,
     pub ode: PoleResidue,
     pub quality: Quality,
     /// the directions actually used (`auto` resolved)
@@ -103,22 +199,25 @@ impl RealizedModel {
     /// The realization in the asked-for form.
     pub fn state_space(&self, form: Form) -> StateSpace {
         match form {
-            Form::Descriptor => self.descriptor.clone(),
+            Form::Descriptor => match &self.descriptor {
+                Some(d) => d.clone(),
+                None => self.ode.to_state_space(),
+            },
             Form::Ode => self.ode.to_state_space(),
         }
     }
 
     pub fn evaluator(&self, form: Form) -> Evaluator {
-        match form {
-            Form::Descriptor => Evaluator::from_state_space(&self.descriptor),
-            Form::Ode => Evaluator::from_pole_residue(&self.ode),
+        match (form, &self.descriptor) {
+            (Form::Descriptor, Some(d)) => Evaluator::from_state_space(d),
+            _ => Evaluator::from_pole_residue(&self.ode),
         }
     }
 
     pub fn poles(&self, form: Form) -> Result<Vec<c64>, Error> {
-        match form {
-            Form::Ode => Ok(self.ode.poles()),
-            Form::Descriptor => descriptor_poles(&self.descriptor),
+        match (form, &self.descriptor) {
+            (Form::Descriptor, Some(d)) => descriptor_poles(d),
+            _ => Ok(self.ode.poles()),
         }
     }
 }
@@ -240,7 +339,7 @@ pub fn realize(
             "a parametric data set needs the `parametric` option",
         ));
     }
-    let mut model = realize_response(&Response::from_data(data, 0), options, monitor)?;
+    let mut model = realize_selected(&Response::from_data(data, 0), options, monitor)?;
     model.quality.warnings.extend(data.warnings.iter().cloned());
     Ok(model)
 }
@@ -277,7 +376,7 @@ pub fn realize_response(
     let descriptor = units.restore_state_space(descriptor.into_physical(scale));
     let mut model = RealizedModel {
         form: options.form,
-        descriptor,
+        descriptor: Some(descriptor),
         ode,
         quality: Quality::default(),
         tangential: plan.tangential,
@@ -290,7 +389,7 @@ pub fn realize_response(
 /// The least-squares step of the ODE form needs several times more equations than unknowns,
 /// or it oscillates between the samples: with fewer, the descriptor model's own response (which
 /// interpolates the data) is added between consecutive samples.
-const EQUATIONS_PER_UNKNOWN: usize = 4;
+pub const EQUATIONS_PER_UNKNOWN: usize = 4;
 
 fn fit_points(
     descriptor: &Descriptor,

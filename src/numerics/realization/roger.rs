@@ -157,7 +157,96 @@ pub(crate) mod tests {
         })
     }
 
-    fn random_matrix(rng: &mut Rng, n_y: usize, n_u: usize) -> Mat<f64> {
+    /// The HA145A doublet-lattice GAFs of tests/data: reduced frequencies and 2 × 2 matrices.
+    pub(crate) fn ha145a() -> (Vec<f64>, Vec<Mat<c64>>) {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ha145a_dlm.json");
+        let text = std::fs::read_to_string(path).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let number = |v: &serde_json::Value| v.as_f64().unwrap();
+        let omegas: Vec<f64> = json["frequencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(number)
+            .collect();
+        let sample = &json["samples"][0];
+        let values = (0..omegas.len())
+            .map(|k| {
+                let (re, im) = (&sample["re"][k], &sample["im"][k]);
+                Mat::from_fn(2, 2, |i, j| c64::new(number(&re[i][j]), number(&im[i][j])))
+            })
+            .collect();
+        (omegas, values)
+    }
+
+    /// The worst relative error ‖Ĥ − H‖_F/‖H‖_F at the data of the model fitted to all of it,
+    /// and the worst over interior frequencies i of the error at ωᵢ of the model fitted
+    /// without ωᵢ.
+    pub(crate) fn fit_and_leave_one_out(
+        omegas: &[f64],
+        values: &[Mat<c64>],
+        method: &dyn Fn(&FitSet<'_>) -> Result<PoleResidue, Error>,
+    ) -> (f64, f64, usize) {
+        let model = method(&FitSet { omegas, values }).unwrap();
+        let response = Evaluator::from_pole_residue(&model)
+            .eval_imaginary_axis(omegas)
+            .unwrap();
+        let worst = |errors: Vec<f64>| errors.into_iter().fold(0.0, f64::max);
+        let fit_error = worst(relative_errors(values, &response).unwrap());
+        let mut held_out = 0.0f64;
+        for i in 1..omegas.len() - 1 {
+            let keep = |k: &usize| *k != i;
+            let w: Vec<f64> = (0..omegas.len()).filter(keep).map(|k| omegas[k]).collect();
+            let v: Vec<Mat<c64>> = (0..omegas.len())
+                .filter(keep)
+                .map(|k| values[k].clone())
+                .collect();
+            let m = method(&FitSet {
+                omegas: &w,
+                values: &v,
+            })
+            .unwrap();
+            let h = Evaluator::from_pole_residue(&m)
+                .eval(c64::new(0.0, omegas[i]))
+                .unwrap();
+            held_out = held_out.max((&h - &values[i]).norm_l2() / values[i].norm_l2());
+        }
+        (fit_error, held_out, model.order())
+    }
+
+    /// Issue 8's figures for Roger on real doublet-lattice data (printed with --nocapture), and
+    /// the time of one fit on all 21 frequencies.
+    #[test]
+    fn ha145a_leave_one_out() {
+        let (omegas, values) = ha145a();
+        for n in [2, 4] {
+            let options = RogerOptions {
+                lags: Lags::Count(n),
+                polynomial_degree: 2,
+            };
+            let clock = std::time::Instant::now();
+            roger(
+                &FitSet {
+                    omegas: &omegas,
+                    values: &values,
+                },
+                &options,
+            )
+            .unwrap();
+            let once = clock.elapsed();
+            let (fit, loo, order) =
+                fit_and_leave_one_out(&omegas, &values, &|f| roger(f, &options));
+            println!(
+                "Roger, {n} lags, {order} states: fit {fit:.3e}, leave-one-out {loo:.3e}, \
+                 one fit {once:?}"
+            );
+            if n == 4 {
+                assert!(loo < 0.2, "Roger 4 lags leave-one-out {loo}");
+            }
+        }
+    }
+
+    pub(crate) fn random_matrix(rng: &mut Rng, n_y: usize, n_u: usize) -> Mat<f64> {
         Mat::from_fn(n_y, n_u, |_, _| rng.normal())
     }
 

@@ -1,0 +1,692 @@
+//! Models with a given number of states: Loewner starts (paper 000 §3.2, §4.1) cut to rank-one
+//! residues, alternating least squares for the residue factors, then joint refinement of all.
+
+use faer::{c64, Mat};
+
+use crate::numerics::linalg::solve::least_squares;
+use crate::numerics::models::data::Response;
+use crate::numerics::models::metrics::relative_weights;
+use crate::numerics::models::pchip;
+use crate::numerics::models::pole_residue::PoleResidue;
+use crate::numerics::models::rank_one::{transposed_values, PairState, RankOneModel, RealState};
+use crate::numerics::models::response::{fit_grid, frequency_scale, FIT_POINTS_PER_INTERVAL};
+use crate::numerics::monitor::{check_cancelled, checkpoint};
+use crate::numerics::realization::lags::Lags;
+use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
+use crate::numerics::realization::ode_form::FitSet;
+use crate::numerics::realization::pole_refinement::{
+    predicted_held_out, refine, WeightedData, MAX_ITERATIONS,
+};
+use crate::numerics::realization::realize::{
+    realize_response, RealizeOptions, Selection, Weighting, EQUATIONS_PER_UNKNOWN,
+};
+use crate::numerics::{Error, Form, Monitor, NoMonitor};
+
+/// Alternations of the two linear steps before the joint refinement: enough to make the
+/// rank-one factors of a truncated residue consistent with each other; the refinement does
+/// the rest.
+const ALTERNATIONS: usize = 3;
+/// Every start is refined this far, and only the best to convergence: starts that differ
+/// matter in the first iterations, and the full refinement of all of them was most of the
+/// time of a fit.
+const START_ITERATIONS: usize = 30;
+/// A Lawson round starts from the previous round's model with slightly changed weights: a
+/// few iterations follow it.
+const LAWSON_ITERATIONS: usize = 20;
+
+/// A model with exactly `states` states and its weighted fit cost, in the data's variable.
+#[derive(Debug, Clone)]
+pub struct StatesFit {
+    pub model: PoleResidue,
+    /// Σₖ wₖ²‖Ĥ − Hₖ‖²_F with the relative weights
+    pub cost: f64,
+    /// σᵢ/σ₁ of the Loewner pencil the starts came from
+    pub singular_values: Vec<f64>,
+}
+
+/// The best model with `states` states the starts lead to: Loewner realizations of several
+/// orders (their finite poles, most important first), poles spread over the band, and the
+/// best model of half as many states grown by new states of zero residue; each start
+/// refined, the lowest cost wins, and the winner is made minimax by Lawson's iteration.
+pub fn fit_states(
+    response: &Response,
+    states: usize,
+    options: &RealizeOptions,
+    monitor: &dyn Monitor,
+) -> Result<StatesFit, Error> {
+    if states == 0 {
+        return Err(Error::option("states", "must be at least 1"));
+    }
+    let prepared = Prepared::for_states(response, states, options);
+    check_determined(&prepared, states, options.polynomial_degree)?;
+    let mut singular_values = Vec::new();
+    let model = grown_fit(&prepared, states, options, &mut singular_values, monitor)?;
+    let model = lawson(model, &prepared, monitor)?;
+    let cost = prepared.weighted().cost(&model);
+    Ok(StatesFit {
+        model: prepared.restore(&model),
+        cost,
+        singular_values,
+    })
+}
+
+/// The least-squares model with `states` states. Growing from the model with half as many
+/// makes the fit error fall with the number of states, as it must (the grown start begins at
+/// the smaller model's cost), and keeps a large model near a small one that already fits:
+/// started from scratch, large models on sparse data land in minima that fit worse and
+/// oscillate between the samples.
+fn grown_fit(
+    prepared: &Prepared,
+    states: usize,
+    options: &RealizeOptions,
+    singular_values: &mut Vec<f64>,
+    monitor: &dyn Monitor,
+) -> Result<RankOneModel, Error> {
+    let data = prepared.weighted();
+    let (mut starts, loewner_values) = starts(prepared, states, options)?;
+    if singular_values.is_empty() {
+        *singular_values = loewner_values;
+    }
+    if states >= 2 {
+        let smaller = grown_fit(prepared, states / 2, options, singular_values, monitor)?;
+        starts.push(grow(smaller, states, &prepared.omegas));
+    }
+    if let Some(ms) = minimum_state_start(prepared, states, options.polynomial_degree) {
+        starts.push(ms);
+    }
+    let mut refined = Vec::with_capacity(starts.len());
+    let count = starts.len();
+    for (n, start) in starts.into_iter().enumerate() {
+        check_cancelled(monitor)?;
+        checkpoint(monitor, n as f64 / count as f64)?;
+        let consistent = alternate(start, &data, monitor)?;
+        refined.push(refine(consistent, &data, START_ITERATIONS, monitor)?);
+    }
+    // the start that generalizes best by the predicted held-out error (not the lowest cost:
+    // on sparse data the lowest cost is often the model that bends most between samples)
+    let best = refined
+        .into_iter()
+        .map(|m| (predicted_held_out(&m, &data), m))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, m)| m)
+        .ok_or(Error::NoConvergence("the minimal-state fit"))?;
+    refine_while_it_generalizes(best, &data, monitor)
+}
+
+/// Iterations between two looks at the predicted held-out error.
+const LOOK_EVERY: usize = 10;
+
+/// The refinement to convergence, keeping the iterate of smallest predicted held-out error:
+/// early stopping, the regularization of an over-parameterized least-squares fit (Hastie et
+/// al. §11.5.2) — past some point, lowering the cost at the samples raises it between them.
+fn refine_while_it_generalizes(
+    start: RankOneModel,
+    data: &WeightedData<'_>,
+    monitor: &dyn Monitor,
+) -> Result<RankOneModel, Error> {
+    let mut best_score = predicted_held_out(&start, data);
+    let mut best = start.clone();
+    let mut model = start;
+    let mut cost = data.cost(&model);
+    for _ in 0..MAX_ITERATIONS / LOOK_EVERY {
+        model = refine(model, data, LOOK_EVERY, monitor)?;
+        let score = predicted_held_out(&model, data);
+        if score < best_score {
+            (best_score, best) = (score, model.clone());
+        }
+        let new_cost = data.cost(&model);
+        if new_cost >= cost * (1.0 - 1e-9) || !new_cost.is_finite() {
+            break;
+        }
+        cost = new_cost;
+    }
+    Ok(best)
+}
+
+/// Karpel's minimum-state fit with `states` lags at the default roots, as a start: it is a
+/// model of this class (real poles, rank-one residues), and on sparse aerodynamic data its
+/// fixed lags are a start that generalizes.
+fn minimum_state_start(prepared: &Prepared, states: usize, degree: usize) -> Option<RankOneModel> {
+    let samples = prepared.samples();
+    let fit = FitSet {
+        omegas: &samples.omegas,
+        values: &samples.values,
+    };
+    let options = MinimumStateOptions {
+        lags: Lags::Count(states),
+        polynomial_degree: degree,
+        optimize_lags: false,
+    };
+    let model = minimum_state(&fit, &options, &NoMonitor).ok()?;
+    let (n_y, n_u) = shape(&samples.values);
+    let mut poly = vec![model.d0.clone()];
+    if degree >= 1 {
+        poly.push(model.d1.clone());
+    }
+    if degree >= 2 {
+        poly.push(model.d2.clone());
+    }
+    let reals = model
+        .real_terms
+        .iter()
+        .filter(|t| t.c.ncols() == 1 && t.pole < 0.0)
+        .map(|t| RealState {
+            pole: t.pole,
+            c: (0..n_y).map(|i| t.c[(i, 0)]).collect(),
+            b: (0..n_u).map(|l| t.b[(0, l)]).collect(),
+        })
+        .collect::<Vec<_>>();
+    (reals.len() == states).then_some(RankOneModel {
+        reals,
+        pairs: Vec::new(),
+        poly,
+    })
+}
+
+/// `model` with real states of zero residue added up to `states`, their poles spread over the
+/// band: the same response, more freedom.
+fn grow(mut model: RankOneModel, states: usize, omegas: &[f64]) -> RankOneModel {
+    let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
+    for p in spread_poles(states.saturating_sub(model.states()), omegas) {
+        model.reals.push(RealState {
+            pole: p.re,
+            c: vec![0.0; n_y],
+            b: vec![1.0; n_u],
+        });
+    }
+    model
+}
+
+/// Lawson rounds at most (Lawson 1961): each reweights the least-squares problem by the
+/// errors it left, which moves the fit towards the smallest worst-case relative error…
+const LAWSON_ROUNDS: usize = 30;
+/// …stopping when the worst error has not improved by 1 % over this many rounds: Lawson's
+/// iteration converges linearly, and the last percent is not worth a refit per round.
+const LAWSON_PATIENCE: usize = 3;
+
+/// The issue's fit and held-out errors are worst cases over frequencies; least squares spreads
+/// the error instead. Lawson's iteration turns the weighted least-squares fit into a minimax
+/// one: the weight of each point grows with the error it keeps. The model with the smallest
+/// worst relative error is kept (the least-squares one if no round improves on it).
+fn lawson(
+    start: RankOneModel,
+    prepared: &Prepared,
+    monitor: &dyn Monitor,
+) -> Result<RankOneModel, Error> {
+    let n = prepared.n_data;
+    // the errors at the samples; the points between them keep their weights
+    let worst = |m: &RankOneModel| -> Vec<f64> {
+        m.response(&prepared.omegas[..n])
+            .iter()
+            .zip(&prepared.values[..n])
+            .zip(&prepared.weights[..n])
+            .map(|((h, d), w)| (h - d).norm_l2() * w)
+            .collect()
+    };
+    let mut errors = worst(&start);
+    let mut best_worst = errors.iter().copied().fold(0.0, f64::max);
+    let mut best = start.clone();
+    let mut model = start;
+    let mut lawson = vec![1.0; n];
+    let mut stalled = 0;
+    for _ in 0..LAWSON_ROUNDS {
+        check_cancelled(monitor)?;
+        let total: f64 = lawson.iter().zip(&errors).map(|(l, e)| l * e).sum();
+        if !(total > 0.0 && total.is_finite()) {
+            break;
+        }
+        let _ = total;
+        let sum: f64 = lawson.iter().zip(&errors).map(|(l, e)| l * e).sum();
+        for (l, e) in lawson.iter_mut().zip(&errors) {
+            *l *= e / sum;
+        }
+        // normalized so that the samples keep their total weight against the points between
+        let weights: Vec<f64> = prepared
+            .weights
+            .iter()
+            .enumerate()
+            .map(|(k, w)| {
+                if k < n {
+                    w * (n as f64 * lawson[k]).sqrt()
+                } else {
+                    *w
+                }
+            })
+            .collect();
+        let data = WeightedData {
+            omegas: &prepared.omegas,
+            values: &prepared.values,
+            weights: &weights,
+        };
+        model = refine(model, &data, LAWSON_ITERATIONS, monitor)?;
+        errors = worst(&model);
+        let w = errors.iter().copied().fold(0.0, f64::max);
+        if w < 0.99 * best_worst {
+            stalled = 0;
+        } else {
+            stalled += 1;
+        }
+        if w < best_worst {
+            (best_worst, best) = (w, model.clone());
+        }
+        if stalled >= LAWSON_PATIENCE {
+            break;
+        }
+    }
+    Ok(best)
+}
+
+/// The data in the variable x = s/scale and divided by their largest ‖H‖_F: the relative
+/// weights do not change, and neither huge nor tiny data over- or underflow in the fit.
+///
+/// On sparse data (fewer than EQUATIONS_PER_UNKNOWN real equations per unknown of the model)
+/// the fit also sees, between consecutive samples, the shape-preserving cubic interpolant of
+/// the data (`models::pchip`) at FIT_POINTS_PER_INTERVAL points, which together weigh as much
+/// as one sample: where the data leave a large model free, it follows the data's trend
+/// instead of oscillating between them (left out, the second-highest of 12 doublet-lattice
+/// frequencies was otherwise predicted with a relative error of 1e4 by 12 states).
+struct Prepared {
+    scale: f64,
+    size: f64,
+    /// the samples first, then the points between them
+    omegas: Vec<f64>,
+    values: Vec<Mat<c64>>,
+    weights: Vec<f64>,
+    /// how many of the points are samples
+    n_data: usize,
+}
+
+impl Prepared {
+    fn for_states(response: &Response, states: usize, options: &RealizeOptions) -> Prepared {
+        let mut prepared = Prepared::of(response, options.weighting);
+        let (n_y, n_u) = shape(&prepared.values);
+        let equations = 2 * prepared.n_data * n_y * n_u;
+        if equations < EQUATIONS_PER_UNKNOWN * unknowns(states, n_y, n_u, options.polynomial_degree)
+        {
+            prepared.add_between_samples();
+        }
+        prepared
+    }
+
+    fn add_between_samples(&mut self) {
+        let mut order: Vec<usize> = (0..self.n_data).collect();
+        order.sort_by(|&a, &b| self.omegas[a].total_cmp(&self.omegas[b]));
+        let sorted: Vec<f64> = order.iter().map(|&k| self.omegas[k]).collect();
+        let sorted_values: Vec<Mat<c64>> = order.iter().map(|&k| self.values[k].clone()).collect();
+        let between: Vec<f64> = fit_grid(&sorted, 1.0)
+            .into_iter()
+            .filter(|w| sorted.binary_search_by(|x| x.total_cmp(w)).is_err())
+            .collect();
+        let values = pchip::interpolate(&sorted, &sorted_values, &between);
+        let share = (1.0 / FIT_POINTS_PER_INTERVAL as f64).sqrt();
+        let relative = relative_weights(&values);
+        for ((w, v), r) in between.into_iter().zip(values).zip(relative) {
+            let weight = match self.weights.first() {
+                Some(_) if self.weights.iter().all(|x| *x == 1.0) => share,
+                _ => share * r,
+            };
+            self.omegas.push(w);
+            self.values.push(v);
+            self.weights.push(weight);
+        }
+    }
+
+    fn of(response: &Response, weighting: Weighting) -> Prepared {
+        let scale = frequency_scale(&response.omegas);
+        let top = response
+            .values
+            .iter()
+            .map(|h| h.norm_l2())
+            .fold(0.0, f64::max);
+        let size = if top > 0.0 && top.is_finite() {
+            top
+        } else {
+            1.0
+        };
+        let values: Vec<Mat<c64>> = response
+            .values
+            .iter()
+            .map(|h| h * faer::Scale(c64::new(1.0 / size, 0.0)))
+            .collect();
+        Prepared {
+            scale,
+            size,
+            omegas: response.omegas.iter().map(|w| w / scale).collect(),
+            weights: match weighting {
+                Weighting::Relative => relative_weights(&values),
+                Weighting::Absolute => vec![1.0; values.len()],
+            },
+            n_data: values.len(),
+            values,
+        }
+    }
+
+    /// The samples alone.
+    fn samples(&self) -> Response {
+        Response {
+            omegas: self.omegas[..self.n_data].to_vec(),
+            values: self.values[..self.n_data].to_vec(),
+        }
+    }
+
+    fn weighted(&self) -> WeightedData<'_> {
+        WeightedData {
+            omegas: &self.omegas,
+            values: &self.values,
+            weights: &self.weights,
+        }
+    }
+
+    fn restore(&self, model: &RankOneModel) -> PoleResidue {
+        let mut pr = model.to_pole_residue().rescaled(self.scale);
+        let size = self.size;
+        for t in &mut pr.real_terms {
+            t.c = &t.c * faer::Scale(size);
+        }
+        for t in &mut pr.pair_terms {
+            t.c = &t.c * faer::Scale(c64::new(size, 0.0));
+        }
+        for d in [&mut pr.d0, &mut pr.d1, &mut pr.d2] {
+            *d = &*d * faer::Scale(size);
+        }
+        pr
+    }
+}
+
+/// Real unknowns of a model with `states` states: a real state has 1 + n_y + n_u of them (a
+/// pair twice as many for two states), less one per state for the scale shared by c and b.
+pub fn unknowns(states: usize, n_y: usize, n_u: usize, degree: usize) -> usize {
+    states * (n_y + n_u) + (degree + 1) * n_y * n_u
+}
+
+fn check_determined(prepared: &Prepared, states: usize, degree: usize) -> Result<(), Error> {
+    let (n_y, n_u) = shape(&prepared.values);
+    let equations = 2 * prepared.n_data * n_y * n_u;
+    let needed = unknowns(states, n_y, n_u, degree);
+    if needed > equations {
+        return Err(Error::option(
+            "states",
+            format!(
+                "{states} states with a polynomial part of degree {degree} have {needed} real \
+                 unknowns, more than the {equations} real equations of {} frequencies; ask \
+                 for fewer states or a lower `polynomial_degree`",
+                prepared.n_data
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn shape(values: &[Mat<c64>]) -> (usize, usize) {
+    values.first().map_or((0, 0), |h| (h.nrows(), h.ncols()))
+}
+
+/// Loewner orders tried as starts: `states` itself, and larger ones, because the polynomial
+/// part takes up to (degree + 1)·min(n_y, n_u) of a descriptor model's states.
+fn loewner_orders(states: usize, n_y: usize, n_u: usize, degree: usize) -> Vec<usize> {
+    let m = n_y.min(n_u);
+    let mut orders: Vec<usize> = (0..=degree + 1).map(|q| states + q * m).collect();
+    orders.dedup();
+    orders
+}
+
+fn starts(
+    prepared: &Prepared,
+    states: usize,
+    options: &RealizeOptions,
+) -> Result<(Vec<RankOneModel>, Vec<f64>), Error> {
+    let (n_y, n_u) = shape(&prepared.values);
+    let mut singular_values = Vec::new();
+    let degree = options.polynomial_degree;
+    let response = prepared.samples();
+    let mut starts = Vec::new();
+    for order in loewner_orders(states, n_y, n_u, degree) {
+        let loewner = RealizeOptions {
+            order: Some(order),
+            form: Form::Ode,
+            selection: Selection::Loewner,
+            ..options.clone()
+        };
+        // an order the data cannot support is simply not a start
+        if let Ok(realized) = realize_response(&response, &loewner, &NoMonitor) {
+            if singular_values.is_empty() {
+                singular_values = realized.quality.singular_values.clone();
+            }
+            let poles = important_poles(&realized.ode, states);
+            starts.push(with_residues(poles, prepared, n_y, n_u, degree));
+        }
+    }
+    starts.push(with_residues(
+        spread_poles(states, &prepared.omegas),
+        prepared,
+        n_y,
+        n_u,
+        degree,
+    ));
+    Ok((starts, singular_values))
+}
+
+/// A start's poles: `None` real, `Some` a pair's upper pole.
+type PoleSet = Vec<c64>;
+
+/// The poles of a Loewner ODE form that matter most — by the peak gain σ₁/|Re p| of their
+/// residue — filling exactly `states` states (a pair takes two); what is missing is filled
+/// with real poles spread over the band.
+fn important_poles(model: &PoleResidue, states: usize) -> PoleSet {
+    let mut ranked: Vec<(f64, c64)> = Vec::new();
+    for t in &model.real_terms {
+        let gain = t.c.norm_l2() * t.b.norm_l2() / t.pole.abs().max(f64::MIN_POSITIVE);
+        ranked.push((gain, c64::new(-t.pole.abs(), 0.0)));
+    }
+    for t in &model.pair_terms {
+        let gain = t.c.norm_l2() * t.b.norm_l2() / t.pole.re.abs().max(f64::MIN_POSITIVE);
+        ranked.push((gain, c64::new(-t.pole.re.abs(), t.pole.im.abs())));
+    }
+    ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut chosen = PoleSet::new();
+    let mut used = 0;
+    for (_, p) in &ranked {
+        let size = if p.im == 0.0 { 1 } else { 2 };
+        if used + size <= states {
+            chosen.push(*p);
+            used += size;
+        } else if used < states {
+            // one state left for a pair: its modulus as a real pole
+            chosen.push(c64::new(-p.norm(), 0.0));
+            used += 1;
+        }
+    }
+    let top = ranked.iter().map(|(_, p)| p.norm()).fold(1.0, f64::max);
+    for extra in spread_poles(states - used, &[top]) {
+        chosen.push(extra);
+    }
+    chosen
+}
+
+/// `count` real poles −ω, geometric over the sampled band (the smallest positive frequency up
+/// to the largest): one per band segment, where the data would place lags.
+fn spread_poles(count: usize, omegas: &[f64]) -> PoleSet {
+    let top = omegas
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    let low = omegas
+        .iter()
+        .copied()
+        .filter(|w| *w > 0.0)
+        .fold(top, f64::min)
+        .min(top / 10.0);
+    (0..count)
+        .map(|k| {
+            let t = (k as f64 + 1.0) / (count as f64 + 1.0);
+            c64::new(-low * (top / low).powf(t), 0.0)
+        })
+        .collect()
+}
+
+/// A rank-one model on the given poles: b all ones (every input excites every state), then c
+/// and the polynomial part by least squares; `alternate` makes both factors consistent.
+fn with_residues(
+    poles: PoleSet,
+    prepared: &Prepared,
+    n_y: usize,
+    n_u: usize,
+    degree: usize,
+) -> RankOneModel {
+    let ones_real = vec![1.0; n_u];
+    let ones_complex = vec![c64::new(1.0, 0.0); n_u];
+    let mut model = RankOneModel {
+        reals: Vec::new(),
+        pairs: Vec::new(),
+        poly: vec![Mat::zeros(n_y, n_u); degree + 1],
+    };
+    for p in poles {
+        if p.im == 0.0 {
+            model.reals.push(RealState {
+                pole: p.re,
+                c: vec![0.0; n_y],
+                b: ones_real.clone(),
+            });
+        } else {
+            model.pairs.push(PairState {
+                pole: p,
+                c: vec![c64::new(0.0, 0.0); n_y],
+                b: ones_complex.clone(),
+            });
+        }
+    }
+    fit_left(&model, &prepared.weighted())
+}
+
+/// Alternating least squares on the factors with the poles fixed: c and D given b, then b and
+/// D given c (the same step on the transposed problem).
+fn alternate(
+    mut model: RankOneModel,
+    data: &WeightedData<'_>,
+    monitor: &dyn Monitor,
+) -> Result<RankOneModel, Error> {
+    let transposed = transposed_values(data.values);
+    let data_t = WeightedData {
+        omegas: data.omegas,
+        values: &transposed,
+        weights: data.weights,
+    };
+    for _ in 0..ALTERNATIONS {
+        check_cancelled(monitor)?;
+        model = fit_left(&model.transposed(), &data_t).transposed();
+        model = fit_left(&model, data);
+    }
+    Ok(model)
+}
+
+/// With the poles and b fixed, c and the polynomial part are linear: one least-squares problem
+/// whose design is shared by all output rows.
+fn fit_left(model: &RankOneModel, data: &WeightedData<'_>) -> RankOneModel {
+    let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
+    let n_state_columns = model.reals.len() + 2 * model.pairs.len();
+    let columns = n_state_columns + (model.degree() + 1) * n_u;
+    let rows = 2 * data.omegas.len() * n_u;
+    let mut design = Mat::<f64>::zeros(rows, columns);
+    let mut rhs = Mat::<f64>::zeros(rows, n_y);
+    let i_unit = c64::new(0.0, 1.0);
+    for (k, &w) in data.omegas.iter().enumerate() {
+        let s = c64::new(0.0, w);
+        let weight = data.weights[k];
+        for l in 0..n_u {
+            let row = 2 * (k * n_u + l);
+            let mut put = |col: usize, v: c64| {
+                design[(row, col)] = v.re;
+                design[(row + 1, col)] = v.im;
+            };
+            for (j, r) in model.reals.iter().enumerate() {
+                put(j, r.b[l] * weight / (s - r.pole));
+            }
+            for (j, p) in model.pairs.iter().enumerate() {
+                let f = p.b[l] * weight / (s - p.pole);
+                let g = p.b[l].conj() * weight / (s - p.pole.conj());
+                let col = model.reals.len() + 2 * j;
+                put(col, f + g);
+                put(col + 1, i_unit * (f - g));
+            }
+            let mut power = c64::new(weight, 0.0);
+            for q in 0..=model.degree() {
+                put(n_state_columns + q * n_u + l, power);
+                power *= s;
+            }
+            for i in 0..n_y {
+                let v = data.values[k][(i, l)] * weight;
+                rhs[(row, i)] = v.re;
+                rhs[(row + 1, i)] = v.im;
+            }
+        }
+    }
+    let x = least_squares(design.as_ref(), rhs.as_ref());
+    let mut fitted = model.clone();
+    for (j, r) in fitted.reals.iter_mut().enumerate() {
+        r.c = (0..n_y).map(|i| x[(j, i)]).collect();
+    }
+    for (j, p) in fitted.pairs.iter_mut().enumerate() {
+        let col = model.reals.len() + 2 * j;
+        p.c = (0..n_y)
+            .map(|i| c64::new(x[(col, i)], x[(col + 1, i)]))
+            .collect();
+    }
+    for (q, d) in fitted.poly.iter_mut().enumerate() {
+        *d = Mat::from_fn(n_y, n_u, |i, l| x[(n_state_columns + q * n_u + l, i)]);
+    }
+    fitted
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::models::evaluate::Evaluator;
+
+    /// Data of a known 5-state, 3 × 2 model (one real pole, two lightly damped pairs, a
+    /// polynomial part): five states reproduce it to rounding, from the Loewner starts.
+    #[test]
+    fn five_states_recover_a_five_state_model() {
+        let truth = RankOneModel {
+            reals: vec![RealState {
+                pole: -0.8,
+                c: vec![1.0, -0.5, 0.2],
+                b: vec![0.7, 1.1],
+            }],
+            pairs: vec![
+                PairState {
+                    pole: c64::new(-0.05, 2.0),
+                    c: vec![c64::new(0.3, 0.1), c64::new(-0.4, 0.2), c64::new(1.0, 0.0)],
+                    b: vec![c64::new(0.2, -0.3), c64::new(0.5, 0.5)],
+                },
+                PairState {
+                    pole: c64::new(-0.3, 5.0),
+                    c: vec![c64::new(1.0, 1.0), c64::new(0.0, 0.6), c64::new(-0.2, 0.1)],
+                    b: vec![c64::new(1.0, 0.0), c64::new(-0.7, 0.4)],
+                },
+            ],
+            poly: vec![
+                Mat::from_fn(3, 2, |i, l| 0.5 * i as f64 - l as f64),
+                Mat::from_fn(3, 2, |i, l| 0.01 * (i + l) as f64),
+                Mat::zeros(3, 2),
+            ],
+        };
+        let omegas: Vec<f64> = (0..60).map(|k| 0.01 * 1.1f64.powi(k)).collect();
+        let response = Response {
+            values: truth.response(&omegas),
+            omegas: omegas.clone(),
+        };
+        let fit = fit_states(&response, 5, &RealizeOptions::default(), &NoMonitor).unwrap();
+        assert_eq!(fit.model.order(), 5);
+        let got = Evaluator::from_pole_residue(&fit.model)
+            .eval_imaginary_axis(&omegas)
+            .unwrap();
+        for (h, m) in response.values.iter().zip(&got) {
+            assert!(
+                (h - m).norm_l2() < 1e-8 * h.norm_l2(),
+                "{}",
+                (h - m).norm_l2()
+            );
+        }
+    }
+}

@@ -1,0 +1,604 @@
+//! Karpel's minimum-state approximation Q(p) ≈ A0 + A1 p + A2 p² + D (pI − R)⁻¹ E p, one state
+//! per lag (Karpel 1982, J. Aircraft 19(3); Tiffany & Adams 1988, NASA TP-2776).
+
+use faer::{c64, Mat};
+
+use crate::numerics::linalg::solve::least_squares;
+use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
+use crate::numerics::monitor::checkpoint;
+use crate::numerics::realization::lags::{
+    check_degree, lag, polynomial_part, powers, resolve, Lags, Weighted,
+};
+use crate::numerics::realization::ode_form::FitSet;
+use crate::numerics::realization::roger::{self, all_finite, RogerCoefficients};
+use crate::numerics::{Error, Monitor};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct MinimumStateOptions {
+    pub lags: Lags,
+    /// 0, 1 or 2: the highest power of p in the polynomial part.
+    pub polynomial_degree: usize,
+    /// Move the lag roots to lower the weighted cost (Levenberg–Marquardt on log bⱼ).
+    pub optimize_lags: bool,
+}
+
+/// Alternating least squares stops once a sweep lowers the weighted cost by less than this
+/// fraction: each sweep is exact in its half of the unknowns, so the cost never rises, and
+/// 1e-10 is where further sweeps change the fit only in digits the data do not carry.
+const ALS_TOLERANCE: f64 = 1e-10;
+/// ALS converges linearly and can crawl along a flat valley; past this many sweeps the fit is
+/// returned as it stands (the best so far, since no sweep raises the cost).
+const ALS_MAX_SWEEPS: usize = 200;
+/// Lag optimization stops when an accepted step lowers the cost by less than this fraction.
+const LAG_TOLERANCE: f64 = 1e-6;
+const LAG_MAX_STEPS: usize = 100;
+/// Levenberg–Marquardt damping: the start, the factors on success and failure, and the value
+/// past which no step along the gradient lowers the cost any more (a minimum to rounding).
+const DAMPING_START: f64 = 1e-2;
+const DAMPING_DOWN: f64 = 0.3;
+const DAMPING_UP: f64 = 10.0;
+const DAMPING_MAX: f64 = 1e8;
+/// Two roots closer than this in log b (1 %) give nearly equal lag functions: the fit becomes
+/// ill-conditioned without getting better, so steps that bring roots this close are refused.
+const MIN_LOG_SEPARATION: f64 = 1e-2;
+/// Roots are kept between the smallest positive frequency and this multiple of the largest:
+/// outside the sampled band p/(p+b) is indistinguishable from 1 or p/b, already in the
+/// polynomial part, and a state would be spent on nothing.
+const LAG_CEILING: f64 = 10.0;
+/// Share of the progress bar for the first ALS solve when the lags are optimized afterwards.
+const ALS_SHARE: f64 = 0.2;
+
+/// Karpel's minimum-state approximation of the data, as a pole–residue model with one state
+/// per lag.
+pub fn minimum_state(
+    fit: &FitSet<'_>,
+    options: &MinimumStateOptions,
+    monitor: &dyn Monitor,
+) -> Result<PoleResidue, Error> {
+    let degree = options.polynomial_degree;
+    check_degree(degree)?;
+    let data = Weighted::new(fit)?;
+    let roots = resolve(&options.lags, fit.omegas)?;
+    let start = roger::fit_coefficients(&data, &roots, degree)?;
+    let e = initial_e(&start)?;
+    let share = if options.optimize_lags {
+        ALS_SHARE
+    } else {
+        1.0
+    };
+    let mut model = alternate(&data, roots, degree, e, monitor, (0.0, share))?;
+    if options.optimize_lags {
+        model = optimize_lags(&data, model, monitor)?;
+    }
+    Ok(to_pole_residue(&model))
+}
+
+/// A minimum-state fit: the lag roots, A0..A_degree, D (n_y × lags), E (lags × n_u), and its
+/// weighted cost Σₖ wₖ²‖Q̂(iωₖ) − Hₖ‖²_F.
+#[derive(Debug, Clone)]
+struct Fit {
+    roots: Vec<f64>,
+    poly: Vec<Mat<f64>>,
+    d: Mat<f64>,
+    e: Mat<f64>,
+    cost: f64,
+}
+
+/// E's row j: the dominant right singular vector of Roger's coefficient Aⱼ₊₂ for the same lag.
+/// Minimum-state constrains each lag's coefficient to rank one, dⱼeⱼᵀ; Roger's unconstrained
+/// coefficient is its best estimate, and its best rank-one factor starts ALS at the exact
+/// answer whenever the data are a minimum-state model, and near it when they almost are. A
+/// zero Aⱼ₊₂ still yields a unit vector, so no row of E starts at zero.
+fn initial_e(start: &RogerCoefficients) -> Result<Mat<f64>, Error> {
+    let n_u = start.poly[0].ncols();
+    let mut e = Mat::<f64>::zeros(start.lags.len(), n_u);
+    for (j, a) in start.lags.iter().enumerate() {
+        let svd = a
+            .svd()
+            .map_err(|_| Error::NoConvergence("singular value decomposition"))?;
+        for l in 0..n_u {
+            e[(j, l)] = svd.V()[(l, 0)];
+        }
+    }
+    Ok(e)
+}
+
+/// Alternating least squares from E: (A, D) with E fixed, then (A, E) with D fixed, until the
+/// cost stalls. Progress runs over `span`.
+fn alternate(
+    data: &Weighted<'_>,
+    roots: Vec<f64>,
+    degree: usize,
+    mut e: Mat<f64>,
+    monitor: &dyn Monitor,
+    span: (f64, f64),
+) -> Result<Fit, Error> {
+    let mut best: Option<Fit> = None;
+    for sweep in 0..ALS_MAX_SWEEPS {
+        let fraction = sweep as f64 / ALS_MAX_SWEEPS as f64;
+        checkpoint(monitor, span.0 + (span.1 - span.0) * fraction)?;
+        let (_, mut d) = solve_with_e(data, &roots, degree, &e)?;
+        let (poly, new_e) = solve_with_d(data, &roots, degree, &d)?;
+        e = new_e;
+        normalize(&mut d, &mut e);
+        let cost = weighted_cost(data, &roots, &poly, &d, &e);
+        let previous = best.as_ref().map_or(f64::INFINITY, |b| b.cost);
+        let stalled =
+            previous.is_finite() && previous - cost <= ALS_TOLERANCE * previous || cost == 0.0;
+        best = Some(Fit {
+            roots: roots.clone(),
+            poly,
+            d,
+            e: e.clone(),
+            cost,
+        });
+        if stalled {
+            break;
+        }
+    }
+    best.ok_or(Error::NoConvergence(
+        "minimum-state alternating least squares",
+    ))
+}
+
+/// D E is unchanged by D → D S, E → S⁻¹E for diagonal S: scale E's rows to unit norm so the
+/// factors stay of comparable size over many sweeps.
+fn normalize(d: &mut Mat<f64>, e: &mut Mat<f64>) {
+    for j in 0..e.nrows() {
+        let norm = e.row(j).norm_l2();
+        if norm > 0.0 && norm.is_finite() {
+            for l in 0..e.ncols() {
+                e[(j, l)] /= norm;
+            }
+            for i in 0..d.nrows() {
+                d[(i, j)] *= norm;
+            }
+        }
+    }
+}
+
+/// With E fixed, output row i of Q is linear in row i of A0..A_degree and of D, and the
+/// equations of every row share one design: rows (k, input l, re/im), columns the n_u·(degree+1)
+/// polynomial coefficients then the lags; one right-hand side per output.
+fn solve_with_e(
+    data: &Weighted<'_>,
+    roots: &[f64],
+    degree: usize,
+    e: &Mat<f64>,
+) -> Result<(Vec<Mat<f64>>, Mat<f64>), Error> {
+    let (n_y, n_u, n_lag) = (data.n_y, data.n_u, roots.len());
+    let n_poly = n_u * (degree + 1);
+    let rows = data.real_equations() * n_u;
+    let mut a = Mat::<f64>::zeros(rows, n_poly + n_lag);
+    let mut b = Mat::<f64>::zeros(rows, n_y);
+    for (k, (&p, &w)) in data.p.iter().zip(&data.weights).enumerate() {
+        for l in 0..n_u {
+            let row = 2 * (k * n_u + l);
+            for (c, x) in powers(p, degree).enumerate() {
+                set(&mut a, row, c * n_u + l, w * x);
+            }
+            for (j, &r) in roots.iter().enumerate() {
+                set(&mut a, row, n_poly + j, w * lag(p, r) * e[(j, l)]);
+            }
+            for i in 0..n_y {
+                set(&mut b, row, i, w * data.values[k][(i, l)]);
+            }
+        }
+    }
+    let x = solve(a, b)?;
+    let poly = (0..=degree)
+        .map(|c| Mat::from_fn(n_y, n_u, |i, l| x[(c * n_u + l, i)]))
+        .collect();
+    let d = Mat::from_fn(n_y, n_lag, |i, j| x[(n_poly + j, i)]);
+    Ok((poly, d))
+}
+
+/// With D fixed, input column l is linear in column l of A0..A_degree and of E: the transposed
+/// counterpart of `solve_with_e`, rows (k, output i, re/im), one right-hand side per input.
+fn solve_with_d(
+    data: &Weighted<'_>,
+    roots: &[f64],
+    degree: usize,
+    d: &Mat<f64>,
+) -> Result<(Vec<Mat<f64>>, Mat<f64>), Error> {
+    let (n_y, n_u, n_lag) = (data.n_y, data.n_u, roots.len());
+    let n_poly = n_y * (degree + 1);
+    let rows = data.real_equations() * n_y;
+    let mut a = Mat::<f64>::zeros(rows, n_poly + n_lag);
+    let mut b = Mat::<f64>::zeros(rows, n_u);
+    for (k, (&p, &w)) in data.p.iter().zip(&data.weights).enumerate() {
+        for i in 0..n_y {
+            let row = 2 * (k * n_y + i);
+            for (c, x) in powers(p, degree).enumerate() {
+                set(&mut a, row, c * n_y + i, w * x);
+            }
+            for (j, &r) in roots.iter().enumerate() {
+                set(&mut a, row, n_poly + j, w * lag(p, r) * d[(i, j)]);
+            }
+            for l in 0..n_u {
+                set(&mut b, row, l, w * data.values[k][(i, l)]);
+            }
+        }
+    }
+    let x = solve(a, b)?;
+    let poly = (0..=degree)
+        .map(|c| Mat::from_fn(n_y, n_u, |i, l| x[(c * n_y + i, l)]))
+        .collect();
+    let e = Mat::from_fn(n_lag, n_u, |j, l| x[(n_poly + j, l)]);
+    Ok((poly, e))
+}
+
+/// A complex equation as two real rows: row gets the real part, row + 1 the imaginary part.
+fn set(m: &mut Mat<f64>, row: usize, col: usize, z: c64) {
+    m[(row, col)] = z.re;
+    m[(row + 1, col)] = z.im;
+}
+
+fn solve(a: Mat<f64>, b: Mat<f64>) -> Result<Mat<f64>, Error> {
+    let x = least_squares(a.as_ref(), b.as_ref());
+    if all_finite(x.as_ref()) {
+        Ok(x)
+    } else {
+        Err(Error::InvalidData(
+            "the data do not determine the minimum-state coefficients (singular design)".into(),
+        ))
+    }
+}
+
+/// Q̂(iωₖ) of the minimum-state form.
+fn response(p: c64, roots: &[f64], poly: &[Mat<f64>], d: &Mat<f64>, e: &Mat<f64>) -> Mat<c64> {
+    let (n_y, n_u) = (d.nrows(), e.ncols());
+    let lags: Vec<c64> = roots.iter().map(|&b| lag(p, b)).collect();
+    Mat::from_fn(n_y, n_u, |i, l| {
+        let polynomial: c64 = powers(p, poly.len() - 1)
+            .zip(poly)
+            .map(|(x, a)| x * a[(i, l)])
+            .sum();
+        let lagged: c64 = lags
+            .iter()
+            .enumerate()
+            .map(|(j, &g)| g * (d[(i, j)] * e[(j, l)]))
+            .sum();
+        polynomial + lagged
+    })
+}
+
+fn weighted_cost(
+    data: &Weighted<'_>,
+    roots: &[f64],
+    poly: &[Mat<f64>],
+    d: &Mat<f64>,
+    e: &Mat<f64>,
+) -> f64 {
+    data.p
+        .iter()
+        .zip(data.values)
+        .zip(&data.weights)
+        .map(|((&p, h), &w)| (w * (response(p, roots, poly, d, e) - h).norm_l2()).powi(2))
+        .sum()
+}
+
+/// Levenberg–Marquardt on θⱼ = ln bⱼ (which keeps the roots positive) for the cost of the ALS
+/// solution at those roots. The Jacobian is that of the weighted residual with respect to θ at
+/// the ALS solution, with its part that A and D can absorb (E fixed) projected out — Kaufman's
+/// variable-projection approximation restricted to the (A, D) half, one shared least-squares
+/// solve. At an ALS fixed point Jᵀr is then the exact gradient of the reduced cost; each trial
+/// step is judged by the cost of a fresh ALS solve, warm-started from the current E, so the
+/// cost never rises. Steps that leave the sampled band or bring two roots within 1 % of each
+/// other are refused like steps that raise the cost.
+fn optimize_lags(data: &Weighted<'_>, start: Fit, monitor: &dyn Monitor) -> Result<Fit, Error> {
+    let bounds = root_bounds(data, &start.roots);
+    let degree = start.poly.len() - 1;
+    let mut current = start;
+    let mut damping = DAMPING_START;
+    for step in 0..LAG_MAX_STEPS {
+        let fraction = ALS_SHARE + (1.0 - ALS_SHARE) * step as f64 / LAG_MAX_STEPS as f64;
+        checkpoint(monitor, fraction)?;
+        let (jacobian, residual) = projected_jacobian(data, &current)?;
+        let accepted = loop {
+            if damping > DAMPING_MAX {
+                return Ok(current);
+            }
+            let delta = damped_step(&jacobian, &residual, damping)?;
+            let roots: Vec<f64> = current
+                .roots
+                .iter()
+                .zip(&delta)
+                .map(|(b, t)| b * t.exp())
+                .collect();
+            if !admissible(&roots, bounds) {
+                damping *= DAMPING_UP;
+                continue;
+            }
+            let span = (fraction, fraction);
+            let trial = alternate(data, roots, degree, current.e.clone(), monitor, span)?;
+            if trial.cost < current.cost {
+                damping *= DAMPING_DOWN;
+                break trial;
+            }
+            damping *= DAMPING_UP;
+        };
+        let improvement = (current.cost - accepted.cost) / current.cost;
+        current = accepted;
+        if improvement < LAG_TOLERANCE {
+            break;
+        }
+    }
+    Ok(current)
+}
+
+/// [smallest positive frequency, LAG_CEILING · largest], widened to hold the starting roots.
+fn root_bounds(data: &Weighted<'_>, roots: &[f64]) -> (f64, f64) {
+    let positive = data.p.iter().map(|p| p.im).filter(|&w| w > 0.0);
+    let low = positive.clone().fold(f64::INFINITY, f64::min);
+    let high = LAG_CEILING * positive.fold(0.0, f64::max);
+    let (lo_root, hi_root) = roots
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    (low.min(lo_root), high.max(hi_root))
+}
+
+fn admissible(roots: &[f64], (low, high): (f64, f64)) -> bool {
+    let mut logs: Vec<f64> = roots.iter().map(|b| b.ln()).collect();
+    logs.sort_by(f64::total_cmp);
+    roots
+        .iter()
+        .all(|&b| b.is_finite() && b >= low && b <= high)
+        && logs.windows(2).all(|w| w[1] - w[0] >= MIN_LOG_SEPARATION)
+}
+
+/// The weighted residual r (rows (output i, k, input l, re/im)) and ∂r/∂θ with the (A, D)
+/// directions projected out. ∂/∂θⱼ of p/(p + bⱼ) is −p bⱼ/(p + bⱼ)².
+fn projected_jacobian(data: &Weighted<'_>, fit: &Fit) -> Result<(Mat<f64>, Vec<f64>), Error> {
+    let (n_y, n_u, n_lag) = (data.n_y, data.n_u, fit.roots.len());
+    let degree = fit.poly.len() - 1;
+    let n_poly = n_u * (degree + 1);
+    let rows = data.real_equations() * n_u;
+    // the design of `solve_with_e`, and per (lag j, output i) the derivative of row i
+    let mut design = Mat::<f64>::zeros(rows, n_poly + n_lag);
+    let mut derivative = Mat::<f64>::zeros(rows, n_lag * n_y);
+    let mut residual = vec![0.0; rows * n_y];
+    for (k, (&p, &w)) in data.p.iter().zip(&data.weights).enumerate() {
+        let r = response(p, &fit.roots, &fit.poly, &fit.d, &fit.e) - &data.values[k];
+        for l in 0..n_u {
+            let row = 2 * (k * n_u + l);
+            for (c, x) in powers(p, degree).enumerate() {
+                set(&mut design, row, c * n_u + l, w * x);
+            }
+            for (j, &b) in fit.roots.iter().enumerate() {
+                set(&mut design, row, n_poly + j, w * lag(p, b) * fit.e[(j, l)]);
+                let slope = -p * b / ((p + b) * (p + b));
+                for i in 0..n_y {
+                    let z = w * slope * (fit.d[(i, j)] * fit.e[(j, l)]);
+                    set(&mut derivative, row, j * n_y + i, z);
+                }
+            }
+            for i in 0..n_y {
+                residual[i * rows + row] = w * r[(i, l)].re;
+                residual[i * rows + row + 1] = w * r[(i, l)].im;
+            }
+        }
+    }
+    let absorbed = least_squares(design.as_ref(), derivative.as_ref());
+    let projected = &derivative - &design * &absorbed;
+    if !all_finite(projected.as_ref()) {
+        return Err(Error::InvalidData(
+            "the data do not determine the minimum-state coefficients (singular design)".into(),
+        ));
+    }
+    let jacobian = Mat::from_fn(rows * n_y, n_lag, |row, j| {
+        projected[(row % rows, j * n_y + row / rows)]
+    });
+    Ok((jacobian, residual))
+}
+
+/// The Levenberg–Marquardt step: min ‖J δ + r‖² + damping·Σⱼ ‖J₍ⱼ₎‖² δⱼ² (Marquardt's scaling
+/// by the column norms), solved as one stacked least-squares problem.
+fn damped_step(jacobian: &Mat<f64>, residual: &[f64], damping: f64) -> Result<Vec<f64>, Error> {
+    let (rows, n) = (jacobian.nrows(), jacobian.ncols());
+    let mut a = Mat::<f64>::zeros(rows + n, n);
+    let mut b = Mat::<f64>::zeros(rows + n, 1);
+    a.submatrix_mut(0, 0, rows, n).copy_from(jacobian);
+    for (row, r) in residual.iter().enumerate() {
+        b[(row, 0)] = -r;
+    }
+    for j in 0..n {
+        // a column with no influence still gets a positive damping row, so δⱼ = 0 there
+        let norm = jacobian.col(j).norm_l2().max(f64::MIN_POSITIVE);
+        a[(rows + j, j)] = damping.sqrt() * norm;
+    }
+    let x = solve(a, b)?;
+    Ok((0..n).map(|j| x[(j, 0)]).collect())
+}
+
+/// D(pI − R)⁻¹E p = D E − Σⱼ bⱼ dⱼ eⱼᵀ/(p + bⱼ): D0 gains D E, each lag a real pole −bⱼ with
+/// the one-state factors c = −bⱼ dⱼ, b = eⱼᵀ.
+fn to_pole_residue(fit: &Fit) -> PoleResidue {
+    let (n_y, n_u) = (fit.d.nrows(), fit.e.ncols());
+    let [mut d0, d1, d2] = polynomial_part(&fit.poly, n_y, n_u);
+    d0 += &fit.d * &fit.e;
+    let real_terms = fit
+        .roots
+        .iter()
+        .enumerate()
+        .map(|(j, &b)| RealTerm {
+            pole: -b,
+            c: Mat::from_fn(n_y, 1, |i, _| -b * fit.d[(i, j)]),
+            b: Mat::from_fn(1, n_u, |_, l| fit.e[(j, l)]),
+        })
+        .collect();
+    PoleResidue {
+        real_terms,
+        pair_terms: Vec::new(),
+        d0,
+        d1,
+        d2,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::rng::Rng;
+    use crate::numerics::models::evaluate::Evaluator;
+    use crate::numerics::models::metrics::relative_errors;
+    use crate::numerics::realization::roger::tests::{
+        fit_and_leave_one_out, ha145a, random_matrix,
+    };
+    use crate::numerics::NoMonitor;
+
+    /// Exact minimum-state data, 3 × 2, lags `roots`, from a fixed seed.
+    fn exact_data(roots: &[f64], omegas: &[f64]) -> Vec<Mat<c64>> {
+        let mut rng = Rng::new(11);
+        let poly: Vec<Mat<f64>> = (0..3).map(|_| random_matrix(&mut rng, 3, 2)).collect();
+        let d = random_matrix(&mut rng, 3, roots.len());
+        let e = random_matrix(&mut rng, roots.len(), 2);
+        omegas
+            .iter()
+            .map(|&w| {
+                let p = c64::new(0.0, w);
+                Mat::from_fn(3, 2, |i, l| {
+                    let lagged: c64 = (0..roots.len())
+                        .map(|j| p / (p + roots[j]) * (d[(i, j)] * e[(j, l)]))
+                        .sum();
+                    poly[0][(i, l)] + p * poly[1][(i, l)] + p * p * poly[2][(i, l)] + lagged
+                })
+            })
+            .collect()
+    }
+
+    fn worst_error(model: &PoleResidue, omegas: &[f64], values: &[Mat<c64>]) -> f64 {
+        let response = Evaluator::from_pole_residue(model)
+            .eval_imaginary_axis(omegas)
+            .unwrap();
+        relative_errors(values, &response)
+            .unwrap()
+            .into_iter()
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn reproduces_an_exact_minimum_state_model() {
+        let roots = [0.15, 0.5, 1.2, 2.5];
+        let omegas: Vec<f64> = (0..30).map(|k| 0.1 * k as f64).collect();
+        let values = exact_data(&roots, &omegas);
+        let fit = FitSet {
+            omegas: &omegas,
+            values: &values,
+        };
+        let options = MinimumStateOptions {
+            lags: Lags::Roots(roots.to_vec()),
+            polynomial_degree: 2,
+            optimize_lags: false,
+        };
+        let model = minimum_state(&fit, &options, &NoMonitor).unwrap();
+        assert_eq!(model.order(), 4);
+        let worst = worst_error(&model, &omegas, &values);
+        assert!(worst < 1e-8, "worst relative error {worst}");
+    }
+
+    /// From roots 30–50 % off, lag optimization finds the generating ones.
+    #[test]
+    fn lag_optimization_finds_the_generating_roots() {
+        let roots = [0.2, 0.7, 1.8];
+        let omegas: Vec<f64> = (0..30).map(|k| 0.1 * k as f64).collect();
+        let values = exact_data(&roots, &omegas);
+        let fit = FitSet {
+            omegas: &omegas,
+            values: &values,
+        };
+        let options = |optimize_lags| MinimumStateOptions {
+            lags: Lags::Roots(vec![0.3, 0.45, 2.5]),
+            polynomial_degree: 2,
+            optimize_lags,
+        };
+        let fixed = minimum_state(&fit, &options(false), &NoMonitor).unwrap();
+        let moved = minimum_state(&fit, &options(true), &NoMonitor).unwrap();
+        let (before, after) = (
+            worst_error(&fixed, &omegas, &values),
+            worst_error(&moved, &omegas, &values),
+        );
+        println!("lag optimization on exact data: {before:.3e} -> {after:.3e}");
+        let mut found: Vec<f64> = moved.real_terms.iter().map(|t| -t.pole).collect();
+        found.sort_by(f64::total_cmp);
+        println!("roots {found:?}");
+        assert!(after < 1e-6 && after < before, "{before} -> {after}");
+        for (f, r) in found.iter().zip(roots) {
+            assert!((f - r).abs() < 1e-4 * r, "{found:?}");
+        }
+    }
+
+    #[test]
+    fn errors_name_the_lags_or_the_data() {
+        let omegas: Vec<f64> = (0..4).map(|k| 0.5 * k as f64).collect();
+        let values = exact_data(&[0.5], &omegas);
+        let fit = FitSet {
+            omegas: &omegas,
+            values: &values,
+        };
+        let with = |lags| MinimumStateOptions {
+            lags,
+            polynomial_degree: 2,
+            optimize_lags: false,
+        };
+        for lags in [
+            Lags::Count(0),
+            Lags::Roots(vec![-1.0]),
+            Lags::Roots(vec![1.0, 1.0]),
+        ] {
+            match minimum_state(&fit, &with(lags), &NoMonitor) {
+                Err(Error::InvalidOption { option, .. }) => assert_eq!(option, "lags"),
+                other => panic!("{other:?}"),
+            }
+        }
+        // 4 frequencies, 8 real equations per entry; degree 2 with 6 lags has 9 unknowns
+        assert!(matches!(
+            minimum_state(&fit, &with(Lags::Count(6)), &NoMonitor),
+            Err(Error::InvalidData(_))
+        ));
+    }
+
+    /// Issue 8's figures on real doublet-lattice data (printed with --nocapture), and the time
+    /// of one fit on all 21 frequencies.
+    #[test]
+    fn ha145a_leave_one_out() {
+        let (omegas, values) = ha145a();
+        let mut figures = Vec::new();
+        for optimize_lags in [false, true] {
+            for n in [2, 4, 8] {
+                let options = MinimumStateOptions {
+                    lags: Lags::Count(n),
+                    polynomial_degree: 2,
+                    optimize_lags,
+                };
+                let method = |f: &FitSet<'_>| minimum_state(f, &options, &NoMonitor);
+                let clock = std::time::Instant::now();
+                method(&FitSet {
+                    omegas: &omegas,
+                    values: &values,
+                })
+                .unwrap();
+                let once = clock.elapsed();
+                let (fit, loo, order) = fit_and_leave_one_out(&omegas, &values, &method);
+                println!(
+                    "minimum-state, {n} lags, optimized {optimize_lags}, {order} states: \
+                     fit {fit:.3e}, leave-one-out {loo:.3e}, one fit {once:?}"
+                );
+                assert_eq!(order, n);
+                figures.push((n, optimize_lags, loo));
+            }
+        }
+        // With fixed default lags minimum-state equals Roger here (the 2-D circulatory lag is
+        // of rank one), near 7e-2; with optimized lags the data README reports about 5e-3.
+        for (n, optimized, loo) in figures {
+            if n == 4 && optimized {
+                assert!(
+                    loo < 2e-2,
+                    "minimum-state 4 optimized lags leave-one-out {loo}"
+                );
+            } else if n == 4 {
+                assert!(loo < 0.2, "minimum-state 4 lags leave-one-out {loo}");
+            }
+        }
+    }
+}

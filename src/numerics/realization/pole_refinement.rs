@@ -1,0 +1,473 @@
+//! Refinement of poles, rank-one residues and the polynomial part together: Levenberg–Marquardt
+//! (Moré 1978) on the weighted response residual wₖ(Ĥ(iωₖ) − Hₖ), poles kept stable as −e^θ.
+
+use faer::linalg::solvers::Solve;
+use faer::{c64, Mat, Side};
+
+use crate::numerics::models::rank_one::{PairState, RankOneModel, RealState};
+use crate::numerics::monitor::check_cancelled;
+use crate::numerics::{Error, Monitor};
+
+/// Iterations at most: from a least-squares start the refinement converges in tens.
+pub const MAX_ITERATIONS: usize = 200;
+/// Converged when an accepted step lowers the cost by less than this fraction, twice running:
+/// below it the step changes the fit by less than rounding of the residual norm matters.
+const RELATIVE_DECREASE: f64 = 1e-9;
+/// Damping bounds: below the lower one the step is Gauss–Newton's; above the upper one no
+/// step descends and the point is a minimum to working precision.
+const MIN_DAMPING: f64 = 1e-12;
+const MAX_DAMPING: f64 = 1e16;
+
+/// Weighted sample set the refinement fits: Σₖ wₖ²‖Ĥ(iωₖ) − Hₖ‖²_F.
+pub struct WeightedData<'a> {
+    pub omegas: &'a [f64],
+    pub values: &'a [Mat<c64>],
+    pub weights: &'a [f64],
+}
+
+impl WeightedData<'_> {
+    pub fn cost(&self, model: &RankOneModel) -> f64 {
+        residual(model, self).iter().map(|r| r * r).sum()
+    }
+}
+
+/// Refines `model` in place of its start; returns the refined model (never worse than the
+/// start: only steps that lower the cost are taken).
+pub fn refine(
+    start: RankOneModel,
+    data: &WeightedData<'_>,
+    max_iterations: usize,
+    monitor: &dyn Monitor,
+) -> Result<RankOneModel, Error> {
+    let layout = Layout::of(&start);
+    let mut x = layout.pack(&start);
+    let mut model = start;
+    let mut r = residual(&model, data);
+    let mut cost = dot(&r, &r);
+    let mut damping = 1e-3;
+    let mut scales = vec![0.0; x.len()];
+    let mut small_steps = 0;
+    for _ in 0..max_iterations {
+        check_cancelled(monitor)?;
+        let j = jacobian(&model, &layout, data);
+        let normal = sequential_product(&j, &j);
+        let gradient = sequential_product(&j, &Mat::from_fn(r.len(), 1, |i, _| r[i]));
+        for (k, s) in scales.iter_mut().enumerate() {
+            *s = f64::max(*s, normal[(k, k)]);
+        }
+        let floor = scales.iter().copied().fold(0.0, f64::max) * f64::EPSILON;
+        let mut accepted = false;
+        while damping <= MAX_DAMPING {
+            if let Some(step) = damped_step(&normal, &gradient, &scales, floor, damping) {
+                let trial_x: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
+                let trial = layout.unpack(&trial_x, &model);
+                let trial_r = residual(&trial, data);
+                let trial_cost = dot(&trial_r, &trial_r);
+                if trial_cost.is_finite() && trial_cost < cost {
+                    let decrease = (cost - trial_cost) / cost.max(f64::MIN_POSITIVE);
+                    small_steps = if decrease < RELATIVE_DECREASE {
+                        small_steps + 1
+                    } else {
+                        0
+                    };
+                    (x, model, r, cost) = (trial_x, trial, trial_r, trial_cost);
+                    damping = (damping / 3.0).max(MIN_DAMPING);
+                    accepted = true;
+                    break;
+                }
+            }
+            damping *= 4.0;
+        }
+        if !accepted || small_steps >= 2 || cost == 0.0 {
+            break;
+        }
+    }
+    Ok(upper_half_plane(model))
+}
+
+/// Each pair by its pole of positive imaginary part (the parameters let ω change sign; the
+/// conjugate pair with conjugate factors is the same model).
+fn upper_half_plane(mut model: RankOneModel) -> RankOneModel {
+    for p in model.pairs.iter_mut().filter(|p| p.pole.im < 0.0) {
+        p.pole = p.pole.conj();
+        p.c.iter_mut().for_each(|z| *z = z.conj());
+        p.b.iter_mut().for_each(|z| *z = z.conj());
+    }
+    model
+}
+
+/// The predicted leave-one-frequency-out residual of a least-squares fit (Allen's PRESS,
+/// linearized at the solution, Gauss–Newton): for the block k of frequency k,
+/// eₖ ≈ (I − Hₖₖ)⁻¹ rₖ with H = J (JᵀJ)⁻¹ Jᵀ. Returns the worst ‖eₖ‖ over the interior
+/// frequencies (the residuals carry the weights, so with relative weights this estimates the
+/// worst held-out relative error without refitting). A model whose fit depends on single
+/// frequencies — one that oscillates between samples — has leverage near one there, and a
+/// large estimate. Infinite when some frequency has full leverage.
+pub fn predicted_held_out(model: &RankOneModel, data: &WeightedData<'_>) -> f64 {
+    let layout = Layout::of(model);
+    let j = jacobian(model, &layout, data);
+    let r = residual(model, data);
+    let normal = sequential_product(&j, &j);
+    let n = normal.nrows();
+    let top = (0..n).map(|k| normal[(k, k)]).fold(0.0, f64::max);
+    // the scale shared by c and b leaves one null direction per state: a tiny ridge makes the
+    // inverse exist without changing the projector on J's range
+    let ridge = top * 1e-12;
+    let regular = Mat::from_fn(n, n, |i, k| {
+        normal[(i, k)] + if i == k { ridge } else { 0.0 }
+    });
+    let Ok(llt) = regular.llt(Side::Lower) else {
+        return f64::INFINITY;
+    };
+    let block = r.len() / data.omegas.len().max(1);
+    let mut order: Vec<usize> = (0..data.omegas.len()).collect();
+    order.sort_by(|&a, &b| data.omegas[a].total_cmp(&data.omegas[b]));
+    let interior = if order.len() > 2 {
+        &order[1..order.len() - 1]
+    } else {
+        &order[..]
+    };
+    let mut worst: f64 = 0.0;
+    for &k in interior {
+        let rows = k * block..(k + 1) * block;
+        let jk = Mat::from_fn(block, n, |a, c| j[(rows.start + a, c)]);
+        let g = llt.solve(jk.transpose().to_owned());
+        let hkk = &jk * &g;
+        let i_minus_h = Mat::from_fn(block, block, |a, b| {
+            (if a == b { 1.0 } else { 0.0 }) - hkk[(a, b)]
+        });
+        let rk = Mat::from_fn(block, 1, |a, _| r[rows.start + a]);
+        let e = i_minus_h.partial_piv_lu().solve(&rk);
+        let norm = e.norm_l2();
+        worst = worst.max(if norm.is_finite() {
+            norm
+        } else {
+            f64::INFINITY
+        });
+    }
+    worst
+}
+
+/// Aᵀ B on this thread: the problems are small, many run at once (one per held-out fold),
+/// and a parallel product of a few hundred columns spends more on threads than on flops.
+fn sequential_product(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(a.ncols(), b.ncols());
+    faer::linalg::matmul::matmul(
+        out.as_mut(),
+        faer::Accum::Replace,
+        a.transpose(),
+        b.as_ref(),
+        1.0,
+        faer::Par::Seq,
+    );
+    out
+}
+
+/// Solves (JᵀJ + μ diag(scales)) δ = −Jᵀr; None when the damped matrix is not positive
+/// definite to working precision (more damping will make it so).
+fn damped_step(
+    normal: &Mat<f64>,
+    gradient: &Mat<f64>,
+    scales: &[f64],
+    floor: f64,
+    damping: f64,
+) -> Option<Vec<f64>> {
+    let n = normal.nrows();
+    let damped = Mat::from_fn(n, n, |i, k| {
+        if i == k {
+            normal[(i, k)] + damping * scales[i].max(floor)
+        } else {
+            normal[(i, k)]
+        }
+    });
+    let llt = damped.llt(Side::Lower).ok()?;
+    let step = llt.solve(gradient);
+    let step: Vec<f64> = (0..n).map(|i| -step[(i, 0)]).collect();
+    step.iter().all(|v| v.is_finite()).then_some(step)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Where each state's parameters sit in the vector: a real state [θ, c, b] with p = −e^θ, a
+/// pair [θ, ω, Re c, Im c, Re b, Im b] with λ = −e^θ + iω, then the polynomial part D_q
+/// entry by entry. The exponential keeps every pole in the open left half plane.
+struct Layout {
+    n_y: usize,
+    n_u: usize,
+    n_real: usize,
+    n_pair: usize,
+    degree: usize,
+}
+
+impl Layout {
+    fn of(model: &RankOneModel) -> Layout {
+        Layout {
+            n_y: model.n_outputs(),
+            n_u: model.n_inputs(),
+            n_real: model.reals.len(),
+            n_pair: model.pairs.len(),
+            degree: model.degree(),
+        }
+    }
+
+    fn real_size(&self) -> usize {
+        1 + self.n_y + self.n_u
+    }
+
+    fn pair_size(&self) -> usize {
+        2 + 2 * (self.n_y + self.n_u)
+    }
+
+    fn pair_start(&self, k: usize) -> usize {
+        self.n_real * self.real_size() + k * self.pair_size()
+    }
+
+    fn poly_start(&self) -> usize {
+        self.pair_start(self.n_pair)
+    }
+
+    fn len(&self) -> usize {
+        self.poly_start() + (self.degree + 1) * self.n_y * self.n_u
+    }
+
+    fn pack(&self, m: &RankOneModel) -> Vec<f64> {
+        let mut x = Vec::with_capacity(self.len());
+        for r in &m.reals {
+            x.push((-r.pole).max(f64::MIN_POSITIVE).ln());
+            x.extend_from_slice(&r.c);
+            x.extend_from_slice(&r.b);
+        }
+        for p in &m.pairs {
+            x.push((-p.pole.re).max(f64::MIN_POSITIVE).ln());
+            x.push(p.pole.im);
+            x.extend(p.c.iter().map(|z| z.re));
+            x.extend(p.c.iter().map(|z| z.im));
+            x.extend(p.b.iter().map(|z| z.re));
+            x.extend(p.b.iter().map(|z| z.im));
+        }
+        for d in &m.poly {
+            for i in 0..self.n_y {
+                for l in 0..self.n_u {
+                    x.push(d[(i, l)]);
+                }
+            }
+        }
+        x
+    }
+
+    fn unpack(&self, x: &[f64], like: &RankOneModel) -> RankOneModel {
+        let (n_y, n_u) = (self.n_y, self.n_u);
+        let reals = (0..self.n_real)
+            .map(|j| {
+                let v = &x[j * self.real_size()..(j + 1) * self.real_size()];
+                RealState {
+                    pole: -v[0].exp(),
+                    c: v[1..1 + n_y].to_vec(),
+                    b: v[1 + n_y..].to_vec(),
+                }
+            })
+            .collect();
+        let complex = |re: &[f64], im: &[f64]| -> Vec<c64> {
+            re.iter().zip(im).map(|(a, b)| c64::new(*a, *b)).collect()
+        };
+        let pairs = (0..self.n_pair)
+            .map(|k| {
+                let v = &x[self.pair_start(k)..self.pair_start(k) + self.pair_size()];
+                let (c, b) = v[2..].split_at(2 * n_y);
+                PairState {
+                    pole: c64::new(-v[0].exp(), v[1]),
+                    c: complex(&c[..n_y], &c[n_y..]),
+                    b: complex(&b[..n_u], &b[n_u..]),
+                }
+            })
+            .collect();
+        let poly = (0..like.poly.len())
+            .map(|q| {
+                let start = self.poly_start() + q * n_y * n_u;
+                Mat::from_fn(n_y, n_u, |i, l| x[start + i * n_u + l])
+            })
+            .collect();
+        RankOneModel { reals, pairs, poly }
+    }
+}
+
+/// wₖ(Ĥ − H) entry by entry, real and imaginary parts: index ((k·n_y + i)·n_u + l)·2 + part.
+fn residual(model: &RankOneModel, data: &WeightedData<'_>) -> Vec<f64> {
+    let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
+    let mut r = Vec::with_capacity(2 * data.omegas.len() * n_y * n_u);
+    for (k, &w) in data.omegas.iter().enumerate() {
+        let h = model.eval(c64::new(0.0, w));
+        let weight = data.weights[k];
+        for i in 0..n_y {
+            for l in 0..n_u {
+                let e = (h[(i, l)] - data.values[k][(i, l)]) * weight;
+                r.push(e.re);
+                r.push(e.im);
+            }
+        }
+    }
+    r
+}
+
+/// ∂residual/∂parameters, analytically (see `Layout` for the parameters).
+fn jacobian(model: &RankOneModel, layout: &Layout, data: &WeightedData<'_>) -> Mat<f64> {
+    let (n_y, n_u) = (layout.n_y, layout.n_u);
+    let rows = 2 * data.omegas.len() * n_y * n_u;
+    let mut j = Mat::<f64>::zeros(rows, layout.len());
+    let put = |j: &mut Mat<f64>, k: usize, i: usize, l: usize, col: usize, v: c64| {
+        let row = ((k * n_y + i) * n_u + l) * 2;
+        j[(row, col)] = v.re;
+        j[(row + 1, col)] = v.im;
+    };
+    let i_unit = c64::new(0.0, 1.0);
+    for (k, &w) in data.omegas.iter().enumerate() {
+        let s = c64::new(0.0, w);
+        let weight = data.weights[k];
+        for (m, r) in model.reals.iter().enumerate() {
+            let base = m * layout.real_size();
+            let f = weight / (s - r.pole);
+            let f2 = f / (s - r.pole);
+            for i in 0..n_y {
+                for l in 0..n_u {
+                    put(&mut j, k, i, l, base, f2 * (r.c[i] * r.b[l] * r.pole));
+                    put(&mut j, k, i, l, base + 1 + i, f * r.b[l]);
+                    put(&mut j, k, i, l, base + 1 + n_y + l, f * r.c[i]);
+                }
+            }
+        }
+        for (m, p) in model.pairs.iter().enumerate() {
+            let base = layout.pair_start(m);
+            let f = weight / (s - p.pole);
+            let g = weight / (s - p.pole.conj());
+            let (f2, g2) = (f / (s - p.pole), g / (s - p.pole.conj()));
+            for i in 0..n_y {
+                for l in 0..n_u {
+                    let res = p.c[i] * p.b[l];
+                    let d_sigma = f2 * res + g2 * res.conj();
+                    put(&mut j, k, i, l, base, d_sigma * p.pole.re);
+                    put(
+                        &mut j,
+                        k,
+                        i,
+                        l,
+                        base + 1,
+                        i_unit * (f2 * res - g2 * res.conj()),
+                    );
+                    let (b, c) = (p.b[l], p.c[i]);
+                    put(&mut j, k, i, l, base + 2 + i, f * b + g * b.conj());
+                    let im_c = i_unit * (f * b - g * b.conj());
+                    put(&mut j, k, i, l, base + 2 + n_y + i, im_c);
+                    let cb = base + 2 + 2 * n_y;
+                    put(&mut j, k, i, l, cb + l, f * c + g * c.conj());
+                    put(
+                        &mut j,
+                        k,
+                        i,
+                        l,
+                        cb + n_u + l,
+                        i_unit * (f * c - g * c.conj()),
+                    );
+                }
+            }
+        }
+        let mut power = c64::new(weight, 0.0);
+        for q in 0..=layout.degree {
+            let start = layout.poly_start() + q * n_y * n_u;
+            for i in 0..n_y {
+                for l in 0..n_u {
+                    put(&mut j, k, i, l, start + i * n_u + l, power);
+                }
+            }
+            power *= s;
+        }
+    }
+    j
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::NoMonitor;
+
+    fn example() -> RankOneModel {
+        RankOneModel {
+            reals: vec![RealState {
+                pole: -0.4,
+                c: vec![1.0, 0.5],
+                b: vec![-1.0, 2.0],
+            }],
+            pairs: vec![PairState {
+                pole: c64::new(-0.05, 1.3),
+                c: vec![c64::new(0.3, -0.2), c64::new(1.0, 0.1)],
+                b: vec![c64::new(0.5, 0.5), c64::new(-0.2, 0.0)],
+            }],
+            poly: vec![
+                Mat::from_fn(2, 2, |i, l| 1.0 + (i * 2 + l) as f64),
+                Mat::from_fn(2, 2, |i, l| 0.1 * (i as f64 - l as f64)),
+            ],
+        }
+    }
+
+    /// The analytic Jacobian equals central differences of the residual.
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let model = example();
+        let omegas: Vec<f64> = (0..9).map(|k| 0.2 * k as f64).collect();
+        let values = vec![Mat::<c64>::zeros(2, 2); omegas.len()];
+        let weights: Vec<f64> = (0..omegas.len()).map(|k| 1.0 + 0.1 * k as f64).collect();
+        let data = WeightedData {
+            omegas: &omegas,
+            values: &values,
+            weights: &weights,
+        };
+        let layout = Layout::of(&model);
+        let x = layout.pack(&model);
+        let j = jacobian(&model, &layout, &data);
+        let h = 1e-6;
+        for col in 0..x.len() {
+            let mut plus = x.clone();
+            let mut minus = x.clone();
+            plus[col] += h;
+            minus[col] -= h;
+            let rp = residual(&layout.unpack(&plus, &model), &data);
+            let rm = residual(&layout.unpack(&minus, &model), &data);
+            for row in 0..rp.len() {
+                let fd = (rp[row] - rm[row]) / (2.0 * h);
+                assert!(
+                    (fd - j[(row, col)]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "column {col}, row {row}: {fd} against {}",
+                    j[(row, col)]
+                );
+            }
+        }
+    }
+
+    /// From a perturbed start (poles moved by 5–20 %), the refinement returns to the model
+    /// that generated the data, to rounding.
+    #[test]
+    fn refinement_recovers_the_generating_model() {
+        let truth = example();
+        let omegas: Vec<f64> = (0..40).map(|k| 0.02 * 1.12f64.powi(k)).collect();
+        let values = truth.response(&omegas);
+        let weights = vec![1.0; omegas.len()];
+        let data = WeightedData {
+            omegas: &omegas,
+            values: &values,
+            weights: &weights,
+        };
+        let mut start = truth.clone();
+        start.reals[0].pole = -0.5;
+        start.pairs[0].pole = c64::new(-0.06, 1.2);
+        start.pairs[0].c[0] += c64::new(0.1, 0.0);
+        let refined = refine(start, &data, MAX_ITERATIONS, &NoMonitor).unwrap();
+        assert!(
+            data.cost(&refined).sqrt() < 1e-10,
+            "{}",
+            data.cost(&refined)
+        );
+        assert!((refined.reals[0].pole + 0.4).abs() < 1e-9);
+        assert!((refined.pairs[0].pole - c64::new(-0.05, 1.3)).norm() < 1e-9);
+    }
+}

@@ -1,0 +1,176 @@
+//! Held-out error: leave interior frequencies out, refit with the same options, measure the
+//! relative error ‖Ĥ(iωᵢ) − H(iωᵢ)‖_F / ‖H(iωᵢ)‖_F at them (issue 8's definition), worst over i.
+
+use faer::{c64, Mat};
+
+use crate::numerics::models::data::Response;
+use crate::numerics::models::evaluate::Evaluator;
+use crate::numerics::models::metrics::relative_errors;
+pub use crate::numerics::models::quality::{HeldOut, Scheme};
+use crate::numerics::monitor::check_cancelled;
+use crate::numerics::{Error, Monitor};
+
+/// Up to this many interior frequencies every one is left out in turn (exactly issue 8's
+/// figures); above, `FOLDS` interleaved folds, so that the cost stays that of ten refits.
+pub const LEAVE_ONE_OUT_LIMIT: usize = 40;
+/// Ten folds: the usual choice of cross-validation (Hastie, Tibshirani & Friedman §7.10).
+pub const FOLDS: usize = 10;
+
+/// The scheme for `n` frequencies: the first and last are never left out (the fit would have
+/// to extrapolate), so there are n − 2 interior ones.
+pub fn scheme_for(n: usize) -> Option<Scheme> {
+    let interior = n.saturating_sub(2);
+    if interior == 0 {
+        None
+    } else if interior <= LEAVE_ONE_OUT_LIMIT {
+        Some(Scheme::LeaveOneOut)
+    } else {
+        Some(Scheme::Interleaved { folds: FOLDS })
+    }
+}
+
+/// A fit the held-out error refits: from a sample set to a model to evaluate.
+pub type Refit<'a> = dyn Fn(&Response) -> Result<Evaluator, Error> + Sync + 'a;
+
+/// Refits `fit` on each fold's complement and measures it at the fold, the folds spread over
+/// the machine's cores. None when the data have no interior frequency.
+pub fn held_out_error(
+    response: &Response,
+    fit: &Refit<'_>,
+    monitor: &dyn Monitor,
+) -> Result<Option<HeldOut>, Error> {
+    let Some(scheme) = scheme_for(response.omegas.len()) else {
+        return Ok(None);
+    };
+    let interior = interior_by_frequency(&response.omegas);
+    let folds: Vec<Vec<usize>> = match scheme {
+        Scheme::LeaveOneOut => interior.iter().map(|&k| vec![k]).collect(),
+        Scheme::Interleaved { folds } => (0..folds)
+            .map(|f| interior.iter().skip(f).step_by(folds).copied().collect())
+            .filter(|fold: &Vec<usize>| !fold.is_empty())
+            .collect(),
+    };
+    let one_fold = |fold: &Vec<usize>| -> Result<Vec<f64>, Error> {
+        check_cancelled(monitor)?;
+        let (kept, left_out) = split(response, fold);
+        let model = fit(&kept)?;
+        let predicted = model.eval_imaginary_axis(&left_out.omegas)?;
+        relative_errors(&left_out.values, &predicted)
+    };
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(folds.len())
+        .max(1);
+    let chunk = folds.len().div_ceil(threads);
+    let per_thread: Vec<Result<Vec<f64>, Error>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = folds
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || -> Result<Vec<f64>, Error> {
+                    let mut e = Vec::new();
+                    for fold in part {
+                        e.extend(one_fold(fold)?);
+                    }
+                    Ok(e)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or(Err(Error::NoConvergence("a held-out refit (it panicked)")))
+            })
+            .collect()
+    });
+    let mut errors = Vec::with_capacity(interior.len());
+    for part in per_thread {
+        errors.extend(part?);
+    }
+    let worst = errors.iter().copied().fold(0.0, f64::max);
+    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    Ok(Some(HeldOut {
+        error: worst,
+        mean,
+        scheme,
+        refits: folds.len(),
+        points: errors.len(),
+    }))
+}
+
+/// Indices of all but the lowest and highest frequency, in increasing frequency.
+fn interior_by_frequency(omegas: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..omegas.len()).collect();
+    order.sort_by(|&a, &b| omegas[a].total_cmp(&omegas[b]));
+    if order.len() < 2 {
+        return Vec::new();
+    }
+    order[1..order.len() - 1].to_vec()
+}
+
+fn split(response: &Response, fold: &[usize]) -> (Response, Response) {
+    let pick = |keep: &dyn Fn(usize) -> bool| -> Response {
+        let idx: Vec<usize> = (0..response.omegas.len()).filter(|&k| keep(k)).collect();
+        Response {
+            omegas: idx.iter().map(|&k| response.omegas[k]).collect(),
+            values: idx
+                .iter()
+                .map(|&k| response.values[k].clone())
+                .collect::<Vec<Mat<c64>>>(),
+        }
+    };
+    (pick(&|k| !fold.contains(&k)), pick(&|k| fold.contains(&k)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
+    use crate::numerics::NoMonitor;
+
+    /// A "fit" that always returns 1/(s + 1) on data of 2/(s + 1): the relative error at
+    /// every left-out point is exactly 1/2, the first and last frequency are never left out,
+    /// and above the limit ten interleaved folds cover every interior frequency once.
+    #[test]
+    fn folds_and_the_error_they_measure() {
+        let model = PoleResidue {
+            real_terms: vec![RealTerm {
+                pole: -1.0,
+                c: Mat::from_fn(1, 1, |_, _| 1.0),
+                b: Mat::from_fn(1, 1, |_, _| 1.0),
+            }],
+            pair_terms: vec![],
+            d0: Mat::zeros(1, 1),
+            d1: Mat::zeros(1, 1),
+            d2: Mat::zeros(1, 1),
+        };
+        for n in [3, 12, 42, 100] {
+            let omegas: Vec<f64> = (0..n).rev().map(|k| k as f64 * 0.1).collect();
+            let values = omegas
+                .iter()
+                .map(|&w| Mat::from_fn(1, 1, |_, _| 2.0 / c64::new(1.0, w)))
+                .collect();
+            let response = Response { omegas, values };
+            let seen = std::sync::Mutex::new(Vec::new());
+            let fit = |kept: &Response| {
+                seen.lock().unwrap().push(kept.omegas.len());
+                Ok(Evaluator::from_pole_residue(&model))
+            };
+            let held = held_out_error(&response, &fit, &NoMonitor)
+                .unwrap()
+                .unwrap();
+            assert!((held.error - 0.5).abs() < 1e-14 && (held.mean - 0.5).abs() < 1e-14);
+            assert_eq!(held.points, n - 2);
+            let expected_refits = if n - 2 <= LEAVE_ONE_OUT_LIMIT {
+                n - 2
+            } else {
+                FOLDS
+            };
+            assert_eq!(held.refits, expected_refits);
+            assert_eq!(
+                seen.lock().unwrap().iter().sum::<usize>(),
+                held.refits * n - (n - 2)
+            );
+        }
+    }
+}
