@@ -154,32 +154,24 @@ impl ParametricModel {
             Method::TmInterpolation => tm_interpolation::instantiate(self, mach, &phi)?,
         };
         if let Selection::States(states) = self.options.selection {
-            instance.ode = self.states_at(&instance, &phi, states)?;
+            instance.ode = self.states_at(&instance, states)?;
         }
         Ok(instance)
     }
 
     /// The ODE form with exactly `states` states at one Mach, so that every instance has the
-    /// same order: fitted to the interpolated data (transfer-matrix interpolation) or to the
-    /// interpolated descriptor's response on the fit grid (global basis).
-    fn states_at(
-        &self,
-        instance: &MachInstance,
-        phi: &[f64],
-        states: usize,
-    ) -> Result<PoleResidue, Error> {
-        let response = match self.method {
-            Method::TmInterpolation => self.interpolated_response(phi),
-            Method::GlobalBasis => {
-                let grid = fit_grid(&self.omegas, 1.0);
-                Response {
-                    values: crate::numerics::models::evaluate::Evaluator::from_state_space(
-                        &instance.descriptor,
-                    )
-                    .eval_imaginary_axis(&grid)?,
-                    omegas: grid,
-                }
-            }
+    /// same order: fitted to the instance's descriptor realization (interpolated local
+    /// realizations for the global basis, the realization of the interpolated data for
+    /// transfer-matrix interpolation) on the fit grid, the training frequencies with points
+    /// between them, where the descriptor interpolates the data smoothly.
+    fn states_at(&self, instance: &MachInstance, states: usize) -> Result<PoleResidue, Error> {
+        let grid = fit_grid(&self.omegas, 1.0);
+        let response = Response {
+            values: crate::numerics::models::evaluate::Evaluator::from_state_space(
+                &instance.descriptor,
+            )
+            .eval_imaginary_axis(&grid)?,
+            omegas: grid,
         };
         fit_pole_residue(&response, &self.options, states, &NoMonitor)
     }

@@ -14,9 +14,7 @@ use crate::numerics::monitor::{check_cancelled, checkpoint};
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
 use crate::numerics::realization::ode_form::FitSet;
-use crate::numerics::realization::pole_refinement::{
-    predicted_held_out, refine, WeightedData, MAX_ITERATIONS,
-};
+use crate::numerics::realization::pole_refinement::{refine, WeightedData, MAX_ITERATIONS};
 use crate::numerics::realization::realize::{
     realize_response, RealizeOptions, Selection, Weighting, EQUATIONS_PER_UNKNOWN,
 };
@@ -102,45 +100,16 @@ fn grown_fit(
         let consistent = alternate(start, &data, monitor)?;
         refined.push(refine(consistent, &data, START_ITERATIONS, monitor)?);
     }
-    // the start that generalizes best by the predicted held-out error (not the lowest cost:
-    // on sparse data the lowest cost is often the model that bends most between samples)
+    // a start whose least squares broke down (a non-finite cost) is no candidate: total_cmp
+    // would rank a negative NaN first
     let best = refined
         .into_iter()
-        .map(|m| (predicted_held_out(&m, &data), m))
+        .map(|m| (data.cost(&m), m))
+        .filter(|(cost, _)| cost.is_finite())
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, m)| m)
         .ok_or(Error::NoConvergence("the minimal-state fit"))?;
-    refine_while_it_generalizes(best, &data, monitor)
-}
-
-/// Iterations between two looks at the predicted held-out error.
-const LOOK_EVERY: usize = 10;
-
-/// The refinement to convergence, keeping the iterate of smallest predicted held-out error:
-/// early stopping, the regularization of an over-parameterized least-squares fit (Hastie et
-/// al. §11.5.2) — past some point, lowering the cost at the samples raises it between them.
-fn refine_while_it_generalizes(
-    start: RankOneModel,
-    data: &WeightedData<'_>,
-    monitor: &dyn Monitor,
-) -> Result<RankOneModel, Error> {
-    let mut best_score = predicted_held_out(&start, data);
-    let mut best = start.clone();
-    let mut model = start;
-    let mut cost = data.cost(&model);
-    for _ in 0..MAX_ITERATIONS / LOOK_EVERY {
-        model = refine(model, data, LOOK_EVERY, monitor)?;
-        let score = predicted_held_out(&model, data);
-        if score < best_score {
-            (best_score, best) = (score, model.clone());
-        }
-        let new_cost = data.cost(&model);
-        if new_cost >= cost * (1.0 - 1e-9) || !new_cost.is_finite() {
-            break;
-        }
-        cost = new_cost;
-    }
-    Ok(best)
+    refine(best, &data, MAX_ITERATIONS, monitor)
 }
 
 /// Karpel's minimum-state fit with `states` lags at the default roots, as a start: it is a
@@ -301,14 +270,15 @@ impl Prepared {
         let mut prepared = Prepared::of(response, options.weighting);
         let (n_y, n_u) = shape(&prepared.values);
         let equations = 2 * prepared.n_data * n_y * n_u;
-        if equations < EQUATIONS_PER_UNKNOWN * unknowns(states, n_y, n_u, options.polynomial_degree)
-        {
-            prepared.add_between_samples();
+        let sparse = equations
+            < EQUATIONS_PER_UNKNOWN * unknowns(states, n_y, n_u, options.polynomial_degree);
+        if sparse && options.smoothing > 0.0 {
+            prepared.add_between_samples(options.smoothing);
         }
         prepared
     }
 
-    fn add_between_samples(&mut self) {
+    fn add_between_samples(&mut self, smoothing: f64) {
         let mut order: Vec<usize> = (0..self.n_data).collect();
         order.sort_by(|&a, &b| self.omegas[a].total_cmp(&self.omegas[b]));
         let sorted: Vec<f64> = order.iter().map(|&k| self.omegas[k]).collect();
@@ -318,7 +288,7 @@ impl Prepared {
             .filter(|w| sorted.binary_search_by(|x| x.total_cmp(w)).is_err())
             .collect();
         let values = pchip::interpolate(&sorted, &sorted_values, &between);
-        let share = (1.0 / FIT_POINTS_PER_INTERVAL as f64).sqrt();
+        let share = (smoothing / FIT_POINTS_PER_INTERVAL as f64).sqrt();
         let relative = relative_weights(&values);
         for ((w, v), r) in between.into_iter().zip(values).zip(relative) {
             let weight = match self.weights.first() {

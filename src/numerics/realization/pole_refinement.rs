@@ -96,58 +96,6 @@ fn upper_half_plane(mut model: RankOneModel) -> RankOneModel {
     model
 }
 
-/// The predicted leave-one-frequency-out residual of a least-squares fit (Allen's PRESS,
-/// linearized at the solution, Gauss–Newton): for the block k of frequency k,
-/// eₖ ≈ (I − Hₖₖ)⁻¹ rₖ with H = J (JᵀJ)⁻¹ Jᵀ. Returns the worst ‖eₖ‖ over the interior
-/// frequencies (the residuals carry the weights, so with relative weights this estimates the
-/// worst held-out relative error without refitting). A model whose fit depends on single
-/// frequencies — one that oscillates between samples — has leverage near one there, and a
-/// large estimate. Infinite when some frequency has full leverage.
-pub fn predicted_held_out(model: &RankOneModel, data: &WeightedData<'_>) -> f64 {
-    let layout = Layout::of(model);
-    let j = jacobian(model, &layout, data);
-    let r = residual(model, data);
-    let normal = sequential_product(&j, &j);
-    let n = normal.nrows();
-    let top = (0..n).map(|k| normal[(k, k)]).fold(0.0, f64::max);
-    // the scale shared by c and b leaves one null direction per state: a tiny ridge makes the
-    // inverse exist without changing the projector on J's range
-    let ridge = top * 1e-12;
-    let regular = Mat::from_fn(n, n, |i, k| {
-        normal[(i, k)] + if i == k { ridge } else { 0.0 }
-    });
-    let Ok(llt) = regular.llt(Side::Lower) else {
-        return f64::INFINITY;
-    };
-    let block = r.len() / data.omegas.len().max(1);
-    let mut order: Vec<usize> = (0..data.omegas.len()).collect();
-    order.sort_by(|&a, &b| data.omegas[a].total_cmp(&data.omegas[b]));
-    let interior = if order.len() > 2 {
-        &order[1..order.len() - 1]
-    } else {
-        &order[..]
-    };
-    let mut worst: f64 = 0.0;
-    for &k in interior {
-        let rows = k * block..(k + 1) * block;
-        let jk = Mat::from_fn(block, n, |a, c| j[(rows.start + a, c)]);
-        let g = llt.solve(jk.transpose().to_owned());
-        let hkk = &jk * &g;
-        let i_minus_h = Mat::from_fn(block, block, |a, b| {
-            (if a == b { 1.0 } else { 0.0 }) - hkk[(a, b)]
-        });
-        let rk = Mat::from_fn(block, 1, |a, _| r[rows.start + a]);
-        let e = i_minus_h.partial_piv_lu().solve(&rk);
-        let norm = e.norm_l2();
-        worst = worst.max(if norm.is_finite() {
-            norm
-        } else {
-            f64::INFINITY
-        });
-    }
-    worst
-}
-
 /// Aᵀ B on this thread: the problems are small, many run at once (one per held-out fold),
 /// and a parallel product of a few hundred columns spends more on threads than on flops.
 fn sequential_product(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {

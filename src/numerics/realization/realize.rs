@@ -50,6 +50,10 @@ pub struct RealizeOptions {
     pub selection: Selection,
     /// compute the held-out error of the returned model (refits the data once per fold)
     pub validate: bool,
+    /// weight, per interval between two samples and relative to one sample, of the
+    /// shape-preserving interpolant of the data in a fit with a given number of states on
+    /// sparse data (0: the samples alone)
+    pub smoothing: f64,
 }
 
 /// How the model is built: the Loewner framework, or an incumbent rational-function fit.
@@ -124,6 +128,7 @@ impl Default for RealizeOptions {
             // the engine's default is the Loewner step as configured; the API's is "auto"
             selection: Selection::Loewner,
             validate: true,
+            smoothing: 0.0,
         }
     }
 }
