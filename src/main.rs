@@ -148,8 +148,13 @@ fn compare(
         ));
     }
     let options = parse_realize_options(Some(&options_value)).map_err(|mut p| {
-        p.detail = p.detail.replace("options.compare.methods", "--methods");
-        p.detail = p.detail.replace("options.compare.states", "--states");
+        for e in &mut p.errors {
+            e.field = match e.field.as_str() {
+                "options.compare.methods" => "--methods".into(),
+                "options.compare.states" => "--states".into(),
+                other => other.replacen("options.", "--options.", 1),
+            };
+        }
         p
     })?;
     let comparison = options

@@ -12,8 +12,9 @@ use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::realize::{FitMethod, Selection, Weighting};
 use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
 
-const NAMES: [&str; 18] = [
+const NAMES: [&str; 19] = [
     "method",
+    "smoothing",
     "order",
     "states",
     "max_states",
@@ -66,6 +67,14 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
     engine.tolerance = tolerance(body.get("tolerance"), &mut errors);
     engine.weighting = choice(body, "weighting", engine.weighting, &WEIGHTING, &mut errors);
     engine.validate = flag(body, "validation", true, &mut errors);
+    engine.smoothing = match body.get("smoothing").map(finite_number) {
+        None => 0.0,
+        Some(Ok(w)) if w >= 0.0 => w,
+        Some(_) => {
+            errors.push("options.smoothing", "must be a number ≥ 0");
+            0.0
+        }
+    };
     let compare = compare(body.get("compare"), &mut errors);
     engine.tangential = choice(
         body,
@@ -462,6 +471,7 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
         "parametric": options.parametric.map(|m| json!({"method": name_of(&PARAMETRIC, m), "interpolation": "lagrange"})),
         "weighting": e.weighting.as_str(),
         "validation": e.validate,
+        "smoothing": e.smoothing,
     });
     match e.selection {
         Selection::States(s) => v["states"] = json!(s),

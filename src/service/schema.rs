@@ -504,6 +504,11 @@ pub struct RealizeOptions {
     pub weighting: Option<Weighting>,
     /// Default true: compute `quality.validation_error` (one refit per left-out frequency).
     pub validation: Option<bool>,
+    /// ≥ 0, default 0: for a fit with a given number of states on sparse data (fewer than 4
+    /// real equations per unknown), the weight, per interval between two samples and relative
+    /// to one sample, of the data's shape-preserving cubic interpolant: it keeps large models
+    /// from oscillating between samples, at the price of a bias where the data are resolved.
+    pub smoothing: Option<f64>,
     /// Other methods at other numbers of states, reported in `quality.comparison`.
     pub compare: Option<CompareOptions>,
     /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.
