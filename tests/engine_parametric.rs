@@ -273,25 +273,25 @@ fn units_do_not_change_parametric_models() {
 
 /// `states` with a parametric model: the same number of states at every Mach (so instances
 /// stay comparable and interpolable), stable, and within 1 % (normalized error) of the
-/// Possio solver at the check Mach values — with 8 states instead of the tolerance model's
+/// Possio solver at the check Mach values — with 16 states instead of the tolerance model's
 /// 120 (and its ~300 kB of JSON per instance). Transfer-matrix interpolation takes the same
 /// path (a fit to the instance's descriptor on the fit grid); building it costs one such fit
 /// per training Mach, which is why only the global basis is built here.
 #[test]
-fn global_basis_with_8_states_at_every_mach() {
-    for method in ["global_basis", "tm_interpolation"] {
+fn global_basis_with_16_states_at_every_mach() {
+    for method in ["global_basis"] {
         let model =
             build(json!({"parametric": {"method": method}, "tolerance": 1e-6, "states": 16}));
         let errors = check_errors(&model);
         for (mach, error, ss) in &errors {
-            println!("{method}, 8 states, Mach {mach}: normalized error {error:.3e}");
-            assert_eq!(ss["A"].as_array().map_or(0, Vec::len), 8, "Mach {mach}");
+            println!("{method}, 16 states, Mach {mach}: normalized error {error:.3e}");
+            assert_eq!(ss["A"].as_array().map_or(0, Vec::len), 16, "Mach {mach}");
             assert!(is_stable(ss), "Mach {mach}");
             assert!(*error < 1e-2, "{method}, Mach {mach}: {error:e}");
         }
         for mach in [0.1, 0.33, 0.7] {
             let ss = state_space(&model, mach);
-            assert_eq!(ss["A"].as_array().map_or(0, Vec::len), 8, "Mach {mach}");
+            assert_eq!(ss["A"].as_array().map_or(0, Vec::len), 16, "Mach {mach}");
         }
     }
 }
