@@ -53,6 +53,7 @@ fn held_out_json(h: &HeldOut) -> Value {
     json!({
         "value": number(h.error),
         "mean": number(h.mean),
+        "standard_error": number(h.standard_error),
         "method": h.scheme.as_str(),
         "refits": h.refits,
         "points": h.points,

@@ -252,6 +252,8 @@ pub struct ValidationError {
     pub value: f64,
     /// The mean of the same ratio over the left-out frequencies.
     pub mean: f64,
+    /// The standard error of that mean.
+    pub standard_error: f64,
     /// `leave_one_out` (each interior frequency once, up to 40 of them) or
     /// `interleaved_folds` (every tenth interior frequency together, 10 refits).
     pub method: String,
@@ -482,14 +484,14 @@ pub struct RealizeOptions {
     /// Integer ≥ 1: the Loewner step's order (full residues); null: chosen by `tolerance`;
     /// `"auto"` (the default unless `tolerance` is given): chosen by held-out error — the
     /// tolerance model when the data determine it (two real equations per unknown or more),
-    /// else the number of states with the smallest held-out error.
+    /// else the fewest states within one standard error of the smallest mean held-out error.
     #[schema(value_type = Option<Object>)]
     pub order: Option<Value>,
     /// Exactly this many states in the returned ODE-form model (rank-one residues, explicit
     /// polynomial part, poles and residues refined together). Excludes an integer `order`.
     pub states: Option<u64>,
     /// At most this many states: the fewest whose held-out error is at most `target_error`,
-    /// else the number with the smallest held-out error.
+    /// else the choice of `"auto"` (one-standard-error rule) among at most this many.
     pub max_states: Option<u64>,
     /// With `max_states`: the held-out error to reach.
     pub target_error: Option<f64>,

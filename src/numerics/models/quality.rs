@@ -57,6 +57,8 @@ pub struct HeldOut {
     pub error: f64,
     /// the same ratio's mean over the left-out frequencies
     pub mean: f64,
+    /// the standard error of that mean (sample deviation / √points)
+    pub standard_error: f64,
     pub scheme: Scheme,
     /// number of refits
     pub refits: usize,

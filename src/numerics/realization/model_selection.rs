@@ -87,8 +87,8 @@ enum Chosen {
 
 /// An automatic choice. Loewner first tries its tolerance model: if the data determine it
 /// (each of its unknowns has two real equations or more), that model is returned. Otherwise,
-/// and for the incumbents, the numbers of states are swept and the smallest held-out error
-/// wins; with a target, the fewest states that reach it.
+/// and for the incumbents, the numbers of states are swept and the one-standard-error rule
+/// chooses among them; with a target, the fewest states that reach it.
 fn select(
     response: &Response,
     options: &RealizeOptions,
@@ -124,7 +124,8 @@ fn select(
     }
     let target = bound.and_then(|(_, t)| t);
     let mut candidates: Vec<Candidate> = Vec::new();
-    let mut best: Option<(usize, f64, HeldOut)> = None;
+    let mut tried: Vec<(usize, HeldOut)> = Vec::new();
+    let mut best_mean = f64::INFINITY;
     let mut since_best = 0;
     for (n, &states) in counts.iter().enumerate() {
         checkpoint(monitor, 0.9 * n as f64 / counts.len() as f64)?;
@@ -140,21 +141,24 @@ fn select(
             fit_error,
             validation_error: value,
         });
-        let score = value.unwrap_or(fit_error);
-        if best.as_ref().is_none_or(|(_, b, _)| score < *b) {
-            if let Some(h) = held {
-                best = Some((states, score, h));
-            }
-            since_best = 0;
+        let Some(held) = held else {
+            continue;
+        };
+        if target.is_some_and(|t| held.error <= t) {
+            return Ok((Chosen::States(states), candidates, Some(held)));
+        }
+        if held.mean < best_mean {
+            (best_mean, since_best) = (held.mean, 0);
         } else {
             since_best += 1;
         }
-        if target.is_some_and(|t| score <= t) || (target.is_none() && since_best >= PATIENCE) {
+        tried.push((states, held));
+        if target.is_none() && since_best >= PATIENCE {
             break;
         }
     }
-    match best {
-        Some((states, _, held)) => Ok((Chosen::States(states), candidates, Some(held))),
+    match one_standard_error_choice(tried) {
+        Some((states, held)) => Ok((Chosen::States(states), candidates, Some(held))),
         None => match candidates.first() {
             Some(c) => Ok((Chosen::States(c.states), candidates, None)),
             None => Err(Error::InvalidData(
@@ -162,6 +166,16 @@ fn select(
             )),
         },
     }
+}
+
+/// The fewest states whose mean held-out error is within one standard error of the smallest
+/// mean: the one-standard-error rule of cross-validation (Breiman et al. 1984; Hastie,
+/// Tibshirani & Friedman §7.10) — models the held-out errors cannot tell apart from the best,
+/// of which the simplest generalizes most reliably.
+fn one_standard_error_choice(tried: Vec<(usize, HeldOut)>) -> Option<(usize, HeldOut)> {
+    let best = tried.iter().min_by(|a, b| a.1.mean.total_cmp(&b.1.mean))?;
+    let bound = best.1.mean + best.1.standard_error;
+    tried.into_iter().find(|(_, h)| h.mean <= bound)
 }
 
 /// `states` must be a count the method can make: a multiple of Roger's states per lag, the

@@ -88,10 +88,13 @@ pub fn held_out_error(
         errors.extend(part?);
     }
     let worst = errors.iter().copied().fold(0.0, f64::max);
-    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    let n = errors.len().max(1) as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let variance = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
     Ok(Some(HeldOut {
         error: worst,
         mean,
+        standard_error: (variance / n).sqrt(),
         scheme,
         refits: folds.len(),
         points: errors.len(),
