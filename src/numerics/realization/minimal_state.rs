@@ -204,10 +204,8 @@ fn lawson(
         if !(total > 0.0 && total.is_finite()) {
             break;
         }
-        let _ = total;
-        let sum: f64 = lawson.iter().zip(&errors).map(|(l, e)| l * e).sum();
         for (l, e) in lawson.iter_mut().zip(&errors) {
-            *l *= e / sum;
+            *l *= e / total;
         }
         // normalized so that the samples keep their total weight against the points between
         let weights: Vec<f64> = prepared

@@ -250,11 +250,7 @@ pub fn choose_count(
         Selection::MaxStates { max, target } => Some((max, target)),
         _ => None,
     };
-    let sweep = RealizeOptions {
-        method: options.method.clone(),
-        ..options.clone()
-    };
-    match select(response, &sweep, bound, monitor)?.0 {
+    match select(response, options, bound, monitor)?.0 {
         Chosen::States(states) => Ok(states),
         Chosen::Loewner(model) => Ok(model.ode.order()),
     }
