@@ -10,6 +10,7 @@ pub mod models;
 pub mod monitor;
 pub mod parametric;
 pub mod realization;
+pub mod reduction;
 
 pub use error::Error;
 pub use model::{LinearModel, Model};

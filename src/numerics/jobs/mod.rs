@@ -3,5 +3,7 @@
 //! workers call these and nothing else sequences engine steps.
 
 pub mod realize;
+pub mod reduce;
 
 pub use realize::{realize, Comparison, RealizeJob};
+pub use reduce::{reduce, ReduceJob};

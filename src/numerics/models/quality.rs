@@ -30,6 +30,41 @@ pub struct Quality {
     pub candidates: Vec<Candidate>,
     /// other methods on the same data, as `compare` asked
     pub comparison: Vec<ComparisonRow>,
+    /// models made by a reduce job: how the reduction went
+    pub reduction: Option<ReductionQuality>,
+}
+
+/// What a reduce job reports beside the model. The relative errors are those of the error
+/// system G − G_r, measured, divided by the norm of the part of G that was reduced (the
+/// stable strictly proper part; the rest is kept exactly and cancels in G − G_r).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReductionQuality {
+    /// `balanced_truncation`, `irka` or `frequency_limited`
+    pub method: &'static str,
+    /// states of the reduced model, kept ones included
+    pub states: usize,
+    /// states of the input model
+    pub input_states: usize,
+    /// of the stable part, decreasing (every method reports them: they are cheap beside the
+    /// reduction and tell what an order costs)
+    pub hankel_singular_values: Vec<f64>,
+    /// balanced truncation: 2·Σ of the discarded Hankel singular values (absolute H∞ bound)
+    pub hinf_bound: Option<f64>,
+    /// ‖G − G_r‖_H2 / ‖G_s‖_H2 from the Gramians of the error system
+    pub h2_error: f64,
+    /// max over the grid of σ_max(G − G_r) / max over the grid of σ_max(G_s)
+    pub hinf_error: f64,
+    /// frequency_limited: the H2 error over the band, relative to G_s's over the band
+    pub band_h2_error: Option<f64>,
+    /// frequency points of the H∞ grid (dense around every pole of G and G_r)
+    pub hinf_grid_points: usize,
+    /// states kept exactly: poles on or right of the imaginary axis
+    pub unstable_states_kept: usize,
+    /// iterative methods: iterations run, and whether the points converged
+    pub iterations: Option<usize>,
+    pub converged: Option<bool>,
+    /// seconds spent in each stage (Schur, Lyapunov, SVD, projection, errors)
+    pub stage_seconds: Vec<(&'static str, f64)>,
 }
 
 /// How the held-out error was computed.
