@@ -12,6 +12,7 @@ pub mod model;
 pub mod options;
 pub mod problem;
 pub mod quality;
+pub mod reduce;
 pub mod stream;
 
 pub use json::parse_json_lenient;
