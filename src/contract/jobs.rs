@@ -9,6 +9,9 @@ use crate::contract::model::{run_realize, StoredModel};
 use crate::contract::options::{
     check_against_dataset, parse_realize_options, resolved_options_json,
 };
+use crate::contract::reduce::{
+    check_against_model, parse_reduce_options, resolved_reduce_options_json, run_reduce, ModelFacts,
+};
 use crate::contract::Problem;
 use crate::numerics::jobs::realize::{check_memory, DataShape};
 use crate::numerics::Monitor;
@@ -48,7 +51,7 @@ impl JobKind {
 #[derive(Debug, Clone)]
 pub enum InputFacts {
     Dataset { shape: DataShape },
-    Model { parametric: bool, time: String },
+    Model(ModelFacts),
 }
 
 /// The options as sent (what the worker parses again) and resolved (what the job shows).
@@ -66,7 +69,12 @@ pub fn job_options(
             check_memory(*shape, &parsed, memory_limit).map_err(engine_problem)?;
             resolved_options_json(&parsed)
         }
-        (JobKind::Reduce | JobKind::Discretize, InputFacts::Model { .. }) => {
+        (JobKind::Reduce, InputFacts::Model(model)) => {
+            let parsed = parse_reduce_options(options)?;
+            check_against_model(&parsed, model, "model_id")?;
+            resolved_reduce_options_json(&parsed)
+        }
+        (JobKind::Discretize, InputFacts::Model(_)) => {
             return Err(Problem::invalid_field(
                 "kind",
                 format!("{} jobs are not supported yet", kind.as_str()),
@@ -107,6 +115,17 @@ pub fn run_job(
             check_memory(DataShape::of(&dataset.data), &options, memory_limit)
                 .map_err(engine_problem)?;
             run_realize(&dataset, &options, monitor).map_err(engine_problem)
+        }
+        (JobKind::Reduce, JobData::Model(body)) => {
+            let options = parse_reduce_options(options)?;
+            let model: StoredModel = serde_json::from_str(body).map_err(|e| {
+                Problem::new(
+                    500,
+                    "corrupt model",
+                    format!("the stored model cannot be read: {e}"),
+                )
+            })?;
+            run_reduce(&model, &options, "model_id", monitor)
         }
         (kind, _) => Err(Problem::new(
             422,

@@ -7,6 +7,7 @@ use axum::Json;
 use serde_json::{Map, Value};
 
 use crate::contract::jobs::{InputFacts, JobKind};
+use crate::contract::reduce::ModelFacts;
 use crate::numerics::jobs::realize::DataShape;
 use crate::service::app::AppState;
 use crate::service::engine;
@@ -30,7 +31,7 @@ const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "unknown dataset_id or model_id", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "invalid request or options (unknown names included); reduce and discretize are not supported yet", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce); discretize is not supported yet", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "queue full", body = Problem, content_type = "application/problem+json",
          headers(("Retry-After" = u64, description = "seconds"))),
     )
@@ -96,10 +97,12 @@ async fn input_facts(state: &AppState, input: &JobInput) -> ApiResult<InputFacts
         JobInput::Model(id) => {
             let model = state.store.get_model(id).await?;
             let model = model.ok_or_else(|| unknown_input(input))?;
-            Ok(InputFacts::Model {
+            Ok(InputFacts::Model(ModelFacts {
                 parametric: model.kind == "parametric",
                 time: model.time,
-            })
+                order: model.order as usize,
+                mach_range: model.mach_range,
+            }))
         }
     }
 }
