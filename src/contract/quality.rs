@@ -3,12 +3,15 @@
 use serde_json::{json, Value};
 
 use crate::contract::matrix::number;
-use crate::numerics::models::quality::{ComparisonRow, HeldOut, Quality};
+use crate::numerics::models::quality::{ComparisonRow, HeldOut, Quality, ReductionQuality};
 
 /// Singular values beyond this many carry no information for choosing an order.
 const REPORTED_SINGULAR_VALUES: usize = 200;
 
 pub fn quality_json(q: &Quality) -> Value {
+    if let Some(r) = &q.reduction {
+        return reduced_quality_json(q, r);
+    }
     let mut v = json!({
         "normalized_error": number(q.normalized_error),
         "max_abs_error": number(q.max_abs_error),
@@ -69,5 +72,43 @@ pub fn comparison_json(r: &ComparisonRow) -> Value {
         "validation_error": r.validation_error.map(number),
         "seconds": r.seconds,
         "note": r.note,
+    })
+}
+
+/// A model made by a reduce job: not fitted to data, so no data errors; its stability, its
+/// states and the `reduction` block.
+fn reduced_quality_json(q: &Quality, r: &ReductionQuality) -> Value {
+    let mut v = json!({
+        "stable": q.stable,
+        "states": q.states,
+        "reduction": reduction_json(r),
+    });
+    if !q.warnings.is_empty() {
+        v["warnings"] = json!(q.warnings);
+    }
+    v
+}
+
+/// The `reduction` block: every field always present, null where it does not apply.
+pub fn reduction_json(r: &ReductionQuality) -> Value {
+    let mut stages = serde_json::Map::new();
+    for (name, seconds) in &r.stage_seconds {
+        let before = stages.get(*name).and_then(Value::as_f64).unwrap_or(0.0);
+        stages.insert(name.to_string(), number(before + seconds));
+    }
+    json!({
+        "method": r.method,
+        "states": r.states,
+        "input_states": r.input_states,
+        "hankel_singular_values": r.hankel_singular_values.iter().map(|&s| number(s)).collect::<Vec<_>>(),
+        "hinf_bound": r.hinf_bound.map(number),
+        "h2_error": number(r.h2_error),
+        "hinf_error": number(r.hinf_error),
+        "band_h2_error": r.band_h2_error.map(number),
+        "hinf_grid_points": r.hinf_grid_points,
+        "unstable_states_kept": r.unstable_states_kept,
+        "iterations": r.iterations,
+        "converged": r.converged,
+        "stage_seconds": stages,
     })
 }
