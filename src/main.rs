@@ -1,5 +1,6 @@
 //! The aerorom command line: `serve` (the HTTP service), `realize` (the main job, in-process),
-//! `compare` (methods side by side), `openapi` (the published document).
+//! `reduce` (a model to a smaller one, in-process), `compare` (methods side by side), `openapi`
+//! (the published document).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -11,8 +12,12 @@ use serde_json::Value;
 use aerorom::contract::dataset::{parse_dataset, DatasetLimits};
 use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
+use aerorom::contract::model::StoredModel;
 use aerorom::contract::options::{check_against_dataset, parse_realize_options};
 use aerorom::contract::quality::comparison_json;
+use aerorom::contract::reduce::{
+    check_against_model, parse_reduce_options, run_reduce, ModelFacts,
+};
 use aerorom::contract::{parse_json_lenient, Problem};
 use aerorom::numerics::Monitor;
 
@@ -45,6 +50,18 @@ enum Command {
         /// Mach number(s) at which to instantiate a parametric model
         #[arg(long)]
         mach: Vec<f64>,
+    },
+    /// Reduce a state-space model file and print the reduced state space as JSON
+    Reduce {
+        /// model in the format of POST /v1/models
+        model: PathBuf,
+        /// reduce options as a JSON object, e.g. '{"order": 20}' (order or tolerance required)
+        #[arg(long)]
+        options: Option<String>,
+        /// Mach number of the instance to reduce (parametric models only; the same as
+        /// `"mach"` in the options)
+        #[arg(long)]
+        mach: Option<f64>,
     },
     /// Fit several methods at several numbers of states and print fit and held-out errors
     Compare {
@@ -86,6 +103,11 @@ fn main() -> ExitCode {
             options,
             mach,
         } => report(realize(&dataset, options.as_deref(), &mach)),
+        Command::Reduce {
+            model,
+            options,
+            mach,
+        } => report(reduce(&model, options.as_deref(), mach)),
         Command::Compare {
             dataset,
             methods,
@@ -165,9 +187,7 @@ fn compare(
             states: Vec::new(),
         });
     let response = aerorom::numerics::models::data::Response::from_data(&dataset.data, 0);
-    let monitor = TerminalProgress {
-        visible: std::io::stderr().is_terminal(),
-    };
+    let monitor = TerminalProgress::new("comparing");
     let rows = aerorom::numerics::realization::model_selection::compare(
         &response,
         &options.options,
@@ -230,12 +250,22 @@ fn read_dataset(path: &PathBuf) -> Result<aerorom::contract::dataset::Dataset, P
 /// Progress on standard error, for a person watching a terminal.
 struct TerminalProgress {
     visible: bool,
+    what: &'static str,
+}
+
+impl TerminalProgress {
+    fn new(what: &'static str) -> Self {
+        TerminalProgress {
+            visible: std::io::stderr().is_terminal(),
+            what,
+        }
+    }
 }
 
 impl Monitor for TerminalProgress {
     fn progress(&self, fraction: f64) {
         if self.visible {
-            eprint!("\rrealizing: {:>3.0}%", 100.0 * fraction);
+            eprint!("\r{}: {:>3.0}%", self.what, 100.0 * fraction);
             if fraction >= 1.0 {
                 eprintln!();
             }
@@ -265,9 +295,7 @@ fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
             "only for a parametric dataset",
         ));
     }
-    let monitor = TerminalProgress {
-        visible: std::io::stderr().is_terminal(),
-    };
+    let monitor = TerminalProgress::new("realizing");
     let model = run_realize(&dataset, &options, &monitor).map_err(engine_problem)?;
     let output: Value = if parametric {
         let instances: Result<Vec<Value>, Problem> = mach
@@ -285,4 +313,63 @@ fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
             .state_space_with_quality_json(None)
     };
     Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
+}
+
+/// `aerorom reduce`: the reduce job in-process on a model file in the format of
+/// `POST /v1/models`; prints the reduced state space with its quality block.
+fn reduce(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Result<String, Problem> {
+    let Some(mut options) = read_options(options)? else {
+        return Err(Problem::invalid_field(
+            "--options",
+            "is required: a JSON object with `order` or `tolerance`, e.g. '{\"order\": 20}'",
+        ));
+    };
+    if let Some(m) = mach {
+        let Some(map) = options.as_object_mut() else {
+            return Err(Problem::invalid_field("--options", "must be a JSON object"));
+        };
+        if map.get("mach").is_some_and(|v| !v.is_null()) {
+            return Err(Problem::invalid_field(
+                "--mach",
+                "the Mach number is given in --options already: give it once",
+            ));
+        }
+        map.insert("mach".into(), serde_json::json!(m));
+    }
+    let model = read_model(path)?;
+    // a Mach number given as --mach is named so in the errors
+    let named = |mut p: Problem| {
+        for e in p
+            .errors
+            .iter_mut()
+            .filter(|e| mach.is_some() && e.field == "options.mach")
+        {
+            e.field = "--mach".into();
+        }
+        p
+    };
+    let job = parse_reduce_options(Some(&options)).map_err(named)?;
+    check_against_model(&job, &ModelFacts::of(&model), "time").map_err(named)?;
+    let monitor = TerminalProgress::new("reducing");
+    let reduced = run_reduce(&model, &job, "time", &monitor).map_err(named)?;
+    let output = reduced
+        .instantiate(None, None)?
+        .state_space_with_quality_json(None);
+    Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
+}
+
+/// A model file in the format of `POST /v1/models`, validated as the service validates it.
+fn read_model(path: &PathBuf) -> Result<StoredModel, Problem> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        Problem::new(
+            400,
+            "cannot read the model",
+            format!("{}: {e}", path.display()),
+        )
+    })?;
+    let value = parse_json_lenient(&bytes).map_err(|mut p| {
+        p.detail = format!("{}: {}", path.display(), p.detail);
+        p
+    })?;
+    StoredModel::import(&value)
 }
