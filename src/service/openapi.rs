@@ -28,7 +28,8 @@ use crate::service::schema;
         schema::ComparisonRow, schema::Weighting, schema::CompareOptions, schema::StateSpace, schema::ComplexVector,
         schema::EvaluateRequest, schema::EvaluateResponse,
         schema::JobRequest, schema::Job, schema::JobErrorView, schema::JobPage,
-        schema::RealizeOptions, schema::ParametricOptions,
+        schema::JobOptions, schema::RealizeOptions, schema::ParametricOptions,
+        schema::ReduceOptions, schema::ReduceMethod, schema::ReductionQuality,
     )),
     tags(
         (name = "service", description = "health, readiness, metrics, this document"),

@@ -221,12 +221,19 @@ pub struct PerMach {
     pub normalized_error: f64,
 }
 
-/// Fit of a model built from data (paper 001 eq. 53).
+/// How good a model is. A model built from data (realize) has its fit (paper 001 eq. 53):
+/// `normalized_error`, `max_abs_error`, `singular_values`, and from issue 8 on `states`,
+/// `fit_error`, `validation_error`. A model made by a reduce job has `stable`, `states` and the
+/// `reduction` block instead. Imported models have no quality (null).
 #[derive(Serialize, ToSchema)]
 pub struct Quality {
-    pub normalized_error: f64,
-    pub max_abs_error: f64,
-    pub singular_values: Vec<f64>,
+    /// Models built from data: paper 001 eq. (53) over all frequencies (for a parametric
+    /// model the largest over the training Mach values).
+    pub normalized_error: Option<f64>,
+    /// Models built from data: the largest absolute error over the data.
+    pub max_abs_error: Option<f64>,
+    /// Models built from data: σᵢ/σ₁ of the Loewner pencil, decreasing (at most 200).
+    pub singular_values: Option<Vec<f64>>,
     pub stable: bool,
     /// For a parametric model: the error at every training Mach.
     pub per_mach: Option<Vec<PerMach>>,
@@ -243,6 +250,47 @@ pub struct Quality {
     pub candidates: Option<Vec<SelectionCandidate>>,
     /// The table asked for by the `compare` option.
     pub comparison: Option<Vec<ComparisonRow>>,
+    /// Models made by a reduce job: how the reduction went.
+    pub reduction: Option<ReductionQuality>,
+}
+
+/// What a reduce job reports beside the model. The relative errors are those of the error
+/// system G − G_r, measured, divided by the norm of the part of G that was reduced: its
+/// stable strictly proper part G_s (the unstable and polynomial parts are kept exactly and
+/// cancel in G − G_r). Every field is present; null where it does not apply.
+#[derive(Serialize, ToSchema)]
+pub struct ReductionQuality {
+    pub method: ReduceMethod,
+    /// States of the reduced model, kept unstable ones included.
+    pub states: u64,
+    /// States of the input model (of the instance at `mach` for a parametric one).
+    pub input_states: u64,
+    /// Hankel singular values of the stable part of the input model, decreasing, absolute
+    /// (every method reports them).
+    pub hankel_singular_values: Vec<f64>,
+    /// Balanced truncation: 2·Σ of the discarded Hankel singular values, the a-priori bound on
+    /// the absolute ‖G − G_r‖_H∞ (same units as H); null for the other methods.
+    pub hinf_bound: Option<f64>,
+    /// ‖G − G_r‖_H2 / ‖G_s‖_H2, from the Gramians of the error system.
+    pub h2_error: f64,
+    /// max σ_max(G − G_r)(iω) / max σ_max(G_s)(iω) over a frequency grid dense around every
+    /// pole of G and G_r.
+    pub hinf_error: f64,
+    /// `frequency_limited`: the H2 error over the band, relative to G_s's H2 norm over the
+    /// band; null for the other methods.
+    pub band_h2_error: Option<f64>,
+    /// Frequencies of the H∞ grid.
+    pub hinf_grid_points: u64,
+    /// States kept exactly: poles on or right of the imaginary axis.
+    pub unstable_states_kept: u64,
+    /// `irka`, `frequency_limited`: iterations run; null for balanced truncation.
+    pub iterations: Option<u64>,
+    /// `irka`, `frequency_limited`: whether the interpolation points moved less than
+    /// `convergence_tolerance` before `max_iterations`; null for balanced truncation.
+    pub converged: Option<bool>,
+    /// Wall time of each stage in seconds (Schur, Lyapunov, SVD, projection, errors), by stage
+    /// name.
+    pub stage_seconds: std::collections::BTreeMap<String, f64>,
 }
 
 /// Leave interior frequencies out, refit with the same options, measure at them.
@@ -531,17 +579,65 @@ pub struct RealizeOptions {
     pub parametric: Option<ParametricOptions>,
 }
 
-/// Body of `POST /v1/jobs`. `reduce` and `discretize` (with `model_id`) are not supported
-/// yet and answer 422.
 #[derive(Serialize, ToSchema)]
-#[schema(example = json!({"kind": "realize", "dataset_id": "…", "options": {"tolerance": 1e-6}}))]
+#[serde(rename_all = "snake_case")]
+pub enum ReduceMethod {
+    BalancedTruncation,
+    Irka,
+    FrequencyLimited,
+}
+
+/// Options of a `reduce` job; an unknown name is a 422, a null is the same as an absent
+/// option (so the resolved options of a job can be sent again). `order` or `tolerance`,
+/// exactly one.
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({"method": "balanced_truncation", "order": 20}))]
+pub struct ReduceOptions {
+    /// Default `balanced_truncation` (square-root method, paper 003 §2); `irka`: H2-optimal
+    /// tangential interpolation (paper 003 Box 1); `frequency_limited`: H2 over `band`
+    /// (paper 004 §3.3–3.4, FL-ISTIA).
+    pub method: Option<ReduceMethod>,
+    /// Integer ≥ 1: states of the reduced stable part (unstable poles are kept exactly, in
+    /// addition); at most the model's order.
+    #[schema(minimum = 1)]
+    pub order: Option<u64>,
+    /// Balanced truncation only, in (0, 1): drop the Hankel singular values below
+    /// tolerance · σ₁.
+    pub tolerance: Option<f64>,
+    /// `frequency_limited` only (and required there): `[ω_lo, ω_hi]`, 0 ≤ ω_lo < ω_hi, in the
+    /// model's frequency unit.
+    #[schema(min_items = 2, max_items = 2)]
+    pub band: Option<Vec<f64>>,
+    /// Required for a parametric model (the instance at this Mach, within `mach_range`, is
+    /// reduced), forbidden otherwise.
+    pub mach: Option<f64>,
+    /// `irka`, `frequency_limited`: at most this many iterations (integer ≥ 1, default 100).
+    #[schema(minimum = 1)]
+    pub max_iterations: Option<u64>,
+    /// `irka`, `frequency_limited`: stop when the interpolation points move less than this,
+    /// relatively; in (0, 1), default 1e-6.
+    pub convergence_tolerance: Option<f64>,
+}
+
+/// The options of a job, by kind.
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum JobOptions {
+    Realize(RealizeOptions),
+    Reduce(ReduceOptions),
+}
+
+/// Body of `POST /v1/jobs`. `discretize` is not supported yet and answers 422.
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({"kind": "reduce", "model_id": "…", "options": {"method": "balanced_truncation", "order": 20}}))]
 pub struct JobRequest {
     pub kind: JobKind,
     /// For `realize`.
     pub dataset_id: Option<String>,
     /// For `reduce` and `discretize`.
     pub model_id: Option<String>,
-    pub options: Option<RealizeOptions>,
+    /// `RealizeOptions` for `realize`, `ReduceOptions` for `reduce`.
+    pub options: Option<JobOptions>,
 }
 
 #[derive(Serialize, ToSchema)]
