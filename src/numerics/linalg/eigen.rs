@@ -60,11 +60,11 @@ pub fn finite_generalized_eigenvalues(
         ));
     }
     let (sigma, m) = match shift(a, e) {
-        Shift::Good(sigma, m) => (sigma, m),
-        Shift::Poor(sigma, m) => match regular_part(a, e)? {
+        Shift::Good(sigma, inverse) => (sigma, &inverse * e),
+        Shift::Poor(sigma, inverse) => match regular_part(a, e)? {
             // a singular pencil: its finite eigenvalues are those of its regular part
             Some((a, e)) => return finite_generalized_eigenvalues(a.as_ref(), e.as_ref()),
-            None => (sigma, m),
+            None => (sigma, &inverse * e),
         },
         Shift::None => match regular_part(a, e)? {
             Some((a, e)) => return finite_generalized_eigenvalues(a.as_ref(), e.as_ref()),
@@ -72,7 +72,7 @@ pub fn finite_generalized_eigenvalues(
         },
     };
     let mu = eigenvalues(m.as_ref())?;
-    let noise = (n as f64) * f64::EPSILON * m.norm_l2();
+    let noise = infinite_eigenvalue_level(m.as_ref());
     Ok(mu
         .into_iter()
         .filter(|z| z.norm() > noise)
@@ -80,18 +80,33 @@ pub fn finite_generalized_eigenvalues(
         .collect())
 }
 
+/// |μ| of an eigenvalue of M = (A − σE)⁻¹E at or below this is zero: the rounding level of
+/// computing M's spectrum, n·ε·‖M‖₂. It stands for an infinite eigenvalue of the pencil.
+pub fn infinite_eigenvalue_level(m: MatRef<'_, f64>) -> f64 {
+    (m.nrows() as f64) * f64::EPSILON * m.norm_l2()
+}
+
+/// The first candidate shift σ at which A − σE is well conditioned, with (A − σE)⁻¹; None
+/// when the pencil is singular or nearly so at every candidate.
+pub fn well_conditioned_shift(a: MatRef<'_, f64>, e: MatRef<'_, f64>) -> Option<(f64, Mat<f64>)> {
+    match shift(a, e) {
+        Shift::Good(sigma, inverse) => Some((sigma, inverse)),
+        _ => None,
+    }
+}
+
 /// A pencil (A, E).
 type Pencil = (Mat<f64>, Mat<f64>);
 
-/// What the candidate shifts give: the first at which A − σE is well conditioned, or only an
-/// ill-conditioned best one (the pencil is nearly singular), or none at all.
+/// What the candidate shifts give, with (A − σE)⁻¹: the first at which A − σE is well
+/// conditioned, or only an ill-conditioned best one (the pencil is nearly singular), or none.
 enum Shift {
     Good(f64, Mat<f64>),
     Poor(f64, Mat<f64>),
     None,
 }
 
-/// M = (A − σE)⁻¹E at the first candidate shift σ that is well conditioned.
+/// (A − σE)⁻¹ at the first candidate shift σ that is well conditioned.
 fn shift(a: MatRef<'_, f64>, e: MatRef<'_, f64>) -> Shift {
     let n = a.nrows();
     let (norm_a, norm_e) = (a.norm_l2(), e.norm_l2());
@@ -110,14 +125,14 @@ fn shift(a: MatRef<'_, f64>, e: MatRef<'_, f64>) -> Shift {
             continue;
         }
         if condition <= SHIFT_CONDITION_LIMIT {
-            return Shift::Good(sigma, &inverse * e);
+            return Shift::Good(sigma, inverse);
         }
         if best.as_ref().is_none_or(|(_, c, _)| condition < *c) {
             best = Some((sigma, condition, inverse));
         }
     }
     match best {
-        Some((sigma, _, inverse)) => Shift::Poor(sigma, &inverse * e),
+        Some((sigma, _, inverse)) => Shift::Poor(sigma, inverse),
         None => Shift::None,
     }
 }

@@ -1,9 +1,13 @@
 //! Dense building blocks written once and shared by every method family: singular subspaces,
-//! eigenvalues, least squares and linear solves, a reproducible random generator.
+//! eigenvalues, real Schur forms and their reordering, Sylvester and Lyapunov solvers, least
+//! squares and linear solves, a reproducible random generator.
 
 pub mod eigen;
 pub mod jacobi;
+pub mod lyapunov;
 pub mod qr;
 pub mod rng;
+pub mod schur;
 pub mod solve;
 pub mod svd;
+pub mod sylvester;
