@@ -2,8 +2,20 @@
 //! square-root method (paper 003 §2), IRKA / ISTIA (paper 003 Box 1) and frequency-limited H2
 //! reduction (paper 004 §3.3–3.4). The unstable part and the polynomial part are kept exactly.
 
+pub mod balanced_truncation;
+pub mod decomposition;
+pub mod error_norms;
+
+use std::time::Instant;
+
+use crate::numerics::linalg::schur::RealSchur;
 use crate::numerics::models::quality::ReductionQuality;
+use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::{Error, Monitor, StateSpace};
+
+use balanced_truncation::balanced_truncation;
+use decomposition::{decompose, Decomposition, StrictlyProper};
+use error_norms::relative_errors;
 
 /// Which reduction to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,7 +24,9 @@ pub enum ReduceMethod {
     /// H2-optimal tangential interpolation (IRKA; ISTIA for the one-sided variant)
     Irka,
     /// H2 over the band [lo, hi] (rad per unit of the model's frequency), FL-ISTIA
-    FrequencyLimited { band: (f64, f64) },
+    FrequencyLimited {
+        band: (f64, f64),
+    },
 }
 
 impl ReduceMethod {
@@ -64,12 +78,121 @@ pub struct Reduction {
     pub quality: ReductionQuality,
 }
 
-/// Reduces a continuous-time model (ODE or descriptor form, with or without polynomial part).
+/// Reduces a continuous-time model (ODE or descriptor form, with or without polynomial part):
+/// decompose (polynomial part and poles on or right of the imaginary axis kept exactly),
+/// reduce the stable strictly proper part with the method, reassemble, measure.
 pub fn reduce(
     model: &StateSpace,
     options: &ReduceOptions,
     monitor: &dyn Monitor,
 ) -> Result<Reduction, Error> {
-    let _ = (model, options, monitor);
-    Err(Error::option("method", "reduction is being built (issue 9)"))
+    check_target(options.target)?;
+    if options.method != ReduceMethod::BalancedTruncation {
+        return Err(Error::option(
+            "method",
+            format!("`{}` is not built yet", options.method.as_str()),
+        ));
+    }
+    begin_stage(monitor, "Schur", 0.0)?;
+    let clock = Instant::now();
+    let parts = decompose(model)?;
+    let schur_seconds = clock.elapsed().as_secs_f64();
+    check_order(options.target, &parts)?;
+    let schur = parts.stable_schur();
+    let truncated = balanced_truncation(&parts.stable, &schur, options.target, monitor)?;
+    let mut stage_seconds = vec![("Schur", schur_seconds)];
+    stage_seconds.extend(truncated.stage_seconds.iter().copied());
+    let gain = parts.scaling.gain();
+    let reduced = Reduced {
+        stable: &truncated.reduced,
+        controllability: Some(&truncated.controllability),
+        quality: ReductionQuality {
+            method: options.method.as_str(),
+            hankel_singular_values: truncated.hankel.iter().map(|s| s * gain).collect(),
+            hinf_bound: Some(truncated.hinf_bound * gain),
+            stage_seconds,
+            ..ReductionQuality::default()
+        },
+    };
+    finish(model, &parts, &schur, reduced, monitor)
+}
+
+/// A reduced stable part (in the decomposition's scaled variables) and what the method
+/// reports; `finish` adds the sizes and the measured errors.
+pub struct Reduced<'a> {
+    pub stable: &'a StrictlyProper,
+    /// the controllability factor of the full stable part, if the method computed it
+    pub controllability: Option<&'a faer::Mat<f64>>,
+    pub quality: ReductionQuality,
+}
+
+/// Reassembles the reduced model and measures it: shared by every method.
+pub fn finish(
+    model: &StateSpace,
+    parts: &Decomposition,
+    stable_schur: &RealSchur,
+    reduced: Reduced<'_>,
+    monitor: &dyn Monitor,
+) -> Result<Reduction, Error> {
+    begin_stage(monitor, "errors", 0.8)?;
+    let clock = Instant::now();
+    let errors = relative_errors(
+        &parts.stable,
+        stable_schur,
+        reduced.stable,
+        reduced.controllability,
+    )?;
+    let assembled = parts.reassemble(reduced.stable);
+    let mut quality = reduced.quality;
+    quality
+        .stage_seconds
+        .push(("errors", clock.elapsed().as_secs_f64()));
+    quality.states = assembled.order();
+    quality.input_states = model.order();
+    quality.h2_error = errors.h2_error;
+    quality.hinf_error = errors.hinf_error;
+    quality.hinf_grid_points = errors.grid_points;
+    quality.unstable_states_kept = parts.kept.a.nrows();
+    checkpoint(monitor, 1.0)?;
+    Ok(Reduction {
+        model: assembled,
+        quality,
+    })
+}
+
+fn check_target(target: TargetOrder) -> Result<(), Error> {
+    match target {
+        TargetOrder::Order(0) => Err(Error::option(
+            "order",
+            "must be at least 1: a reduced model keeps at least one state of the stable part",
+        )),
+        TargetOrder::Tolerance(t) if !(t.is_finite() && t > 0.0 && t < 1.0) => Err(Error::option(
+            "tolerance",
+            format!("must lie in (0, 1), got {t}"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn check_order(target: TargetOrder, parts: &Decomposition) -> Result<(), Error> {
+    let stable = parts.stable.a.nrows();
+    let kept = parts.kept.a.nrows();
+    match target {
+        TargetOrder::Order(k) if stable == 0 => Err(Error::option(
+            "order",
+            format!(
+                "{k} states asked, but the model has no stable part to reduce (all {kept} \
+                 states have poles on or right of the imaginary axis and are kept exactly)"
+            ),
+        )),
+        TargetOrder::Order(k) if k > stable => Err(Error::option(
+            "order",
+            format!(
+                "{k} is more than the stable part's {stable} states: the largest allowed is \
+                 {stable} ({kept} states on or right of the imaginary axis are kept exactly \
+                 beside them)"
+            ),
+        )),
+        _ => Ok(()),
+    }
 }

@@ -1,0 +1,504 @@
+//! What a reduction keeps exactly and what it reduces (paper 003 §2, additive decomposition
+//! G = G_s + G_u + P): the polynomial part P = D + D1 s + D2 s² (given, or from the infinite
+//! eigenvalues of a descriptor pencil, by the shift-and-invert split of models/poles.rs), the
+//! part with poles on or right of the imaginary axis (ordered real Schur form + Sylvester
+//! decoupling, Golub & Van Loan §7.6.3), and the stable strictly proper part G_s to reduce.
+
+use faer::linalg::solvers::Solve;
+use faer::{Mat, MatRef};
+
+use crate::numerics::linalg::eigen::{infinite_eigenvalue_level, well_conditioned_shift};
+use crate::numerics::linalg::schur::{real_schur, reorder, RealSchur};
+use crate::numerics::linalg::sylvester::solve_quasi_triangular_sylvester;
+use crate::numerics::{Error, StateSpace};
+
+/// A strictly proper part C (sI − A)⁻¹ B.
+#[derive(Debug, Clone)]
+pub struct StrictlyProper {
+    pub a: Mat<f64>,
+    pub b: Mat<f64>,
+    pub c: Mat<f64>,
+}
+
+/// G(s) = γβ·(G_s(s/τ) + G_u(s/τ)) + D + D1 s + D2 s², with G_s and G_u in scaled variables.
+#[derive(Debug, Clone)]
+pub struct Decomposition {
+    /// the stable part, A quasi-upper-triangular (its real Schur form with Q = I)
+    pub stable: StrictlyProper,
+    /// poles with Re λ ≥ −margin, kept exactly
+    pub kept: StrictlyProper,
+    pub d: Mat<f64>,
+    pub d1: Option<Mat<f64>>,
+    pub d2: Option<Mat<f64>>,
+    pub scaling: Scaling,
+    /// the margin (in the scaled variable) below which Re λ counts as on the axis
+    pub margin: f64,
+}
+
+impl Decomposition {
+    /// The stable part's Schur form: A itself, Q = I.
+    pub fn stable_schur(&self) -> RealSchur {
+        let n = self.stable.a.nrows();
+        RealSchur {
+            t: self.stable.a.clone(),
+            q: Mat::identity(n, n),
+        }
+    }
+
+    /// The model with the stable part replaced by `reduced` (same scaled variables): the kept
+    /// part and the polynomial part as they were.
+    pub fn reassemble(&self, reduced: &StrictlyProper) -> StateSpace {
+        let parts = [reduced, &self.kept];
+        let n: usize = parts.iter().map(|p| p.a.nrows()).sum();
+        let (n_y, n_u) = (self.d.nrows(), self.d.ncols());
+        let mut a = Mat::zeros(n, n);
+        let mut b = Mat::zeros(n, n_u);
+        let mut c = Mat::zeros(n_y, n);
+        let mut offset = 0;
+        for part in parts {
+            let k = part.a.nrows();
+            a.as_mut()
+                .submatrix_mut(offset, offset, k, k)
+                .copy_from(&part.a);
+            b.as_mut()
+                .submatrix_mut(offset, 0, k, n_u)
+                .copy_from(&part.b);
+            c.as_mut()
+                .submatrix_mut(0, offset, n_y, k)
+                .copy_from(&part.c);
+            offset += k;
+        }
+        let unscaled = self.scaling.undo(&StrictlyProper { a, b, c });
+        StateSpace {
+            e: None,
+            a: unscaled.a,
+            b: unscaled.b,
+            c: unscaled.c,
+            d: self.d.clone(),
+            d1: self.d1.clone(),
+            d2: self.d2.clone(),
+        }
+    }
+}
+
+/// Exact power-of-two scalings: A' = A/τ, B' = B/(τβ), C' = C/γ, so that G(s) = γβ·G'(s/τ)
+/// with ‖A'‖, ‖B'‖, ‖C'‖ near one (models at 1e±150 neither overflow nor underflow in the
+/// Gramian factors, whose products square the entries). Hankel singular values scale by γβ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scaling {
+    pub time: f64,
+    pub input: f64,
+    pub output: f64,
+}
+
+impl Scaling {
+    fn of(m: &StrictlyProper) -> Scaling {
+        let power = |x: MatRef<'_, f64>| {
+            let size = x.norm_max();
+            if size > 0.0 && size.is_finite() {
+                2f64.powi(size.log2().round() as i32)
+            } else {
+                1.0
+            }
+        };
+        Scaling {
+            time: power(m.a.as_ref()),
+            input: power(m.b.as_ref()),
+            output: power(m.c.as_ref()),
+        }
+    }
+
+    fn apply(&self, m: &StrictlyProper) -> StrictlyProper {
+        StrictlyProper {
+            a: &m.a * faer::Scale(1.0 / self.time),
+            b: &m.b * faer::Scale(1.0 / (self.time * self.input)),
+            c: &m.c * faer::Scale(1.0 / self.output),
+        }
+    }
+
+    pub fn undo(&self, m: &StrictlyProper) -> StrictlyProper {
+        StrictlyProper {
+            a: &m.a * faer::Scale(self.time),
+            b: &m.b * faer::Scale(self.time * self.input),
+            c: &m.c * faer::Scale(self.output),
+        }
+    }
+
+    /// The factor γβ of the transfer function (and of Hankel singular values, H∞ bounds).
+    pub fn gain(&self) -> f64 {
+        self.input * self.output
+    }
+}
+
+/// E is inverted directly when its condition number is below 1/√ε: E⁻¹A then carries at
+/// least half the digits. Worse-conditioned (or singular) E goes through the shift-and-invert
+/// split, which separates the infinite eigenvalues instead of amplifying them.
+fn direct_inverse_limit() -> f64 {
+    1.0 / f64::EPSILON.sqrt()
+}
+
+/// Splits a model into its polynomial part, its part on or right of the imaginary axis and
+/// its stable strictly proper part.
+pub fn decompose(model: &StateSpace) -> Result<Decomposition, Error> {
+    check_finite(model)?;
+    let (proper, d, d1, d2) = ode_form(model)?;
+    let scaling = Scaling::of(&proper);
+    let scaled = scaling.apply(&proper);
+    let (stable, kept, margin) = split_stable(&scaled)?;
+    Ok(Decomposition {
+        stable,
+        kept,
+        d,
+        d1,
+        d2,
+        scaling,
+        margin,
+    })
+}
+
+fn check_finite(model: &StateSpace) -> Result<(), Error> {
+    let finite = model.a.is_all_finite()
+        && model.b.is_all_finite()
+        && model.c.is_all_finite()
+        && model.d.is_all_finite()
+        && model.e.as_ref().is_none_or(|e| e.is_all_finite())
+        && model.d1.as_ref().is_none_or(|m| m.is_all_finite())
+        && model.d2.as_ref().is_none_or(|m| m.is_all_finite());
+    if !finite {
+        return Err(Error::InvalidData(
+            "the model has non-finite entries".into(),
+        ));
+    }
+    Ok(())
+}
+
+type OdeParts = (StrictlyProper, Mat<f64>, Option<Mat<f64>>, Option<Mat<f64>>);
+
+/// (A, B, C) of the strictly proper part with E = I, and the polynomial part.
+fn ode_form(model: &StateSpace) -> Result<OdeParts, Error> {
+    let proper = StrictlyProper {
+        a: model.a.clone(),
+        b: model.b.clone(),
+        c: model.c.clone(),
+    };
+    let Some(e) = &model.e else {
+        return Ok((proper, model.d.clone(), model.d1.clone(), model.d2.clone()));
+    };
+    if let Some(inverted) = invert_e(e.as_ref(), &proper) {
+        return Ok((
+            inverted,
+            model.d.clone(),
+            model.d1.clone(),
+            model.d2.clone(),
+        ));
+    }
+    let (finite, polynomial) = split_infinite(e.as_ref(), &proper)?;
+    let add = |given: &Option<Mat<f64>>, extra: &Mat<f64>| -> Option<Mat<f64>> {
+        match given {
+            Some(g) => Some(g + extra),
+            None if extra.norm_max() == 0.0 => None,
+            None => Some(extra.clone()),
+        }
+    };
+    Ok((
+        finite,
+        &model.d + &polynomial[0],
+        add(&model.d1, &polynomial[1]),
+        add(&model.d2, &polynomial[2]),
+    ))
+}
+
+/// (E⁻¹A, E⁻¹B, C) when E is well conditioned.
+fn invert_e(e: MatRef<'_, f64>, m: &StrictlyProper) -> Option<StrictlyProper> {
+    let n = e.nrows();
+    if n == 0 {
+        return Some(m.clone());
+    }
+    let lu = e.partial_piv_lu();
+    let inverse = lu.solve(Mat::<f64>::identity(n, n));
+    let condition = e.norm_l2() * inverse.norm_l2();
+    if !(condition.is_finite() && condition <= direct_inverse_limit()) {
+        return None;
+    }
+    Some(StrictlyProper {
+        a: &inverse * &m.a,
+        b: &inverse * &m.b,
+        c: m.c.clone(),
+    })
+}
+
+/// The finite and the polynomial part of C (sE − A)⁻¹ B for singular E. With a shift σ at
+/// which A − σE is well conditioned and M = (A − σE)⁻¹E (eigen.rs), sE − A = (A − σE)((s−σ)M − I);
+/// the eigenvalues μ of M are 1/(λ − σ), and μ = 0 (to the rounding level of eigen.rs) is
+/// λ = ∞. An ordered Schur form of M and a Sylvester decoupling give M = V diag(M₁, M₂) V⁻¹:
+///   finite part      Ĉ₁ (sI − (σI + M₁⁻¹))⁻¹ M₁⁻¹ B̂₁
+///   polynomial part  −Ĉ₂ Σₖ (s − σ)ᵏ M₂ᵏ B̂₂   (M₂ nilpotent; degree ≤ 2 is supported)
+/// with B̂ = V⁻¹ (A − σE)⁻¹ B and Ĉ = C V.
+fn split_infinite(
+    e: MatRef<'_, f64>,
+    m: &StrictlyProper,
+) -> Result<(StrictlyProper, [Mat<f64>; 3]), Error> {
+    let (sigma, inverse) = well_conditioned_shift(m.a.as_ref(), e).ok_or_else(|| {
+        Error::InvalidData(
+            "the descriptor pencil (A, E) is singular or nearly so: det(sE − A) vanishes \
+             (or almost) for every s"
+                .into(),
+        )
+    })?;
+    let shifted = &inverse * e;
+    let level = infinite_eigenvalue_level(shifted.as_ref());
+    let mut schur = real_schur(shifted.as_ref())?;
+    let radius = nilpotent_radius(level, shifted.norm_l2());
+    let finite_count = reorder(&mut schur, |mu| mu.norm() > radius)?;
+    let decoupled = decouple(&schur, finite_count)?;
+    let b_hat = decoupled.input_in_blocks(&(&inverse * &m.b));
+    let c_hat = decoupled.output_in_blocks(&m.c);
+    let n = shifted.nrows();
+    let f = finite_count;
+    let m1 = decoupled.t.as_ref().submatrix(0, 0, f, f);
+    let m2 = decoupled.t.as_ref().submatrix(f, f, n - f, n - f);
+    let m1_lu = m1.partial_piv_lu();
+    let m1_inv = m1_lu.solve(Mat::<f64>::identity(f, f));
+    let mut a_f = m1_inv.clone();
+    for i in 0..f {
+        a_f[(i, i)] += sigma;
+    }
+    let finite = StrictlyProper {
+        a: a_f,
+        b: &m1_inv * b_hat.subrows(0, f),
+        c: c_hat.subcols(0, f).to_owned(),
+    };
+    let polynomial = polynomial_part(
+        m2,
+        b_hat.subrows(f, n - f),
+        c_hat.subcols(f, n - f),
+        sigma,
+        level,
+        shifted.norm_l2(),
+    )?;
+    if !(finite.a.is_all_finite() && finite.b.is_all_finite()) {
+        return Err(Error::NonFinite("the finite part of the descriptor model"));
+    }
+    Ok((finite, polynomial))
+}
+
+/// The computed eigenvalues of a nilpotent Jordan block of size k whose entries carry
+/// rounding of size `level` spread over a circle of radius level^{1/k}·‖M‖^{1 − 1/k}. Size 3
+/// is the largest the ODE form's D + D1 s + D2 s² represents, so that radius separates the
+/// infinite eigenvalues (eigen.rs's level, n·ε·‖M‖, only those of index 1). The price: a
+/// finite eigenvalue λ with |λ − σ| beyond (n·ε)^{-1/3}/‖M‖ (about 1e5 times the spectrum's
+/// smallest distance to σ) counts as infinite, and its non-nilpotent block is refused below.
+fn nilpotent_radius(level: f64, norm_m: f64) -> f64 {
+    level.cbrt() * norm_m.powf(2.0 / 3.0)
+}
+
+/// D0, D1, D2 of −Ĉ₂ Σₖ (s − σ)ᵏ M₂ᵏ B̂₂. M₂'s entries carry rounding of size `level`, so its
+/// cube is zero to 3·level·‖M‖²; a larger cube is a polynomial part of degree above 2.
+fn polynomial_part(
+    m2: MatRef<'_, f64>,
+    b2: MatRef<'_, f64>,
+    c2: MatRef<'_, f64>,
+    sigma: f64,
+    level: f64,
+    norm_m: f64,
+) -> Result<[Mat<f64>; 3], Error> {
+    let m2_sq = m2 * m2;
+    let m2_cube = &m2_sq * m2;
+    if m2_cube.norm_l2() > 3.0 * level * norm_m * norm_m {
+        return Err(Error::Unsupported(
+            "a descriptor model whose polynomial part has degree above 2 (index above 3)".into(),
+        ));
+    }
+    let p0 = -(c2 * b2);
+    let p1 = -(c2 * m2 * b2);
+    let p2 = -(c2 * &m2_sq * b2);
+    // Σ Pₖ (s − σ)ᵏ in powers of s
+    let d0 = &p0 - &p1 * faer::Scale(sigma) + &p2 * faer::Scale(sigma * sigma);
+    let d1 = &p1 - &p2 * faer::Scale(2.0 * sigma);
+    Ok([d0, d1, p2])
+}
+
+/// T = [T11 T12; 0 T22] block-diagonalized: with T11 X − X T22 + T12 = 0,
+/// [I −X; 0 I] T [I X; 0 I] = diag(T11, T22), so the full transformation is V = Q [I X; 0 I].
+struct Decoupled {
+    t: Mat<f64>,
+    q: Mat<f64>,
+    x: Mat<f64>,
+    split: usize,
+}
+
+fn decouple(schur: &RealSchur, split: usize) -> Result<Decoupled, Error> {
+    let n = schur.t.nrows();
+    let t = schur.t.as_ref();
+    let t11 = t.submatrix(0, 0, split, split);
+    let t22 = t.submatrix(split, split, n - split, n - split);
+    let minus_t22 = t22 * faer::Scale(-1.0);
+    let x = solve_quasi_triangular_sylvester(
+        t11,
+        minus_t22.as_ref(),
+        t.submatrix(0, split, split, n - split),
+    )?;
+    let mut block_diagonal = schur.t.clone();
+    block_diagonal
+        .as_mut()
+        .submatrix_mut(0, split, split, n - split)
+        .fill(0.0);
+    Ok(Decoupled {
+        t: block_diagonal,
+        q: schur.q.clone(),
+        x,
+        split,
+    })
+}
+
+impl Decoupled {
+    /// V⁻¹ B = [I −X; 0 I] Qᵀ B.
+    fn input_in_blocks(&self, b: &Mat<f64>) -> Mat<f64> {
+        let (n, k) = (self.q.nrows(), self.split);
+        let mut qb = self.q.transpose() * b;
+        let correction = &self.x * qb.as_ref().subrows(k, n - k);
+        let mut top = qb.as_mut().subrows_mut(0, k);
+        top -= &correction;
+        qb
+    }
+
+    /// C V = C Q [I X; 0 I].
+    fn output_in_blocks(&self, c: &Mat<f64>) -> Mat<f64> {
+        let (n, k) = (self.q.nrows(), self.split);
+        let mut cq = c * &self.q;
+        let correction = cq.as_ref().subcols(0, k) * &self.x;
+        let mut right = cq.as_mut().subcols_mut(k, n - k);
+        right += &correction;
+        cq
+    }
+}
+
+/// Eigenvalues with Re λ ≥ −margin are on or right of the axis. The computed Schur form is
+/// exact for A + ΔA with ‖ΔA‖ = η‖A‖ (η its measured backward error, at least n·ε); a
+/// semisimple eigenvalue moves by O(η‖A‖), a 2×2 Jordan block — the double pole s = 0 of a
+/// rigid-body mode — by O(√η‖A‖). The margin √η·‖A‖_F covers both: an eigenvalue that close to
+/// the axis cannot be told from one on it.
+fn axis_margin(a: MatRef<'_, f64>, schur: &RealSchur) -> f64 {
+    let n = a.nrows() as f64;
+    let eta = schur.backward_error(a).max(n * f64::EPSILON);
+    eta.sqrt() * a.norm_l2()
+}
+
+/// (stable part in Schur coordinates, kept part, margin).
+fn split_stable(m: &StrictlyProper) -> Result<(StrictlyProper, StrictlyProper, f64), Error> {
+    let n = m.a.nrows();
+    let mut schur = real_schur(m.a.as_ref())?;
+    let margin = axis_margin(m.a.as_ref(), &schur);
+    let stable_count = reorder(&mut schur, |lambda| lambda.re < -margin)?;
+    let decoupled = decouple(&schur, stable_count)?;
+    let b = decoupled.input_in_blocks(&m.b);
+    let c = decoupled.output_in_blocks(&m.c);
+    let k = stable_count;
+    let t = decoupled.t.as_ref();
+    let part = |start: usize, size: usize| StrictlyProper {
+        a: t.submatrix(start, start, size, size).to_owned(),
+        b: b.subrows(start, size).to_owned(),
+        c: c.subcols(start, size).to_owned(),
+    };
+    Ok((part(0, k), part(k, n - k), margin))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::rng::Rng;
+    use crate::numerics::models::evaluate::direct_eval;
+    use faer::c64;
+
+    fn response_error(a: &StateSpace, b: &StateSpace, omegas: &[f64]) -> f64 {
+        omegas
+            .iter()
+            .map(|&w| {
+                let s = c64::new(0.0, w);
+                let (x, y) = (direct_eval(a, s).unwrap(), direct_eval(b, s).unwrap());
+                (&x - &y).norm_l2() / x.norm_l2()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn random_model(rng: &mut Rng, n: usize, shift: f64) -> StateSpace {
+        let mut a = Mat::from_fn(n, n, |_, _| rng.normal());
+        for i in 0..n {
+            a[(i, i)] -= shift;
+        }
+        StateSpace {
+            e: None,
+            a,
+            b: Mat::from_fn(n, 2, |_, _| rng.normal()),
+            c: Mat::from_fn(3, n, |_, _| rng.normal()),
+            d: Mat::from_fn(3, 2, |_, _| rng.normal()),
+            d1: None,
+            d2: None,
+        }
+    }
+
+    /// A random model with poles on both sides: the split keeps the response, the stable part
+    /// has only Re λ < 0, the kept part only Re λ ≥ 0.
+    #[test]
+    fn stable_antistable_split_keeps_the_response() {
+        let mut rng = Rng::new(17);
+        let model = random_model(&mut rng, 14, 0.5);
+        let parts = decompose(&model).unwrap();
+        let stable = parts.stable_schur();
+        assert!(stable.eigenvalues().iter().all(|z| z.re < -parts.margin));
+        let kept = real_schur(parts.kept.a.as_ref()).unwrap();
+        assert!(kept.eigenvalues().iter().all(|z| z.re >= -parts.margin));
+        assert!(parts.kept.a.nrows() > 0 && parts.stable.a.nrows() > 0);
+        let rebuilt = parts.reassemble(&parts.stable.clone());
+        let omegas = [0.0, 0.1, 0.7, 2.0, 9.0, 50.0];
+        assert!(response_error(&model, &rebuilt, &omegas) < 1e-10);
+    }
+
+    /// A descriptor model with singular E and a polynomial part of degree 2: the impulsive
+    /// chain of a 3×3 nilpotent block (E = shift, A = I) gives −(s N² + ...) terms; the split
+    /// recovers the response with E = I and D, D1, D2.
+    #[test]
+    fn singular_e_polynomial_part_is_separated() {
+        let mut rng = Rng::new(4);
+        let nf = 5;
+        let n = nf + 3;
+        let finite = random_model(&mut rng, nf, 3.0);
+        // block diag(I, N) for E and diag(A_f, I) for A, with N the 3×3 shift: C (sN − I)⁻¹ B
+        // = −(I + sN + s²N²) on the infinite block
+        let mut e = Mat::<f64>::zeros(n, n);
+        let mut a = Mat::<f64>::zeros(n, n);
+        for i in 0..nf {
+            e[(i, i)] = 1.0;
+            for j in 0..nf {
+                a[(i, j)] = finite.a[(i, j)];
+            }
+        }
+        for k in 0..3 {
+            a[(nf + k, nf + k)] = 1.0;
+            if k < 2 {
+                e[(nf + k, nf + k + 1)] = 1.0;
+            }
+        }
+        // mix the coordinates so that nothing is block structured
+        let q = crate::numerics::linalg::svd::orthonormal_columns(
+            Mat::from_fn(n, n, |_, _| rng.normal()).as_ref(),
+        );
+        let b = Mat::from_fn(n, 2, |_, _| rng.normal());
+        let c = Mat::from_fn(3, n, |_, _| rng.normal());
+        let model = StateSpace {
+            e: Some(q.transpose() * &e * &q),
+            a: q.transpose() * &a * &q,
+            b: q.transpose() * &b,
+            c: &c * &q,
+            d: Mat::zeros(3, 2),
+            d1: None,
+            d2: None,
+        };
+        let parts = decompose(&model).unwrap();
+        assert_eq!(parts.stable.a.nrows() + parts.kept.a.nrows(), nf);
+        assert!(parts.d2.as_ref().is_some_and(|d2| d2.norm_max() > 1e-3));
+        let rebuilt = parts.reassemble(&parts.stable.clone());
+        let omegas = [0.0, 0.1, 0.7, 2.0, 9.0, 50.0];
+        assert!(response_error(&model, &rebuilt, &omegas) < 1e-9);
+    }
+}
