@@ -176,12 +176,56 @@ fn order_zero_is_rejected() {
     assert_rejected(&small_dataset(), Some(r#"{"order": 0}"#), "options.order");
 }
 
+/// H(s) = 1/(s + 1) + 2/(s + 3) + 1.5/(s − 0.5): one unstable pole, at 30 frequencies.
+fn unstable_dataset() -> Value {
+    let frequencies: Vec<f64> = (0..30).map(|k| 0.01 * 1.3f64.powi(k)).collect();
+    let (re, im): (Vec<_>, Vec<_>) = frequencies
+        .iter()
+        .map(|&f| {
+            // g / (i f − p) = g (−p − i f) / (p² + f²)
+            let lag = |g: f64, p: f64| {
+                let d = p * p + f * f;
+                C::new(-g * p / d, -g * f / d)
+            };
+            let h = lag(1.0, -1.0) + lag(2.0, -3.0) + lag(1.5, 0.5);
+            (vec![vec![h.re]], vec![vec![h.im]])
+        })
+        .unzip();
+    json!({"name": "one unstable pole", "frequency_unit": "rad/s", "frequencies": frequencies,
+           "samples": [{"re": re, "im": im}]})
+}
+
+/// Paper 002 eq. 8: the stable poles stay, the anti-stable part g/(s − a) is replaced by Nehari's
+/// approximant, which for one real pole is the constant −g/(2a) (g/(s − a) + g/(2a) is g/(2a)
+/// times the all-pass (s + a)/(s − a)): no pole takes its place, whereas mirroring puts one at
+/// −a.
 #[test]
-fn hinf_is_rejected_until_the_lyapunov_solvers_exist() {
-    assert_rejected(
-        &small_dataset(),
-        Some(r#"{"stabilize": "hinf"}"#),
-        "options.stabilize",
+fn hinf_replaces_an_unstable_pole_by_its_optimal_stable_approximation() {
+    let sorted_poles = |options: &str| {
+        let (code, ss, stderr) = run(&unstable_dataset(), Some(options));
+        assert_eq!(code, 0, "{stderr}");
+        assert!(is_stable(&ss), "{}", ss["A"]);
+        let mut poles = poles_of(&ss);
+        poles.sort_by(|a, b| a.re.total_cmp(&b.re));
+        poles
+    };
+    let hinf = sorted_poles(r#"{"order": 3, "stabilize": "hinf", "polynomial_degree": 0}"#);
+    assert_eq!(hinf.len(), 2, "{hinf:?}");
+    assert!((hinf[0] - C::new(-3.0, 0.0)).abs() < 1e-6, "{hinf:?}");
+    assert!((hinf[1] - C::new(-1.0, 0.0)).abs() < 1e-6, "{hinf:?}");
+    let mirror = sorted_poles(r#"{"order": 3, "stabilize": "mirror", "polynomial_degree": 0}"#);
+    assert_eq!(mirror.len(), 3, "{mirror:?}");
+    assert!(mirror.iter().any(|&p| (p - C::new(-0.5, 0.0)).abs() < 1e-6));
+}
+
+#[test]
+fn hinf_is_refused_for_a_parametric_dataset() {
+    let options = r#"{"parametric": {"method": "global_basis"}, "stabilize": "hinf"}"#;
+    let (code, problem) = run_parametric(&parametric_dataset(&[0.1, 0.3, 0.5]), options, &["0.2"]);
+    assert_eq!(code, 2, "{problem}");
+    assert!(
+        problem.to_string().contains("options.stabilize"),
+        "{problem}"
     );
 }
 

@@ -88,14 +88,14 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
     engine.stabilize = choice(body, "stabilize", engine.stabilize, &STABILIZE, &mut errors);
     engine.polynomial_degree = degree(body.get("polynomial_degree"), &mut errors);
     engine.pole_cutoff = cutoff(body.get("pole_cutoff"), &mut errors);
-    if engine.stabilize == Stabilize::Hinf {
+    let parametric = parametric(body.get("parametric"), &mut errors);
+    if parametric.is_some() && engine.stabilize == Stabilize::Hinf {
         errors.push(
             "options.stabilize",
-            "\"hinf\" (optimal RH∞ projection, paper 002 §2.2) needs the Lyapunov solvers, which \
-             this version does not have yet; use \"mirror\", \"drop\" or \"none\"",
+            "\"hinf\" is for non-parametric datasets: the optimal RH∞ projection changes the \
+             number of poles from one Mach value to the next; use \"mirror\" or \"drop\"",
         );
     }
-    let parametric = parametric(body.get("parametric"), &mut errors);
     if parametric.is_some() && engine.method != FitMethod::Loewner {
         errors.push(
             "options.method",

@@ -12,5 +12,6 @@ pub mod quality;
 pub mod rank_one;
 pub mod response;
 pub mod scaling;
+pub mod spectral_split;
 pub mod stability;
 pub mod state_space;

@@ -1,6 +1,6 @@
 //! Pole-based stability enforcement for the ODE form: mirror unstable poles through the
-//! imaginary axis (paper 000 §4.1) or drop them. Köhler's RH∞ projection (paper 002 eq. 8)
-//! needs the generalized Lyapunov solvers and arrives with them.
+//! imaginary axis (paper 000 §4.1) or drop them; Köhler's RH∞ projection (paper 002 eq. 8) is
+//! `realization::hinf_projection`.
 
 use faer::c64;
 

@@ -9,6 +9,7 @@ use crate::numerics::models::pole_residue::{PairTerm, PoleResidue, RealTerm};
 use crate::numerics::models::poles::{finite_poles, smallest_poles};
 use crate::numerics::models::stability::{stabilize_poles, Stabilize};
 use crate::numerics::models::state_space::Descriptor;
+use crate::numerics::realization::hinf_projection::hinf_poles;
 use crate::numerics::Error;
 
 /// A residue direction is dropped when its singular value is below this fraction of the
@@ -51,7 +52,20 @@ pub fn ode_form(
         None => finite_poles(descriptor, settings.cutoff)?,
         Some(count) => smallest_poles(descriptor, count)?,
     };
-    let poles = merge_duplicates(stabilize_poles(poles, settings.stabilize));
+    let poles = match (settings.stabilize, settings.pole_count) {
+        (Stabilize::Hinf, None) => hinf_poles(descriptor, poles, settings.cutoff)?,
+        // Nehari's approximant has fewer poles than the part it replaces, and how many fewer
+        // changes with the data: a parametric model's pole count could not stay fixed
+        (Stabilize::Hinf, Some(_)) => {
+            return Err(Error::option(
+                "stabilize",
+                "\"hinf\" is for non-parametric datasets: the optimal RH∞ projection changes \
+                 the number of poles from one Mach value to the next; use \"mirror\" or \"drop\"",
+            ))
+        }
+        (rule, _) => stabilize_poles(poles, rule),
+    };
+    let poles = merge_duplicates(poles);
     fit_residues(
         &poles,
         fit,

@@ -151,13 +151,6 @@ impl RealizeOptions {
         {
             return Err(Error::option("pole_cutoff", "must be a positive number"));
         }
-        if self.stabilize == Stabilize::Hinf {
-            return Err(Error::option(
-                "stabilize",
-                "\"hinf\" (optimal RH∞ projection) needs the Lyapunov solvers, which this \
-                 version does not have yet; use \"mirror\", \"drop\" or \"none\"",
-            ));
-        }
         Ok(())
     }
 }

@@ -7,18 +7,10 @@
 use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef};
 
-use crate::numerics::linalg::eigen::{infinite_eigenvalue_level, well_conditioned_shift};
 use crate::numerics::linalg::schur::{real_schur, reorder, RealSchur};
-use crate::numerics::linalg::sylvester::solve_quasi_triangular_sylvester;
+pub use crate::numerics::models::spectral_split::StrictlyProper;
+use crate::numerics::models::spectral_split::{decouple, nilpotent_radius, shifted_split};
 use crate::numerics::{Error, StateSpace};
-
-/// A strictly proper part C (sI − A)⁻¹ B.
-#[derive(Debug, Clone)]
-pub struct StrictlyProper {
-    pub a: Mat<f64>,
-    pub b: Mat<f64>,
-    pub c: Mat<f64>,
-}
 
 /// G(s) = γβ·(G_s(s/τ) + G_u(s/τ)) + D + D1 s + D2 s², with G_s and G_u in scaled variables.
 #[derive(Debug, Clone)]
@@ -238,58 +230,18 @@ fn split_infinite(
     e: MatRef<'_, f64>,
     m: &StrictlyProper,
 ) -> Result<(StrictlyProper, [Mat<f64>; 3]), Error> {
-    let (sigma, inverse) = well_conditioned_shift(m.a.as_ref(), e).ok_or_else(|| {
-        Error::InvalidData(
-            "the descriptor pencil (A, E) is singular or nearly so: det(sE − A) vanishes \
-             (or almost) for every s"
-                .into(),
-        )
+    let split = shifted_split(e, m, |mu, level, norm_m| {
+        mu.norm() > nilpotent_radius(level, norm_m)
     })?;
-    let shifted = &inverse * e;
-    let level = infinite_eigenvalue_level(shifted.as_ref());
-    let mut schur = real_schur(shifted.as_ref())?;
-    let radius = nilpotent_radius(level, shifted.norm_l2());
-    let finite_count = reorder(&mut schur, |mu| mu.norm() > radius)?;
-    let decoupled = decouple(&schur, finite_count)?;
-    let b_hat = decoupled.input_in_blocks(&(&inverse * &m.b));
-    let c_hat = decoupled.output_in_blocks(&m.c);
-    let n = shifted.nrows();
-    let f = finite_count;
-    let m1 = decoupled.t.as_ref().submatrix(0, 0, f, f);
-    let m2 = decoupled.t.as_ref().submatrix(f, f, n - f, n - f);
-    let m1_lu = m1.partial_piv_lu();
-    let m1_inv = m1_lu.solve(Mat::<f64>::identity(f, f));
-    let mut a_f = m1_inv.clone();
-    for i in 0..f {
-        a_f[(i, i)] += sigma;
-    }
-    let finite = StrictlyProper {
-        a: a_f,
-        b: &m1_inv * b_hat.subrows(0, f),
-        c: c_hat.subcols(0, f).to_owned(),
-    };
     let polynomial = polynomial_part(
-        m2,
-        b_hat.subrows(f, n - f),
-        c_hat.subcols(f, n - f),
-        sigma,
-        level,
-        shifted.norm_l2(),
+        split.rest.a.as_ref(),
+        split.rest.b.as_ref(),
+        split.rest.c.as_ref(),
+        split.sigma,
+        split.level,
+        split.norm_m,
     )?;
-    if !(finite.a.is_all_finite() && finite.b.is_all_finite()) {
-        return Err(Error::NonFinite("the finite part of the descriptor model"));
-    }
-    Ok((finite, polynomial))
-}
-
-/// The computed eigenvalues of a nilpotent Jordan block of size k whose entries carry
-/// rounding of size `level` spread over a circle of radius level^{1/k}·‖M‖^{1 − 1/k}. Size 3
-/// is the largest the ODE form's D + D1 s + D2 s² represents, so that radius separates the
-/// infinite eigenvalues (eigen.rs's level, n·ε·‖M‖, only those of index 1). The price: a
-/// finite eigenvalue λ with |λ − σ| beyond (n·ε)^{-1/3}/‖M‖ (about 1e5 times the spectrum's
-/// smallest distance to σ) counts as infinite, and its non-nilpotent block is refused below.
-fn nilpotent_radius(level: f64, norm_m: f64) -> f64 {
-    level.cbrt() * norm_m.powf(2.0 / 3.0)
+    Ok((split.selected, polynomial))
 }
 
 /// D0, D1, D2 of −Ĉ₂ Σₖ (s − σ)ᵏ M₂ᵏ B̂₂. M₂'s entries carry rounding of size `level`, so its
@@ -316,61 +268,6 @@ fn polynomial_part(
     let d0 = &p0 - &p1 * faer::Scale(sigma) + &p2 * faer::Scale(sigma * sigma);
     let d1 = &p1 - &p2 * faer::Scale(2.0 * sigma);
     Ok([d0, d1, p2])
-}
-
-/// T = [T11 T12; 0 T22] block-diagonalized: with T11 X − X T22 + T12 = 0,
-/// [I −X; 0 I] T [I X; 0 I] = diag(T11, T22), so the full transformation is V = Q [I X; 0 I].
-struct Decoupled {
-    t: Mat<f64>,
-    q: Mat<f64>,
-    x: Mat<f64>,
-    split: usize,
-}
-
-fn decouple(schur: &RealSchur, split: usize) -> Result<Decoupled, Error> {
-    let n = schur.t.nrows();
-    let t = schur.t.as_ref();
-    let t11 = t.submatrix(0, 0, split, split);
-    let t22 = t.submatrix(split, split, n - split, n - split);
-    let minus_t22 = t22 * faer::Scale(-1.0);
-    let x = solve_quasi_triangular_sylvester(
-        t11,
-        minus_t22.as_ref(),
-        t.submatrix(0, split, split, n - split),
-    )?;
-    let mut block_diagonal = schur.t.clone();
-    block_diagonal
-        .as_mut()
-        .submatrix_mut(0, split, split, n - split)
-        .fill(0.0);
-    Ok(Decoupled {
-        t: block_diagonal,
-        q: schur.q.clone(),
-        x,
-        split,
-    })
-}
-
-impl Decoupled {
-    /// V⁻¹ B = [I −X; 0 I] Qᵀ B.
-    fn input_in_blocks(&self, b: &Mat<f64>) -> Mat<f64> {
-        let (n, k) = (self.q.nrows(), self.split);
-        let mut qb = self.q.transpose() * b;
-        let correction = &self.x * qb.as_ref().subrows(k, n - k);
-        let mut top = qb.as_mut().subrows_mut(0, k);
-        top -= &correction;
-        qb
-    }
-
-    /// C V = C Q [I X; 0 I].
-    fn output_in_blocks(&self, c: &Mat<f64>) -> Mat<f64> {
-        let (n, k) = (self.q.nrows(), self.split);
-        let mut cq = c * &self.q;
-        let correction = cq.as_ref().subcols(0, k) * &self.x;
-        let mut right = cq.as_mut().subcols_mut(k, n - k);
-        right += &correction;
-        cq
-    }
 }
 
 /// Eigenvalues with Re λ ≥ −margin are on or right of the axis. The computed Schur form is

@@ -1,0 +1,412 @@
+//! Köhler's optimal RH∞ stable approximation (paper 002 §2.2, eq. 8): the stable part kept, the
+//! anti-stable part G₋ replaced by the stable X with ‖G₋ − X‖∞ = σ₁(G₋), its Hankel norm.
+//!
+//! X is Nehari's solution, built by Glover's all-pass construction (Glover, Int. J. Control 39,
+//! 1984, Thm 6.3; Zhou, Doyle & Glover, Robust and Optimal Control, Thm 8.6 with k = 0) on the
+//! mirror image F(s) = G₋(−s), which is stable: its optimal anti-stable approximant F̂ gives
+//! X(s) = F̂(−s), and G₋ − X is σ₁ times an all-pass, which is eq. 8's error.
+
+use faer::{c64, Mat, MatRef};
+
+use crate::numerics::linalg::eigen::eigenvalues;
+use crate::numerics::linalg::lyapunov::{controllability_factor, observability_factor};
+use crate::numerics::linalg::schur::{real_schur, reorder};
+use crate::numerics::models::poles::snap_to_real;
+use crate::numerics::models::spectral_split::{
+    decouple, nilpotent_radius, shifted_split, StrictlyProper,
+};
+use crate::numerics::models::state_space::Descriptor;
+use crate::numerics::Error;
+
+/// Hankel singular values within this relative distance of σ₁ are σ₁ (a multiple value): √ε,
+/// below which the Gramian factors do not separate two values, and Γ = Σ₁² − σ₁² I would be
+/// inverted on rounding noise.
+const MULTIPLE_VALUE_TOLERANCE: f64 = 1.49e-8;
+
+/// The stable X = (A, B, C, D) closest in H∞ to an anti-stable G₋, and the distance σ₁.
+#[derive(Debug, Clone)]
+pub struct StableApproximant {
+    pub a: Mat<f64>,
+    pub b: Mat<f64>,
+    pub c: Mat<f64>,
+    pub d: Mat<f64>,
+    /// ‖G₋ − X‖∞, the largest Hankel singular value of G₋
+    pub distance: f64,
+}
+
+/// Nehari's approximant of the anti-stable G₋(s) = C (sI − A)⁻¹ B (every eigenvalue of A with
+/// Re > 0). Its order is that of G₋'s minimal part less the multiplicity of σ₁.
+pub fn stable_approximant(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+) -> Result<StableApproximant, Error> {
+    let (n_y, n_u) = (c.nrows(), b.ncols());
+    // F(s) = G₋(−s) = (−C)(sI − (−A))⁻¹ B
+    let af = -a;
+    let cf = -c;
+    let balanced = balanced_minimal(af.as_ref(), b, cf.as_ref())?;
+    let Some(balanced) = balanced else {
+        return Ok(StableApproximant {
+            a: Mat::zeros(0, 0),
+            b: Mat::zeros(0, n_u),
+            c: Mat::zeros(n_y, 0),
+            d: Mat::zeros(n_y, n_u),
+            distance: 0.0,
+        });
+    };
+    let f_hat = glover_all_pass(&balanced)?;
+    // X(s) = F̂(−s) = (−Ĉ)(sI − (−Â))⁻¹ B̂ + D̂
+    Ok(StableApproximant {
+        a: -&f_hat.a,
+        b: f_hat.b,
+        c: -&f_hat.c,
+        d: f_hat.d,
+        distance: balanced.sigmas[0],
+    })
+}
+
+/// A stable system in balanced coordinates: both Gramians equal diag(sigmas), decreasing.
+struct Balanced {
+    a: Mat<f64>,
+    b: Mat<f64>,
+    c: Mat<f64>,
+    sigmas: Vec<f64>,
+}
+
+/// The minimal part of the stable (A, B, C) in balanced coordinates by the square-root method
+/// (Cholesky factors of the Gramians, the SVD of their product), or None if its Hankel
+/// singular values are all at the rounding level (the system is zero).
+fn balanced_minimal(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+) -> Result<Option<Balanced>, Error> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(None);
+    }
+    let schur = real_schur(a)?;
+    let z = controllability_factor(&schur, b)?;
+    let l = observability_factor(&schur, c)?;
+    let product = l.transpose() * &z;
+    let svd = product
+        .thin_svd()
+        .map_err(|_| Error::NoConvergence("singular value decomposition"))?;
+    let values: Vec<f64> = (0..n).map(|i| svd.S()[i]).collect();
+    let largest = values.first().copied().unwrap_or(0.0);
+    // values below n·ε·σ₁ are those of the non-minimal part, at the rounding level
+    let floor = n as f64 * f64::EPSILON * largest;
+    let kept = values.iter().take_while(|&&s| s > floor).count();
+    if kept == 0 || !largest.is_finite() {
+        return Ok(None);
+    }
+    let root: Vec<f64> = values[..kept].iter().map(|s| 1.0 / s.sqrt()).collect();
+    let (u, v) = (svd.U(), svd.V());
+    // T = Z V Σ^{-1/2}, T⁻¹ = Σ^{-1/2} Uᵀ Lᵀ
+    let t = Mat::from_fn(n, kept, |i, j| {
+        (0..n).map(|k| z[(i, k)] * v[(k, j)]).sum::<f64>() * root[j]
+    });
+    let t_inv = Mat::from_fn(kept, n, |i, j| {
+        root[i] * (0..n).map(|k| u[(k, i)] * l[(j, k)]).sum::<f64>()
+    });
+    Ok(Some(Balanced {
+        a: &t_inv * a * &t,
+        b: &t_inv * b,
+        c: c * &t,
+        sigmas: values[..kept].to_vec(),
+    }))
+}
+
+/// The minimum-norm least-squares X of M X = R by the pseudo-inverse (M has r ≤ p rows here,
+/// the multiplicity of σ₁: an underdetermined system); singular values below size·ε·σ_max are
+/// zero.
+fn minimum_norm_solution(m: MatRef<'_, f64>, r: MatRef<'_, f64>) -> Result<Mat<f64>, Error> {
+    let svd = m
+        .thin_svd()
+        .map_err(|_| Error::NoConvergence("singular value decomposition"))?;
+    let k = m.nrows().min(m.ncols());
+    let values: Vec<f64> = (0..k).map(|i| svd.S()[i]).collect();
+    let largest = values.iter().copied().fold(0.0, f64::max);
+    let floor = m.nrows().max(m.ncols()) as f64 * f64::EPSILON * largest;
+    let ut_r = svd.U().transpose() * r;
+    let scaled = Mat::from_fn(k, r.ncols(), |i, j| {
+        if values[i] > floor {
+            ut_r[(i, j)] / values[i]
+        } else {
+            0.0
+        }
+    });
+    Ok(svd.V() * scaled)
+}
+
+/// A system (A, B, C, D).
+struct System {
+    a: Mat<f64>,
+    b: Mat<f64>,
+    c: Mat<f64>,
+    d: Mat<f64>,
+}
+
+/// Glover's construction with σ = σ₁ (multiplicity r, the leading block of the balanced
+/// coordinates): with Σ₁ the other values, Γ = Σ₁² − σ² I and U solving B₂ = −C₂ᵀ U,
+///   Â = Γ⁻¹(σ² A₁₁ᵀ + Σ₁ A₁₁ Σ₁ − σ C₁ᵀ U B₁ᵀ),  B̂ = Γ⁻¹(Σ₁ B₁ + σ C₁ᵀ U),
+///   Ĉ = C₁ Σ₁ + σ U B₁ᵀ,  D̂ = −σ U,
+/// so that F − F̂ is σ times an all-pass and F̂ has no stable pole (k = 0).
+fn glover_all_pass(f: &Balanced) -> Result<System, Error> {
+    let n = f.a.nrows();
+    let sigma = f.sigmas[0];
+    let r = f
+        .sigmas
+        .iter()
+        .take_while(|&&s| s >= sigma * (1.0 - MULTIPLE_VALUE_TOLERANCE))
+        .count();
+    let rest: Vec<usize> = (r..n).collect();
+    let top: Vec<usize> = (0..r).collect();
+    let pick = |m: &Mat<f64>, rows: &[usize], cols: &[usize]| {
+        Mat::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    };
+    let all_u: Vec<usize> = (0..f.b.ncols()).collect();
+    let all_y: Vec<usize> = (0..f.c.nrows()).collect();
+    let a11 = pick(&f.a, &rest, &rest);
+    let b1 = pick(&f.b, &rest, &all_u);
+    let b2 = pick(&f.b, &top, &all_u);
+    let c1 = pick(&f.c, &all_y, &rest);
+    let c2 = pick(&f.c, &all_y, &top);
+    let u = minimum_norm_solution(c2.transpose(), (-&b2).as_ref())?;
+    if !u.is_all_finite() {
+        return Err(Error::NoConvergence(
+            "the all-pass dilation of the RH∞ projection",
+        ));
+    }
+    let s1: Vec<f64> = f.sigmas[r..].to_vec();
+    let m = s1.len();
+    let gamma_inv: Vec<f64> = s1.iter().map(|s| 1.0 / (s * s - sigma * sigma)).collect();
+    let cu = c1.transpose() * &u;
+    let a_hat = Mat::from_fn(m, m, |i, j| {
+        let cub = (0..b1.ncols())
+            .map(|k| cu[(i, k)] * b1[(j, k)])
+            .sum::<f64>();
+        gamma_inv[i] * (sigma * sigma * a11[(j, i)] + s1[i] * a11[(i, j)] * s1[j] - sigma * cub)
+    });
+    let b_hat = Mat::from_fn(m, b1.ncols(), |i, k| {
+        gamma_inv[i] * (s1[i] * b1[(i, k)] + sigma * cu[(i, k)])
+    });
+    let ub = &u * b1.transpose();
+    let c_hat = Mat::from_fn(c1.nrows(), m, |i, j| {
+        c1[(i, j)] * s1[j] + sigma * ub[(i, j)]
+    });
+    let d_hat = Mat::from_fn(u.nrows(), u.ncols(), |i, k| -sigma * u[(i, k)]);
+    Ok(System {
+        a: a_hat,
+        b: b_hat,
+        c: c_hat,
+        d: d_hat,
+    })
+}
+
+/// The anti-stable part G₋ of a descriptor model: its finite poles with Re > 0 and modulus
+/// below `cutoff` (beyond it a pole is infinite, as in the ODE form). The shift-and-invert
+/// split of `models::spectral_split` gives the finite part in ODE form; an ordered Schur form
+/// and one Sylvester equation then separate the anti-stable block from it.
+pub fn anti_stable_part(descriptor: &Descriptor, cutoff: f64) -> Result<StrictlyProper, Error> {
+    let model = StrictlyProper {
+        a: descriptor.a.clone(),
+        b: descriptor.b.clone(),
+        c: descriptor.c.clone(),
+    };
+    if model.a.nrows() == 0 {
+        return Ok(model);
+    }
+    // μ = 1/(λ − σ) within rounding of a nilpotent block is an infinite eigenvalue
+    let finite = shifted_split(descriptor.e.as_ref(), &model, |mu, level, norm_m| {
+        mu.norm() > nilpotent_radius(level, norm_m)
+    })?
+    .selected;
+    let mut schur = real_schur(finite.a.as_ref())?;
+    let count = reorder(&mut schur, |p| p.re > 0.0 && p.norm() < cutoff)?;
+    let decoupled = decouple(&schur, count)?;
+    let b = decoupled.input_in_blocks(&finite.b);
+    let c = decoupled.output_in_blocks(&finite.c);
+    Ok(StrictlyProper {
+        a: decoupled
+            .t
+            .as_ref()
+            .submatrix(0, 0, count, count)
+            .to_owned(),
+        b: b.subrows(0, count).to_owned(),
+        c: c.subcols(0, count).to_owned(),
+    })
+}
+
+/// The poles of Köhler's stable approximation of a descriptor model: its stable finite poles
+/// below `cutoff`, and in place of the anti-stable ones those of Nehari's approximant X of the
+/// anti-stable part (real ones, and one representative with Im > 0 per pair, as
+/// `models::poles::finite_poles`). With the residues refitted to the data (paper 002 §3.1),
+/// this is the ODE form of eq. 8's model.
+pub fn hinf_poles(
+    descriptor: &Descriptor,
+    finite_poles: Vec<c64>,
+    cutoff: f64,
+) -> Result<Vec<c64>, Error> {
+    let g_minus = anti_stable_part(descriptor, cutoff)?;
+    let x = stable_approximant(g_minus.a.as_ref(), g_minus.b.as_ref(), g_minus.c.as_ref())?;
+    let mut poles: Vec<c64> = finite_poles.into_iter().filter(|p| p.re < 0.0).collect();
+    poles.extend(
+        eigenvalues(x.a.as_ref())?
+            .into_iter()
+            .map(snap_to_real)
+            .filter(|p| p.im >= 0.0),
+    );
+    Ok(poles)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::rng::Rng;
+    use crate::numerics::linalg::solve::{solve_complex, to_complex};
+    use faer::linalg::solvers::Solve;
+
+    fn response(a: &Mat<f64>, b: &Mat<f64>, c: &Mat<f64>, d: &Mat<f64>, w: f64) -> Mat<c64> {
+        let n = a.nrows();
+        let s = c64::new(0.0, w);
+        let resolvent = Mat::from_fn(n, n, |i, j| {
+            (if i == j { s } else { c64::new(0.0, 0.0) }) - c64::new(a[(i, j)], 0.0)
+        });
+        let x = solve_complex(resolvent.as_ref(), to_complex(b.as_ref()).as_ref()).unwrap();
+        to_complex(c.as_ref()) * x + to_complex(d.as_ref())
+    }
+
+    fn largest_sv(h: &Mat<c64>) -> f64 {
+        h.singular_values().unwrap().into_iter().fold(0.0, f64::max)
+    }
+
+    fn random(rng: &mut Rng, rows: usize, cols: usize) -> Mat<f64> {
+        Mat::from_fn(rows, cols, |_, _| rng.normal())
+    }
+
+    /// An anti-stable A: poles 0.3, 1.1, 2.5 and 0.4 ± 2i in a random basis.
+    fn anti_stable(rng: &mut Rng) -> Mat<f64> {
+        let mut d = Mat::<f64>::zeros(5, 5);
+        d[(0, 0)] = 0.3;
+        d[(1, 1)] = 1.1;
+        d[(2, 2)] = 2.5;
+        d[(3, 3)] = 0.4;
+        d[(4, 4)] = 0.4;
+        d[(3, 4)] = 2.0;
+        d[(4, 3)] = -2.0;
+        let s = random(rng, 5, 5);
+        let s_inv = s.partial_piv_lu().solve(Mat::<f64>::identity(5, 5));
+        &s * d * s_inv
+    }
+
+    /// Dense Kronecker solve of A X + X Aᵀ + Q = 0, independent of Hammarling's method.
+    fn kronecker_lyapunov(a: &Mat<f64>, q: &Mat<f64>) -> Mat<f64> {
+        let n = a.nrows();
+        let k = Mat::from_fn(n * n, n * n, |r, c| {
+            let (i, j) = (r % n, r / n);
+            let (p, l) = (c % n, c / n);
+            let left = if j == l { a[(i, p)] } else { 0.0 };
+            let right = if i == p { a[(j, l)] } else { 0.0 };
+            left + right
+        });
+        let rhs = Mat::from_fn(n * n, 1, |r, _| -q[(r % n, r / n)]);
+        let x = k.partial_piv_lu().solve(rhs);
+        Mat::from_fn(n, n, |i, j| x[(i + j * n, 0)])
+    }
+
+    #[test]
+    fn the_error_is_the_hankel_norm_at_every_frequency() {
+        let mut rng = Rng::new(7);
+        let a = anti_stable(&mut rng);
+        let (b, c) = (random(&mut rng, 5, 3), random(&mut rng, 2, 5));
+        let x = stable_approximant(a.as_ref(), b.as_ref(), c.as_ref()).unwrap();
+        // the Hankel norm of F(s) = G₋(−s) = (−A, B, −C), from Gramians solved densely
+        let af = -&a;
+        let p = kronecker_lyapunov(&af, &(&b * b.transpose()));
+        let q = kronecker_lyapunov(&af.transpose().to_owned(), &(c.transpose() * &c));
+        let hankel = eigenvalues((&p * &q).as_ref())
+            .unwrap()
+            .into_iter()
+            .map(|z| z.re)
+            .fold(0.0, f64::max)
+            .sqrt();
+        assert!(
+            (x.distance - hankel).abs() <= 1e-8 * hankel,
+            "{} vs {hankel}",
+            x.distance
+        );
+        assert_eq!(x.a.nrows(), 4, "order 5 less the multiplicity of σ₁");
+        assert!(eigenvalues(x.a.as_ref())
+            .unwrap()
+            .iter()
+            .all(|p| p.re < 0.0));
+        let zero = Mat::<f64>::zeros(2, 3);
+        for k in 0..60 {
+            let w = 10f64.powf(-3.0 + 6.0 * k as f64 / 59.0);
+            for w in [w, -w] {
+                let e = response(&a, &b, &c, &zero, w) - response(&x.a, &x.b, &x.c, &x.d, w);
+                let sv = largest_sv(&e);
+                assert!(
+                    (sv - hankel).abs() <= 1e-7 * hankel,
+                    "ω = {w}: {sv} vs {hankel}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn one_unstable_pole_is_replaced_by_a_constant() {
+        // g/(s − a) − (−g/(2a)) = g (s + a)/(2a (s − a)): all-pass of gain |g|/(2a)
+        let (g, a) = (3.0, 0.5);
+        let x = stable_approximant(
+            Mat::from_fn(1, 1, |_, _| a).as_ref(),
+            Mat::from_fn(1, 1, |_, _| 1.0).as_ref(),
+            Mat::from_fn(1, 1, |_, _| g).as_ref(),
+        )
+        .unwrap();
+        assert_eq!(x.a.nrows(), 0);
+        assert!((x.d[(0, 0)] + g / (2.0 * a)).abs() < 1e-12);
+        assert!((x.distance - g / (2.0 * a)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_anti_stable_part_of_a_descriptor_with_infinite_poles() {
+        let mut rng = Rng::new(3);
+        // poles −1, −3 (stable), 0.3, 1.1, 2.5, 0.4 ± 2i (anti-stable), two infinite ones
+        let unstable = anti_stable(&mut rng);
+        let n = 9;
+        let mut a = Mat::<f64>::zeros(n, n);
+        let mut e = Mat::<f64>::zeros(n, n);
+        a[(0, 0)] = -1.0;
+        a[(1, 1)] = -3.0;
+        a.as_mut().submatrix_mut(2, 2, 5, 5).copy_from(&unstable);
+        a[(7, 7)] = 1.0;
+        a[(8, 8)] = 1.0;
+        for i in 0..7 {
+            e[(i, i)] = 1.0;
+        }
+        e[(7, 8)] = 1.0; // nilpotent: a polynomial part of degree 1
+        let (b, c) = (random(&mut rng, n, 2), random(&mut rng, 3, n));
+        let (u, v) = (random(&mut rng, n, n), random(&mut rng, n, n));
+        // C (sE − A)⁻¹ B = (C V)(s UEV − UAV)⁻¹(U B)
+        let descriptor = Descriptor {
+            e: &u * &e * &v,
+            a: &u * &a * &v,
+            b: &u * &b,
+            c: &c * &v,
+        };
+        let part = anti_stable_part(&descriptor, 1e6).unwrap();
+        assert_eq!(part.a.nrows(), 5);
+        let known_b = b.subrows(2, 5).to_owned();
+        let known_c = c.subcols(2, 5).to_owned();
+        let zero = Mat::<f64>::zeros(3, 2);
+        for w in [0.01, 0.5, 2.0, 40.0] {
+            let want = response(&unstable, &known_b, &known_c, &zero, w);
+            let got = response(&part.a, &part.b, &part.c, &zero, w);
+            let error = (&want - &got).norm_l2() / want.norm_l2();
+            assert!(error < 1e-8, "ω = {w}: {error}");
+        }
+    }
+}
