@@ -1,11 +1,14 @@
 //! How far a reduced model is from the stable part it replaces (paper 003 §2, the H2 and H∞
 //! norms of the error system G_s − G_r): ‖G‖²_H2 = ‖C Z‖²_F with X = Z Zᵀ the controllability
 //! Gramian of the error system (Hammarling), and the H∞ norm as the largest σ_max(G(iω)) over
-//! a frequency grid dense around every pole of G_s and of G_r.
+//! a frequency grid dense around every pole of G_s and of G_r. Over a band Ω (paper 004 §3.4,
+//! Gawronski & Juang 1990): ‖G‖²_{H2,Ω} = tr(C P_Ω Cᵀ) with P_Ω = S P + P Sᵀ, S = S_Ω(A) the
+//! resolvent integral of linalg/matrix_log.rs, so ‖G‖²_{H2,Ω} = 2 tr(C S P Cᵀ).
 
 use faer::{c64, Mat, MatRef};
 
 use crate::numerics::linalg::lyapunov::controllability_factor;
+use crate::numerics::linalg::matrix_log::band_resolvent_integral;
 use crate::numerics::linalg::schur::{real_schur, RealSchur};
 use crate::numerics::linalg::sylvester::quasi_blocks;
 use crate::numerics::models::evaluate::Evaluator;
@@ -82,6 +85,68 @@ fn ratio(x: f64, y: f64) -> f64 {
 pub fn h2_norm(m: &StrictlyProper, schur: &RealSchur) -> Result<f64, Error> {
     let z = controllability_factor(schur, m.b.as_ref())?;
     Ok((&m.c * z).norm_l2())
+}
+
+/// ‖G_s − G_r‖² over the whole axis (`band` None) or a band, from the blocks of the error
+/// system's controllability Gramian [P X; Xᵀ P_r]: P of G_s, the cross Gramian X with
+/// A X + X A_rᵀ + B B_rᵀ = 0 and P_r of G_r. With S, S_r the band's resolvent integrals of A
+/// and A_r (S = I/2 for the whole axis), the error system's S_e = diag(S, S_r) and
+///   ‖G_s − G_r‖²_{H2,Ω} = 2 tr(C S P Cᵀ − C S X C_rᵀ − C_r S_r Xᵀ Cᵀ + C_r S_r P_r C_rᵀ).
+/// The terms cancel to the error: its relative accuracy is about ε·‖G_s‖²/‖G_s − G_r‖², ample
+/// for comparing iterates (the reported errors come from the error system's own factor).
+pub fn squared_error_from_gramians(
+    full: &StrictlyProper,
+    p: &Mat<f64>,
+    reduced: &StrictlyProper,
+    cross: &Mat<f64>,
+    reduced_p: &Mat<f64>,
+    band: Option<(&Mat<f64>, &Mat<f64>)>,
+) -> f64 {
+    let (cs, crs) = match band {
+        Some((s, s_r)) => (&full.c * s, &reduced.c * s_r),
+        None => (&full.c * faer::Scale(0.5), &reduced.c * faer::Scale(0.5)),
+    };
+    let trace = |x: Mat<f64>| (0..x.nrows()).map(|i| x[(i, i)]).sum::<f64>();
+    let full_term = trace(&cs * p * full.c.transpose());
+    let cross_term = trace(&cs * cross * reduced.c.transpose())
+        + trace(&crs * cross.transpose() * full.c.transpose());
+    let reduced_term = trace(&crs * reduced_p * reduced.c.transpose());
+    (2.0 * (full_term - cross_term + reduced_term)).max(0.0)
+}
+
+/// ‖G_s − G_r‖_{H2,Ω} / ‖G_s‖_{H2,Ω} from the error system's controllability factor Z_e:
+/// 2 tr(C_e S_e Z_e Z_eᵀ C_eᵀ), with `full_band` = S_Ω(A) at hand and S_Ω(A_r) computed here.
+pub fn band_relative_error(
+    full: &StrictlyProper,
+    full_schur: &RealSchur,
+    full_band: &Mat<f64>,
+    reduced: &StrictlyProper,
+    band: (f64, f64),
+) -> Result<f64, Error> {
+    if full.a.nrows() == 0 {
+        return Ok(0.0);
+    }
+    let reduced_schur = real_schur(reduced.a.as_ref())?;
+    let reduced_band = band_resolvent_integral(&reduced_schur, band)?;
+    let (error, error_schur) = error_system(full, full_schur, reduced, &reduced_schur);
+    let (n, r) = (full.a.nrows(), reduced.a.nrows());
+    let mut s_e = Mat::<f64>::zeros(n + r, n + r);
+    s_e.as_mut().submatrix_mut(0, 0, n, n).copy_from(full_band);
+    s_e.as_mut()
+        .submatrix_mut(n, n, r, r)
+        .copy_from(&reduced_band);
+    let band_norm = |m: &StrictlyProper, s: &Mat<f64>, schur: &RealSchur| -> Result<f64, Error> {
+        let z = controllability_factor(schur, m.b.as_ref())?;
+        let (weighted, plain) = (&m.c * s * &z, &m.c * &z);
+        let sum: f64 = (0..plain.nrows())
+            .flat_map(|i| (0..plain.ncols()).map(move |j| (i, j)))
+            .map(|(i, j)| weighted[(i, j)] * plain[(i, j)])
+            .sum();
+        Ok((2.0 * sum).max(0.0).sqrt())
+    };
+    let error_norm = band_norm(&error, &s_e, &error_schur)?;
+    let full_norm = band_norm(full, full_band, full_schur)?;
+    Ok(ratio(error_norm, full_norm))
 }
 
 /// G − G_r = (diag(A, A_r), [B; B_r], [C, −C_r]) with its block-diagonal Schur form.
@@ -327,5 +392,57 @@ mod tests {
         let norms = relative_errors(&full, &schur, &empty, None).unwrap();
         assert!((norms.h2_error - 1.0).abs() < 1e-14);
         assert!((norms.hinf_error - 1.0).abs() < 1e-14);
+    }
+
+    /// The Gramian-block formulas against the error system's own factor: whole axis (against
+    /// h2_norm) and over a band (against band_relative_error).
+    #[test]
+    fn gramian_blocks_match_the_error_system() {
+        use crate::numerics::linalg::lyapunov::solve_lyapunov;
+        use crate::numerics::linalg::sylvester::solve_sylvester;
+        let mut rng = Rng::new(21);
+        let random = |rng: &mut Rng, n: usize, shift: f64| {
+            let mut a = Mat::from_fn(n, n, |_, _| rng.normal());
+            for i in 0..n {
+                a[(i, i)] -= shift;
+            }
+            StrictlyProper {
+                a,
+                b: Mat::from_fn(n, 2, |_, _| rng.normal()),
+                c: Mat::from_fn(3, n, |_, _| rng.normal()),
+            }
+        };
+        let full = random(&mut rng, 9, 4.0);
+        let reduced = random(&mut rng, 3, 3.0);
+        let schur = real_schur(full.a.as_ref()).unwrap();
+        let p = solve_lyapunov(full.a.as_ref(), (&full.b * full.b.transpose()).as_ref()).unwrap();
+        let p_r = solve_lyapunov(
+            reduced.a.as_ref(),
+            (&reduced.b * reduced.b.transpose()).as_ref(),
+        )
+        .unwrap();
+        let x = solve_sylvester(
+            full.a.as_ref(),
+            reduced.a.transpose(),
+            (&full.b * reduced.b.transpose()).as_ref(),
+        )
+        .unwrap();
+        let whole = squared_error_from_gramians(&full, &p, &reduced, &x, &p_r, None);
+        let reduced_schur = real_schur(reduced.a.as_ref()).unwrap();
+        let (error, error_schur) = error_system(&full, &schur, &reduced, &reduced_schur);
+        let direct = h2_norm(&error, &error_schur).unwrap();
+        assert!((whole.sqrt() - direct).abs() < 1e-12 * direct);
+        let band = (0.5, 3.0);
+        let s = band_resolvent_integral(&schur, band).unwrap();
+        let s_r = band_resolvent_integral(&reduced_schur, band).unwrap();
+        let in_band = squared_error_from_gramians(&full, &p, &reduced, &x, &p_r, Some((&s, &s_r)));
+        let full_band = (2.0
+            * (&full.c * &s * &p * full.c.transpose())
+                .diagonal()
+                .column_vector()
+                .sum())
+        .sqrt();
+        let relative = band_relative_error(&full, &schur, &s, &reduced, band).unwrap();
+        assert!((in_band.sqrt() / full_band - relative).abs() < 1e-12 * relative);
     }
 }
