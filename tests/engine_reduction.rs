@@ -2,7 +2,10 @@
 //! truncation of flexible300 against SLICOT AB09AD's H2 errors (through python-control, as
 //! ../shared/data/README.md states), with the H2 error computed twice — by the engine's
 //! Lyapunov solver and here by quadrature of ‖G(iω) − G_r(iω)‖²_F —, kept unstable and
-//! polynomial parts, and the inputs that must be refused.
+//! polynomial parts, and the inputs that must be refused. IRKA (ISTIA) and frequency-limited
+//! FL-ISTIA against balanced truncation at the same order, by the same quadrature (over the
+//! band for the latter), a small case against a brute-force H2 optimum, and honest reporting
+//! of iterations and convergence.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -42,11 +45,20 @@ fn flexible300() -> StateSpace {
 }
 
 fn bt(model: &StateSpace, target: TargetOrder) -> Result<Reduction, Error> {
-    reduce(
-        model,
-        &ReduceOptions::new(ReduceMethod::BalancedTruncation, target),
-        &NoMonitor,
-    )
+    with(ReduceMethod::BalancedTruncation, model, target)
+}
+
+fn with(method: ReduceMethod, model: &StateSpace, target: TargetOrder) -> Result<Reduction, Error> {
+    reduce(model, &ReduceOptions::new(method, target), &NoMonitor)
+}
+
+/// Every method, the frequency-limited one over `band`.
+fn every_method(band: (f64, f64)) -> [ReduceMethod; 3] {
+    [
+        ReduceMethod::BalancedTruncation,
+        ReduceMethod::Irka,
+        ReduceMethod::FrequencyLimited { band },
+    ]
 }
 
 /// Strictly proper part of a model's response (D, D1, D2 removed), by faer's eigenvectors
@@ -60,14 +72,15 @@ fn strictly_proper(model: &StateSpace) -> StateSpace {
     }
 }
 
-/// ∫₀^∞ f(ω) dω by the trapezoid rule on a grid that is log-spaced over the band and, around
-/// every pole p, follows ω = Im p + |Re p|·tan θ with θ uniform (the substitution that makes
-/// a resonance peak smooth); the tail beyond the grid by f ~ K/ω², ∫_W^∞ = f(W)·W.
-fn integrate_over_frequency(poles: &[c64], f: impl Fn(f64) -> f64) -> f64 {
+/// ∫ f(ω) dω over [lo, hi] by the trapezoid rule on a grid that is log-spaced over the band
+/// and, around every pole p, follows ω = Im p + |Re p|·tan θ with θ uniform (the substitution
+/// that makes a resonance peak smooth), with the band's ends added; for hi = ∞ the tail beyond
+/// the grid by f ~ K/ω², ∫_W^∞ = f(W)·W.
+fn integrate_over_band(poles: &[c64], (lo, hi): (f64, f64), f: impl Fn(f64) -> f64) -> f64 {
     let mut grid: Vec<f64> = vec![0.0];
-    let (lo, hi) = (1e-4f64, 1e5f64);
+    let (start, end) = (1e-4f64, 1e5f64);
     let count = 4000;
-    grid.extend((0..=count).map(|k| lo * (hi / lo).powf(k as f64 / count as f64)));
+    grid.extend((0..=count).map(|k| start * (end / start).powf(k as f64 / count as f64)));
     for p in poles.iter().filter(|p| p.im >= 0.0) {
         let half = std::f64::consts::FRAC_PI_2 * 0.995;
         for k in 0..=200 {
@@ -78,6 +91,11 @@ fn integrate_over_frequency(poles: &[c64], f: impl Fn(f64) -> f64) -> f64 {
             }
         }
     }
+    grid.retain(|&w| w >= lo && w <= hi);
+    grid.push(lo);
+    if hi.is_finite() {
+        grid.push(hi);
+    }
     grid.sort_by(f64::total_cmp);
     grid.dedup();
     let values: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
@@ -86,11 +104,20 @@ fn integrate_over_frequency(poles: &[c64], f: impl Fn(f64) -> f64) -> f64 {
         sum += 0.5 * (values[k] + values[k - 1]) * (grid[k] - grid[k - 1]);
     }
     let last = grid.len() - 1;
-    sum + values[last] * grid[last]
+    if hi.is_finite() {
+        sum
+    } else {
+        sum + values[last] * grid[last]
+    }
 }
 
 /// ‖G − G_r‖_H2 / ‖G‖_H2 by quadrature: ‖G‖²_H2 = (1/π) ∫₀^∞ ‖G(iω)‖²_F dω for real G.
 fn quadrature_h2_error(full: &StateSpace, reduced: &StateSpace) -> f64 {
+    quadrature_band_error(full, reduced, (0.0, f64::INFINITY))
+}
+
+/// The same over lo ≤ |ω| ≤ hi: ‖G − G_r‖_{H2,Ω} / ‖G‖_{H2,Ω}.
+fn quadrature_band_error(full: &StateSpace, reduced: &StateSpace, band: (f64, f64)) -> f64 {
     let g = Evaluator::from_state_space(&strictly_proper(full));
     let g_r = Evaluator::from_state_space(&strictly_proper(reduced));
     assert!(
@@ -103,11 +130,11 @@ fn quadrature_h2_error(full: &StateSpace, reduced: &StateSpace) -> f64 {
         let s = c64::new(0.0, w);
         (g.eval(s).unwrap(), g_r.eval(s).unwrap())
     };
-    let error = integrate_over_frequency(&poles, |w| {
+    let error = integrate_over_band(&poles, band, |w| {
         let (x, y) = point(w);
         (&x - &y).norm_l2().powi(2)
     });
-    let norm = integrate_over_frequency(&poles, |w| point(w).0.norm_l2().powi(2));
+    let norm = integrate_over_band(&poles, band, |w| point(w).0.norm_l2().powi(2));
     (error / norm).sqrt()
 }
 
@@ -179,17 +206,28 @@ fn impossible_orders_are_refused_naming_the_option() {
         option_of(bt(&model, TargetOrder::Tolerance(f64::NAN))).0,
         "tolerance"
     );
+    // a tolerance selects balanced truncation's Hankel values only
     for method in [
         ReduceMethod::Irka,
         ReduceMethod::FrequencyLimited { band: (1.0, 10.0) },
     ] {
-        let r = reduce(
-            &model,
-            &ReduceOptions::new(method, TargetOrder::Order(10)),
-            &NoMonitor,
-        );
-        assert_eq!(option_of(r).0, "method");
+        let r = with(method, &model, TargetOrder::Tolerance(1e-2));
+        assert_eq!(option_of(r).0, "tolerance");
     }
+    for band in [(10.0, 1.0), (-1.0, 3.0), (f64::NAN, 3.0), (2.0, 2.0)] {
+        let r = with(
+            ReduceMethod::FrequencyLimited { band },
+            &model,
+            TargetOrder::Order(10),
+        );
+        assert_eq!(option_of(r).0, "band");
+    }
+    let mut options = ReduceOptions::new(ReduceMethod::Irka, TargetOrder::Order(10));
+    options.max_iterations = 0;
+    assert_eq!(
+        option_of(reduce(&model, &options, &NoMonitor)).0,
+        "max_iterations"
+    );
 }
 
 /// A tolerance keeps the Hankel values above t·σ₁, and all of them gives back the model.
@@ -270,27 +308,31 @@ fn unstable_and_rigid_body_modes_are_kept_exactly() {
         },
         &mut rng,
     );
-    let reduction = bt(&model, TargetOrder::Order(6)).unwrap();
-    let q = &reduction.quality;
-    assert_eq!(q.unstable_states_kept, 3);
-    assert_eq!(q.states, 9);
-    assert!(q.h2_error.is_finite() && q.h2_error < 1.0);
-    // near s = 0 a rounding-size change δ of the kept double pole moves G by about G·δ/ω²:
-    // at ω = 1e-3 that is far below the reduction error of the stable part, O(‖G_s‖)
-    let omega = 1e-3;
-    let gap = (&response(&model, omega) - &response(&reduction.model, omega)).norm_l2();
-    let size = response(&model, omega).norm_l2();
-    let stable_size = response(&model, 1.0).norm_l2();
-    assert!(size > 1e5, "G grows like 1/ω² at s → 0: {size:e}");
-    assert!(
-        gap < 10.0 * stable_size,
-        "the rigid-body part is kept exactly: gap {gap:e}, G {size:e}"
-    );
-    let poles = aerorom::numerics::linalg::eigen::eigenvalues(reduction.model.a.as_ref()).unwrap();
-    assert!(poles
-        .iter()
-        .any(|p| (p.re - 0.5).abs() < 1e-10 && p.im == 0.0));
-    assert_eq!(poles.iter().filter(|p| p.norm() < 1e-6).count(), 2);
+    // the modes span 1–10 rad/s: the band lies inside
+    for method in every_method((2.0, 6.0)) {
+        let reduction = with(method, &model, TargetOrder::Order(6)).unwrap();
+        let q = &reduction.quality;
+        assert_eq!(q.unstable_states_kept, 3);
+        assert_eq!(q.states, 9);
+        assert!(q.h2_error.is_finite() && q.h2_error < 1.0);
+        // near s = 0 a rounding-size change δ of the kept double pole moves G by about G·δ/ω²:
+        // at ω = 1e-3 that is far below the reduction error of the stable part, O(‖G_s‖)
+        let omega = 1e-3;
+        let gap = (&response(&model, omega) - &response(&reduction.model, omega)).norm_l2();
+        let size = response(&model, omega).norm_l2();
+        let stable_size = response(&model, 1.0).norm_l2();
+        assert!(size > 1e5, "G grows like 1/ω² at s → 0: {size:e}");
+        assert!(
+            gap < 10.0 * stable_size,
+            "the rigid-body part is kept exactly: gap {gap:e}, G {size:e}"
+        );
+        let poles =
+            aerorom::numerics::linalg::eigen::eigenvalues(reduction.model.a.as_ref()).unwrap();
+        assert!(poles
+            .iter()
+            .any(|p| (p.re - 0.5).abs() < 1e-10 && p.im == 0.0));
+        assert_eq!(poles.iter().filter(|p| p.norm() < 1e-6).count(), 2);
+    }
 }
 
 /// An ODE model with D1 and D2 keeps them identically; the reduced response converges to the
@@ -301,13 +343,15 @@ fn polynomial_part_is_kept() {
     let mut model = rotated(&structural(&mut rng, 8, 2, 3), &mut rng);
     model.d1 = Some(Mat::from_fn(3, 2, |_, _| rng.normal()));
     model.d2 = Some(Mat::from_fn(3, 2, |_, _| 0.1 * rng.normal()));
-    let reduction = bt(&model, TargetOrder::Order(4)).unwrap();
-    assert_eq!(reduction.model.d1, model.d1);
-    assert_eq!(reduction.model.d2, model.d2);
-    assert_eq!(reduction.model.d, model.d);
-    let far = 1e4;
-    let gap = (&response(&model, far) - &response(&reduction.model, far)).norm_l2();
-    assert!(gap < 1e-6 * response(&model, far).norm_l2());
+    for method in every_method((2.0, 6.0)) {
+        let reduction = with(method, &model, TargetOrder::Order(4)).unwrap();
+        assert_eq!(reduction.model.d1, model.d1);
+        assert_eq!(reduction.model.d2, model.d2);
+        assert_eq!(reduction.model.d, model.d);
+        let far = 1e4;
+        let gap = (&response(&model, far) - &response(&reduction.model, far)).norm_l2();
+        assert!(gap < 1e-6 * response(&model, far).norm_l2());
+    }
 }
 
 /// A descriptor model with singular E: 12 finite states and a nilpotent 3×3 block (a
@@ -419,6 +463,170 @@ fn ugly_inputs() {
         assert!(
             (found - expected).abs() < 1e-8 * expected,
             "{found:e} vs {expected:e}"
+        );
+    }
+}
+
+fn stable_poles(model: &StateSpace) -> bool {
+    aerorom::numerics::linalg::eigen::eigenvalues(model.a.as_ref())
+        .unwrap()
+        .iter()
+        .all(|p| p.re < 0.0)
+}
+
+/// IRKA (ISTIA from balanced truncation's poles) on flexible300: its H2 error is at most
+/// balanced truncation's at the same order — by the engine's Gramians and by quadrature of the
+/// returned matrices (agreeing to the quadrature's 1%) —, the model is stable, and iterations
+/// and convergence are reported.
+#[test]
+fn flexible300_irka_is_no_worse_than_balanced_truncation() {
+    let model = flexible300();
+    for order in [10, 20, 40] {
+        let balanced = bt(&model, TargetOrder::Order(order)).unwrap();
+        let irka = with(ReduceMethod::Irka, &model, TargetOrder::Order(order)).unwrap();
+        let q = &irka.quality;
+        let (bt_quad, irka_quad) = (
+            quadrature_h2_error(&model, &balanced.model),
+            quadrature_h2_error(&model, &irka.model),
+        );
+        eprintln!(
+            "order {order}: IRKA H2 {:.5} (Gramians) {irka_quad:.5} (quadrature), BT {:.5} \
+             {bt_quad:.5}; {:?} iterations, converged {:?}; H∞ {:.4} vs BT {:.4}; stages {:?}",
+            q.h2_error,
+            balanced.quality.h2_error,
+            q.iterations,
+            q.converged,
+            q.hinf_error,
+            balanced.quality.hinf_error,
+            q.stage_seconds
+        );
+        assert_eq!(q.method, "irka");
+        assert_eq!(q.states, order);
+        assert!(q.iterations.is_some_and(|k| k >= 1));
+        assert!(q.converged.is_some());
+        assert!(q.band_h2_error.is_none());
+        assert_eq!(
+            q.hankel_singular_values,
+            balanced.quality.hankel_singular_values
+        );
+        assert!(q.h2_error <= balanced.quality.h2_error);
+        assert!(
+            (irka_quad - q.h2_error).abs() <= 0.01 * q.h2_error,
+            "quadrature {irka_quad} vs Gramians {}",
+            q.h2_error
+        );
+        assert!(irka_quad <= bt_quad * 1.01);
+        assert!(stable_poles(&irka.model));
+        assert_eq!(irka.model.d, model.d);
+    }
+}
+
+/// FL-ISTIA over bands inside flexible300's modal range (150 modes over 1–100 rad/s): the
+/// in-band error, by quadrature over the band, is smaller than balanced truncation's at the
+/// same order, and the engine's band_h2_error (band Gramians of the error system) agrees with
+/// the quadrature.
+#[test]
+fn flexible300_frequency_limited_beats_balanced_truncation_in_band() {
+    let model = flexible300();
+    for band in [(1.0, 10.0), (10.0, 30.0)] {
+        for order in [10, 20] {
+            let balanced = bt(&model, TargetOrder::Order(order)).unwrap();
+            let limited = with(
+                ReduceMethod::FrequencyLimited { band },
+                &model,
+                TargetOrder::Order(order),
+            )
+            .unwrap();
+            let q = &limited.quality;
+            let bt_band = quadrature_band_error(&model, &balanced.model, band);
+            let fl_band = quadrature_band_error(&model, &limited.model, band);
+            let reported = q.band_h2_error.unwrap();
+            eprintln!(
+                "band {band:?}, order {order}: in-band error FL {fl_band:.5} (quadrature) \
+                 {reported:.5} (Gramians), BT {bt_band:.5}; whole-axis H2 FL {:.4} BT {:.4}; \
+                 {:?} iterations, converged {:?}",
+                q.h2_error, balanced.quality.h2_error, q.iterations, q.converged
+            );
+            assert_eq!(q.method, "frequency_limited");
+            assert_eq!(q.states, order);
+            assert!(
+                (reported - fl_band).abs() <= 0.01 * fl_band,
+                "band error: Gramians {reported} vs quadrature {fl_band}"
+            );
+            assert!(fl_band < bt_band, "{fl_band} vs BT {bt_band}");
+            assert!(stable_poles(&limited.model));
+        }
+    }
+}
+
+/// max_iterations = 1: one projection, and converged = false said honestly (one step from
+/// balanced truncation's poles does not leave them within 1e-6).
+#[test]
+fn one_iteration_is_not_convergence() {
+    let model = flexible300();
+    for method in [
+        ReduceMethod::Irka,
+        ReduceMethod::FrequencyLimited { band: (1.0, 10.0) },
+    ] {
+        let mut options = ReduceOptions::new(method, TargetOrder::Order(10));
+        options.max_iterations = 1;
+        let q = reduce(&model, &options, &NoMonitor).unwrap().quality;
+        assert_eq!(q.iterations, Some(1));
+        assert_eq!(q.converged, Some(false));
+    }
+}
+
+/// G(s) = Σ rᵢ/(s + pᵢ), three real poles: the H2-optimal one-state model c/(s + a) is
+/// c = 2a·G(a) with a maximizing 2a·G(a)² (⟨G, c/(s + a)⟩_H2 = c·G(a), ‖c/(s + a)‖² = c²/2a),
+/// found here by a brute-force search over a. IRKA's model is stable, lies between that optimum
+/// and balanced truncation, and at its fixed point interpolates G at the mirrored pole
+/// (ISTIA's right tangential condition, paper 003 Box 1).
+#[test]
+fn small_case_against_brute_force_optimum() {
+    let (poles, residues) = ([1.0, 4.0, 20.0], [1.0, 3.0, -2.0]);
+    let g = |s: f64| -> f64 { poles.iter().zip(&residues).map(|(p, r)| r / (s + p)).sum() };
+    let norm2: f64 = (0..3)
+        .flat_map(|i| (0..3).map(move |j| (i, j)))
+        .map(|(i, j)| residues[i] * residues[j] / (poles[i] + poles[j]))
+        .sum();
+    let (mut best_a, mut best_gain) = (0.0, f64::NEG_INFINITY);
+    let count = 200_000;
+    for k in 0..=count {
+        let a = 10f64.powf(-3.0 + 6.0 * k as f64 / count as f64);
+        let gain = 2.0 * a * g(a) * g(a);
+        if gain > best_gain {
+            (best_a, best_gain) = (a, gain);
+        }
+    }
+    let optimum = ((norm2 - best_gain).max(0.0) / norm2).sqrt();
+    let model = StateSpace {
+        e: None,
+        a: Mat::from_fn(3, 3, |i, j| if i == j { -poles[i] } else { 0.0 }),
+        b: Mat::from_fn(3, 1, |_, _| 1.0),
+        c: Mat::from_fn(1, 3, |_, j| residues[j]),
+        d: Mat::zeros(1, 1),
+        d1: None,
+        d2: None,
+    };
+    let model = rotated(&model, &mut Rng::new(3));
+    let balanced = bt(&model, TargetOrder::Order(1)).unwrap();
+    let irka = with(ReduceMethod::Irka, &model, TargetOrder::Order(1)).unwrap();
+    let q = &irka.quality;
+    let pole = -irka.model.a[(0, 0)];
+    let fitted = irka.model.c[(0, 0)] * irka.model.b[(0, 0)] / (pole + pole);
+    eprintln!(
+        "optimum {optimum:.6} at a = {best_a:.5}; IRKA {:.6} pole {pole:.5} ({:?} iterations, \
+         converged {:?}); BT {:.6}",
+        q.h2_error, q.iterations, q.converged, balanced.quality.h2_error
+    );
+    assert!(pole > 0.0);
+    assert!(q.h2_error >= optimum * (1.0 - 1e-9));
+    assert!(q.h2_error <= balanced.quality.h2_error);
+    if q.converged == Some(true) {
+        assert!(
+            (fitted - g(pole)).abs() < 1e-5 * g(pole).abs(),
+            "{fitted} vs {}",
+            g(pole)
         );
     }
 }

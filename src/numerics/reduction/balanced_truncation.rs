@@ -24,6 +24,8 @@ pub struct Truncated {
     pub hinf_bound: f64,
     /// X = Z Zᵀ, kept for the error measurement
     pub controllability: Mat<f64>,
+    /// Y = L Lᵀ, the observability Gramian's factor (the iterative methods project with it)
+    pub observability: Mat<f64>,
     pub stage_seconds: Vec<(&'static str, f64)>,
 }
 
@@ -66,6 +68,7 @@ pub fn balanced_truncation(
         hankel: sigmas,
         hinf_bound,
         controllability: z,
+        observability: l,
         stage_seconds: stages,
     })
 }

@@ -5,6 +5,8 @@
 pub mod balanced_truncation;
 pub mod decomposition;
 pub mod error_norms;
+pub mod frequency_limited;
+pub mod irka;
 
 use std::time::Instant;
 
@@ -13,9 +15,11 @@ use crate::numerics::models::quality::ReductionQuality;
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::{Error, Monitor, StateSpace};
 
-use balanced_truncation::balanced_truncation;
+use balanced_truncation::{balanced_truncation, Truncated};
 use decomposition::{decompose, Decomposition, StrictlyProper};
 use error_norms::relative_errors;
+use frequency_limited::frequency_limited;
+use irka::{irka, Iterated};
 
 /// Which reduction to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,12 +91,7 @@ pub fn reduce(
     monitor: &dyn Monitor,
 ) -> Result<Reduction, Error> {
     check_target(options.target)?;
-    if options.method != ReduceMethod::BalancedTruncation {
-        return Err(Error::option(
-            "method",
-            format!("`{}` is not built yet", options.method.as_str()),
-        ));
-    }
+    check_method(options)?;
     begin_stage(monitor, "Schur", 0.0)?;
     let clock = Instant::now();
     let parts = decompose(model)?;
@@ -103,18 +102,102 @@ pub fn reduce(
     let mut stage_seconds = vec![("Schur", schur_seconds)];
     stage_seconds.extend(truncated.stage_seconds.iter().copied());
     let gain = parts.scaling.gain();
-    let reduced = Reduced {
-        stable: &truncated.reduced,
-        controllability: Some(&truncated.controllability),
-        quality: ReductionQuality {
-            method: options.method.as_str(),
-            hankel_singular_values: truncated.hankel.iter().map(|s| s * gain).collect(),
-            hinf_bound: Some(truncated.hinf_bound * gain),
-            stage_seconds,
-            ..ReductionQuality::default()
-        },
+    let quality = ReductionQuality {
+        method: options.method.as_str(),
+        hankel_singular_values: truncated.hankel.iter().map(|s| s * gain).collect(),
+        stage_seconds,
+        ..ReductionQuality::default()
     };
-    finish(model, &parts, &schur, reduced, monitor)
+    match options.method {
+        ReduceMethod::BalancedTruncation => {
+            let reduced = Reduced {
+                stable: &truncated.reduced,
+                controllability: Some(&truncated.controllability),
+                quality: ReductionQuality {
+                    hinf_bound: Some(truncated.hinf_bound * gain),
+                    ..quality
+                },
+            };
+            finish(model, &parts, &schur, reduced, monitor)
+        }
+        ReduceMethod::Irka => {
+            let clock = Instant::now();
+            let iterated = irka(
+                &parts.stable,
+                &schur,
+                &truncated,
+                parts.margin,
+                options.max_iterations,
+                options.convergence_tolerance,
+                monitor,
+            )?;
+            let quality = iterative_quality(quality, &iterated, clock);
+            finish_iterated(
+                model, &parts, &schur, &truncated, &iterated, quality, monitor,
+            )
+        }
+        ReduceMethod::FrequencyLimited { band } => {
+            let clock = Instant::now();
+            // the decomposition works in s/τ: ω in the model's variable is ω/τ there
+            let time = parts.scaling.time;
+            let scaled = (band.0 / time, band.1 / time);
+            let found = frequency_limited(
+                &parts.stable,
+                &schur,
+                &truncated,
+                scaled,
+                parts.margin,
+                options.max_iterations,
+                options.convergence_tolerance,
+                monitor,
+            )?;
+            let quality = ReductionQuality {
+                band_h2_error: Some(found.band_h2_error),
+                ..iterative_quality(quality, &found.iterated, clock)
+            };
+            finish_iterated(
+                model,
+                &parts,
+                &schur,
+                &truncated,
+                &found.iterated,
+                quality,
+                monitor,
+            )
+        }
+    }
+}
+
+fn iterative_quality(
+    quality: ReductionQuality,
+    iterated: &Iterated,
+    clock: Instant,
+) -> ReductionQuality {
+    let mut stage_seconds = quality.stage_seconds.clone();
+    stage_seconds.push(("iterations", clock.elapsed().as_secs_f64()));
+    ReductionQuality {
+        iterations: Some(iterated.iterations),
+        converged: Some(iterated.converged),
+        stage_seconds,
+        ..quality
+    }
+}
+
+fn finish_iterated(
+    model: &StateSpace,
+    parts: &Decomposition,
+    schur: &RealSchur,
+    truncated: &Truncated,
+    iterated: &Iterated,
+    quality: ReductionQuality,
+    monitor: &dyn Monitor,
+) -> Result<Reduction, Error> {
+    let reduced = Reduced {
+        stable: &iterated.reduced,
+        controllability: Some(&truncated.controllability),
+        quality,
+    };
+    finish(model, parts, schur, reduced, monitor)
 }
 
 /// A reduced stable part (in the decomposition's scaled variables) and what the method
@@ -172,6 +255,43 @@ fn check_target(target: TargetOrder) -> Result<(), Error> {
         )),
         _ => Ok(()),
     }
+}
+
+/// Options only some methods take: a tolerance selects balanced truncation's Hankel values;
+/// the band must be an interval 0 ≤ ω_lo < ω_hi; the iterative methods need an iteration.
+fn check_method(options: &ReduceOptions) -> Result<(), Error> {
+    let iterative = options.method != ReduceMethod::BalancedTruncation;
+    if iterative {
+        if let TargetOrder::Tolerance(_) = options.target {
+            return Err(Error::option(
+                "tolerance",
+                format!(
+                    "`{}` needs an order: a tolerance on the Hankel singular values selects \
+                     balanced truncation's states only",
+                    options.method.as_str()
+                ),
+            ));
+        }
+        if options.max_iterations == 0 {
+            return Err(Error::option("max_iterations", "must be at least 1"));
+        }
+        let t = options.convergence_tolerance;
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::option(
+                "convergence_tolerance",
+                format!("must be positive and finite, got {t}"),
+            ));
+        }
+    }
+    if let ReduceMethod::FrequencyLimited { band: (lo, hi) } = options.method {
+        if !(lo.is_finite() && lo >= 0.0 && hi > lo) {
+            return Err(Error::option(
+                "band",
+                format!("must be [ω_lo, ω_hi] with 0 ≤ ω_lo < ω_hi, got [{lo}, {hi}]"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn check_order(target: TargetOrder, parts: &Decomposition) -> Result<(), Error> {
