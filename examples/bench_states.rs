@@ -15,7 +15,7 @@ use aerorom::contract::dataset::validate_dataset;
 use aerorom::contract::parse_json_lenient;
 use aerorom::numerics::models::data::Response;
 use aerorom::numerics::models::evaluate::Evaluator;
-use aerorom::numerics::realization::minimal_state::fit_states;
+use aerorom::numerics::realization::minimal_state::{fit_states, Search};
 use aerorom::numerics::realization::model_selection::{compare, realize_selected};
 use aerorom::numerics::realization::realize::{FitMethod, Selection, Weighting};
 use aerorom::numerics::{FrequencyData, NoMonitor, RealizeOptions};
@@ -90,17 +90,19 @@ fn main() {
             selection: Selection::Auto,
             ..options.clone()
         };
-        match realize_selected(&response, &auto, &NoMonitor) {
-            Ok(m) => println!(
-                "  defaults (order \"auto\"): {} states, fit {:.3e}, held-out {}, {:.1} s",
-                m.quality.states,
-                m.quality.fit_error,
-                m.quality
-                    .validation
-                    .map_or("-".into(), |h| format!("{:.3e}", h.error)),
-                t.elapsed().as_secs_f64()
-            ),
-            Err(e) => println!("  defaults: {e}"),
+        if std::env::var("NO_AUTO").is_err() {
+            match realize_selected(&response, &auto, &NoMonitor) {
+                Ok(m) => println!(
+                    "  defaults (order \"auto\"): {} states, fit {:.3e}, held-out {}, {:.1} s",
+                    m.quality.states,
+                    m.quality.fit_error,
+                    m.quality
+                        .validation
+                        .map_or("-".into(), |h| format!("{:.3e}", h.error)),
+                    t.elapsed().as_secs_f64()
+                ),
+                Err(e) => println!("  defaults: {e}"),
+            }
         }
         // ONLY_LOEWNER=1: the Loewner rows alone; SET=n: the n-th set alone
         let methods: Vec<FitMethod> = if std::env::var("ONLY_LOEWNER").is_ok() {
@@ -150,7 +152,7 @@ fn theodorsen(options: &RealizeOptions) {
         };
         for s in [4usize, 6, 8] {
             let t = Instant::now();
-            let f = fit_states(&r, s, &options, &NoMonitor).expect("fit");
+            let f = fit_states(&r, s, &options, Search::Thorough, &NoMonitor).expect("fit");
             let got = Evaluator::from_pole_residue(&f.model)
                 .eval_imaginary_axis(&r.omegas)
                 .expect("eval");

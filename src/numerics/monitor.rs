@@ -44,3 +44,14 @@ pub fn check_cancelled(monitor: &dyn Monitor) -> Result<(), Error> {
     }
     Ok(())
 }
+
+/// Passes the caller's cancellation through to a step whose own progress would not fit the
+/// caller's bar (a start computed inside a larger fit).
+pub struct CancelOnly<'a>(pub &'a dyn Monitor);
+
+impl Monitor for CancelOnly<'_> {
+    fn progress(&self, _fraction: f64) {}
+    fn is_cancelled(&self) -> bool {
+        self.0.is_cancelled()
+    }
+}

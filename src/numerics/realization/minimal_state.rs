@@ -10,7 +10,7 @@ use crate::numerics::models::pchip;
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::rank_one::{transposed_values, PairState, RankOneModel, RealState};
 use crate::numerics::models::response::{fit_grid, frequency_scale, FIT_POINTS_PER_INTERVAL};
-use crate::numerics::monitor::{check_cancelled, checkpoint};
+use crate::numerics::monitor::{check_cancelled, checkpoint, CancelOnly};
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
 use crate::numerics::realization::ode_form::FitSet;
@@ -32,6 +32,16 @@ const START_ITERATIONS: usize = 30;
 /// few iterations follow it.
 const LAWSON_ITERATIONS: usize = 20;
 
+/// How hard a fit searches. A sweep over numbers of states refits every size once per
+/// held-out fold, so it takes the quick search; a model that is returned (and its own
+/// held-out error) takes the thorough one, which on sparse data adds Karpel's minimum-state
+/// fit with optimized lags as a start: several times the cost of the others together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Search {
+    Quick,
+    Thorough,
+}
+
 /// A model with exactly `states` states and its weighted fit cost, in the data's variable.
 #[derive(Debug, Clone)]
 pub struct StatesFit {
@@ -44,12 +54,14 @@ pub struct StatesFit {
 
 /// The best model with `states` states the starts lead to: Loewner realizations of several
 /// orders (their finite poles, most important first), poles spread over the band, and the
-/// best model of half as many states grown by new states of zero residue; each start
-/// refined, the lowest cost wins, and the winner is made minimax by Lawson's iteration.
+/// best model of half as many states grown by new states of zero residue, Karpel's
+/// minimum-state fit; each start refined, the lowest cost wins, and the winner is made
+/// minimax by Lawson's iteration.
 pub fn fit_states(
     response: &Response,
     states: usize,
     options: &RealizeOptions,
+    search: Search,
     monitor: &dyn Monitor,
 ) -> Result<StatesFit, Error> {
     if states == 0 {
@@ -58,7 +70,15 @@ pub fn fit_states(
     let prepared = Prepared::for_states(response, states, options);
     check_determined(&prepared, states, options.polynomial_degree)?;
     let mut singular_values = Vec::new();
-    let model = grown_fit(&prepared, states, options, &mut singular_values, monitor)?;
+    let optimize_lags = search == Search::Thorough && prepared.sparse;
+    let model = grown_fit(
+        &prepared,
+        states,
+        options,
+        &mut singular_values,
+        monitor,
+        optimize_lags,
+    )?;
     let model = lawson(model, &prepared, monitor)?;
     let cost = prepared.weighted().cost(&model);
     Ok(StatesFit {
@@ -79,6 +99,7 @@ fn grown_fit(
     options: &RealizeOptions,
     singular_values: &mut Vec<f64>,
     monitor: &dyn Monitor,
+    optimize_lags: bool,
 ) -> Result<RankOneModel, Error> {
     let data = prepared.weighted();
     let (mut starts, loewner_values) = starts(prepared, states, options)?;
@@ -86,10 +107,24 @@ fn grown_fit(
         *singular_values = loewner_values;
     }
     if states >= 2 {
-        let smaller = grown_fit(prepared, states / 2, options, singular_values, monitor)?;
+        let smaller = grown_fit(
+            prepared,
+            states / 2,
+            options,
+            singular_values,
+            monitor,
+            false,
+        )?;
         starts.push(grow(smaller, states, &prepared.omegas));
     }
-    if let Some(ms) = minimum_state_start(prepared, states, options.polynomial_degree) {
+    // the lag optimization costs several fits: the smaller models only seed the grown start
+    if let Some(ms) = minimum_state_start(
+        prepared,
+        states,
+        options.polynomial_degree,
+        optimize_lags,
+        monitor,
+    ) {
         starts.push(ms);
     }
     let mut refined = Vec::with_capacity(starts.len());
@@ -112,10 +147,19 @@ fn grown_fit(
     refine(best, &data, MAX_ITERATIONS, monitor)
 }
 
-/// Karpel's minimum-state fit with `states` lags at the default roots, as a start: it is a
-/// model of this class (real poles, rank-one residues), and on sparse aerodynamic data its
-/// fixed lags are a start that generalizes.
-fn minimum_state_start(prepared: &Prepared, states: usize, degree: usize) -> Option<RankOneModel> {
+/// Karpel's minimum-state fit with `states` lags, as a start: it is a model of this class
+/// (real poles, rank-one residues). With its lags optimized (variable projection on the lag
+/// roots, inside the band) it reaches minima that the joint refinement does not find from
+/// the other starts on sparse data, and the refined model then fits at least as well as the
+/// incumbent: on 12-frequency wing data with 16 states, held-out errors of 2e-2 instead of
+/// 2e-1.
+fn minimum_state_start(
+    prepared: &Prepared,
+    states: usize,
+    degree: usize,
+    optimize_lags: bool,
+    monitor: &dyn Monitor,
+) -> Option<RankOneModel> {
     let samples = prepared.samples();
     let fit = FitSet {
         omegas: &samples.omegas,
@@ -124,9 +168,9 @@ fn minimum_state_start(prepared: &Prepared, states: usize, degree: usize) -> Opt
     let options = MinimumStateOptions {
         lags: Lags::Count(states),
         polynomial_degree: degree,
-        optimize_lags: false,
+        optimize_lags,
     };
-    let model = minimum_state(&fit, &options, &NoMonitor).ok()?;
+    let model = minimum_state(&fit, &options, &CancelOnly(monitor)).ok()?;
     let (n_y, n_u) = shape(&samples.values);
     let mut poly = vec![model.d0.clone()];
     if degree >= 1 {
@@ -246,12 +290,11 @@ fn lawson(
 /// The data in the variable x = s/scale and divided by their largest ‖H‖_F: the relative
 /// weights do not change, and neither huge nor tiny data over- or underflow in the fit.
 ///
-/// On sparse data (fewer than EQUATIONS_PER_UNKNOWN real equations per unknown of the model)
-/// the fit also sees, between consecutive samples, the shape-preserving cubic interpolant of
-/// the data (`models::pchip`) at FIT_POINTS_PER_INTERVAL points, which together weigh as much
-/// as one sample: where the data leave a large model free, it follows the data's trend
-/// instead of oscillating between them (left out, the second-highest of 12 doublet-lattice
-/// frequencies was otherwise predicted with a relative error of 1e4 by 12 states).
+/// With `smoothing` > 0, on sparse data (fewer than EQUATIONS_PER_UNKNOWN real equations per
+/// unknown of the model) the fit also sees, between consecutive samples, the shape-preserving
+/// cubic interpolant of the data (`models::pchip`) at FIT_POINTS_PER_INTERVAL points, which
+/// together weigh `smoothing` samples: where the data leave a large model free, it follows
+/// the data's trend instead of oscillating between them.
 struct Prepared {
     scale: f64,
     size: f64,
@@ -261,6 +304,8 @@ struct Prepared {
     weights: Vec<f64>,
     /// how many of the points are samples
     n_data: usize,
+    /// fewer than EQUATIONS_PER_UNKNOWN real equations per unknown of the model
+    sparse: bool,
 }
 
 impl Prepared {
@@ -273,6 +318,7 @@ impl Prepared {
         if sparse && options.smoothing > 0.0 {
             prepared.add_between_samples(options.smoothing);
         }
+        prepared.sparse = sparse;
         prepared
     }
 
@@ -325,6 +371,7 @@ impl Prepared {
                 Weighting::Absolute => vec![1.0; values.len()],
             },
             n_data: values.len(),
+            sparse: false,
             values,
         }
     }
@@ -644,7 +691,14 @@ mod tests {
             values: truth.response(&omegas),
             omegas: omegas.clone(),
         };
-        let fit = fit_states(&response, 5, &RealizeOptions::default(), &NoMonitor).unwrap();
+        let fit = fit_states(
+            &response,
+            5,
+            &RealizeOptions::default(),
+            Search::Thorough,
+            &NoMonitor,
+        )
+        .unwrap();
         assert_eq!(fit.model.order(), 5);
         let got = Evaluator::from_pole_residue(&fit.model)
             .eval_imaginary_axis(&omegas)

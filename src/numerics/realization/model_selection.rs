@@ -15,7 +15,7 @@ use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::StateSpace;
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::realization::lags::Lags;
-use crate::numerics::realization::minimal_state::{fit_states, unknowns};
+use crate::numerics::realization::minimal_state::{fit_states, unknowns, Search};
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
 use crate::numerics::realization::ode_form::FitSet;
 use crate::numerics::realization::realize::{
@@ -45,13 +45,13 @@ pub fn realize_selected(
     let (chosen, candidates, validation) = match options.selection {
         Selection::Loewner if options.method == FitMethod::Loewner => {
             let model = realize_response(response, options, monitor)?;
-            let validation = validate(response, options, None, monitor)?;
+            let validation = validate(response, options, None, Search::Thorough, monitor)?;
             return finish(model, response, validation, Vec::new());
         }
         Selection::Loewner | Selection::Auto => select(response, options, None, monitor)?,
         Selection::States(states) => {
             check_states(options, states, shape(&response.values))?;
-            let validation = validate(response, options, Some(states), monitor)?;
+            let validation = validate(response, options, Some(states), Search::Thorough, monitor)?;
             (Chosen::States(states), Vec::new(), validation)
         }
         Selection::MaxStates { max, target } => {
@@ -64,8 +64,17 @@ pub fn realize_selected(
         }
         Chosen::States(states) => states,
     };
+    // a size the sweep chose was validated with the quick search: the model returned is fitted,
+    // and validated again, with the thorough one
+    let validation = match options.selection {
+        Selection::States(_) => validation,
+        _ => {
+            begin_stage(monitor, "held-out error", 0.8)?;
+            validate(response, options, Some(chosen), Search::Thorough, monitor)?
+        }
+    };
     begin_stage(monitor, "final fit", 0.9)?;
-    let fitted = fit(response, options, chosen, monitor)?;
+    let fitted = fit(response, options, chosen, Search::Thorough, monitor)?;
     let model = RealizedModel {
         form: Form::Ode,
         descriptor: fitted.descriptor,
@@ -105,7 +114,7 @@ fn select(
         };
         let model = realize_response(response, &tolerance, monitor)?;
         if 2 * unknowns(model.ode.order(), n_y, n_u, options.polynomial_degree) <= equations {
-            let validation = validate(response, &tolerance, None, monitor)?;
+            let validation = validate(response, &tolerance, None, Search::Thorough, monitor)?;
             return Ok((Chosen::Loewner(Box::new(model)), Vec::new(), validation));
         }
     }
@@ -129,12 +138,12 @@ fn select(
     let mut since_best = 0;
     for (n, &states) in counts.iter().enumerate() {
         checkpoint(monitor, 0.9 * n as f64 / counts.len() as f64)?;
-        let attempt = fit(response, options, states, &NoMonitor)
+        let attempt = fit(response, options, states, Search::Quick, &NoMonitor)
             .and_then(|f| Ok((worst_relative(response, &f.ode)?, f)));
         let Ok((fit_error, _)) = attempt else {
             continue;
         };
-        let held = validate(response, options, Some(states), monitor)?;
+        let held = validate(response, options, Some(states), Search::Quick, monitor)?;
         let value = held.as_ref().map(|h| h.error);
         candidates.push(Candidate {
             states,
@@ -237,7 +246,7 @@ pub fn fit_pole_residue(
     states: usize,
     monitor: &dyn Monitor,
 ) -> Result<PoleResidue, Error> {
-    Ok(fit(response, options, states, monitor)?.ode)
+    Ok(fit(response, options, states, Search::Thorough, monitor)?.ode)
 }
 
 /// The number of states `max_states` (or `"auto"`) chooses on one response.
@@ -262,6 +271,7 @@ fn fit(
     response: &Response,
     options: &RealizeOptions,
     states: usize,
+    search: Search,
     monitor: &dyn Monitor,
 ) -> Result<Fitted, Error> {
     let units = Scaling::of(&response.values);
@@ -269,7 +279,7 @@ fn fit(
         omegas: response.omegas.clone(),
         values: response.values.iter().map(|h| units.normalize(h)).collect(),
     };
-    let mut fitted = fit_normalized(&normalized, options, states, monitor)?;
+    let mut fitted = fit_normalized(&normalized, options, states, search, monitor)?;
     fitted.ode = units.restore_pole_residue(fitted.ode);
     Ok(fitted)
 }
@@ -278,6 +288,7 @@ fn fit_normalized(
     response: &Response,
     options: &RealizeOptions,
     states: usize,
+    search: Search,
     monitor: &dyn Monitor,
 ) -> Result<Fitted, Error> {
     let fit_set = FitSet {
@@ -288,7 +299,7 @@ fn fit_normalized(
     let (n_y, n_u) = shape(&response.values);
     let ode = match &options.method {
         FitMethod::Loewner => {
-            let fitted = fit_states(response, states, options, monitor)?;
+            let fitted = fit_states(response, states, options, search, monitor)?;
             return Ok(Fitted {
                 ode: fitted.model,
                 descriptor: None,
@@ -331,6 +342,7 @@ fn validate(
     response: &Response,
     options: &RealizeOptions,
     states: Option<usize>,
+    search: Search,
     monitor: &dyn Monitor,
 ) -> Result<Option<HeldOut>, Error> {
     if !options.validate {
@@ -339,7 +351,7 @@ fn validate(
     let refit = |kept: &Response| -> Result<Evaluator, Error> {
         match states {
             Some(s) => Ok(Evaluator::from_pole_residue(
-                &fit(kept, options, s, &NoMonitor)?.ode,
+                &fit(kept, options, s, search, &NoMonitor)?.ode,
             )),
             None => Ok(realize_response(kept, options, &NoMonitor)?.evaluator(options.form)),
         }
@@ -416,11 +428,11 @@ pub fn compare(
                 ..options.clone()
             };
             let start = Instant::now();
-            let row = match fit(response, &options, s, &NoMonitor)
+            let row = match fit(response, &options, s, Search::Thorough, &NoMonitor)
                 .and_then(|f| worst_relative(response, &f.ode).map(|e| (e, f.ode.order())))
             {
                 Ok((fit_error, order)) if order == s => {
-                    let held = validate(response, &options, Some(s), monitor)?;
+                    let held = validate(response, &options, Some(s), Search::Thorough, monitor)?;
                     ComparisonRow {
                         method: method.as_str(),
                         states: s,
