@@ -1,6 +1,7 @@
 //! Balanced truncation timed stage by stage (issue 9): flexible300 and generated structural
 //! models of 1000 and 2000 states (lightly damped modes, ζ ≈ 0.02, random B and C, modal
-//! blocks rotated by a random orthogonal matrix so that A is dense).
+//! blocks rotated by a random orthogonal matrix so that A is dense). At 300 states also IRKA
+//! and frequency-limited reduction over [1, 10] rad/s: time, iterations, errors.
 //!
 //!     cargo run --release --example bench_reduce [-- sizes…]
 
@@ -113,5 +114,38 @@ fn main() {
             " {total:>10.4} {:>9.4} {:>9.4}   ({name})",
             q.h2_error, q.hinf_error
         );
+        if n == 300 {
+            iterative(&model, order);
+        }
+    }
+}
+
+/// IRKA and frequency-limited reduction of the same model at the same order.
+fn iterative(model: &StateSpace, order: usize) {
+    let band = (1.0, 10.0);
+    for method in [ReduceMethod::Irka, ReduceMethod::FrequencyLimited { band }] {
+        let options = ReduceOptions::new(method, TargetOrder::Order(order));
+        let clock = Instant::now();
+        match reduce(model, &options, &NoMonitor) {
+            Ok(r) => {
+                let q = &r.quality;
+                let iterations = q.stage_seconds.iter().find(|(s, _)| *s == "iterations");
+                println!(
+                    "       {:<18} order {order}: total {:.3} s (iterations {:.3} s), {} \
+                     iterations, converged {}, H2 err {:.4}, H∞ err {:.4}{}",
+                    method.as_str(),
+                    clock.elapsed().as_secs_f64(),
+                    iterations.map_or(f64::NAN, |(_, t)| *t),
+                    q.iterations.unwrap_or(0),
+                    q.converged.unwrap_or(false),
+                    q.h2_error,
+                    q.hinf_error,
+                    q.band_h2_error
+                        .map(|e| format!(", band {band:?} err {e:.4}"))
+                        .unwrap_or_default()
+                );
+            }
+            Err(e) => println!("       {}: {e}", method.as_str()),
+        }
     }
 }
