@@ -14,8 +14,8 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef};
 
 use crate::numerics::linalg::qr::HouseholderQr;
-use crate::numerics::linalg::schur::{block_eigenvalue, real_schur, RealSchur};
-use crate::numerics::linalg::sylvester::{quasi_blocks, solve_small_sylvester, solve_sylvester};
+use crate::numerics::linalg::schur::{block_eigenvalue, quasi_blocks, real_schur, RealSchur};
+use crate::numerics::linalg::sylvester::{solve_small_sylvester, solve_sylvester};
 use crate::numerics::Error;
 
 /// Z (n × n) with A X + X Aᵀ + B Bᵀ = 0 and X = Z Zᵀ, from the Schur form of a stable A.

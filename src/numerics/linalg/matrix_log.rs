@@ -12,8 +12,8 @@
 
 use faer::{c64, Mat, MatRef};
 
+use crate::numerics::linalg::schur::quasi_blocks;
 use crate::numerics::linalg::schur::RealSchur;
-use crate::numerics::linalg::sylvester::quasi_blocks;
 use crate::numerics::Error;
 
 /// Gauss–Legendre points of the Padé form log(I + X) ≈ Σ wⱼ (I + tⱼX)⁻¹X (the [m/m] diagonal

@@ -40,7 +40,7 @@ const EXCEPTIONAL_SHIFT_PERIOD: usize = 10;
 impl RealSchur {
     /// The diagonal blocks of T in order.
     pub fn blocks(&self) -> Vec<Block> {
-        blocks_of(self.t.as_ref())
+        quasi_blocks(self.t.as_ref())
     }
 
     /// The eigenvalues in the order of T's diagonal; a pair as (re + i·im, re − i·im).
@@ -541,7 +541,8 @@ fn standard_2x2(mut a: f64, mut b: f64, mut c: f64, mut d: f64) -> Standard2x2 {
     Standard2x2 { a, b, c, d, cs, sn }
 }
 
-fn blocks_of(t: MatRef<'_, f64>) -> Vec<Block> {
+/// The 1×1/2×2 diagonal blocks of a quasi-upper-triangular matrix.
+pub fn quasi_blocks(t: MatRef<'_, f64>) -> Vec<Block> {
     let n = t.nrows();
     let mut out = Vec::new();
     let mut k = 0;

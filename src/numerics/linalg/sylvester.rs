@@ -7,7 +7,7 @@
 
 use faer::{Mat, MatRef};
 
-use crate::numerics::linalg::schur::{real_schur, Block, RealSchur};
+use crate::numerics::linalg::schur::{quasi_blocks, real_schur, Block, RealSchur};
 use crate::numerics::Error;
 
 /// X with A X + X B + C = 0 for general square A (m × m) and B (n × n); unique when no
@@ -128,23 +128,6 @@ fn solve_column_block(
         }
     }
     Ok(())
-}
-
-/// The 1×1/2×2 diagonal blocks of a quasi-upper-triangular matrix.
-pub fn quasi_blocks(t: MatRef<'_, f64>) -> Vec<Block> {
-    let n = t.nrows();
-    let mut out = Vec::new();
-    let mut k = 0;
-    while k < n {
-        let size = if k + 1 < n && t[(k + 1, k)] != 0.0 {
-            2
-        } else {
-            1
-        };
-        out.push(Block { start: k, size });
-        k += size;
-    }
-    out
 }
 
 fn small_block(t: MatRef<'_, f64>, block: Block) -> [[f64; 2]; 2] {

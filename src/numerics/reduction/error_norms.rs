@@ -9,8 +9,8 @@ use faer::{c64, Mat, MatRef};
 
 use crate::numerics::linalg::lyapunov::controllability_factor;
 use crate::numerics::linalg::matrix_log::band_resolvent_integral;
+use crate::numerics::linalg::schur::quasi_blocks;
 use crate::numerics::linalg::schur::{real_schur, RealSchur};
-use crate::numerics::linalg::sylvester::quasi_blocks;
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::reduction::decomposition::StrictlyProper;
 use crate::numerics::{Error, StateSpace};
