@@ -92,15 +92,26 @@ fn main() {
         };
         if std::env::var("NO_AUTO").is_err() {
             match realize_selected(&response, &auto, &NoMonitor) {
-                Ok(m) => println!(
-                    "  defaults (order \"auto\"): {} states, fit {:.3e}, held-out {}, {:.1} s",
-                    m.quality.states,
-                    m.quality.fit_error,
-                    m.quality
-                        .validation
-                        .map_or("-".into(), |h| format!("{:.3e}", h.error)),
-                    t.elapsed().as_secs_f64()
-                ),
+                Ok(m) => {
+                    for c in &m.quality.candidates {
+                        println!(
+                            "    sweep: {:>3} states, fit {:.3e}, held-out {}",
+                            c.states,
+                            c.fit_error,
+                            c.validation_error
+                                .map_or("-".into(), |e| format!("{e:.3e}"))
+                        );
+                    }
+                    println!(
+                        "  defaults (order \"auto\"): {} states, fit {:.3e}, held-out {}, {:.1} s",
+                        m.quality.states,
+                        m.quality.fit_error,
+                        m.quality
+                            .validation
+                            .map_or("-".into(), |h| format!("{:.3e}", h.error)),
+                        t.elapsed().as_secs_f64()
+                    );
+                }
                 Err(e) => println!("  defaults: {e}"),
             }
         }

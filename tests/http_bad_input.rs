@@ -127,6 +127,16 @@ async fn bad_jobs_and_ids_store_nothing() {
         )
         .await;
     assert_problem(r, 422, Some("options.tolerance")).await;
+    // A held-out/fit ratio below 1 bounds nothing a model can reach honestly.
+    for bad in [json!(0.5), json!("2"), json!(-1.0)] {
+        let r = server
+            .post(
+                "/v1/jobs",
+                &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"max_validation_ratio": bad}}),
+            )
+            .await;
+        assert_problem(r, 422, Some("options.max_validation_ratio")).await;
+    }
     // Parametric options on a non-parametric dataset.
     let r = server
         .post("/v1/jobs", &json!({"kind": "realize", "dataset_id": dataset_id, "options": {"parametric": {"method": "global_basis"}}}))

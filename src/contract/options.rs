@@ -12,9 +12,10 @@ use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::realize::{FitMethod, Selection, Weighting};
 use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
 
-const NAMES: [&str; 19] = [
+const NAMES: [&str; 20] = [
     "method",
     "smoothing",
+    "max_validation_ratio",
     "order",
     "states",
     "max_states",
@@ -74,6 +75,20 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
             errors.push("options.smoothing", "must be a number ≥ 0");
             0.0
         }
+    };
+    engine.max_validation_ratio = match body.get("max_validation_ratio") {
+        None => engine.max_validation_ratio,
+        Some(Value::Null) => None,
+        Some(v) => match finite_number(v) {
+            Ok(r) if r >= 1.0 => Some(r),
+            _ => {
+                errors.push(
+                    "options.max_validation_ratio",
+                    "must be a number ≥ 1 (held-out error over fit error), or null for no bound",
+                );
+                engine.max_validation_ratio
+            }
+        },
     };
     let compare = compare(body.get("compare"), &mut errors);
     engine.tangential = choice(
@@ -472,6 +487,7 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
         "weighting": e.weighting.as_str(),
         "validation": e.validate,
         "smoothing": e.smoothing,
+        "max_validation_ratio": e.max_validation_ratio,
     });
     match e.selection {
         Selection::States(s) => v["states"] = json!(s),

@@ -53,7 +53,7 @@ pub fn quality_json(q: &Quality) -> Value {
 }
 
 fn held_out_json(h: &HeldOut) -> Value {
-    json!({
+    let mut v = json!({
         "value": number(h.error),
         "mean": number(h.mean),
         "standard_error": number(h.standard_error),
@@ -61,7 +61,18 @@ fn held_out_json(h: &HeldOut) -> Value {
         "refits": h.refits,
         "points": h.points,
         "measure": "worst over the left-out frequencies of ‖Ĥ − H‖_F / ‖H‖_F, each refitted without it with the same options",
-    })
+    });
+    if let Some(r) = h.refinement {
+        v["refinement"] = json!(r.as_str());
+    }
+    if !h.alternatives.is_empty() {
+        v["alternatives"] = h
+            .alternatives
+            .iter()
+            .map(|(r, e)| json!({"refinement": r.as_str(), "value": number(*e)}))
+            .collect();
+    }
+    v
 }
 
 pub fn comparison_json(r: &ComparisonRow) -> Value {

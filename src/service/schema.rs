@@ -310,6 +310,22 @@ pub struct ValidationError {
     pub points: usize,
     /// The definition, in words.
     pub measure: String,
+    /// A model with a number of states: the stage of its fit that is returned, the one with
+    /// the smallest `value` — `minimax` (least squares made minimax by Lawson's iteration),
+    /// `least_squares` (the joint refinement alone), `minimum_state_start` or `roger_start`
+    /// (Karpel's or Roger's fit, a start of the refinement, before it moved).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<String>,
+    /// Each stage's worst held-out error, from the same refits.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub alternatives: Vec<RefinementError>,
+}
+
+/// One stage of a fit and its worst held-out error.
+#[derive(Serialize, ToSchema)]
+pub struct RefinementError {
+    pub refinement: String,
+    pub value: f64,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -559,6 +575,11 @@ pub struct RealizeOptions {
     /// to one sample, of the data's shape-preserving cubic interpolant: it keeps large models
     /// from oscillating between samples, at the price of a bias where the data are resolved.
     pub smoothing: Option<f64>,
+    /// ≥ 1 or null, default 2: an automatic choice (`order: "auto"`, `max_states`) considers
+    /// only models whose held-out error is at most this multiple of their fit error, when any
+    /// is — a model that predicts much worse between the samples than at them has begun to
+    /// interpolate, and its fit error would mislead. Null: no bound.
+    pub max_validation_ratio: Option<f64>,
     /// Other methods at other numbers of states, reported in `quality.comparison`.
     pub compare: Option<CompareOptions>,
     /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.

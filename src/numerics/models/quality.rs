@@ -85,6 +85,32 @@ impl Scheme {
     }
 }
 
+/// The stage of a minimal-state fit a model is taken from. Each is a procedure of its own, so
+/// the held-out error can choose between them: on sparse data a later stage fits the samples
+/// more closely without always predicting the frequencies between them better.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refinement {
+    /// the least-squares fit made minimax by Lawson's iteration (the default)
+    Minimax,
+    /// the joint least-squares refinement of the best start
+    LeastSquares,
+    /// Karpel's minimum-state fit the refinement can start from, before it moves
+    MinimumStateStart,
+    /// Roger's fit the refinement can start from, before it moves
+    RogerStart,
+}
+
+impl Refinement {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Refinement::Minimax => "minimax",
+            Refinement::LeastSquares => "least_squares",
+            Refinement::MinimumStateStart => "minimum_state_start",
+            Refinement::RogerStart => "roger_start",
+        }
+    }
+}
+
 /// Leave frequencies out, refit with the same options, measure at them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeldOut {
@@ -99,6 +125,10 @@ pub struct HeldOut {
     pub refits: usize,
     /// number of frequencies left out in all
     pub points: usize,
+    /// the stage of the fit these figures are for, when the held-out error chose it
+    pub refinement: Option<Refinement>,
+    /// every stage's worst held-out error, when there was a choice
+    pub alternatives: Vec<(Refinement, f64)>,
 }
 
 /// One number of states a selection tried.

@@ -8,6 +8,7 @@ use crate::numerics::models::data::Response;
 use crate::numerics::models::metrics::relative_weights;
 use crate::numerics::models::pchip;
 use crate::numerics::models::pole_residue::PoleResidue;
+use crate::numerics::models::quality::Refinement;
 use crate::numerics::models::rank_one::{transposed_values, PairState, RankOneModel, RealState};
 use crate::numerics::models::response::{fit_grid, frequency_scale, FIT_POINTS_PER_INTERVAL};
 use crate::numerics::monitor::{check_cancelled, checkpoint, CancelOnly};
@@ -18,6 +19,7 @@ use crate::numerics::realization::pole_refinement::{refine, WeightedData, MAX_IT
 use crate::numerics::realization::realize::{
     realize_response, RealizeOptions, Selection, Weighting, EQUATIONS_PER_UNKNOWN,
 };
+use crate::numerics::realization::roger::{roger, RogerOptions};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 
 /// Alternations of the two linear steps before the joint refinement: enough to make the
@@ -45,7 +47,11 @@ pub enum Search {
 /// A model with exactly `states` states and its weighted fit cost, in the data's variable.
 #[derive(Debug, Clone)]
 pub struct StatesFit {
+    /// the minimax model, the last stage
     pub model: PoleResidue,
+    /// every stage the fit passed through, the minimax model included (`Refinement`): the
+    /// held-out error chooses among them
+    pub stages: Vec<(Refinement, PoleResidue)>,
     /// Σₖ wₖ²‖Ĥ − Hₖ‖²_F with the relative weights
     pub cost: f64,
     /// σᵢ/σ₁ of the Loewner pencil the starts came from
@@ -71,21 +77,45 @@ pub fn fit_states(
     check_determined(&prepared, states, options.polynomial_degree)?;
     let mut singular_values = Vec::new();
     let optimize_lags = search == Search::Thorough && prepared.sparse;
-    let model = grown_fit(
+    let grown = grown_fit(
         &prepared,
         states,
         options,
         &mut singular_values,
         monitor,
         optimize_lags,
+        true,
     )?;
-    let model = lawson(model, &prepared, monitor)?;
+    let model = lawson(grown.least_squares.clone(), &prepared, monitor)?;
     let cost = prepared.weighted().cost(&model);
+    let mut stages = vec![
+        (Refinement::Minimax, prepared.restore(&model)),
+        (
+            Refinement::LeastSquares,
+            prepared.restore(&grown.least_squares),
+        ),
+    ];
+    if let Some(karpel) = &grown.minimum_state_start {
+        stages.push((Refinement::MinimumStateStart, prepared.restore(karpel)));
+    }
+    if let Some(roger) = &grown.roger_start {
+        stages.push((Refinement::RogerStart, prepared.restore(roger)));
+    }
     Ok(StatesFit {
         model: prepared.restore(&model),
+        stages,
         cost,
         singular_values,
     })
+}
+
+/// The least-squares model with `states` states, and Karpel's start it may have come from.
+struct GrownFit {
+    least_squares: RankOneModel,
+    /// Karpel's minimum-state fit made consistent in this model class, when it was a start
+    minimum_state_start: Option<RankOneModel>,
+    /// Roger's fit, the same way
+    roger_start: Option<RankOneModel>,
 }
 
 /// The least-squares model with `states` states. Growing from the model with half as many
@@ -100,7 +130,8 @@ fn grown_fit(
     singular_values: &mut Vec<f64>,
     monitor: &dyn Monitor,
     optimize_lags: bool,
-) -> Result<RankOneModel, Error> {
+    top: bool,
+) -> Result<GrownFit, Error> {
     let data = prepared.weighted();
     let (mut starts, loewner_values) = starts(prepared, states, options)?;
     if singular_values.is_empty() {
@@ -114,25 +145,31 @@ fn grown_fit(
             singular_values,
             monitor,
             false,
+            false,
         )?;
-        starts.push(grow(smaller, states, &prepared.omegas));
+        starts.push(grow(smaller.least_squares, states, &prepared.omegas));
     }
     // the lag optimization costs several fits: the smaller models only seed the grown start
-    if let Some(ms) = minimum_state_start(
-        prepared,
-        states,
-        options.polynomial_degree,
-        optimize_lags,
-        monitor,
-    ) {
-        starts.push(ms);
-    }
+    let degree = options.polynomial_degree;
+    let karpel = minimum_state_start(prepared, states, degree, optimize_lags, monitor);
+    let karpel_index = karpel.is_some().then_some(starts.len());
+    starts.extend(karpel);
+    let roger = top.then(|| roger_start(prepared, states, degree)).flatten();
+    let roger_index = roger.is_some().then_some(starts.len());
+    starts.extend(roger);
     let mut refined = Vec::with_capacity(starts.len());
+    let (mut minimum_state_start, mut roger_start) = (None, None);
     let count = starts.len();
     for (n, start) in starts.into_iter().enumerate() {
         check_cancelled(monitor)?;
         checkpoint(monitor, n as f64 / count as f64)?;
         let consistent = alternate(start, &data, monitor)?;
+        if karpel_index == Some(n) {
+            minimum_state_start = Some(consistent.clone());
+        }
+        if roger_index == Some(n) {
+            roger_start = Some(consistent.clone());
+        }
         refined.push(refine(consistent, &data, START_ITERATIONS, monitor)?);
     }
     // a start whose least squares broke down (a non-finite cost) is no candidate: total_cmp
@@ -144,7 +181,11 @@ fn grown_fit(
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, m)| m)
         .ok_or(Error::NoConvergence("the minimal-state fit"))?;
-    refine(best, &data, MAX_ITERATIONS, monitor)
+    Ok(GrownFit {
+        least_squares: refine(best, &data, MAX_ITERATIONS, monitor)?,
+        minimum_state_start: minimum_state_start.filter(|m| data.cost(m).is_finite()),
+        roger_start: roger_start.filter(|m| data.cost(m).is_finite()),
+    })
 }
 
 /// Karpel's minimum-state fit with `states` lags, as a start: it is a model of this class
@@ -171,24 +212,56 @@ fn minimum_state_start(
         optimize_lags,
     };
     let model = minimum_state(&fit, &options, &CancelOnly(monitor)).ok()?;
+    in_this_class(&model, states, degree)
+}
+
+/// Roger's fit with states / min(n_y, n_u) lags at its default roots, as a start, when the
+/// count is a multiple: its residues have full rank min(n_y, n_u), which is as many rank-one
+/// states at the same pole. A linear least-squares fit, so it costs next to nothing, and where
+/// its evenly placed lags predict better than the refined poles the held-out error says so.
+fn roger_start(prepared: &Prepared, states: usize, degree: usize) -> Option<RankOneModel> {
+    let samples = prepared.samples();
     let (n_y, n_u) = shape(&samples.values);
-    let mut poly = vec![model.d0.clone()];
-    if degree >= 1 {
-        poly.push(model.d1.clone());
+    let per_lag = n_y.min(n_u).max(1);
+    if states % per_lag != 0 {
+        return None;
     }
-    if degree >= 2 {
-        poly.push(model.d2.clone());
+    let fit = FitSet {
+        omegas: &samples.omegas,
+        values: &samples.values,
+    };
+    let options = RogerOptions {
+        lags: Lags::Count(states / per_lag),
+        polynomial_degree: degree,
+    };
+    in_this_class(&roger(&fit, &options).ok()?, states, degree)
+}
+
+/// A model of real poles as rank-one states: each residue c·b split into the outer products
+/// of c's columns with b's rows. None unless that gives exactly `states` stable states.
+fn in_this_class(model: &PoleResidue, states: usize, degree: usize) -> Option<RankOneModel> {
+    if !model.pair_terms.is_empty() {
+        return None;
     }
-    let reals = model
-        .real_terms
-        .iter()
-        .filter(|t| t.c.ncols() == 1 && t.pole < 0.0)
-        .map(|t| RealState {
-            pole: t.pole,
-            c: (0..n_y).map(|i| t.c[(i, 0)]).collect(),
-            b: (0..n_u).map(|l| t.b[(0, l)]).collect(),
-        })
-        .collect::<Vec<_>>();
+    let poly = [&model.d0, &model.d1, &model.d2]
+        .into_iter()
+        .take(degree + 1)
+        .cloned()
+        .collect();
+    let mut reals = Vec::new();
+    for t in &model.real_terms {
+        // a NaN pole is no stable state either
+        if t.pole.is_nan() || t.pole >= 0.0 {
+            return None;
+        }
+        for r in 0..t.c.ncols() {
+            reals.push(RealState {
+                pole: t.pole,
+                c: (0..t.c.nrows()).map(|i| t.c[(i, r)]).collect(),
+                b: (0..t.b.ncols()).map(|l| t.b[(r, l)]).collect(),
+            });
+        }
+    }
     (reals.len() == states).then_some(RankOneModel {
         reals,
         pairs: Vec::new(),

@@ -9,7 +9,7 @@ use crate::numerics::models::data::Response;
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::metrics::{max_abs_error, normalized_error, relative_errors};
 use crate::numerics::models::pole_residue::PoleResidue;
-use crate::numerics::models::quality::{Candidate, ComparisonRow, HeldOut, Quality};
+use crate::numerics::models::quality::{Candidate, ComparisonRow, HeldOut, Quality, Refinement};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::StateSpace;
@@ -22,7 +22,7 @@ use crate::numerics::realization::realize::{
     realize_response, FitMethod, RealizeOptions, RealizedModel, Selection,
 };
 use crate::numerics::realization::roger::{roger, RogerOptions};
-use crate::numerics::realization::validation::held_out_error;
+use crate::numerics::realization::validation::{held_out_error, held_out_errors};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 
 /// A held-out minimum that has stood for this many larger candidates ends an automatic sweep:
@@ -32,6 +32,8 @@ const PATIENCE: usize = 3;
 /// What one fit produced, before its quality is measured.
 struct Fitted {
     ode: PoleResidue,
+    /// a minimal-state fit's stages, `ode` (the minimax one) among them; empty otherwise
+    stages: Vec<(Refinement, PoleResidue)>,
     descriptor: Option<StateSpace>,
     singular_values: Vec<f64>,
 }
@@ -45,53 +47,78 @@ pub fn realize_selected(
     let (chosen, candidates, validation) = match options.selection {
         Selection::Loewner if options.method == FitMethod::Loewner => {
             let model = realize_response(response, options, monitor)?;
-            let validation = validate(response, options, None, Search::Thorough, monitor)?;
+            let validation = validate(response, options, monitor)?;
             return finish(model, response, validation, Vec::new());
         }
         Selection::Loewner | Selection::Auto => select(response, options, None, monitor)?,
         Selection::States(states) => {
             check_states(options, states, shape(&response.values))?;
-            let validation = validate(response, options, Some(states), Search::Thorough, monitor)?;
-            (Chosen::States(states), Vec::new(), validation)
+            (Chosen::States(vec![states]), Vec::new(), None)
         }
         Selection::MaxStates { max, target } => {
             select(response, options, Some((max, target)), monitor)?
         }
     };
-    let chosen = match chosen {
+    let preference = match chosen {
         Chosen::Loewner(model) => {
             return finish(*model, response, validation, candidates);
         }
-        Chosen::States(states) => states,
+        Chosen::States(preference) => preference,
     };
     // a size the sweep chose was validated with the quick search: the model returned is fitted,
     // and validated again, with the thorough one
-    let validation = match options.selection {
-        Selection::States(_) => validation,
-        _ => {
-            begin_stage(monitor, "held-out error", 0.8)?;
-            validate(response, options, Some(chosen), Search::Thorough, monitor)?
-        }
+    begin_stage(monitor, "final fit and held-out error", 0.8)?;
+    // a number of states asked for gets the stage that predicts best; a choice made for the
+    // user also keeps its fit error honest
+    let ratio = match options.selection {
+        Selection::States(_) => None,
+        _ => options.max_validation_ratio,
     };
-    begin_stage(monitor, "final fit", 0.9)?;
-    let fitted = fit(response, options, chosen, Search::Thorough, monitor)?;
+    let settled = settle_first_honest(response, options, &preference, ratio, monitor)?;
     let model = RealizedModel {
         form: Form::Ode,
-        descriptor: fitted.descriptor,
-        ode: fitted.ode,
+        descriptor: settled.fitted.descriptor,
+        ode: settled.fitted.ode,
         quality: Quality {
-            singular_values: fitted.singular_values,
+            singular_values: settled.fitted.singular_values,
             ..Quality::default()
         },
         tangential: options.tangential,
     };
-    finish(model, response, validation, candidates)
+    finish(model, response, settled.held, candidates)
 }
 
 enum Chosen {
     /// the tolerance model of the Loewner pipeline, which the data determine
     Loewner(Box<RealizedModel>),
-    States(usize),
+    /// numbers of states, the preferred first, then those to try if its thorough fit does
+    /// not keep the held-out error within the ratio
+    States(Vec<usize>),
+}
+
+/// The thorough fit of the first size in `preference` whose held-out error is within `ratio`
+/// times its fit error; the first size's if none is.
+fn settle_first_honest(
+    response: &Response,
+    options: &RealizeOptions,
+    preference: &[usize],
+    ratio: Option<f64>,
+    monitor: &dyn Monitor,
+) -> Result<Settled, Error> {
+    let mut first = None;
+    for &states in preference {
+        let settled =
+            fit_and_validate(response, options, states, Search::Thorough, ratio, monitor)?;
+        let honest = match (ratio, &settled.held) {
+            (Some(r), Some(h)) => h.error <= r * settled.fit_error,
+            _ => true,
+        };
+        if honest {
+            return Ok(settled);
+        }
+        first.get_or_insert(settled);
+    }
+    first.ok_or(Error::InvalidData("no number of states to fit".into()))
 }
 
 /// An automatic choice. Loewner first tries its tolerance model: if the data determine it
@@ -114,7 +141,7 @@ fn select(
         };
         let model = realize_response(response, &tolerance, monitor)?;
         if 2 * unknowns(model.ode.order(), n_y, n_u, options.polynomial_degree) <= equations {
-            let validation = validate(response, &tolerance, None, Search::Thorough, monitor)?;
+            let validation = validate(response, &tolerance, monitor)?;
             return Ok((Chosen::Loewner(Box::new(model)), Vec::new(), validation));
         }
     }
@@ -133,17 +160,24 @@ fn select(
     }
     let target = bound.and_then(|(_, t)| t);
     let mut candidates: Vec<Candidate> = Vec::new();
-    let mut tried: Vec<(usize, HeldOut)> = Vec::new();
+    let mut tried: Vec<(usize, f64, HeldOut)> = Vec::new();
     let mut best_mean = f64::INFINITY;
     let mut since_best = 0;
     for (n, &states) in counts.iter().enumerate() {
         checkpoint(monitor, 0.9 * n as f64 / counts.len() as f64)?;
-        let attempt = fit(response, options, states, Search::Quick, &NoMonitor)
-            .and_then(|f| Ok((worst_relative(response, &f.ode)?, f)));
-        let Ok((fit_error, _)) = attempt else {
-            continue;
+        let settled = match fit_and_validate(
+            response,
+            options,
+            states,
+            Search::Quick,
+            options.max_validation_ratio,
+            monitor,
+        ) {
+            Ok(settled) => settled,
+            Err(Error::Cancelled) => return Err(Error::Cancelled),
+            Err(_) => continue,
         };
-        let held = validate(response, options, Some(states), Search::Quick, monitor)?;
+        let (fit_error, held) = (settled.fit_error, settled.held);
         let value = held.as_ref().map(|h| h.error);
         candidates.push(Candidate {
             states,
@@ -154,22 +188,28 @@ fn select(
             continue;
         };
         if target.is_some_and(|t| held.error <= t) {
-            return Ok((Chosen::States(states), candidates, Some(held)));
+            return Ok((Chosen::States(vec![states]), candidates, Some(held)));
         }
         if held.mean < best_mean {
             (best_mean, since_best) = (held.mean, 0);
         } else {
             since_best += 1;
         }
-        tried.push((states, held));
+        tried.push((states, fit_error, held));
         if target.is_none() && since_best >= PATIENCE {
             break;
         }
     }
-    match one_standard_error_choice(tried) {
-        Some((states, held)) => Ok((Chosen::States(states), candidates, Some(held))),
+    let ratio = options.max_validation_ratio;
+    match one_standard_error_choice(tried.clone(), ratio) {
+        Some((states, held)) => {
+            let preference = std::iter::once(states)
+                .chain(fallbacks(tried, ratio, states))
+                .collect();
+            Ok((Chosen::States(preference), candidates, Some(held)))
+        }
         None => match candidates.first() {
-            Some(c) => Ok((Chosen::States(c.states), candidates, None)),
+            Some(c) => Ok((Chosen::States(vec![c.states]), candidates, None)),
             None => Err(Error::InvalidData(
                 "no number of states could be fitted to these data".into(),
             )),
@@ -177,14 +217,51 @@ fn select(
     }
 }
 
+/// The final fit searches harder than the sweep, and usually fits the data more closely than
+/// the sweep's fit of the same size did: its held-out error can then exceed the ratio. The
+/// sizes tried next are the other ones the sweep found within the ratio, by mean held-out
+/// error, at most this many of them (each is a thorough fit and validation).
+const FALLBACKS: usize = 2;
+
+fn fallbacks(tried: Vec<(usize, f64, HeldOut)>, ratio: Option<f64>, chosen: usize) -> Vec<usize> {
+    let Some(r) = ratio else {
+        return Vec::new();
+    };
+    let mut others: Vec<(usize, f64, HeldOut)> = tried
+        .into_iter()
+        .filter(|(s, fit, h)| *s != chosen && h.error <= r * fit)
+        .collect();
+    others.sort_by(|a, b| a.2.mean.total_cmp(&b.2.mean));
+    others
+        .into_iter()
+        .take(FALLBACKS)
+        .map(|(s, _, _)| s)
+        .collect()
+}
+
 /// The fewest states whose mean held-out error is within one standard error of the smallest
 /// mean: the one-standard-error rule of cross-validation (Breiman et al. 1984; Hastie,
 /// Tibshirani & Friedman §7.10) — models the held-out errors cannot tell apart from the best,
-/// of which the simplest generalizes most reliably.
-fn one_standard_error_choice(tried: Vec<(usize, HeldOut)>) -> Option<(usize, HeldOut)> {
-    let best = tried.iter().min_by(|a, b| a.1.mean.total_cmp(&b.1.mean))?;
-    let bound = best.1.mean + best.1.standard_error;
-    tried.into_iter().find(|(_, h)| h.mean <= bound)
+/// of which the simplest generalizes most reliably. With `ratio`, only the models whose
+/// held-out error is at most `ratio` times their fit error take part, if any does: a model
+/// that predicts much worse between the samples than at them has begun to interpolate, and
+/// its fit error would mislead whoever reads it.
+fn one_standard_error_choice(
+    tried: Vec<(usize, f64, HeldOut)>,
+    ratio: Option<f64>,
+) -> Option<(usize, HeldOut)> {
+    let consistent = |(_, fit, h): &(usize, f64, HeldOut)| ratio.is_none_or(|r| h.error <= r * fit);
+    let tried = if tried.iter().any(consistent) {
+        tried.into_iter().filter(consistent).collect()
+    } else {
+        tried
+    };
+    let best = tried.iter().min_by(|a, b| a.2.mean.total_cmp(&b.2.mean))?;
+    let bound = best.2.mean + best.2.standard_error;
+    tried
+        .into_iter()
+        .find(|(_, _, h)| h.mean <= bound)
+        .map(|(states, _, h)| (states, h))
 }
 
 /// `states` must be a count the method can make: a multiple of Roger's states per lag, the
@@ -260,7 +337,10 @@ pub fn choose_count(
         _ => None,
     };
     match select(response, options, bound, monitor)?.0 {
-        Chosen::States(states) => Ok(states),
+        Chosen::States(preference) => preference
+            .first()
+            .copied()
+            .ok_or(Error::InvalidData("no number of states to fit".into())),
         Chosen::Loewner(model) => Ok(model.ode.order()),
     }
 }
@@ -281,6 +361,10 @@ fn fit(
     };
     let mut fitted = fit_normalized(&normalized, options, states, search, monitor)?;
     fitted.ode = units.restore_pole_residue(fitted.ode);
+    fitted.stages = std::mem::take(&mut fitted.stages)
+        .into_iter()
+        .map(|(stage, model)| (stage, units.restore_pole_residue(model)))
+        .collect();
     Ok(fitted)
 }
 
@@ -302,6 +386,7 @@ fn fit_normalized(
             let fitted = fit_states(response, states, options, search, monitor)?;
             return Ok(Fitted {
                 ode: fitted.model,
+                stages: fitted.stages,
                 descriptor: None,
                 singular_values: fitted.singular_values,
             });
@@ -331,37 +416,143 @@ fn fit_normalized(
     };
     Ok(Fitted {
         ode,
+        stages: Vec::new(),
         descriptor: None,
         singular_values: Vec::new(),
     })
 }
 
-/// The held-out error of the same method and options (`states` fixed, or the Loewner
-/// pipeline's own order rule when None); None when not asked for or not defined.
+/// The held-out error of the Loewner pipeline's own order rule; None when not asked for or not
+/// defined.
 fn validate(
     response: &Response,
     options: &RealizeOptions,
-    states: Option<usize>,
-    search: Search,
     monitor: &dyn Monitor,
 ) -> Result<Option<HeldOut>, Error> {
     if !options.validate {
         return Ok(None);
     }
     let refit = |kept: &Response| -> Result<Evaluator, Error> {
-        match states {
-            Some(s) => Ok(Evaluator::from_pole_residue(
-                &fit(kept, options, s, search, &NoMonitor)?.ode,
-            )),
-            None => Ok(realize_response(kept, options, &NoMonitor)?.evaluator(options.form)),
-        }
+        Ok(realize_response(kept, options, &NoMonitor)?.evaluator(options.form))
     };
-    // a fold the method cannot fit (too few frequencies left for the order) leaves the
-    // held-out error undefined rather than failing the whole job
-    match held_out_error(response, &refit, monitor) {
+    undefined_if_unfittable(held_out_error(response, &refit, monitor))
+}
+
+/// A fold the method cannot fit (too few frequencies left for the order) leaves the held-out
+/// error undefined rather than failing the whole job.
+fn undefined_if_unfittable<T>(held: Result<Option<T>, Error>) -> Result<Option<T>, Error> {
+    match held {
         Ok(held) => Ok(held),
         Err(Error::Cancelled) => Err(Error::Cancelled),
         Err(_) => Ok(None),
+    }
+}
+
+/// A fit with `states` states, its held-out error and its fit error at the data.
+struct Settled {
+    /// `ode` is the stage chosen
+    fitted: Fitted,
+    fit_error: f64,
+    held: Option<HeldOut>,
+}
+
+/// The stages a minimal-state fit is measured at, in the order of preference on a tie.
+const STAGES: [Refinement; 4] = [
+    Refinement::Minimax,
+    Refinement::LeastSquares,
+    Refinement::MinimumStateStart,
+    Refinement::RogerStart,
+];
+
+/// Fits `states` states and measures the held-out error from refits with the same options. A
+/// minimal-state fit's stages are each measured from the same refits; the one returned has
+/// the smallest worst held-out error among those within `ratio` times their fit error (among
+/// all, if none is or without a ratio).
+fn fit_and_validate(
+    response: &Response,
+    options: &RealizeOptions,
+    states: usize,
+    search: Search,
+    ratio: Option<f64>,
+    monitor: &dyn Monitor,
+) -> Result<Settled, Error> {
+    let mut fitted = fit(response, options, states, search, monitor)?;
+    let stages: Vec<Option<Refinement>> = if fitted.stages.is_empty() {
+        vec![None]
+    } else {
+        STAGES.iter().map(|s| Some(*s)).collect()
+    };
+    let refits = |kept: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
+        let refit = fit(kept, options, states, search, &NoMonitor)?;
+        Ok(stages
+            .iter()
+            .map(|stage| stage_model(&refit, *stage).map(Evaluator::from_pole_residue))
+            .collect())
+    };
+    let held = if options.validate {
+        undefined_if_unfittable(held_out_errors(response, &refits, stages.len(), monitor))?
+    } else {
+        None
+    };
+    let mut measured = Vec::new();
+    for (stage, held) in stages.iter().zip(held.unwrap_or_default()) {
+        if let (Some(model), Some(held)) = (stage_model(&fitted, *stage), held) {
+            measured.push((*stage, worst_relative(response, model)?, held));
+        }
+    }
+    let alternatives: Vec<(Refinement, f64)> = measured
+        .iter()
+        .filter_map(|(stage, _, h)| stage.map(|s| (s, h.error)))
+        .collect();
+    let consistent = |(_, fit, h): &&(Option<Refinement>, f64, HeldOut)| {
+        ratio.is_none_or(|r| h.error <= r * fit)
+    };
+    let pool: Vec<_> = if measured.iter().any(|m| consistent(&m)) {
+        measured.iter().filter(consistent).collect()
+    } else {
+        measured.iter().collect()
+    };
+    // min_by keeps the first of equal errors: the order of STAGES decides a tie
+    let Some((stage, fit_error, held)) = pool
+        .into_iter()
+        .min_by(|a, b| a.2.error.total_cmp(&b.2.error))
+        .cloned()
+    else {
+        let fit_error = worst_relative(response, &fitted.ode)?;
+        return Ok(Settled {
+            fitted,
+            fit_error,
+            held: None,
+        });
+    };
+    if let Some(model) = stage_model(&fitted, stage) {
+        fitted.ode = model.clone();
+    }
+    let held = HeldOut {
+        refinement: stage,
+        alternatives: if alternatives.len() > 1 {
+            alternatives
+        } else {
+            Vec::new()
+        },
+        ..held
+    };
+    Ok(Settled {
+        fitted,
+        fit_error,
+        held: Some(held),
+    })
+}
+
+/// The model of a stage of the fit, or the fit's own model for None.
+fn stage_model(fitted: &Fitted, stage: Option<Refinement>) -> Option<&PoleResidue> {
+    match stage {
+        None => Some(&fitted.ode),
+        Some(stage) => fitted
+            .stages
+            .iter()
+            .find(|(s, _)| *s == stage)
+            .map(|(_, m)| m),
     }
 }
 
@@ -428,21 +619,22 @@ pub fn compare(
                 ..options.clone()
             };
             let start = Instant::now();
-            let row = match fit(response, &options, s, Search::Thorough, &NoMonitor)
-                .and_then(|f| worst_relative(response, &f.ode).map(|e| (e, f.ode.order())))
+            let row = match fit_and_validate(response, &options, s, Search::Thorough, None, monitor)
             {
-                Ok((fit_error, order)) if order == s => {
-                    let held = validate(response, &options, Some(s), Search::Thorough, monitor)?;
-                    ComparisonRow {
-                        method: method.as_str(),
-                        states: s,
-                        fit_error: Some(fit_error),
-                        validation_error: held.map(|h| h.error),
-                        seconds: start.elapsed().as_secs_f64(),
-                        note: None,
-                    }
-                }
-                Ok((_, order)) => unavailable(method, s, format!("gives {order} states")),
+                Ok(settled) if settled.fitted.ode.order() == s => ComparisonRow {
+                    method: method.as_str(),
+                    states: s,
+                    fit_error: Some(settled.fit_error),
+                    validation_error: settled.held.map(|h| h.error),
+                    seconds: start.elapsed().as_secs_f64(),
+                    note: None,
+                },
+                Ok(settled) => unavailable(
+                    method,
+                    s,
+                    format!("gives {} states", settled.fitted.ode.order()),
+                ),
+                Err(Error::Cancelled) => return Err(Error::Cancelled),
                 Err(e) => unavailable(method, s, e.to_string()),
             };
             rows.push(row);
@@ -459,5 +651,45 @@ fn unavailable(method: &FitMethod, states: usize, note: String) -> ComparisonRow
         validation_error: None,
         seconds: 0.0,
         note: Some(note),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::models::quality::Scheme;
+
+    fn held(error: f64, mean: f64, standard_error: f64) -> HeldOut {
+        HeldOut {
+            error,
+            mean,
+            standard_error,
+            scheme: Scheme::LeaveOneOut,
+            refits: 10,
+            points: 10,
+            refinement: None,
+            alternatives: Vec::new(),
+        }
+    }
+
+    /// Sizes 4, 8, 10 with means 3e-2, 1.1e-2 ± 1e-3, 1e-2 ± 1e-3: 8 is within one standard
+    /// error of the best mean (10's), so it is chosen. If 8 and 10 predicted more than twice
+    /// worse than they fit, the ratio leaves 4 alone; if no size is within the ratio, the
+    /// rule falls back to all of them.
+    #[test]
+    fn one_standard_error_rule_and_the_ratio() {
+        let sweep = |fits: [f64; 3]| {
+            vec![
+                (4, fits[0], held(3.5e-2, 3e-2, 2e-3)),
+                (8, fits[1], held(1.4e-2, 1.1e-2, 1e-3)),
+                (10, fits[2], held(1.3e-2, 1e-2, 1e-3)),
+            ]
+        };
+        let chosen = |fits, ratio| one_standard_error_choice(sweep(fits), ratio).map(|c| c.0);
+        assert_eq!(chosen([3e-2, 1e-2, 8e-3], Some(2.0)), Some(8));
+        assert_eq!(chosen([3e-2, 1e-2, 8e-3], None), Some(8));
+        assert_eq!(chosen([3e-2, 5e-3, 4e-3], Some(2.0)), Some(4));
+        assert_eq!(chosen([3e-2, 5e-3, 4e-3], None), Some(8));
+        assert_eq!(chosen([1e-2, 5e-3, 4e-3], Some(2.0)), Some(8));
     }
 }

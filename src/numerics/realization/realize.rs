@@ -33,6 +33,10 @@ pub const DEFAULT_CUTOFF_FACTOR: f64 = 10.0;
 pub const SEED: u64 = 0x0AE9_0F0A_11CE_5EED;
 
 /// The `realize` options of API.md, defaults resolved.
+/// A model chosen for the user predicts between the samples within twice its error at them
+/// (issue 8's requirement for the defaults): its fit error is then a fair account of it.
+pub const DEFAULT_MAX_VALIDATION_RATIO: f64 = 2.0;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct RealizeOptions {
     pub order: Option<usize>,
@@ -54,6 +58,9 @@ pub struct RealizeOptions {
     /// shape-preserving interpolant of the data in a fit with a given number of states on
     /// sparse data (0: the samples alone)
     pub smoothing: f64,
+    /// automatic choices (`"auto"`, `max_states`) consider only the models whose held-out
+    /// error is at most this multiple of their fit error, when any is; None: all
+    pub max_validation_ratio: Option<f64>,
 }
 
 /// How the model is built: the Loewner framework, or an incumbent rational-function fit.
@@ -129,6 +136,7 @@ impl Default for RealizeOptions {
             selection: Selection::Loewner,
             validate: true,
             smoothing: 0.0,
+            max_validation_ratio: Some(DEFAULT_MAX_VALIDATION_RATIO),
         }
     }
 }

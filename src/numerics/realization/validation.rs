@@ -31,6 +31,9 @@ pub fn scheme_for(n: usize) -> Option<Scheme> {
 
 /// A fit the held-out error refits: from a sample set to a model to evaluate.
 pub type Refit<'a> = dyn Fn(&Response) -> Result<Evaluator, Error> + Sync + 'a;
+/// A fit that yields several models at once (the stages of one fit), each measured on its own;
+/// a stage a refit could not make is None.
+pub type Refits<'a> = dyn Fn(&Response) -> Result<Vec<Option<Evaluator>>, Error> + Sync + 'a;
 
 /// Refits `fit` on each fold's complement and measures it at the fold, the folds spread over
 /// the machine's cores. None when the data have no interior frequency.
@@ -39,6 +42,19 @@ pub fn held_out_error(
     fit: &Refit<'_>,
     monitor: &dyn Monitor,
 ) -> Result<Option<HeldOut>, Error> {
+    let refits =
+        |kept: &Response| -> Result<Vec<Option<Evaluator>>, Error> { Ok(vec![Some(fit(kept)?)]) };
+    Ok(held_out_errors(response, &refits, 1, monitor)?.and_then(|mut all| all.pop().flatten()))
+}
+
+/// The held-out error of each of the `count` models `fit` yields, from the same refits: None
+/// for a model some fold could not make.
+pub fn held_out_errors(
+    response: &Response,
+    fit: &Refits<'_>,
+    count: usize,
+    monitor: &dyn Monitor,
+) -> Result<Option<Vec<Option<HeldOut>>>, Error> {
     let Some(scheme) = scheme_for(response.omegas.len()) else {
         return Ok(None);
     };
@@ -50,30 +66,31 @@ pub fn held_out_error(
             .filter(|fold: &Vec<usize>| !fold.is_empty())
             .collect(),
     };
-    let one_fold = |fold: &Vec<usize>| -> Result<Vec<f64>, Error> {
+    // per fold, per model: the relative errors at the left-out frequencies
+    let one_fold = |fold: &Vec<usize>| -> Result<Vec<Option<Vec<f64>>>, Error> {
         check_cancelled(monitor)?;
         let (kept, left_out) = split(response, fold);
-        let model = fit(&kept)?;
-        let predicted = model.eval_imaginary_axis(&left_out.omegas)?;
-        relative_errors(&left_out.values, &predicted)
+        let models = fit(&kept)?;
+        (0..count)
+            .map(|m| match models.get(m) {
+                Some(Some(model)) => {
+                    let predicted = model.eval_imaginary_axis(&left_out.omegas)?;
+                    Ok(Some(relative_errors(&left_out.values, &predicted)?))
+                }
+                _ => Ok(None),
+            })
+            .collect()
     };
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(folds.len())
         .max(1);
     let chunk = folds.len().div_ceil(threads);
-    let per_thread: Vec<Result<Vec<f64>, Error>> = std::thread::scope(|scope| {
+    type FoldErrors = Vec<Vec<Option<Vec<f64>>>>;
+    let per_thread: Vec<Result<FoldErrors, Error>> = std::thread::scope(|scope| {
         let handles: Vec<_> = folds
             .chunks(chunk)
-            .map(|part| {
-                scope.spawn(move || -> Result<Vec<f64>, Error> {
-                    let mut e = Vec::new();
-                    for fold in part {
-                        e.extend(one_fold(fold)?);
-                    }
-                    Ok(e)
-                })
-            })
+            .map(|part| scope.spawn(move || part.iter().map(one_fold).collect()))
             .collect();
         handles
             .into_iter()
@@ -83,22 +100,38 @@ pub fn held_out_error(
             })
             .collect()
     });
-    let mut errors = Vec::with_capacity(interior.len());
+    let mut by_fold = Vec::with_capacity(folds.len());
     for part in per_thread {
-        errors.extend(part?);
+        by_fold.extend(part?);
     }
+    let summary = (0..count)
+        .map(|m| {
+            let errors: Option<Vec<f64>> = by_fold
+                .iter()
+                .map(|fold| fold[m].clone())
+                .collect::<Option<Vec<Vec<f64>>>>()
+                .map(|e| e.concat());
+            errors.map(|e| summarize(&e, scheme, folds.len()))
+        })
+        .collect();
+    Ok(Some(summary))
+}
+
+fn summarize(errors: &[f64], scheme: Scheme, refits: usize) -> HeldOut {
     let worst = errors.iter().copied().fold(0.0, f64::max);
     let n = errors.len().max(1) as f64;
     let mean = errors.iter().sum::<f64>() / n;
     let variance = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    Ok(Some(HeldOut {
+    HeldOut {
         error: worst,
         mean,
         standard_error: (variance / n).sqrt(),
         scheme,
-        refits: folds.len(),
+        refits,
         points: errors.len(),
-    }))
+        refinement: None,
+        alternatives: Vec::new(),
+    }
 }
 
 /// Indices of all but the lowest and highest frequency, in increasing frequency.
@@ -175,5 +208,45 @@ mod tests {
                 held.refits * n - (n - 2)
             );
         }
+    }
+
+    /// Several models from the same refits: on data of 2/(s + 1), the models g/(s + 1) have
+    /// the relative error |g − 2|/2 at every frequency, whatever is left out; a model one fold
+    /// cannot make has no held-out error.
+    #[test]
+    fn several_models_from_the_same_refits() {
+        let gain = |g: f64| {
+            Evaluator::from_pole_residue(&PoleResidue {
+                real_terms: vec![RealTerm {
+                    pole: -1.0,
+                    c: Mat::from_fn(1, 1, |_, _| g),
+                    b: Mat::from_fn(1, 1, |_, _| 1.0),
+                }],
+                pair_terms: vec![],
+                d0: Mat::zeros(1, 1),
+                d1: Mat::zeros(1, 1),
+                d2: Mat::zeros(1, 1),
+            })
+        };
+        let omegas: Vec<f64> = (0..9).map(|k| k as f64 * 0.25).collect();
+        let values = omegas
+            .iter()
+            .map(|&w| Mat::from_fn(1, 1, |_, _| 2.0 / c64::new(1.0, w)))
+            .collect();
+        let response = Response { omegas, values };
+        let refits = |kept: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
+            // the fold that leaves out ω = 1 cannot make the third model
+            let third = kept.omegas.contains(&1.0).then(|| gain(2.5));
+            Ok(vec![Some(gain(1.0)), Some(gain(1.8)), third])
+        };
+        let all = held_out_errors(&response, &refits, 3, &NoMonitor)
+            .unwrap()
+            .unwrap();
+        assert_eq!(all.len(), 3);
+        let first = all[0].as_ref().unwrap();
+        let second = all[1].as_ref().unwrap();
+        assert!((first.error - 0.5).abs() < 1e-14 && (second.error - 0.1).abs() < 1e-14);
+        assert_eq!((first.points, second.points), (7, 7));
+        assert!(all[2].is_none());
     }
 }
