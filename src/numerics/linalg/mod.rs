@@ -1,9 +1,10 @@
 //! Dense building blocks written once and shared by every method family: singular subspaces,
-//! eigenvalues, real Schur forms and their reordering, Sylvester and Lyapunov solvers, the
-//! resolvent integrals of frequency-limited Gramians (a matrix logarithm), least squares and
-//! linear solves, a reproducible random generator.
+//! eigenvalues, the matrix exponential, real Schur forms and their reordering, Sylvester and
+//! Lyapunov solvers, the resolvent integrals of frequency-limited Gramians (a matrix
+//! logarithm), least squares and linear solves, a reproducible random generator.
 
 pub mod eigen;
+pub mod expm;
 pub mod jacobi;
 pub mod lyapunov;
 pub mod matrix_log;
