@@ -8,6 +8,9 @@ pub enum Error {
     InvalidData(String),
     #[error("invalid option `{option}`: {message}")]
     InvalidOption { option: String, message: String },
+    /// the input model cannot take this job (the request field is the model's id)
+    #[error("{0}")]
+    InvalidModel(String),
     #[error("not supported: {0}")]
     Unsupported(String),
     #[error("the model is singular at s = {re} + {im}i")]
@@ -36,6 +39,7 @@ impl Error {
         match self {
             Error::InvalidData(_) => "invalid data",
             Error::InvalidOption { .. } => "invalid option",
+            Error::InvalidModel(_) => "invalid model",
             Error::Unsupported(_) => "not supported",
             Error::SingularAt { .. } => "singular model",
             Error::NoConvergence(_) => "no convergence",

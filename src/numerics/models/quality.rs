@@ -32,6 +32,49 @@ pub struct Quality {
     pub comparison: Vec<ComparisonRow>,
     /// models made by a reduce job: how the reduction went
     pub reduction: Option<ReductionQuality>,
+    /// models made by a discretize job: the sampled model's error (paper 004 eq. 36)
+    pub discretization: Option<DiscretizationQuality>,
+}
+
+/// What a discretize job reports beside the model: the discretization error of paper 004
+/// eq. (36) on a grid of (0, ω_N), the grid, and the poles.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct DiscretizationQuality {
+    /// `zoh`, `foh`, `tustin` or `loewner`
+    pub method: &'static str,
+    /// h in seconds
+    pub sampling_time: f64,
+    /// ω_N = π/h in rad/s
+    pub nyquist_frequency: f64,
+    /// eq. (36): max ‖K(iω) − R(iω)K_d(e^{iωh})‖₂ / max ‖K(iω)‖₂ over the grid
+    pub error: f64,
+    /// the numerator of `error`
+    pub absolute_error: f64,
+    /// where it peaks, rad/s
+    pub error_frequency: f64,
+    /// max ‖K(iω)‖₂ over the grid, the denominator
+    pub peak_gain: f64,
+    /// uniform midpoints (k − ½)·spacing of (0, ω_N)…
+    pub grid_points: usize,
+    pub grid_spacing: f64,
+    pub grid_first: f64,
+    pub grid_last: f64,
+    /// …and the local refinement around the largest error and the largest gain
+    pub refinement_points: usize,
+    pub states: usize,
+    pub input_states: usize,
+    /// max |z| over the discrete model's poles
+    pub largest_pole_modulus: f64,
+    /// whether the continuous model's poles are all in the open left half plane
+    pub input_stable: bool,
+    /// max |p| over the continuous model's poles, rad/s
+    pub input_fastest_pole: f64,
+    /// `loewner`: the resolved points, size and stabilization
+    pub loewner: Option<crate::numerics::discretization::LoewnerDriven>,
+    /// `tustin`: the prewarp frequency, rad/s
+    pub prewarp: Option<f64>,
+    pub method_seconds: f64,
+    pub error_seconds: f64,
 }
 
 /// What a reduce job reports beside the model. The relative errors are those of the error

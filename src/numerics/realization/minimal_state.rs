@@ -64,10 +64,33 @@ pub fn fit_states(
     search: Search,
     monitor: &dyn Monitor,
 ) -> Result<StatesFit, Error> {
+    fit_states_weighted(response, None, states, options, search, monitor)
+}
+
+/// `fit_states` with the weight of each sample given (in place of the relative or absolute
+/// weights of `options.weighting`): the fit minimizes max_k w_k‖Ĥ(iω_k) − H_k‖ (Lawson) from
+/// the least-squares fit of the same weighted residuals. A discretization weighs the samples
+/// by |R(iω_k)| so that the fit minimizes its own error measure (paper 004 eq. 36).
+pub fn fit_states_weighted(
+    response: &Response,
+    weights: Option<&[f64]>,
+    states: usize,
+    options: &RealizeOptions,
+    search: Search,
+    monitor: &dyn Monitor,
+) -> Result<StatesFit, Error> {
     if states == 0 {
         return Err(Error::option("states", "must be at least 1"));
     }
-    let prepared = Prepared::for_states(response, states, options);
+    let mut prepared = Prepared::for_states(response, states, options);
+    if let Some(given) = weights {
+        if given.len() != prepared.n_data || given.iter().any(|w| !(w.is_finite() && *w > 0.0)) {
+            return Err(Error::InvalidData(
+                "one positive finite weight per sample is needed".into(),
+            ));
+        }
+        prepared.weights[..prepared.n_data].copy_from_slice(given);
+    }
     check_determined(&prepared, states, options.polynomial_degree)?;
     let mut singular_values = Vec::new();
     let optimize_lags = search == Search::Thorough && prepared.sparse;
