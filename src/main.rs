@@ -1,5 +1,6 @@
 //! The aerorom command line: `serve` (the HTTP service), `realize` (the main job, in-process),
-//! `reduce` (a model to a smaller one, in-process), `compare` (methods side by side), `openapi`
+//! `reduce` (a model to a smaller one, in-process), `discretize` (a continuous model to a
+//! discrete one, in-process), `compare` (methods side by side), `openapi`
 //! (the published document).
 
 use std::io::IsTerminal;
@@ -10,6 +11,9 @@ use clap::{Parser, Subcommand};
 use serde_json::Value;
 
 use aerorom::contract::dataset::{parse_dataset, DatasetLimits};
+use aerorom::contract::discretize::{
+    check_discretize_against_model, parse_discretize_options, run_discretize,
+};
 use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::model::StoredModel;
@@ -63,6 +67,19 @@ enum Command {
         #[arg(long)]
         mach: Option<f64>,
     },
+    /// Discretize a continuous-time model file and print the discrete state space as JSON
+    Discretize {
+        /// model in the format of POST /v1/models
+        model: PathBuf,
+        /// discretize options as a JSON object, e.g. '{"sampling_time": 0.05}' (sampling_time
+        /// required)
+        #[arg(long)]
+        options: Option<String>,
+        /// Mach number of the instance to discretize (parametric models only; the same as
+        /// `"mach"` in the options)
+        #[arg(long)]
+        mach: Option<f64>,
+    },
     /// Fit several methods at several numbers of states and print fit and held-out errors
     Compare {
         /// dataset in the format of POST /v1/datasets (non-parametric)
@@ -108,6 +125,11 @@ fn main() -> ExitCode {
             options,
             mach,
         } => report(reduce(&model, options.as_deref(), mach)),
+        Command::Discretize {
+            model,
+            options,
+            mach,
+        } => report(discretize(&model, options.as_deref(), mach)),
         Command::Compare {
             dataset,
             methods,
@@ -353,6 +375,50 @@ fn reduce(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Result<St
     let monitor = TerminalProgress::new("reducing");
     let reduced = run_reduce(&model, &job, "time", &monitor).map_err(named)?;
     let output = reduced
+        .instantiate(None, None)?
+        .state_space_with_quality_json(None);
+    Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
+}
+
+/// `aerorom discretize`: the discretize job in-process on a model file in the format of
+/// `POST /v1/models`; prints the discrete state space with its quality block. Errors about
+/// the model itself name `model` (the file).
+fn discretize(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Result<String, Problem> {
+    let Some(mut options) = read_options(options)? else {
+        return Err(Problem::invalid_field(
+            "--options",
+            "is required: a JSON object with `sampling_time` (seconds), e.g. \
+             '{\"sampling_time\": 0.05}'",
+        ));
+    };
+    if let Some(m) = mach {
+        let Some(map) = options.as_object_mut() else {
+            return Err(Problem::invalid_field("--options", "must be a JSON object"));
+        };
+        if map.get("mach").is_some_and(|v| !v.is_null()) {
+            return Err(Problem::invalid_field(
+                "--mach",
+                "the Mach number is given in --options already: give it once",
+            ));
+        }
+        map.insert("mach".into(), serde_json::json!(m));
+    }
+    let model = read_model(path)?;
+    let named = |mut p: Problem| {
+        for e in p
+            .errors
+            .iter_mut()
+            .filter(|e| mach.is_some() && e.field == "options.mach")
+        {
+            e.field = "--mach".into();
+        }
+        p
+    };
+    let job = parse_discretize_options(Some(&options)).map_err(named)?;
+    check_discretize_against_model(&job, &ModelFacts::of(&model), "model").map_err(named)?;
+    let monitor = TerminalProgress::new("discretizing");
+    let discrete = run_discretize(&model, &job, "model", &monitor).map_err(named)?;
+    let output = discrete
         .instantiate(None, None)?
         .state_space_with_quality_json(None);
     Ok(serde_json::to_string_pretty(&output).unwrap_or_default())

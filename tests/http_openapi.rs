@@ -170,4 +170,4 @@ fn every_path_and_field_of_api_md_is_documented() {
 /// Names API.md already gives for work that has not landed, with the issue that builds it.
 /// The service must not advertise what it does not do; each entry goes when its issue lands
 /// (the test fails until it is removed).
-const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("zoh", 10), ("foh", 10), ("tustin", 10)];
+const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[];

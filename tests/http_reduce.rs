@@ -374,15 +374,6 @@ async fn invalid_reduce_jobs_are_422s_naming_the_field_and_store_nothing() {
     // a discrete-time model names the model
     let r = reduce(&server, &discrete_id, json!({"order": 4})).await;
     assert_problem(r, 422, Some("model_id")).await;
-    // discretize is still to come
-    let r = server
-        .post(
-            "/v1/jobs",
-            &json!({"kind": "discretize", "model_id": model_id, "options": {"sampling_time": 0.05}}),
-        )
-        .await;
-    assert_problem(r, 422, Some("kind")).await;
-
     assert_eq!(
         server.stored().await,
         before,

@@ -70,6 +70,9 @@ impl Instance {
         let (frequencies, unit) = self.evaluation_request(request)?;
         let model_unit = self.engine.unit;
         let factor = model_unit.conversion_to(unit).map_or(1.0, |f| 1.0 / f);
+        if let Some(h) = self.engine.time.sampling_time() {
+            check_nyquist(&frequencies, |f| model_unit.angular(f * factor), h, unit)?;
+        }
         let mut re = Vec::with_capacity(frequencies.len());
         let mut im = Vec::with_capacity(frequencies.len());
         for (k, &f) in frequencies.iter().enumerate() {
@@ -143,6 +146,40 @@ impl Instance {
         errors.into_result("the evaluation request")?;
         Ok((frequencies, unit))
     }
+}
+
+/// A discrete-time model's response is 2π/h-periodic in ω: above the Nyquist frequency π/h
+/// it repeats (aliases) the band below and means nothing physical, so such frequencies are
+/// refused. A frequency within a relative 1e-12 of π/h (rounding of a computed π/h) is the
+/// Nyquist frequency.
+fn check_nyquist(
+    frequencies: &[f64],
+    angular: impl Fn(f64) -> f64,
+    h: f64,
+    unit: FrequencyUnit,
+) -> Result<(), Problem> {
+    let nyquist = std::f64::consts::PI / h;
+    let above: Vec<usize> = (0..frequencies.len())
+        .filter(|&k| angular(frequencies[k]).abs() > nyquist * (1.0 + 1e-12))
+        .collect();
+    if above.is_empty() {
+        return Ok(());
+    }
+    let limit = match unit {
+        FrequencyUnit::Hz => format!("{} Hz", 0.5 / h),
+        _ => format!("{nyquist} rad/s"),
+    };
+    Err(Problem::invalid_field(
+        "frequencies",
+        format!(
+            "{} frequencies (the first: frequencies[{}] = {}) are above the Nyquist frequency \
+             π/h = {limit} of this discrete-time model (sampling time {h} s), where its response \
+             only repeats the band below",
+            above.len(),
+            above[0],
+            frequencies[above[0]]
+        ),
+    ))
 }
 
 fn complex_json(h: &Mat<c64>, part: impl Fn(c64) -> f64) -> Value {

@@ -5,6 +5,10 @@
 use serde_json::{json, Value};
 
 use crate::contract::dataset::{parse_dataset, DatasetLimits};
+use crate::contract::discretize::{
+    check_discretize_against_model, parse_discretize_options, resolved_discretize_options_json,
+    run_discretize,
+};
 use crate::contract::model::{run_realize, StoredModel};
 use crate::contract::options::{
     check_against_dataset, parse_realize_options, resolved_options_json,
@@ -74,11 +78,10 @@ pub fn job_options(
             check_against_model(&parsed, model, "model_id")?;
             resolved_reduce_options_json(&parsed)
         }
-        (JobKind::Discretize, InputFacts::Model(_)) => {
-            return Err(Problem::invalid_field(
-                "kind",
-                format!("{} jobs are not supported yet", kind.as_str()),
-            ))
+        (JobKind::Discretize, InputFacts::Model(model)) => {
+            let parsed = parse_discretize_options(options)?;
+            check_discretize_against_model(&parsed, model, "model_id")?;
+            resolved_discretize_options_json(&parsed)
         }
         _ => {
             return Err(Problem::invalid_field(
@@ -127,12 +130,29 @@ pub fn run_job(
             })?;
             run_reduce(&model, &options, "model_id", monitor)
         }
+        (JobKind::Discretize, JobData::Model(body)) => {
+            let options = parse_discretize_options(options)?;
+            run_discretize(&stored_model(body)?, &options, "model_id", monitor)
+        }
         (kind, _) => Err(Problem::new(
-            422,
-            "not supported",
-            format!("{} jobs are not supported yet", kind.as_str()),
+            500,
+            "wrong input",
+            format!(
+                "a {} job's stored input is of the wrong kind",
+                kind.as_str()
+            ),
         )),
     }
+}
+
+fn stored_model(body: &str) -> Result<StoredModel, Problem> {
+    serde_json::from_str(body).map_err(|e| {
+        Problem::new(
+            500,
+            "corrupt model",
+            format!("the stored model cannot be read: {e}"),
+        )
+    })
 }
 
 /// Engine errors caused by the request are client errors (422), the others failures (500).
@@ -143,6 +163,7 @@ pub fn engine_problem(error: crate::numerics::Error) -> Problem {
             Problem::invalid_field(format!("options.{option}"), message.clone())
         }
         Error::InvalidData(message) => Problem::invalid_field("samples", message.clone()),
+        Error::InvalidModel(message) => Problem::invalid_field("model_id", message.clone()),
         Error::TooLarge { field, .. } => {
             let mut problem = Problem::invalid_field(*field, error.to_string());
             problem.title = error.title().to_string();

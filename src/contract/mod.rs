@@ -3,6 +3,7 @@
 //! engine computes.
 
 pub mod dataset;
+pub mod discretize;
 pub mod import;
 pub mod instance;
 pub mod jobs;

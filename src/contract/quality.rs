@@ -3,7 +3,10 @@
 use serde_json::{json, Value};
 
 use crate::contract::matrix::number;
-use crate::numerics::models::quality::{ComparisonRow, HeldOut, Quality, ReductionQuality};
+use crate::numerics::discretization::LoewnerSize;
+use crate::numerics::models::quality::{
+    ComparisonRow, DiscretizationQuality, HeldOut, Quality, ReductionQuality,
+};
 
 /// Singular values beyond this many carry no information for choosing an order.
 const REPORTED_SINGULAR_VALUES: usize = 200;
@@ -11,6 +14,17 @@ const REPORTED_SINGULAR_VALUES: usize = 200;
 pub fn quality_json(q: &Quality) -> Value {
     if let Some(r) = &q.reduction {
         return reduced_quality_json(q, r);
+    }
+    if let Some(d) = &q.discretization {
+        let mut v = json!({
+            "stable": q.stable,
+            "states": q.states,
+            "discretization": discretization_json(d),
+        });
+        if !q.warnings.is_empty() {
+            v["warnings"] = json!(q.warnings);
+        }
+        return v;
     }
     let mut v = json!({
         "normalized_error": number(q.normalized_error),
@@ -110,5 +124,51 @@ pub fn reduction_json(r: &ReductionQuality) -> Value {
         "iterations": r.iterations,
         "converged": r.converged,
         "stage_seconds": stages,
+    })
+}
+
+/// The `discretization` block: every field always present, null where it does not apply.
+pub fn discretization_json(d: &DiscretizationQuality) -> Value {
+    let loewner = d.loewner.map(|l| {
+        let (order, states) = match l.size {
+            Some(LoewnerSize::Order(r)) => (json!(r), Value::Null),
+            Some(LoewnerSize::States(n)) => (Value::Null, json!(n)),
+            None => (Value::Null, Value::Null),
+        };
+        json!({
+            "points": l.points,
+            "sample_spacing": number(d.nyquist_frequency / l.points as f64),
+            "order": order,
+            "states": states,
+            "stabilize": l.stabilize.as_str(),
+        })
+    });
+    json!({
+        "method": d.method,
+        "sampling_time": number(d.sampling_time),
+        "nyquist_frequency": number(d.nyquist_frequency),
+        "error": number(d.error),
+        "measure": "paper 004 eq. (36): max over the grid of ‖K(iω) − R(iω)·K_d(e^{iωh})‖₂ / max over the grid of ‖K(iω)‖₂, R(s) = (1 − e^{−sh})/(sh)",
+        "absolute_error": number(d.absolute_error),
+        "error_frequency": number(d.error_frequency),
+        "peak_gain": number(d.peak_gain),
+        "grid": {
+            "points": d.grid_points,
+            "spacing": number(d.grid_spacing),
+            "first": number(d.grid_first),
+            "last": number(d.grid_last),
+            "refinement_points": d.refinement_points,
+        },
+        "states": d.states,
+        "input_states": d.input_states,
+        "largest_pole_modulus": number(d.largest_pole_modulus),
+        "input_stable": d.input_stable,
+        "input_fastest_pole": number(d.input_fastest_pole),
+        "prewarp": d.prewarp.map(number),
+        "loewner": loewner,
+        "stage_seconds": {
+            "method": number(d.method_seconds),
+            "error": number(d.error_seconds),
+        },
     })
 }

@@ -224,6 +224,10 @@ pub struct ModelFacts {
     /// states of the built form (of the instance at the middle training Mach when parametric)
     pub order: usize,
     pub mach_range: Option<[f64; 2]>,
+    /// "rad/s", "hz" or "reduced"
+    pub frequency_unit: String,
+    pub n_outputs: usize,
+    pub n_inputs: usize,
 }
 
 impl ModelFacts {
@@ -233,6 +237,9 @@ impl ModelFacts {
             time: model.time().to_string(),
             order: model.order(),
             mach_range: model.mach_range(),
+            frequency_unit: model.frequency_unit().to_string(),
+            n_outputs: model.n_outputs(),
+            n_inputs: model.n_inputs(),
         }
     }
 }
@@ -475,6 +482,9 @@ mod tests {
             time: "continuous".into(),
             order: 10,
             mach_range: None,
+            frequency_unit: "rad/s".into(),
+            n_outputs: 2,
+            n_inputs: 2,
         };
         let parametric = ModelFacts {
             parametric: true,

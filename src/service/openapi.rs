@@ -30,6 +30,8 @@ use crate::service::schema;
         schema::JobRequest, schema::Job, schema::JobErrorView, schema::JobPage,
         schema::JobOptions, schema::RealizeOptions, schema::ParametricOptions,
         schema::ReduceOptions, schema::ReduceMethod, schema::ReductionQuality,
+        schema::DiscretizeOptions, schema::DiscretizeMethod, schema::DiscretizationQuality,
+        schema::DiscretizationGrid, schema::LoewnerDiscretization, schema::DiscretizationStageSeconds,
     )),
     tags(
         (name = "service", description = "health, readiness, metrics, this document"),

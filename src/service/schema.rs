@@ -252,6 +252,85 @@ pub struct Quality {
     pub comparison: Option<Vec<ComparisonRow>>,
     /// Models made by a reduce job: how the reduction went.
     pub reduction: Option<ReductionQuality>,
+    /// Models made by a discretize job: the discretization error (paper 004 eq. 36).
+    pub discretization: Option<DiscretizationQuality>,
+}
+
+/// The uniform grid of (0, ω_N) eq. (36) is taken on: midpoints (k − ½)·spacing, k = 1 …
+/// points, plus `refinement_points` around the largest error and the largest gain (spacing /
+/// 32 apart, one grid spacing either side). The count resolves the narrowest resonance below
+/// ω_N (8 points per half-power half-width |Re p|), between 4 096 and 65 536.
+#[derive(Serialize, ToSchema)]
+pub struct DiscretizationGrid {
+    pub points: u64,
+    /// rad/s
+    pub spacing: f64,
+    /// rad/s
+    pub first: f64,
+    /// rad/s
+    pub last: f64,
+    pub refinement_points: u64,
+}
+
+/// `loewner`: what the fit used.
+#[derive(Serialize, ToSchema)]
+pub struct LoewnerDiscretization {
+    /// Frequencies sampled on (0, ω_N): midpoints (k − ½)·ω_N/points.
+    pub points: u64,
+    /// ω_N/points, rad/s.
+    pub sample_spacing: f64,
+    /// The Loewner order, when `order` was asked for.
+    pub order: Option<u64>,
+    /// The states of the fit, when `states` was asked for or by default.
+    pub states: Option<u64>,
+    pub stabilize: Stabilize,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct DiscretizationStageSeconds {
+    /// The discretization itself.
+    pub method: f64,
+    /// Measuring eq. (36).
+    pub error: f64,
+}
+
+/// What a discretize job reports beside the discrete model. Every field is present; null
+/// where it does not apply.
+#[derive(Serialize, ToSchema)]
+pub struct DiscretizationQuality {
+    pub method: DiscretizeMethod,
+    /// h, seconds.
+    pub sampling_time: f64,
+    /// ω_N = π/h, rad/s.
+    pub nyquist_frequency: f64,
+    /// Paper 004 eq. (36), relative: max over the grid of ‖K(iω) − R(iω)·K_d(e^{iωh})‖₂ /
+    /// max over the grid of ‖K(iω)‖₂, R(s) = (1 − e^{−sh})/(sh) the zero-order hold, K the
+    /// continuous model (in physical time), K_d the result.
+    pub error: f64,
+    /// The definition of `error`, in words.
+    pub measure: String,
+    /// The numerator of `error`.
+    pub absolute_error: f64,
+    /// Where the numerator peaks, rad/s.
+    pub error_frequency: f64,
+    /// The denominator of `error`: max ‖K(iω)‖₂ over the grid.
+    pub peak_gain: f64,
+    pub grid: DiscretizationGrid,
+    /// States of the discrete model.
+    pub states: u64,
+    /// States of the continuous model (of the instance at `mach` for a parametric one).
+    pub input_states: u64,
+    /// max |z| over the discrete model's poles (stable: below 1).
+    pub largest_pole_modulus: f64,
+    /// Whether the continuous model's poles are all in the open left half plane.
+    pub input_stable: bool,
+    /// max |p| over the continuous model's poles, rad/s; beyond ω_N the quality warns.
+    pub input_fastest_pole: f64,
+    /// `tustin`: the prewarp frequency, rad/s.
+    pub prewarp: Option<f64>,
+    /// `loewner`: the resolved size and samples.
+    pub loewner: Option<LoewnerDiscretization>,
+    pub stage_seconds: DiscretizationStageSeconds,
 }
 
 /// What a reduce job reports beside the model. The relative errors are those of the error
@@ -441,7 +520,9 @@ pub struct StateSpace {
 pub struct EvaluateRequest {
     /// Required for a parametric model (within mach_range), forbidden otherwise.
     pub mach: Option<f64>,
-    /// At most `server.evaluate_max_points` values.
+    /// At most `server.evaluate_max_points` values. A discrete-time model (sampling time h) is
+    /// evaluated at z = e^{iωh}; a frequency above its Nyquist frequency π/h (|ω| > π/h, or
+    /// |f| > 1/(2h) in Hz) is a 422 naming `frequencies`.
     pub frequencies: Vec<f64>,
     /// Defaults to the model's; rad/s ↔ hz converts, reduced ↔ physical is a 422.
     pub frequency_unit: Option<FrequencyUnit>,
@@ -619,15 +700,72 @@ pub struct ReduceOptions {
     pub convergence_tolerance: Option<f64>,
 }
 
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscretizeMethod {
+    Loewner,
+    Zoh,
+    Foh,
+    Tustin,
+}
+
+/// Options of a `discretize` job; an unknown name is a 422, a null is the same as an absent
+/// option. The result is a discrete-time ODE-form model (`"time": "discrete"`,
+/// `sampling_time` h) whose `quality.discretization` reports paper 004 eq. (36). The input
+/// must be continuous-time (a discrete one is a 422 naming `model_id`).
+#[derive(Serialize, ToSchema)]
+#[schema(example = json!({"sampling_time": 0.05, "method": "loewner"}))]
+pub struct DiscretizeOptions {
+    /// Required, > 0: h in seconds (for a model in reduced frequency also `velocity` and
+    /// `reference_length`). A model whose fastest pole is beyond π/h is discretized, with a
+    /// warning in the quality.
+    pub sampling_time: f64,
+    /// Default `loewner` (paper 004 Algorithm 1: a stable discrete model fitted to
+    /// R(iω)⁻¹K(iω) on (0, ω_N), through the bilinear map, by the realization engine);
+    /// `zoh` / `foh`: exact zero-order / first-order (triangle, scipy's `foh`) hold from the
+    /// matrix exponential; `tustin`: the bilinear map. The exact methods need a proper state
+    /// space (no D1, D2; an invertible E): otherwise a 422 naming `model_id`.
+    pub method: Option<DiscretizeMethod>,
+    /// `tustin` only: the prewarp frequency ω_p in rad/s, 0 < ω_p < π/h (the discrete
+    /// response equals the continuous one there).
+    pub prewarp: Option<f64>,
+    /// `loewner` only: frequencies sampled on (0, ω_N), default 200 (midpoints, so the
+    /// spacing is ω_N/200). Too few for the size asked for is a 422 naming `options.points`.
+    #[schema(minimum = 2)]
+    pub points: Option<u64>,
+    /// `loewner` only: the Loewner step's order (Algorithm 1 step 4 with r = order), then
+    /// the stable ODE form by `stabilize`. Excludes `states`.
+    #[schema(minimum = 1)]
+    pub order: Option<u64>,
+    /// `loewner` only: exactly this many states (minimal-state fit with stable pole
+    /// refinement and minimax weights). Default, when neither `order` nor `states` is
+    /// given: as many states as the continuous model has finite poles.
+    #[schema(minimum = 1)]
+    pub states: Option<u64>,
+    /// `loewner` with `order` only, default `mirror`: unstable poles of the fit (outside the
+    /// unit circle) mirrored to 1/z̄, dropped, replaced by the optimal L∞ (Nehari) stable
+    /// projection (`hinf`, eq. 40), or kept (`none`).
+    pub stabilize: Option<Stabilize>,
+    /// For, and only for, a model in reduced frequency k = ωb/V: the velocity V.
+    pub velocity: Option<f64>,
+    /// For, and only for, a model in reduced frequency: the reference length b (same length
+    /// unit as `velocity`; b/V is the model's time unit in seconds).
+    pub reference_length: Option<f64>,
+    /// Required for a parametric model (the instance at this Mach is discretized), forbidden
+    /// otherwise.
+    pub mach: Option<f64>,
+}
+
 /// The options of a job, by kind.
 #[derive(Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum JobOptions {
     Realize(RealizeOptions),
     Reduce(ReduceOptions),
+    Discretize(DiscretizeOptions),
 }
 
-/// Body of `POST /v1/jobs`. `discretize` is not supported yet and answers 422.
+/// Body of `POST /v1/jobs`.
 #[derive(Serialize, ToSchema)]
 #[schema(example = json!({"kind": "reduce", "model_id": "…", "options": {"method": "balanced_truncation", "order": 20}}))]
 pub struct JobRequest {
@@ -636,7 +774,8 @@ pub struct JobRequest {
     pub dataset_id: Option<String>,
     /// For `reduce` and `discretize`.
     pub model_id: Option<String>,
-    /// `RealizeOptions` for `realize`, `ReduceOptions` for `reduce`.
+    /// `RealizeOptions` for `realize`, `ReduceOptions` for `reduce`, `DiscretizeOptions` for
+    /// `discretize`.
     pub options: Option<JobOptions>,
 }
 

@@ -31,7 +31,7 @@ const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "unknown dataset_id or model_id", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce); discretize is not supported yet", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce or discretize, too few `points` for a discretize `states`)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "queue full", body = Problem, content_type = "application/problem+json",
          headers(("Retry-After" = u64, description = "seconds"))),
     )
@@ -102,6 +102,9 @@ async fn input_facts(state: &AppState, input: &JobInput) -> ApiResult<InputFacts
                 time: model.time,
                 order: model.order as usize,
                 mach_range: model.mach_range,
+                frequency_unit: model.frequency_unit,
+                n_outputs: model.n_outputs as usize,
+                n_inputs: model.n_inputs as usize,
             }))
         }
     }

@@ -169,7 +169,7 @@ pub async fn state_space(
 
 #[utoipa::path(
     post, path = "/v1/models/{id}/evaluate", operation_id = "evaluate_model", tag = "models",
-    summary = "The frequency response at given frequencies",
+    summary = "The frequency response at given frequencies (at z = e^{iωh} for a discrete-time model)",
     params(("id" = String, Path, description = "model id")),
     request_body(content = EvaluateRequest, content_type = "application/json"),
     responses(
@@ -177,7 +177,7 @@ pub async fn state_space(
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "invalid request, too many points, mach rules, unit conversion", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request, too many points, mach rules, unit conversion, a frequency above the Nyquist frequency π/h of a discrete-time model (`frequencies`)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn evaluate(

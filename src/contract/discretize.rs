@@ -1,0 +1,569 @@
+//! The `discretize` options of issue 10: strict parsing (an unknown name is an error), the
+//! resolved form recorded on jobs, the checks against the model to discretize, and the job run
+//! on a stored model through the engine's entry point.
+
+use serde_json::{json, Map, Value};
+
+use crate::contract::jobs::engine_problem;
+use crate::contract::matrix::finite_number;
+use crate::contract::model::{Names, StoredModel};
+use crate::contract::problem::Errors;
+use crate::contract::reduce::ModelFacts;
+use crate::contract::Problem;
+use crate::numerics::discretization::{
+    DiscretizeMethod, DiscretizeOptions, LoewnerDriven, LoewnerSize,
+};
+use crate::numerics::jobs::{self, DiscretizeJob};
+use crate::numerics::{Monitor, Stabilize};
+
+const NAMES: [&str; 10] = [
+    "sampling_time",
+    "method",
+    "prewarp",
+    "points",
+    "order",
+    "states",
+    "stabilize",
+    "velocity",
+    "reference_length",
+    "mach",
+];
+
+const METHODS: [&str; 4] = ["loewner", "zoh", "foh", "tustin"];
+const STABILIZE: [&str; 4] = ["mirror", "drop", "hinf", "none"];
+
+/// Frequencies sampled on (0, ω_N) by the Loewner-driven method when `points` is not given:
+/// midpoints (k − ½)ω_N/200, a spacing of ω_N/200 (0.31 rad/s at h = 0.05 s). A 2 × 2 model
+/// of 8 states then has 1 600 real equations for its 36 unknowns; lightly damped models want
+/// at least two samples per half-power half-width |Re p| of their narrowest mode below ω_N
+/// (the quality reports the spacing).
+pub const DEFAULT_POINTS: usize = 200;
+
+/// Parses `options` of a discretize job. Field paths are `options.<name>`. A null value counts
+/// as absent, so that a job's resolved options can be sent again as they are.
+pub fn parse_discretize_options(v: Option<&Value>) -> Result<DiscretizeJob, Problem> {
+    let empty = Map::new();
+    let body = match v {
+        None | Some(Value::Null) => &empty,
+        Some(Value::Object(map)) => map,
+        Some(_) => return Err(Problem::invalid_field("options", "must be a JSON object")),
+    };
+    let mut errors = Errors::default();
+    for key in body.keys().filter(|k| !NAMES.contains(&k.as_str())) {
+        errors.push(
+            format!("options.{key}"),
+            format!("unknown option; the options are: {}", NAMES.join(", ")),
+        );
+    }
+    let given = |key: &str| body.get(key).filter(|v| !v.is_null());
+    let positive = |key: &str, what: &str, errors: &mut Errors| {
+        given(key).and_then(|v| match finite_number(v) {
+            Ok(x) if x > 0.0 => Some(x),
+            _ => {
+                errors.push(format!("options.{key}"), format!("must be {what}"));
+                None
+            }
+        })
+    };
+    let sampling_time = match given("sampling_time") {
+        None => {
+            errors.push(
+                "options.sampling_time",
+                "is required: the sampling time h in seconds (> 0)",
+            );
+            1.0
+        }
+        Some(_) => positive(
+            "sampling_time",
+            "a positive number of seconds (h > 0)",
+            &mut errors,
+        )
+        .unwrap_or(1.0),
+    };
+    let name = match given("method") {
+        None => "loewner",
+        Some(v) => match v.as_str().filter(|n| METHODS.contains(n)) {
+            Some(n) => n,
+            None => {
+                errors.push(
+                    "options.method",
+                    "must be \"loewner\", \"zoh\", \"foh\" or \"tustin\"",
+                );
+                "loewner"
+            }
+        },
+    };
+    let prewarp = positive(
+        "prewarp",
+        "a positive frequency in rad/s, below the Nyquist frequency π/h",
+        &mut errors,
+    );
+    if let Some(w) = prewarp {
+        let nyquist = std::f64::consts::PI / sampling_time;
+        if w >= nyquist && given("sampling_time").is_some() {
+            errors.push(
+                "options.prewarp",
+                format!("must be below the Nyquist frequency π/h = {nyquist} rad/s"),
+            );
+        }
+    }
+    if given("prewarp").is_some() && name != "tustin" {
+        errors.push("options.prewarp", "only for \"method\": \"tustin\"");
+    }
+    let count = |key: &str, errors: &mut Errors| {
+        given(key).and_then(|v| match v.as_u64().filter(|n| *n >= 1) {
+            Some(n) => Some(n as usize),
+            None => {
+                errors.push(format!("options.{key}"), "must be an integer ≥ 1");
+                None
+            }
+        })
+    };
+    let points = count("points", &mut errors);
+    let order = count("order", &mut errors);
+    let states = count("states", &mut errors);
+    if order.is_some() && states.is_some() {
+        errors.push(
+            "options.order",
+            "`order` and `states` exclude each other: give one (or neither: as many states as \
+             the model has poles)",
+        );
+    }
+    let stabilize = match given("stabilize") {
+        None => Stabilize::Mirror,
+        Some(v) => match v.as_str().filter(|s| STABILIZE.contains(s)) {
+            Some("drop") => Stabilize::Drop,
+            Some("hinf") => Stabilize::Hinf,
+            Some("none") => Stabilize::None,
+            Some(_) => Stabilize::Mirror,
+            None => {
+                errors.push(
+                    "options.stabilize",
+                    "must be \"mirror\", \"drop\", \"hinf\" or \"none\"",
+                );
+                Stabilize::Mirror
+            }
+        },
+    };
+    if name != "loewner" {
+        for key in ["points", "order", "states", "stabilize"] {
+            if given(key).is_some() {
+                errors.push(format!("options.{key}"), "only for \"method\": \"loewner\"");
+            }
+        }
+    }
+    if given("stabilize").is_some() && given("states").is_some() {
+        errors.push(
+            "options.stabilize",
+            "a `states` fit is stable by construction (its poles are kept inside the unit \
+             circle); `stabilize` applies to an `order`",
+        );
+    }
+    let velocity = positive(
+        "velocity",
+        "a positive velocity V (reference lengths per second)",
+        &mut errors,
+    );
+    let reference_length = positive(
+        "reference_length",
+        "a positive reference length b (same length unit as the velocity)",
+        &mut errors,
+    );
+    let mach = given("mach").and_then(|v| match finite_number(v) {
+        Ok(m) if (0.0..1.0).contains(&m) => Some(m),
+        _ => {
+            errors.push("options.mach", "must be a Mach number in [0, 1)");
+            None
+        }
+    });
+    errors.into_result("the options")?;
+    let method = match name {
+        "zoh" => DiscretizeMethod::Zoh,
+        "foh" => DiscretizeMethod::Foh,
+        "tustin" => DiscretizeMethod::Tustin { prewarp },
+        _ => DiscretizeMethod::Loewner(LoewnerDriven {
+            points: points.unwrap_or(DEFAULT_POINTS),
+            size: match (order, states) {
+                (Some(r), _) => Some(LoewnerSize::Order(r)),
+                (None, Some(n)) => Some(LoewnerSize::States(n)),
+                (None, None) => None,
+            },
+            stabilize,
+        }),
+    };
+    Ok(DiscretizeJob {
+        options: DiscretizeOptions {
+            sampling_time,
+            method,
+        },
+        velocity,
+        reference_length,
+        mach,
+    })
+}
+
+/// The options as recorded on a job: every default filled in (`states` null: as many as the
+/// model's poles, resolved when the job runs and reported in the quality). Sent back as they
+/// are, they parse to the same job.
+pub fn resolved_discretize_options_json(job: &DiscretizeJob) -> Value {
+    let o = &job.options;
+    let mut v = json!({
+        "sampling_time": o.sampling_time,
+        "method": o.method.as_str(),
+        "velocity": job.velocity,
+        "reference_length": job.reference_length,
+        "mach": job.mach,
+    });
+    match o.method {
+        DiscretizeMethod::Tustin { prewarp } => v["prewarp"] = json!(prewarp),
+        DiscretizeMethod::Loewner(l) => {
+            let (order, states) = match l.size {
+                Some(LoewnerSize::Order(r)) => (json!(r), Value::Null),
+                Some(LoewnerSize::States(n)) => (Value::Null, json!(n)),
+                None => (Value::Null, Value::Null),
+            };
+            v["points"] = json!(l.points);
+            v["order"] = order;
+            v["states"] = states;
+            if !matches!(l.size, Some(LoewnerSize::States(_))) {
+                v["stabilize"] = json!(l.stabilize.as_str());
+            }
+        }
+        _ => {}
+    }
+    v
+}
+
+/// The options must fit the model: continuous time, `mach` exactly for a parametric model and
+/// within its range, `velocity` and `reference_length` exactly for a model in reduced
+/// frequency, and enough `points` for the size asked for. `input_field` names the model.
+pub fn check_discretize_against_model(
+    job: &DiscretizeJob,
+    model: &ModelFacts,
+    input_field: &str,
+) -> Result<(), Problem> {
+    let mut errors = Errors::default();
+    if model.time != "continuous" {
+        errors.push(
+            input_field,
+            "is already a discrete-time model: discretize jobs read continuous-time models",
+        );
+    }
+    match (model.parametric, job.mach, model.mach_range) {
+        (true, None, range) => errors.push(
+            "options.mach",
+            format!(
+                "is required for a parametric model: the Mach number of the instance to \
+                 discretize{}",
+                range.map_or(String::new(), |[lo, hi]| format!(", in [{lo}, {hi}]"))
+            ),
+        ),
+        (true, Some(m), Some([lo, hi])) if m < lo || m > hi => errors.push(
+            "options.mach",
+            format!("{m} is outside the model's Mach range [{lo}, {hi}]"),
+        ),
+        (false, Some(_), _) => errors.push(
+            "options.mach",
+            "only for a parametric model: this model is not parametric",
+        ),
+        _ => {}
+    }
+    let reduced = model.frequency_unit == "reduced";
+    let why = "the model is in reduced frequency k = ωb/V (reduced time): sampling it at h \
+               seconds needs the velocity V and the reference length b to turn it into \
+               physical time (b/V seconds per unit of reduced time)";
+    for (key, value) in [
+        ("velocity", job.velocity),
+        ("reference_length", job.reference_length),
+    ] {
+        match (reduced, value) {
+            (true, None) => errors.push(format!("options.{key}"), format!("is required: {why}")),
+            (false, Some(_)) => errors.push(
+                format!("options.{key}"),
+                format!(
+                    "only for a model in reduced frequency: this model is in \"{}\", physical \
+                     time already",
+                    model.frequency_unit
+                ),
+            ),
+            _ => {}
+        }
+    }
+    if let DiscretizeMethod::Loewner(l) = job.options.method {
+        let size = l.size.unwrap_or(LoewnerSize::States(model.order.max(1)));
+        if model.n_outputs > 0 && model.n_inputs > 0 {
+            if let Err(crate::numerics::Error::InvalidOption { option, message }) =
+                crate::numerics::discretization::loewner_driven::check_points(
+                    &l,
+                    size,
+                    model.n_outputs,
+                    model.n_inputs,
+                )
+            {
+                errors.push(format!("options.{option}"), message);
+            }
+        }
+    }
+    errors.into_result("the options")
+}
+
+/// Runs a `discretize` job on a stored model: checked against it, the engine's entry point,
+/// then the stored form of the new model, with the input's names.
+pub fn run_discretize(
+    model: &StoredModel,
+    job: &DiscretizeJob,
+    input_field: &str,
+    monitor: &dyn Monitor,
+) -> Result<StoredModel, Problem> {
+    check_discretize_against_model(job, &ModelFacts::of(model), input_field)?;
+    let engine_model = model.to_model()?;
+    let discrete = jobs::discretize(&engine_model, job, monitor).map_err(|e| match e {
+        crate::numerics::Error::InvalidModel(message) => {
+            Problem::invalid_field(input_field, message)
+        }
+        crate::numerics::Error::SingularAt { .. } => Problem::invalid_field(
+            input_field,
+            format!("{e}: the model has a pole on the imaginary axis inside (0, ω_N)"),
+        ),
+        crate::numerics::Error::NonFinite(what) => Problem::invalid_field(
+            "options.sampling_time",
+            format!(
+                "{what} is not finite: the discrete model overflows at this sampling time (an \
+                 unstable pole p gives e^{{ph}}); use a shorter sampling time"
+            ),
+        ),
+        other => engine_problem(other),
+    })?;
+    StoredModel::from_model(
+        &discrete,
+        Names {
+            name: format!("{} (discretized)", model.name()),
+            inputs: model.inputs.clone(),
+            outputs: model.outputs.clone(),
+        },
+    )
+    .map_err(engine_problem)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fields(v: Value) -> Vec<String> {
+        match parse_discretize_options(Some(&v)) {
+            Ok(job) => panic!("accepted {v}: {job:?}"),
+            Err(p) => {
+                assert_eq!(p.status, 422, "{p:?}");
+                p.errors.into_iter().map(|e| e.field).collect()
+            }
+        }
+    }
+
+    fn rejects(v: Value, field: &str) {
+        let found = fields(v.clone());
+        assert!(
+            found.iter().any(|f| f == field),
+            "{v}: expected an error naming {field}, got {found:?}"
+        );
+    }
+
+    #[test]
+    fn defaults_and_resolved_options_round_trip() {
+        let job = parse_discretize_options(Some(&json!({"sampling_time": 0.05}))).unwrap();
+        assert_eq!(job.options.sampling_time, 0.05);
+        assert_eq!(
+            job.options.method,
+            DiscretizeMethod::Loewner(LoewnerDriven {
+                points: DEFAULT_POINTS,
+                size: None,
+                stabilize: Stabilize::Mirror
+            })
+        );
+        for options in [
+            json!({"sampling_time": 0.05}),
+            json!({"sampling_time": 0.05, "method": "zoh"}),
+            json!({"sampling_time": 0.05, "method": "foh"}),
+            json!({"sampling_time": 0.05, "method": "tustin", "prewarp": 10.0}),
+            json!({"sampling_time": 0.05, "method": "tustin"}),
+            json!({"sampling_time": 0.05, "states": 6, "points": 100}),
+            json!({"sampling_time": 0.1, "order": 6, "stabilize": "hinf", "mach": 0.3}),
+            json!({"sampling_time": 0.1, "velocity": 100.0, "reference_length": 2.0}),
+        ] {
+            let job = parse_discretize_options(Some(&options)).unwrap();
+            let resolved = resolved_discretize_options_json(&job);
+            let again = parse_discretize_options(Some(&resolved)).unwrap();
+            assert_eq!(job, again, "{resolved}");
+        }
+    }
+
+    #[test]
+    fn every_bad_option_names_its_field() {
+        rejects(json!({}), "options.sampling_time");
+        for bad in [
+            json!(0.0),
+            json!(-0.1),
+            json!("0.05"),
+            json!("Infinity"),
+            json!(null),
+        ] {
+            let v = json!({ "sampling_time": bad });
+            rejects(v, "options.sampling_time");
+        }
+        rejects(
+            json!({"sampling_time": 0.05, "samplingtime": 1}),
+            "options.samplingtime",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "method": "euler"}),
+            "options.method",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "method": "zoh", "prewarp": 1.0}),
+            "options.prewarp",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "method": "tustin", "prewarp": 0.0}),
+            "options.prewarp",
+        );
+        // at or above π/h = 62.83 rad/s
+        rejects(
+            json!({"sampling_time": 0.05, "method": "tustin", "prewarp": 63.0}),
+            "options.prewarp",
+        );
+        for key in ["points", "order", "states"] {
+            for bad in [json!(0), json!(-2), json!(2.5), json!("8")] {
+                rejects(
+                    json!({"sampling_time": 0.05, key: bad}),
+                    &format!("options.{key}"),
+                );
+            }
+            rejects(
+                json!({"sampling_time": 0.05, "method": "zoh", key: 4}),
+                &format!("options.{key}"),
+            );
+        }
+        rejects(
+            json!({"sampling_time": 0.05, "order": 4, "states": 4}),
+            "options.order",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "stabilize": "flip"}),
+            "options.stabilize",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "states": 4, "stabilize": "hinf"}),
+            "options.stabilize",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "method": "tustin", "stabilize": "hinf"}),
+            "options.stabilize",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "velocity": -1.0}),
+            "options.velocity",
+        );
+        rejects(
+            json!({"sampling_time": 0.05, "reference_length": 0.0}),
+            "options.reference_length",
+        );
+        rejects(json!({"sampling_time": 0.05, "mach": 1.2}), "options.mach");
+        assert_eq!(
+            parse_discretize_options(Some(&json!([1])))
+                .unwrap_err()
+                .errors[0]
+                .field,
+            "options"
+        );
+    }
+
+    #[test]
+    fn options_are_checked_against_the_model() {
+        let linear = ModelFacts {
+            parametric: false,
+            time: "continuous".into(),
+            order: 8,
+            mach_range: None,
+            frequency_unit: "rad/s".into(),
+            n_outputs: 2,
+            n_inputs: 2,
+        };
+        let job = |v: Value| parse_discretize_options(Some(&v)).unwrap();
+        let field = |job: &DiscretizeJob, facts: &ModelFacts| {
+            check_discretize_against_model(job, facts, "model_id")
+                .unwrap_err()
+                .errors[0]
+                .field
+                .clone()
+        };
+        assert!(check_discretize_against_model(
+            &job(json!({"sampling_time": 0.05})),
+            &linear,
+            "model_id"
+        )
+        .is_ok());
+        let discrete = ModelFacts {
+            time: "discrete".into(),
+            ..linear.clone()
+        };
+        assert_eq!(
+            field(&job(json!({"sampling_time": 0.05})), &discrete),
+            "model_id"
+        );
+        // 8 states of a 2 × 2 model: 8·4 + 4 = 36 unknowns, two equations each = 72 = 9 points
+        assert_eq!(
+            field(&job(json!({"sampling_time": 0.05, "points": 8})), &linear),
+            "options.points"
+        );
+        assert!(check_discretize_against_model(
+            &job(json!({"sampling_time": 0.05, "points": 9})),
+            &linear,
+            "model_id"
+        )
+        .is_ok());
+        assert_eq!(
+            field(
+                &job(json!({"sampling_time": 0.05, "order": 30, "points": 10})),
+                &linear
+            ),
+            "options.points"
+        );
+        let reduced = ModelFacts {
+            frequency_unit: "reduced".into(),
+            ..linear.clone()
+        };
+        assert_eq!(
+            field(
+                &job(json!({"sampling_time": 0.05, "velocity": 100.0})),
+                &reduced
+            ),
+            "options.reference_length"
+        );
+        assert_eq!(
+            field(
+                &job(json!({"sampling_time": 0.05, "velocity": 100.0})),
+                &linear
+            ),
+            "options.velocity"
+        );
+        assert_eq!(
+            field(&job(json!({"sampling_time": 0.05, "mach": 0.3})), &linear),
+            "options.mach"
+        );
+        let parametric = ModelFacts {
+            parametric: true,
+            mach_range: Some([0.1, 0.7]),
+            ..linear.clone()
+        };
+        assert_eq!(
+            field(&job(json!({"sampling_time": 0.05})), &parametric),
+            "options.mach"
+        );
+        assert_eq!(
+            field(
+                &job(json!({"sampling_time": 0.05, "mach": 0.8})),
+                &parametric
+            ),
+            "options.mach"
+        );
+    }
+}
