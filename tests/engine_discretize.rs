@@ -516,3 +516,44 @@ fn bad_inputs_name_their_field() {
         assert_matrix(&ss[key], &matrix(&reference[key]), 1e-14, key);
     }
 }
+
+/// A SISO controller with a large feedthrough D and a pole beyond Nyquist (−60, −1 and modes
+/// at 5 and 25 rad/s), at h = 0.05 s: R(iω)⁻¹K(iω) then jumps strongly at ω_N (from
+/// K(iω_N)·iπ/2 to its conjugate), which a minimax fit on the samples alone answers with a
+/// pole next to z = −1 and an error in the thousands between the samples. The result must be
+/// stable and within a quarter of the best exact method (here the first-order hold, 0.41).
+#[test]
+fn a_controller_with_a_large_feedthrough() {
+    let n = 6;
+    let mut a = vec![vec![0.0; n]; n];
+    for (k, (w, zeta)) in [(5.0f64, 0.1f64), (25.0, 0.05)].iter().enumerate() {
+        let (i, j) = (2 * k, 2 * k + 1);
+        a[i][i] = -zeta * w;
+        a[j][j] = -zeta * w;
+        a[i][j] = w * (1.0 - zeta * zeta).sqrt();
+        a[j][i] = -a[i][j];
+    }
+    a[4][4] = -1.0;
+    a[5][5] = -60.0;
+    let model = json!({"name": "feedthrough", "time": "continuous", "frequency_unit": "rad/s",
+                       "A": a, "B": [[1.0], [0.5], [-0.7], [1.2], [0.8], [-1.0]],
+                       "C": [[0.9, -0.4, 1.1, 0.3, -0.6, 30.0]], "D": [[0.5]]});
+    let h = 0.05;
+    let ss = discretized(&model, json!({"sampling_time": h}));
+    assert!(largest_modulus(&ss) < 1.0);
+    let loewner = eq36(&model, &ss, h);
+    let best = ["zoh", "foh", "tustin"]
+        .iter()
+        .map(|m| {
+            eq36(
+                &model,
+                &discretized(&model, json!({"sampling_time": h, "method": m})),
+                h,
+            )
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        loewner <= 1.25 * best,
+        "loewner {loewner}, best exact method {best}"
+    );
+}

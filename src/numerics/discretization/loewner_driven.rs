@@ -1,21 +1,23 @@
 //! Loewner-driven discretization (paper 004 §5.4, Algorithm 1, eqs. 37–40): fit a stable
 //! discrete model K_d to the data R(iω_k)⁻¹K(iω_k) on (0, ω_N) at z_k = e^{iω_k h}.
 //!
-//! The fit is done through the bilinear map w = (2/h)(z − 1)/(z + 1), which sends the unit
-//! circle onto the imaginary axis (z = e^{iωh} ↦ w = iν, ν = (2/h)tan(ωh/2)) and the open unit
-//! disc onto the open left half plane. Rational interpolation commutes with this Möbius map
-//! (a degree-n rational function of z is a degree-n rational function of w and back), so the
-//! continuous realization engine — Loewner pencil, ODE form, `states` fit with stable pole
-//! refinement and minimax (Lawson) weights, stabilization — builds G(w) from the data at iν_k,
-//! and K_d(z) = G((2/h)(z − 1)/(z + 1)) exactly (`tustin::bilinear`). A G with poles in the
-//! open left half plane gives a K_d with poles strictly inside the unit circle, and the
+//! The fit is done through the bilinear map w = (2/h)(z + 1)/(z − 1), which sends the unit
+//! circle onto the imaginary axis (z = e^{iωh} ↦ w = −iν, ν = (2/h)cot(ωh/2)), the open unit
+//! disc onto the open left half plane, DC to w = ∞ and the Nyquist point to w = 0 (see
+//! `bilinear_data` for why this way round). Rational interpolation commutes with this Möbius
+//! map (a degree-n rational function of z is a degree-n rational function of w and back), so
+//! the continuous realization engine — Loewner pencil, ODE form, `states` fit with stable pole
+//! refinement and minimax (Lawson) weights, stabilization — builds G(w) from the samples, and
+//! K_d(z) = G((2/h)(z + 1)/(z − 1)) exactly (`tustin::bilinear` of G at −z). A G with poles
+//! in the open left half plane gives a K_d with poles strictly inside the unit circle, and the
 //! stabilization rules carry over: mirroring w ↦ −w̄ is z ↦ 1/z̄, and the L∞ norm on the axis
 //! is the L∞ norm on the circle, so the optimal RH∞ projection of G (paper 002 eq. 8) is the
-//! discrete Nehari projection P_∞ of eq. (40).
+//! discrete Nehari projection P_∞ of eq. (40). The fit is checked on a dense grid and refitted
+//! with the worst frequencies between its samples added (`loewner_driven`).
 
 use faer::{c64, Mat};
 
-use crate::numerics::discretization::sampled_error::hold_response;
+use crate::numerics::discretization::sampled_error::{hold_response, MIN_GRID_POINTS};
 use crate::numerics::discretization::tustin::bilinear;
 use crate::numerics::discretization::ProperModel;
 use crate::numerics::models::data::Response;
@@ -56,20 +58,72 @@ pub fn sample_frequencies(h: f64, points: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The data of eq. (39), R(iω_k)⁻¹K(iω_k), at ν_k = (2/h)tan(ω_k h/2) on the w axis.
-pub fn bilinear_data(continuous: &Evaluator, h: f64, omegas: &[f64]) -> Result<Response, Error> {
-    let mut nus = Vec::with_capacity(omegas.len());
-    let mut values = Vec::with_capacity(omegas.len());
+/// Which point of the circle the bilinear variable sends to w = ∞ (see `bilinear_data`): the
+/// `states` fit puts ω_N at w = 0; the Loewner `order` route keeps the plain Tustin variable
+/// (ω_N at w = ∞), on which its pencil and ODE form measured better (controller8, order 8:
+/// eq. 36 of 0.013 against 0.57–0.88).
+pub fn nyquist_at_zero(size: LoewnerSize) -> bool {
+    matches!(size, LoewnerSize::States(_))
+}
+
+/// The data of eq. (39), R(iω_k)⁻¹K(iω_k), on the w axis, with the weights |R(iω_k)|, in
+/// increasing order of ν.
+///
+/// The map is w = (2/h)(z + 1)/(z − 1) (the Tustin variable of −z): e^{iωh} ↦ −iν with
+/// ν = (2/h)cot(ωh/2), the unit disc onto the left half plane, z = 1 (ω = 0) to w = ∞ and
+/// z = −1 (ω_N) to w = 0; a sample at −iν is the conjugate of one at iν. The data are
+/// continuous at z = 1 (K(0)/R(0) = K(0) is real) but not at z = −1: R(iω)⁻¹ carries the
+/// half-sample advance e^{iωh/2}, so the data reach K(iω_N)·iπ/2 from above and its conjugate
+/// from below. With ω_N at w = 0 that jump lies between the densest samples; the plain Tustin
+/// variable would put it at w = ∞, beyond every sample, where the fit extrapolates freely
+/// (measured: eq. 36 of 18 instead of 0.4 on a SISO controller with a D term).
+pub fn bilinear_data(
+    continuous: &Evaluator,
+    h: f64,
+    omegas: &[f64],
+    flipped: bool,
+) -> Result<(Response, Vec<f64>), Error> {
+    let mut points = Vec::with_capacity(omegas.len());
     for &w in omegas {
         let k = continuous.eval(c64::new(0.0, w))?;
         let r = hold_response(w, h);
-        values.push(Mat::from_fn(k.nrows(), k.ncols(), |i, j| k[(i, j)] / r));
-        nus.push(2.0 / h * (w * h / 2.0).tan());
+        let value = Mat::from_fn(k.nrows(), k.ncols(), |i, j| {
+            let v = k[(i, j)] / r;
+            if flipped {
+                v.conj()
+            } else {
+                v
+            }
+        });
+        let nu = if flipped {
+            2.0 / h / (w * h / 2.0).tan()
+        } else {
+            2.0 / h * (w * h / 2.0).tan()
+        };
+        points.push((nu, value, r.norm()));
     }
-    Ok(Response {
-        omegas: nus,
-        values,
-    })
+    if flipped {
+        // ω_N itself, at w = 0: a real model is real there, and Re(c) is the value nearest to
+        // both limits c and c̄ of the jump (K_d(−1) cannot do better than |Im c|·|R(iω_N)|,
+        // the floor of eq. 36 at ω_N); the sample keeps the fit finite at the jump
+        let nyquist = std::f64::consts::PI / h;
+        let k = continuous.eval(c64::new(0.0, nyquist))?;
+        let r = hold_response(nyquist, h);
+        let value = Mat::from_fn(k.nrows(), k.ncols(), |i, j| {
+            c64::new((k[(i, j)] / r).re, 0.0)
+        });
+        points.push((0.0, value, r.norm()));
+    }
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let weights = points.iter().map(|p| p.2).collect();
+    let (nus, values) = points.into_iter().map(|p| (p.0, p.1)).unzip();
+    Ok((
+        Response {
+            omegas: nus,
+            values,
+        },
+        weights,
+    ))
 }
 
 /// The realize options the fit of G uses: a proper model (no D1, D2: they would put poles at
@@ -140,10 +194,10 @@ pub fn check_points(
     Ok(())
 }
 
-/// A pole p of G beyond (2/h)/√ε maps to within about √ε of z = −1 (rounding puts it on the
-/// circle): its term c·b/(w − p) is the constant −c·b/p but in a √ε-wide neighbourhood of
-/// ω_N, and is replaced by that constant in D, so that every pole of K_d stays strictly
-/// inside the unit circle.
+/// A pole p of G beyond (2/h)/√ε maps to within about √ε of the circle at z = ±1 (rounding
+/// can put it on the circle): its term c·b/(w − p) is the constant −c·b/p on the data but in
+/// a √ε-wide neighbourhood of that point, and is replaced by that constant in D, so that every
+/// pole of K_d stays strictly inside the unit circle.
 fn without_infinite_poles(mut g: PoleResidue, h: f64) -> PoleResidue {
     let limit = 2.0 / h / f64::EPSILON.sqrt();
     let mut d = g.d0.clone();
@@ -183,14 +237,92 @@ pub fn loewner_driven(
 ) -> Result<ProperModel, Error> {
     check_points(method, size, n_outputs, n_inputs)?;
     begin_stage(monitor, "samples", 0.0)?;
-    let omegas = sample_frequencies(h, method.points);
-    let data = bilinear_data(continuous, h, &omegas)?;
+    let nyquist = std::f64::consts::PI / h;
+    let mut omegas = sample_frequencies(h, method.points);
+    let check = sample_frequencies(h, MIN_GRID_POINTS);
+    let mut best: Option<(f64, ProperModel)> = None;
+    for _ in 0..=REFINEMENT_ROUNDS {
+        let model = fit_once(continuous, h, &omegas, method, size, monitor)?;
+        let discrete = Evaluator::from_state_space(&model.clone().into_state_space());
+        let curve = error_curve(continuous, &discrete, h, &check)?;
+        let between = curve.iter().copied().fold(0.0, f64::max);
+        let at_samples = error_curve(continuous, &discrete, h, &omegas)?
+            .into_iter()
+            .fold(0.0, f64::max);
+        if best.as_ref().is_none_or(|b| between < b.0) {
+            best = Some((between, model));
+        }
+        if between <= REFINEMENT_TOLERANCE * at_samples {
+            break;
+        }
+        // the local maxima of the error between the samples, worst first, become samples
+        let mut peaks: Vec<usize> = (0..curve.len())
+            .filter(|&k| {
+                curve[k] > REFINEMENT_TOLERANCE * at_samples
+                    && (k == 0 || curve[k] >= curve[k - 1])
+                    && (k + 1 == curve.len() || curve[k] >= curve[k + 1])
+            })
+            .collect();
+        peaks.sort_by(|&a, &b| curve[b].total_cmp(&curve[a]));
+        for &k in peaks.iter().take(ADDED_PER_ROUND) {
+            let w = check[k];
+            if w > 0.0 && w < nyquist && !omegas.contains(&w) {
+                omegas.push(w);
+            }
+        }
+        omegas.sort_by(f64::total_cmp);
+    }
+    best.map(|b| b.1)
+        .ok_or(Error::NoConvergence("the Loewner-driven fit"))
+}
+
+/// Rounds of sample refinement at most: a minimax fit only sees its samples, and a pole it
+/// puts near the unit circle between them (the data have a jump at z = −1, where the poles of
+/// the best rational approximants of a half-sample advance gather) shows only on a dense grid.
+pub const REFINEMENT_ROUNDS: usize = 4;
+/// A fit is accepted when its error between the samples is within 10 % of its error at them.
+pub const REFINEMENT_TOLERANCE: f64 = 1.1;
+/// Frequencies added per round: the worst local maxima of the error between the samples.
+pub const ADDED_PER_ROUND: usize = 8;
+
+/// ‖K(iω) − R(iω)K_d(e^{iωh})‖₂ at each ω.
+fn error_curve(
+    continuous: &Evaluator,
+    discrete: &Evaluator,
+    h: f64,
+    omegas: &[f64],
+) -> Result<Vec<f64>, Error> {
+    omegas
+        .iter()
+        .map(|&w| {
+            let k = continuous.eval(c64::new(0.0, w))?;
+            let kd = discrete.eval(c64::new((w * h).cos(), (w * h).sin()))?;
+            let r = hold_response(w, h);
+            let d = Mat::from_fn(k.nrows(), k.ncols(), |i, j| k[(i, j)] - r * kd[(i, j)]);
+            Ok(d.singular_values()
+                .map_err(|_| Error::NoConvergence("singular values of a response"))?
+                .into_iter()
+                .fold(0.0, f64::max))
+        })
+        .collect()
+}
+
+/// One fit on the samples `omegas`.
+fn fit_once(
+    continuous: &Evaluator,
+    h: f64,
+    omegas: &[f64],
+    method: &LoewnerDriven,
+    size: LoewnerSize,
+    monitor: &dyn Monitor,
+) -> Result<ProperModel, Error> {
+    let flipped = nyquist_at_zero(size);
+    let (data, weights) = bilinear_data(continuous, h, omegas, flipped)?;
     let options = realize_options(method, size);
     let g = match size {
         LoewnerSize::States(n) => {
             // |R(iω_k)|·‖K_d − R⁻¹K‖ = ‖R·K_d − K‖: the minimax fit of these weighted
             // residuals is the minimum of eq. (36) over the samples
-            let weights: Vec<f64> = omegas.iter().map(|&w| hold_response(w, h).norm()).collect();
             let fit = fit_states_weighted(
                 &data,
                 Some(&weights),
@@ -214,7 +346,7 @@ pub fn loewner_driven(
             "the fit in the bilinear variable kept a polynomial part".into(),
         ));
     }
-    bilinear(
+    let tustin = bilinear(
         &ProperModel {
             a: g.a,
             b: g.b,
@@ -222,5 +354,15 @@ pub fn loewner_driven(
             d: g.d,
         },
         2.0 / h,
-    )
+    )?;
+    if !flipped {
+        return Ok(tustin);
+    }
+    // K_d(z) = T(−z) for the Tustin image T = (A, B, C, D): (−A, B, −C, D)
+    Ok(ProperModel {
+        a: -&tustin.a,
+        b: tustin.b,
+        c: -&tustin.c,
+        d: tustin.d,
+    })
 }
