@@ -5,7 +5,8 @@
 
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
-# Everything the build reads: the sources, the SQL migrations (embedded by sqlx::migrate!)
+# Everything the build reads: the sources, the SQL migrations of both stores (embedded by
+# sqlx::migrate!)
 # and config/default.toml (embedded as the defaults).
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
@@ -17,8 +18,8 @@ RUN --mount=type=cache,target=/usr/local/cargo/registry \
  && install -m 0755 target/release/aerorom /usr/local/bin/aerorom
 
 FROM debian:bookworm-slim
-# SQLite is compiled into the binary and the service speaks plain HTTP, so the runtime
-# image needs no extra packages.
+# SQLite is compiled into the binary, the PostgreSQL driver is pure Rust and the service
+# speaks plain HTTP, so the runtime image needs no extra packages.
 RUN useradd --system --uid 10001 --user-group --home-dir /data --shell /usr/sbin/nologin aerorom \
  && mkdir -p /data \
  && chown aerorom:aerorom /data

@@ -45,6 +45,7 @@ pub struct ServerConfig {
 pub struct StoreConfig {
     pub database_url: String,
     pub max_connections: u32,
+    pub acquire_timeout_seconds: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -58,12 +59,15 @@ pub struct JobsConfig {
     pub poll_interval_seconds: f64,
     pub retry_after_seconds: u64,
     pub memory_limit_bytes: u64,
+    pub retry_backoff_seconds: f64,
+    pub retry_backoff_max_seconds: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CacheConfig {
     pub capacity: usize,
+    pub check_store_on_hit: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -132,6 +136,10 @@ impl Config {
                 f64::from(self.store.max_connections),
             ),
             (
+                "store.acquire_timeout_seconds",
+                self.store.acquire_timeout_seconds,
+            ),
+            (
                 "server.body_limit_bytes",
                 self.server.body_limit_bytes as f64,
             ),
@@ -157,6 +165,21 @@ impl Config {
             && self.server.shutdown_grace_seconds >= 0.0)
         {
             return Err("invalid configuration: server.shutdown_grace_seconds must be >= 0".into());
+        }
+        let backoff = [
+            (
+                "jobs.retry_backoff_seconds",
+                self.jobs.retry_backoff_seconds,
+            ),
+            (
+                "jobs.retry_backoff_max_seconds",
+                self.jobs.retry_backoff_max_seconds,
+            ),
+        ];
+        for (name, value) in backoff {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(format!("invalid configuration: {name} must be >= 0"));
+            }
         }
         if self.server.evaluate_max_points < 100_000 {
             return Err(
@@ -235,6 +258,7 @@ mod tests {
         assert_eq!(c.store.database_url, "sqlite://./data/aerorom.db?mode=rwc");
         assert!(c.server.evaluate_max_points >= 100_000);
         assert_eq!(c.log.format, LogFormat::Text);
+        assert!(c.cache.check_store_on_hit);
     }
 
     #[test]

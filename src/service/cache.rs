@@ -126,6 +126,13 @@ impl<V> Cache<V> {
         }
     }
 
+    /// Drops every entry (the deletions of other instances may have been missed).
+    pub fn clear(&self) {
+        let mut inner = self.lock();
+        inner.entries.clear();
+        inner.order.clear();
+    }
+
     pub fn len(&self) -> usize {
         self.lock().entries.len()
     }

@@ -66,6 +66,15 @@ impl From<Problem> for ApiError {
 
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> ApiError {
+        if e.unavailable {
+            tracing::warn!(error = %e, "store unavailable");
+            let mut a = ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "the store is not reachable right now; retry later",
+            );
+            a.retry_after = Some(1);
+            return a;
+        }
         tracing::error!(error = %e, "store failure");
         ApiError::internal("the store failed; the request was not applied")
     }

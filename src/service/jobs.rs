@@ -22,8 +22,8 @@ use crate::config::JobsConfig;
 use crate::contract::jobs::JobKind;
 use crate::service::engine::{self, JobInput};
 use crate::service::store::{
-    Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, ModelRecord, Store,
-    StoreResult,
+    Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, ModelRecord, RetryPolicy,
+    Store, StoreResult,
 };
 use crate::service::test_hooks::TestHooks;
 
@@ -166,6 +166,25 @@ impl JobSystem {
         self.notify.notify_one();
     }
 
+    /// Jobs may have been queued unseen (e.g. the store's notifications were lost): every
+    /// idle worker looks at the queue.
+    pub fn wake_all(&self) {
+        self.notify.notify_waiters();
+    }
+
+    /// This instance's id: the prefix of its workers' lease owner names.
+    pub fn instance(&self) -> &str {
+        &self.instance
+    }
+
+    fn retry_policy(&self) -> RetryPolicy {
+        RetryPolicy {
+            max_attempts: self.config.max_attempts,
+            backoff_base: Duration::from_secs_f64(self.config.retry_backoff_seconds),
+            backoff_max: Duration::from_secs_f64(self.config.retry_backoff_max_seconds),
+        }
+    }
+
     /// A cancel was recorded in the store: stop the job at once if it runs in this process
     /// (elsewhere its worker sees the flag at its next heartbeat).
     pub fn cancel_local(&self, job_id: &str) {
@@ -203,7 +222,7 @@ impl JobSystem {
         loop {
             match self
                 .store
-                .requeue_expired(Utc::now(), self.config.max_attempts)
+                .requeue_expired(Utc::now(), &self.retry_policy())
                 .await
             {
                 Ok(r) if r.requeued + r.failed > 0 => {
@@ -530,7 +549,7 @@ mod tests {
     fn a_lease_that_cannot_be_renewed_for_its_length_stops_the_job() {
         let lease = Duration::from_secs(3);
         let t0 = Instant::now();
-        let failed = || Err(StoreError("connection refused".into()));
+        let failed = || Err(StoreError::new("connection refused"));
         // a failure inside the lease keeps the job running on the old renewal time
         assert_eq!(
             lease_after(failed(), t0, t0 + Duration::from_secs(2), lease),

@@ -40,6 +40,9 @@ pub struct Metrics {
 
 /// What a scrape reads from the rest of the service at that moment.
 pub struct Snapshot {
+    /// This instance's id (the prefix of its workers' lease owners): the jobs series are the
+    /// shared database's, the worker and cache series this instance's own.
+    pub instance: String,
     pub jobs: Vec<(String, JobStatus, u64)>,
     pub workers: usize,
     pub busy_workers: usize,
@@ -72,6 +75,14 @@ impl Metrics {
 
     pub fn render(&self, s: &Snapshot) -> String {
         let mut out = String::new();
+        let name = "aerorom_instance_info";
+        let _ = writeln!(
+            out,
+            "# HELP {name} This instance; aerorom_jobs and aerorom_queue_depth are the store's \
+             (shared by every instance on it), the worker and cache series this instance's.\n\
+             # TYPE {name} gauge\n{name}{{instance=\"{}\"}} 1",
+            escape(&s.instance)
+        );
         self.render_http(&mut out);
         render_jobs(&mut out, &s.jobs);
         let utilization = if s.workers == 0 {
@@ -236,6 +247,7 @@ mod tests {
         let m = Metrics::default();
         m.record("/healthz", "GET", 200, Duration::from_millis(2));
         let text = m.render(&Snapshot {
+            instance: "abc".into(),
             jobs: vec![("realize".into(), JobStatus::Queued, 3)],
             workers: 2,
             busy_workers: 1,
@@ -251,5 +263,6 @@ mod tests {
         assert!(text.contains("aerorom_worker_utilization 0.5"));
         assert!(text.contains("aerorom_model_cache_hits_total 4"));
         assert!(text.contains("le=\"+Inf\"} 1"));
+        assert!(text.contains("aerorom_instance_info{instance=\"abc\"} 1"));
     }
 }

@@ -62,9 +62,13 @@ fn init_logging(log: &LogConfig) {
 
 async fn run(config: Config) -> Result<(), String> {
     let config = Arc::new(config);
-    let store = store::open(&config.store.database_url, config.store.max_connections)
-        .await
-        .map_err(|e| e.to_string())?;
+    let store = store::open_with(
+        &config.store.database_url,
+        config.store.max_connections,
+        Duration::from_secs_f64(config.store.acquire_timeout_seconds),
+    )
+    .await
+    .map_err(|e| e.to_string())?;
     let jobs = JobSystem::new(store.clone(), config.jobs.clone());
     let listener = tokio::net::TcpListener::bind(&config.server.listen)
         .await
@@ -72,23 +76,63 @@ async fn run(config: Config) -> Result<(), String> {
     let addr = listener.local_addr().map_err(|e| e.to_string())?;
     announce(addr);
     let workers = jobs.start();
+    let cache = Arc::new(Cache::new(config.cache.capacity));
+    if let Some(events) = store.subscribe() {
+        tokio::spawn(relay_events(events, jobs.clone(), cache.clone()));
+    }
     let state = AppState {
         config: config.clone(),
         store,
         jobs: jobs.clone(),
-        cache: Arc::new(Cache::new(config.cache.capacity)),
+        cache,
         metrics: Arc::default(),
         openapi: Arc::new(openapi::document()),
         parsing: Arc::new(gate::ParseGate::new(&config.limits)),
     };
     let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
-    tracing::info!(%addr, workers = config.jobs.workers, "serving");
+    tracing::info!(%addr, workers = config.jobs.workers, instance = jobs.instance(), "serving");
     axum::serve(listener, app::router(state))
-        .with_graceful_shutdown(shutdown_signal(jobs.clone(), grace))
+        .with_graceful_shutdown(drain(jobs.clone(), workers, grace))
         .await
         .map_err(|e| format!("server error: {e}"))?;
-    // Workers finish their jobs within the grace period or give the leases back; the extra
-    // seconds cover the last heartbeat and store write.
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// What the other instances tell this one through the store: queued jobs wake a worker,
+/// deleted models leave the cache; after a gap in the notifications, everything cached is
+/// dropped and every idle worker looks at the queue.
+async fn relay_events(
+    mut events: tokio::sync::broadcast::Receiver<store::StoreEvent>,
+    jobs: Arc<JobSystem>,
+    cache: Arc<Cache<engine::Instance>>,
+) {
+    use tokio::sync::broadcast::error::RecvError;
+    loop {
+        match events.recv().await {
+            Ok(store::StoreEvent::JobQueued) => jobs.job_queued(),
+            Ok(store::StoreEvent::ModelDeleted(id)) => cache.remove_model(&id),
+            Ok(store::StoreEvent::Resync) | Err(RecvError::Lagged(_)) => {
+                cache.clear();
+                jobs.wake_all();
+            }
+            Err(RecvError::Closed) => return,
+        }
+    }
+}
+
+/// Resolves once the instance has drained after SIGTERM or SIGINT: the workers stop
+/// claiming and /readyz answers 503 at once (so a load balancer stops sending traffic), while
+/// the listener keeps serving; running jobs finish within the grace period or give their
+/// leases back. Then the server stops accepting and finishes the requests in flight.
+async fn drain(jobs: Arc<JobSystem>, workers: Vec<tokio::task::JoinHandle<()>>, grace: Duration) {
+    shutdown_signal().await;
+    tracing::info!(
+        grace_seconds = grace.as_secs_f64(),
+        "shutting down: not ready, draining jobs"
+    );
+    jobs.begin_shutdown(grace);
+    // The extra seconds cover the last heartbeat and store write.
     let all = futures_join(workers);
     if tokio::time::timeout(grace + Duration::from_secs(5), all)
         .await
@@ -96,8 +140,7 @@ async fn run(config: Config) -> Result<(), String> {
     {
         tracing::warn!("workers did not stop in time");
     }
-    tracing::info!("stopped");
-    Ok(())
+    tracing::info!("jobs drained; closing the listener");
 }
 
 fn announce(addr: std::net::SocketAddr) {
@@ -112,9 +155,8 @@ async fn futures_join(handles: Vec<tokio::task::JoinHandle<()>>) {
     }
 }
 
-/// Resolves on SIGTERM or SIGINT, after telling the workers to stop claiming: the server
-/// then stops accepting connections and drains the requests in flight.
-async fn shutdown_signal(jobs: Arc<JobSystem>, grace: Duration) {
+/// Resolves on SIGTERM or SIGINT.
+async fn shutdown_signal() {
     let ctrl_c = async {
         let _ = tokio::signal::ctrl_c().await;
     };
@@ -133,6 +175,4 @@ async fn shutdown_signal(jobs: Arc<JobSystem>, grace: Duration) {
         _ = ctrl_c => {}
         _ = term => {}
     }
-    tracing::info!(grace_seconds = grace.as_secs_f64(), "shutting down");
-    jobs.begin_shutdown(grace);
 }

@@ -56,6 +56,7 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiEr
 pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
     let jobs = state.store.job_counts().await?;
     let text = state.metrics.render(&Snapshot {
+        instance: state.jobs.instance().to_string(),
         jobs,
         workers: state.jobs.workers(),
         busy_workers: state.jobs.busy(),

@@ -231,6 +231,15 @@ async fn instance(
 ) -> ApiResult<Arc<Instance>> {
     let key = InstanceKey::new(id, mach, form.as_deref());
     if let Some(hit) = state.cache.get(&key) {
+        // Another instance may have deleted the model: on a shared store, a hit is served
+        // only while the model exists (cache.check_store_on_hit).
+        if state.store.is_shared()
+            && state.config.cache.check_store_on_hit
+            && !state.store.model_exists(id).await?
+        {
+            state.cache.remove_model(id);
+            return Err(ApiError::not_found("model", id));
+        }
         return Ok(hit);
     }
     let body = state

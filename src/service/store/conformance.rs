@@ -62,6 +62,19 @@ fn page(limit: u32, after: Option<Cursor>) -> PageRequest {
     PageRequest { limit, after }
 }
 
+/// At most `max_attempts` claims; retries wait between `seconds / 2` and `seconds`.
+fn policy(max_attempts: u32, seconds: f64) -> RetryPolicy {
+    RetryPolicy {
+        max_attempts,
+        backoff_base: std::time::Duration::from_secs_f64(seconds),
+        backoff_max: std::time::Duration::from_secs_f64(seconds),
+    }
+}
+
+fn millis(t: i64) -> DateTime<Utc> {
+    at(0) + Duration::milliseconds(t)
+}
+
 pub async fn datasets_and_paging(store: Arc<dyn Store>) {
     for (i, id) in ["a", "b", "c"].iter().enumerate() {
         store
@@ -304,9 +317,15 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         .await
         .unwrap()
         .unwrap();
-    let r = store.requeue_expired(at(19), 2).await.unwrap();
+    let r = store
+        .requeue_expired(at(19), &policy(2, 1.0))
+        .await
+        .unwrap();
     assert_eq!((r.requeued, r.failed), (0, 0));
-    let r = store.requeue_expired(at(21), 2).await.unwrap();
+    let r = store
+        .requeue_expired(at(21), &policy(2, 1.0))
+        .await
+        .unwrap();
     assert_eq!((r.requeued, r.failed), (1, 0));
     let j = store.get_job("j").await.unwrap().unwrap();
     assert_eq!((j.status, j.attempts), (JobStatus::Queued, 1));
@@ -334,7 +353,10 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         .unwrap()
         .unwrap();
     store.cancel_job("c", at(24)).await.unwrap();
-    let r = store.requeue_expired(at(31), 2).await.unwrap();
+    let r = store
+        .requeue_expired(at(31), &policy(2, 1.0))
+        .await
+        .unwrap();
     assert_eq!(r.failed, 1);
     let j = store.get_job("j").await.unwrap().unwrap();
     assert_eq!(j.status, JobStatus::Failed);
@@ -360,6 +382,102 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         store.cancel_job("zz", at(32)).await.unwrap(),
         CancelOutcome::NotFound
     ));
+}
+
+/// A requeued job waits out its backoff: the n-th retry between half and all of
+/// base · 2^(n−1) (capped), whatever the jitter drew.
+pub async fn requeue_backs_off(store: Arc<dyn Store>) {
+    let p = RetryPolicy {
+        max_attempts: 9,
+        backoff_base: std::time::Duration::from_secs(10),
+        backoff_max: std::time::Duration::from_secs(25),
+    };
+    store.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
+    store.enqueue_job(&job("j", "d", 1), 9).await.unwrap();
+    // (attempt, earliest claim, latest claim) in ms after the requeue at 100 s:
+    // 10 s · [0.5, 1], 20 s · [0.5, 1], then the cap of 25 s · [0.5, 1].
+    let mut now = 100_000;
+    for (attempt, lo, hi) in [(1, 5_000, 10_000), (2, 10_000, 20_000), (3, 12_500, 25_000)] {
+        let j = store
+            .claim_next_job("w", millis(now - 10_000), millis(now - 1))
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(j.attempts, attempt);
+        let r = store.requeue_expired(millis(now), &p).await.unwrap();
+        assert_eq!(r.requeued, 1);
+        assert!(store
+            .claim_next_job("w", millis(now + lo - 1), millis(now + lo))
+            .await
+            .unwrap()
+            .is_none());
+        let queued = store.get_job("j").await.unwrap().unwrap();
+        assert_eq!(queued.status, JobStatus::Queued);
+        // claimed at the latest possible end of the backoff, then left to expire again
+        now += hi + 10_000;
+    }
+    assert!(store
+        .claim_next_job("w", millis(now - 10_000), millis(now - 1))
+        .await
+        .unwrap()
+        .is_some());
+    assert!(store.model_exists("nope").await.is_ok_and(|e| !e));
+    store.insert_model(&model("m"), "{}").await.unwrap();
+    assert!(store.model_exists("m").await.unwrap());
+}
+
+/// Many workers claiming at once never get the same job, and together they get them all.
+pub async fn concurrent_claims_are_exclusive(store: Arc<dyn Store>) {
+    store.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
+    let n = 60;
+    for i in 0..n {
+        store
+            .enqueue_job(&job(&format!("j{i:03}"), "d", i), 1_000)
+            .await
+            .unwrap();
+    }
+    let mut tasks = Vec::new();
+    for w in 0..6 {
+        let store = store.clone();
+        tasks.push(tokio::spawn(async move {
+            let mut mine = Vec::new();
+            let worker = format!("w{w}");
+            while let Some(j) = store
+                .claim_next_job(&worker, at(100), at(200))
+                .await
+                .unwrap()
+            {
+                let outcome = JobOutcome::Succeeded {
+                    model: model(&format!("m-{}", j.id)),
+                    body: "{}".into(),
+                };
+                assert!(store
+                    .finish_job(&j.id, &worker, &outcome, at(101))
+                    .await
+                    .unwrap());
+                mine.push(j.id);
+            }
+            mine
+        }));
+    }
+    let mut all = Vec::new();
+    for t in tasks {
+        all.extend(t.await.unwrap());
+    }
+    let total = all.len();
+    all.sort();
+    all.dedup();
+    assert_eq!((total, all.len()), (n as usize, n as usize));
+    let models = store.list_models(&page(500, None)).await.unwrap();
+    assert_eq!(models.len(), n as usize);
+}
+
+/// The outcome of opening a store whose schema a newer aerorom migrated.
+pub async fn refuses_newer(url: &str) -> String {
+    match super::open(url, 2).await {
+        Ok(_) => panic!("a schema newer than the binary's was accepted"),
+        Err(e) => e.message,
+    }
 }
 
 mod sqlite_store {
@@ -406,6 +524,37 @@ mod sqlite_store {
     }
 
     #[tokio::test]
+    async fn requeue_backs_off() {
+        let (_dir, store) = open().await;
+        super::requeue_backs_off(store).await;
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_claims_are_exclusive() {
+        let (_dir, store) = open().await;
+        super::concurrent_claims_are_exclusive(store).await;
+    }
+
+    #[tokio::test]
+    async fn a_newer_schema_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}/store.db?mode=rwc", dir.path().display());
+        drop(super::super::open(&url, 2).await.unwrap());
+        let pool = sqlx::SqlitePool::connect(&url).await.unwrap();
+        sqlx::query(
+            "INSERT INTO _sqlx_migrations (version, description, success, checksum, \
+             execution_time) VALUES (99991231000000, 'from the future', 1, x'00', 0)",
+        )
+        .execute(&pool)
+        .await
+        .unwrap();
+        pool.close().await;
+        let message = super::refuses_newer(&url).await;
+        assert!(message.contains("newer"), "{message}");
+        assert!(message.contains("99991231000000"), "{message}");
+    }
+
+    #[tokio::test]
     async fn reopening_migrates_once_and_keeps_data() {
         let dir = tempfile::tempdir().unwrap();
         let url = format!("sqlite://{}/store.db?mode=rwc", dir.path().display());
@@ -417,5 +566,146 @@ mod sqlite_store {
         drop(store);
         let store = super::super::open(&url, 2).await.unwrap();
         assert!(store.get_dataset("kept").await.unwrap().is_some());
+    }
+}
+
+/// The same checks on PostgreSQL: every test gets a database of its own on the local server
+/// (`AEROROM_TEST_POSTGRES_URL`, default postgres://postgres@127.0.0.1:5432/test), dropped
+/// afterwards; an unreachable server fails the test.
+mod postgres_store {
+    use super::*;
+    use crate::service::store::pg_test::TestDatabase;
+
+    async fn open() -> (TestDatabase, Arc<dyn Store>) {
+        let db = TestDatabase::create().await;
+        let store = super::super::open(&db.url, 8).await.unwrap();
+        (db, store)
+    }
+
+    #[tokio::test]
+    async fn datasets_and_paging() {
+        let (_db, store) = open().await;
+        super::datasets_and_paging(store).await;
+    }
+
+    #[tokio::test]
+    async fn queue_rules() {
+        let (_db, store) = open().await;
+        super::queue_rules(store).await;
+    }
+
+    #[tokio::test]
+    async fn jobs_on_models() {
+        let (_db, store) = open().await;
+        super::jobs_on_models(store).await;
+    }
+
+    #[tokio::test]
+    async fn claims_leases_and_finishing() {
+        let (_db, store) = open().await;
+        super::claims_leases_and_finishing(store).await;
+    }
+
+    #[tokio::test]
+    async fn expiry_release_and_attempts() {
+        let (_db, store) = open().await;
+        super::expiry_release_and_attempts(store).await;
+    }
+
+    #[tokio::test]
+    async fn requeue_backs_off() {
+        let (_db, store) = open().await;
+        super::requeue_backs_off(store).await;
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_claims_are_exclusive() {
+        let (_db, store) = open().await;
+        super::concurrent_claims_are_exclusive(store).await;
+    }
+
+    #[tokio::test]
+    async fn a_newer_schema_is_refused() {
+        let db = TestDatabase::create().await;
+        drop(super::super::open(&db.url, 2).await.unwrap());
+        let pool = sqlx::PgPool::connect(&db.url).await.unwrap();
+        sqlx::query(
+            "INSERT INTO _sqlx_migrations (version, description, success, checksum, \
+             execution_time) VALUES (99991231000000, 'from the future', TRUE, '\\x00', 0)",
+        )
+        .execute(&pool)
+        .await
+        .unwrap();
+        pool.close().await;
+        let message = super::refuses_newer(&db.url).await;
+        assert!(message.contains("newer"), "{message}");
+        assert!(message.contains("99991231000000"), "{message}");
+    }
+
+    #[tokio::test]
+    async fn reopening_migrates_once_and_keeps_data() {
+        let db = TestDatabase::create().await;
+        let store = super::super::open(&db.url, 2).await.unwrap();
+        store
+            .insert_dataset(&dataset("kept", 0), "{}")
+            .await
+            .unwrap();
+        drop(store);
+        let store = super::super::open(&db.url, 2).await.unwrap();
+        assert!(store.get_dataset("kept").await.unwrap().is_some());
+    }
+
+    /// Subscribes now; the future tells whether `want` arrived within `within`.
+    fn expect(
+        store: &Arc<dyn Store>,
+        want: StoreEvent,
+        within: std::time::Duration,
+    ) -> impl std::future::Future<Output = bool> {
+        let mut events = store.subscribe().expect("PostgreSQL relays events");
+        async move {
+            let wanted = async move {
+                loop {
+                    match events.recv().await {
+                        Ok(e) if e == want => return,
+                        Ok(_) | Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => {}
+                        Err(_) => std::future::pending::<()>().await,
+                    }
+                }
+            };
+            tokio::time::timeout(within, wanted).await.is_ok()
+        }
+    }
+
+    /// A queued job and a deleted model reach another instance's store as events.
+    #[tokio::test]
+    async fn notifications_reach_other_instances() {
+        let (db, a) = open().await;
+        let b = super::super::open(&db.url, 2).await.unwrap();
+        a.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
+        a.insert_model(&model("m"), "{}").await.unwrap();
+        // b's listener connects in the background: probe with jobs until one is heard
+        let mut heard = false;
+        for i in 0..50 {
+            let probe = expect(
+                &b,
+                StoreEvent::JobQueued,
+                std::time::Duration::from_millis(200),
+            );
+            a.enqueue_job(&job(&format!("j{i}"), "d", i), 999)
+                .await
+                .unwrap();
+            if probe.await {
+                heard = true;
+                break;
+            }
+        }
+        assert!(heard, "no JobQueued notification reached the other store");
+        let deleted = expect(
+            &b,
+            StoreEvent::ModelDeleted("m".into()),
+            std::time::Duration::from_secs(10),
+        );
+        assert_eq!(a.delete_model("m").await.unwrap(), DeleteOutcome::Deleted);
+        assert!(deleted.await, "the deletion was not relayed");
     }
 }

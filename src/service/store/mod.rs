@@ -5,10 +5,15 @@
 //! them with `FOR UPDATE SKIP LOCKED` while SQLite does them with single-statement updates.
 //! Futures are boxed so the trait is object-safe and the app holds an `Arc<dyn Store>`.
 
+pub mod postgres;
 pub mod sqlite;
 
 #[cfg(test)]
 mod conformance;
+/// Fresh PostgreSQL databases for the tests (the unit tests and, through the `test-hooks`
+/// feature, the integration tests).
+#[cfg(any(test, feature = "test-hooks"))]
+pub mod pg_test;
 
 use std::future::Future;
 use std::pin::Pin;
@@ -22,11 +27,60 @@ pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = StoreResult<T>> + Send +
 
 /// A failure of the backend itself (never a client's fault).
 #[derive(Debug, Clone)]
-pub struct StoreError(pub String);
+pub struct StoreError {
+    pub message: String,
+    /// The database could not be reached or refused work for now (connection lost, server
+    /// shutting down, pool exhausted): a 503 that a retry may cure, not a 500.
+    pub unavailable: bool,
+}
+
+impl StoreError {
+    /// A store error that is not an outage (a defect, corrupt data).
+    pub fn new(message: impl Into<String>) -> StoreError {
+        StoreError {
+            message: message.into(),
+            unavailable: false,
+        }
+    }
+
+    pub fn unavailable(message: impl Into<String>) -> StoreError {
+        StoreError {
+            message: message.into(),
+            unavailable: true,
+        }
+    }
+
+    /// Classifies a driver error: lost or refused connections are outages.
+    pub fn from_sqlx(e: sqlx::Error) -> StoreError {
+        let outage = match &e {
+            sqlx::Error::Io(_)
+            | sqlx::Error::Tls(_)
+            | sqlx::Error::Protocol(_)
+            | sqlx::Error::PoolTimedOut
+            | sqlx::Error::PoolClosed
+            | sqlx::Error::WorkerCrashed => true,
+            sqlx::Error::Database(d) => d.code().is_some_and(|code| {
+                // PostgreSQL classes 08 (connection exception), 53 (insufficient resources),
+                // 57 (operator intervention: admin shutdown, pg_terminate_backend), 58
+                // (system error); 55000: the database does not accept connections now.
+                // SQLite 5 and 6: database busy or locked.
+                ["08", "53", "57", "58"].iter().any(|c| code.starts_with(c))
+                    || code == "55000"
+                    || code == "5"
+                    || code == "6"
+            }),
+            _ => false,
+        };
+        StoreError {
+            message: e.to_string(),
+            unavailable: outage,
+        }
+    }
+}
 
 impl std::fmt::Display for StoreError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "store error: {}", self.0)
+        write!(f, "store error: {}", self.message)
     }
 }
 
@@ -40,7 +94,7 @@ pub fn timestamp(t: DateTime<Utc>) -> String {
 pub fn parse_timestamp(text: &str) -> StoreResult<DateTime<Utc>> {
     DateTime::parse_from_rfc3339(text)
         .map(|t| t.with_timezone(&Utc))
-        .map_err(|e| StoreError(format!("bad timestamp {text:?}: {e}")))
+        .map_err(|e| StoreError::new(format!("bad timestamp {text:?}: {e}")))
 }
 
 #[derive(Debug, Clone)]
@@ -251,6 +305,50 @@ pub enum JobOutcome {
     Cancelled,
 }
 
+/// How jobs whose worker died are retried: at most `max_attempts` claims in all, the
+/// `n`-th retry waiting `min(backoff_max, backoff_base · 2^(n−1))`, of which a random half
+/// (equal jitter), so that the jobs of a dead instance do not all come back at once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetryPolicy {
+    pub max_attempts: u32,
+    pub backoff_base: std::time::Duration,
+    pub backoff_max: std::time::Duration,
+}
+
+impl RetryPolicy {
+    /// The wait before a job that used `attempts` claims may be claimed again; `jitter` in
+    /// [0, 1] picks the point in the upper half of the exponential step.
+    pub fn delay(&self, attempts: u32, jitter: f64) -> std::time::Duration {
+        let exponent = attempts.saturating_sub(1).min(62);
+        let step = self
+            .backoff_base
+            .checked_mul(1u32 << exponent.min(31))
+            .unwrap_or(self.backoff_max)
+            .min(self.backoff_max);
+        step.mul_f64(0.5 + 0.5 * jitter.clamp(0.0, 1.0))
+    }
+
+    /// `delay` with a fresh random jitter.
+    pub fn random_delay(&self, attempts: u32) -> chrono::Duration {
+        let bits = uuid::Uuid::new_v4().as_u128() as u64;
+        let jitter = (bits >> 11) as f64 / (1u64 << 53) as f64;
+        let d = self.delay(attempts, jitter);
+        chrono::Duration::microseconds(i64::try_from(d.as_micros()).unwrap_or(i64::MAX))
+    }
+}
+
+/// What one instance learns from the others through the store (PostgreSQL `NOTIFY`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StoreEvent {
+    /// A job became claimable (queued, released or requeued).
+    JobQueued,
+    /// A model was deleted: drop its cached instances.
+    ModelDeleted(String),
+    /// The notification connection was lost and is back: events may have been missed, so
+    /// drop every cached instance and look at the queue.
+    Resync,
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct RequeueReport {
     pub requeued: u64,
@@ -318,28 +416,66 @@ pub trait Store: Send + Sync {
     ) -> BoxFuture<'a, bool>;
     /// Gives a held job back to the queue without counting the interrupted attempt.
     fn release_job<'a>(&'a self, job_id: &'a str, worker: &'a str) -> BoxFuture<'a, bool>;
-    /// Running jobs whose lease expired go back to the queue, or fail once they used up
-    /// `max_attempts`; those whose cancel was requested end cancelled.
-    fn requeue_expired(
-        &self,
+    /// Running jobs whose lease expired go back to the queue, claimable again after the
+    /// policy's backoff, or fail once they used up its `max_attempts`; those whose cancel
+    /// was requested end cancelled.
+    fn requeue_expired<'a>(
+        &'a self,
         now: DateTime<Utc>,
-        max_attempts: u32,
-    ) -> BoxFuture<'_, RequeueReport>;
+        policy: &'a RetryPolicy,
+    ) -> BoxFuture<'a, RequeueReport>;
     /// Number of jobs by (kind, status), for /metrics.
     fn job_counts(&self) -> BoxFuture<'_, Vec<(String, JobStatus, u64)>>;
+    /// Whether the model exists (the cache's coherence check on a shared store).
+    fn model_exists<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool>;
+
+    /// Whether other instances may share this store (they may delete a model this instance
+    /// has cached, or queue jobs it should wake up for).
+    fn is_shared(&self) -> bool {
+        false
+    }
+
+    /// Events from the other instances, if the backend relays them.
+    fn subscribe(&self) -> Option<tokio::sync::broadcast::Receiver<StoreEvent>> {
+        None
+    }
+}
+
+/// Refuses a database whose schema is newer than the migrations this binary embeds (a
+/// newer aerorom migrated it): running on it could corrupt what the newer version wrote.
+pub(crate) fn check_schema_version(
+    applied: Option<i64>,
+    migrator: &sqlx::migrate::Migrator,
+) -> StoreResult<()> {
+    let known = migrator.iter().map(|m| m.version).max().unwrap_or(0);
+    match applied {
+        Some(v) if v > known => Err(StoreError::new(format!(
+            "the database schema is at version {v}, newer than the newest this aerorom knows \
+             ({known}): upgrade aerorom, or point it at another database"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// Opens the store a URL names and brings its schema up to date.
 pub async fn open(url: &str, max_connections: u32) -> StoreResult<std::sync::Arc<dyn Store>> {
+    open_with(url, max_connections, std::time::Duration::from_secs(30)).await
+}
+
+/// `open`, with the longest wait for a pooled connection before a request gets a 503.
+pub async fn open_with(
+    url: &str,
+    max_connections: u32,
+    acquire_timeout: std::time::Duration,
+) -> StoreResult<std::sync::Arc<dyn Store>> {
     if url.starts_with("sqlite:") {
         let store = sqlite::SqliteStore::open(url, max_connections).await?;
         Ok(std::sync::Arc::new(store))
     } else if url.starts_with("postgres:") || url.starts_with("postgresql:") {
-        Err(StoreError(
-            "the PostgreSQL store is not implemented yet; use a sqlite:// URL".into(),
-        ))
+        let store = postgres::PgStore::open(url, max_connections, acquire_timeout).await?;
+        Ok(std::sync::Arc::new(store))
     } else {
-        Err(StoreError(format!("unsupported database URL {url:?}")))
+        Err(StoreError::new(format!("unsupported database URL {url:?}")))
     }
 }
 

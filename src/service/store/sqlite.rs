@@ -15,15 +15,17 @@ use sqlx::{Row, SqlitePool};
 use super::{
     parse_timestamp, timestamp, BoxFuture, CancelOutcome, DatasetRecord, DeleteOutcome,
     EnqueueOutcome, Heartbeat, JobError, JobInput, JobOutcome, JobRecord, JobStatus, ModelRecord,
-    NewJob, PageRequest, RequeueReport, Store, StoreError, StoreResult,
+    NewJob, PageRequest, RequeueReport, RetryPolicy, Store, StoreError, StoreResult,
 };
+
+static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/sqlite");
 
 pub struct SqliteStore {
     pool: SqlitePool,
 }
 
 fn db(e: sqlx::Error) -> StoreError {
-    StoreError(e.to_string())
+    StoreError::from_sqlx(e)
 }
 
 const DATASET_COLUMNS: &str = "id, name, description, n_inputs, n_outputs, n_frequencies, \
@@ -47,10 +49,24 @@ impl SqliteStore {
             .connect_with(options)
             .await
             .map_err(db)?;
-        sqlx::migrate!("./migrations/sqlite")
+        let tracked: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = '_sqlx_migrations'",
+        )
+        .fetch_one(&pool)
+        .await
+        .map_err(db)?;
+        if tracked > 0 {
+            let applied: Option<i64> =
+                sqlx::query_scalar("SELECT MAX(version) FROM _sqlx_migrations WHERE success")
+                    .fetch_one(&pool)
+                    .await
+                    .map_err(db)?;
+            super::check_schema_version(applied, &MIGRATOR)?;
+        }
+        MIGRATOR
             .run(&pool)
             .await
-            .map_err(|e| StoreError(format!("migration failed: {e}")))?;
+            .map_err(|e| StoreError::new(format!("migration failed: {e}")))?;
         Ok(SqliteStore { pool })
     }
 }
@@ -59,7 +75,7 @@ fn create_parent_dir(file: &std::path::Path) -> StoreResult<()> {
     let in_memory = file.as_os_str().is_empty() || file.as_os_str() == ":memory:";
     match file.parent() {
         Some(dir) if !in_memory && !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
-            .map_err(|e| StoreError(format!("cannot create {}: {e}", dir.display()))),
+            .map_err(|e| StoreError::new(format!("cannot create {}: {e}", dir.display()))),
         _ => Ok(()),
     }
 }
@@ -69,7 +85,7 @@ fn json_text(v: &Value) -> String {
 }
 
 fn parse_json(text: &str) -> StoreResult<Value> {
-    serde_json::from_str(text).map_err(|e| StoreError(format!("bad JSON in store: {e}")))
+    serde_json::from_str(text).map_err(|e| StoreError::new(format!("bad JSON in store: {e}")))
 }
 
 fn opt_json(text: Option<String>) -> StoreResult<Option<Value>> {
@@ -88,7 +104,8 @@ fn dataset_from_row(row: &SqliteRow) -> StoreResult<DatasetRecord> {
     let mach: Option<String> = row.try_get("mach_json").map_err(db)?;
     let mach = match mach {
         Some(text) => Some(
-            serde_json::from_str(&text).map_err(|e| StoreError(format!("bad mach list: {e}")))?,
+            serde_json::from_str(&text)
+                .map_err(|e| StoreError::new(format!("bad mach list: {e}")))?,
         ),
         None => None,
     };
@@ -131,7 +148,7 @@ fn model_from_row(row: &SqliteRow) -> StoreResult<ModelRecord> {
 fn job_from_row(row: &SqliteRow) -> StoreResult<JobRecord> {
     let status: String = row.try_get("status").map_err(db)?;
     let status = JobStatus::parse(&status)
-        .ok_or_else(|| StoreError(format!("unknown job status {status:?}")))?;
+        .ok_or_else(|| StoreError::new(format!("unknown job status {status:?}")))?;
     let title: Option<String> = row.try_get("error_title").map_err(db)?;
     let detail: Option<String> = row.try_get("error_detail").map_err(db)?;
     let attempts: i64 = row.try_get("attempts").map_err(db)?;
@@ -301,8 +318,12 @@ impl SqliteStore {
         Ok(true)
     }
 
-    async fn requeue(&self, now: DateTime<Utc>, max_attempts: u32) -> StoreResult<RequeueReport> {
-        let now = timestamp(now);
+    async fn requeue(
+        &self,
+        now: DateTime<Utc>,
+        policy: &RetryPolicy,
+    ) -> StoreResult<RequeueReport> {
+        let now_text = timestamp(now);
         // One transaction with the write lock taken up front: the three rules see the same
         // expired set, and no claim or heartbeat lands between them.
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await.map_err(db)?;
@@ -312,7 +333,7 @@ impl SqliteStore {
              lease_expires_at = NULL WHERE {expired} AND cancel_requested = 1"
         );
         sqlx::query(&cancelled)
-            .bind(&now)
+            .bind(&now_text)
             .execute(&mut *tx)
             .await
             .map_err(db)?;
@@ -323,22 +344,34 @@ impl SqliteStore {
              WHERE {expired} AND attempts >= ?2"
         );
         let failed = sqlx::query(&failed)
-            .bind(&now)
-            .bind(i64::from(max_attempts))
+            .bind(&now_text)
+            .bind(i64::from(policy.max_attempts))
             .execute(&mut *tx)
             .await
             .map_err(db)?
             .rows_affected();
-        let requeued = format!(
-            "UPDATE jobs SET status = 'queued', progress = 0, lease_owner = NULL, \
-             lease_expires_at = NULL WHERE {expired}"
-        );
-        let requeued = sqlx::query(&requeued)
-            .bind(&now)
+        // The rest go back to the queue, each after its own backoff.
+        let rows = sqlx::query(&format!("SELECT id, attempts FROM jobs WHERE {expired}"))
+            .bind(&now_text)
+            .fetch_all(&mut *tx)
+            .await
+            .map_err(db)?;
+        let mut requeued = 0;
+        for row in &rows {
+            let id: String = row.try_get("id").map_err(db)?;
+            let attempts: i64 = row.try_get("attempts").map_err(db)?;
+            let wait = policy.random_delay(u32::try_from(attempts).unwrap_or(u32::MAX));
+            requeued += sqlx::query(
+                "UPDATE jobs SET status = 'queued', progress = 0, lease_owner = NULL, \
+                 lease_expires_at = NULL, run_after = ?2 WHERE id = ?1",
+            )
+            .bind(&id)
+            .bind(timestamp(now + wait))
             .execute(&mut *tx)
             .await
             .map_err(db)?
             .rows_affected();
+        }
         tx.commit().await.map_err(db)?;
         Ok(RequeueReport { requeued, failed })
     }
@@ -585,6 +618,7 @@ impl Store for SqliteStore {
                 "UPDATE jobs SET status = 'running', lease_owner = ?1, lease_expires_at = ?2, \
                  attempts = attempts + 1, started_at = COALESCE(started_at, ?3) \
                  WHERE id = (SELECT id FROM jobs WHERE status = 'queued' \
+                             AND (run_after IS NULL OR run_after <= ?3) \
                              ORDER BY created_at, id LIMIT 1) \
                  AND status = 'queued' RETURNING {JOB_COLUMNS}"
             );
@@ -658,8 +692,16 @@ impl Store for SqliteStore {
         })
     }
 
-    fn requeue_expired(&self, now: DateTime<Utc>, max: u32) -> BoxFuture<'_, RequeueReport> {
-        Box::pin(self.requeue(now, max))
+    fn requeue_expired<'a>(
+        &'a self,
+        now: DateTime<Utc>,
+        policy: &'a RetryPolicy,
+    ) -> BoxFuture<'a, RequeueReport> {
+        Box::pin(self.requeue(now, policy))
+    }
+
+    fn model_exists<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool> {
+        Box::pin(self.exists("models", id))
     }
 
     fn job_counts(&self) -> BoxFuture<'_, Vec<(String, JobStatus, u64)>> {
