@@ -10,7 +10,7 @@ x-aerorom: &aerorom
     context: ..
     dockerfile: docker/Dockerfile
   image: aerorom:latest
-  environment: &aerorom-env
+  environment:
     AEROROM_LISTEN: "0.0.0.0:8080"
     AEROROM_DATABASE_URL: "postgres://aerorom@postgres:5432/aerorom"
     AEROROM_LOG__FORMAT: "json"
