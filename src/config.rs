@@ -38,6 +38,7 @@ pub struct ServerConfig {
     pub body_limit_bytes: usize,
     pub evaluate_max_points: usize,
     pub shutdown_grace_seconds: f64,
+    pub drain_seconds: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -165,6 +166,9 @@ impl Config {
             && self.server.shutdown_grace_seconds >= 0.0)
         {
             return Err("invalid configuration: server.shutdown_grace_seconds must be >= 0".into());
+        }
+        if !(self.server.drain_seconds.is_finite() && self.server.drain_seconds >= 0.0) {
+            return Err("invalid configuration: server.drain_seconds must be >= 0".into());
         }
         let backoff = [
             (

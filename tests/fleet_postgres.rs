@@ -544,3 +544,42 @@ async fn sigterm_drains_while_listening_and_hands_the_job_over() {
         "a released attempt does not count: {job}"
     );
 }
+
+/// A managed database asks for TLS: with `sslmode=require` in its URL an instance connects
+/// encrypted, as the server sees it in `pg_stat_ssl` (the local server offers TLS with a
+/// self-signed certificate, which `require` accepts without checking it, as libpq does).
+/// Built without TLS, the instance would not start on such a URL.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_instance_connects_over_tls_when_its_url_asks() {
+    let db = TestDatabase::create().await;
+    let mut check = pg(&db).await;
+    let offered: String = sqlx::query_scalar("SHOW ssl")
+        .fetch_one(&mut check)
+        .await
+        .expect("SHOW ssl");
+    assert_eq!(
+        offered, "on",
+        "the local PostgreSQL must offer TLS for this test"
+    );
+    let separator = if db.url.contains('?') { '&' } else { '?' };
+    let url = format!("{}{separator}sslmode=require", db.url);
+    let server = Server::start(&[("AEROROM_DATABASE_URL", url.as_str())]);
+    let dataset_id = server.create_dataset(&siso_dataset("tls")).await;
+    assert!(!dataset_id.is_empty());
+    let encrypted: i64 = sqlx::query_scalar(
+        "SELECT COUNT(*) FROM pg_stat_ssl s JOIN pg_stat_activity a ON a.pid = s.pid \
+         WHERE a.datname = current_database() AND s.ssl AND a.pid <> pg_backend_pid()",
+    )
+    .fetch_one(&mut check)
+    .await
+    .expect("pg_stat_ssl");
+    let plain: i64 = sqlx::query_scalar(
+        "SELECT COUNT(*) FROM pg_stat_ssl s JOIN pg_stat_activity a ON a.pid = s.pid \
+         WHERE a.datname = current_database() AND NOT s.ssl AND a.pid <> pg_backend_pid()",
+    )
+    .fetch_one(&mut check)
+    .await
+    .expect("pg_stat_ssl");
+    assert!(encrypted >= 1, "no encrypted connection of the instance");
+    assert_eq!(plain, 0, "the instance opened unencrypted connections");
+}

@@ -195,6 +195,38 @@ async fn sigterm_releases_a_running_job_that_outlives_the_grace_period() {
     assert_eq!(job["attempts"], 1);
 }
 
+/// An idle instance behind a load balancer: after SIGTERM it keeps serving for the drain
+/// period, /readyz answering 503 so that health checks take it out of rotation, then exits.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_keeps_an_idle_instance_listening_for_the_drain_period() {
+    let mut server = Server::start(&[("AEROROM_SERVER__DRAIN_SECONDS", "2")]);
+    assert_eq!(server.get("/readyz").await.status(), 200);
+    let signalled = std::time::Instant::now();
+    let ok = std::process::Command::new("kill")
+        .args(["-TERM", &server.pid().to_string()])
+        .status()
+        .expect("kill")
+        .success();
+    assert!(ok);
+    let mut not_ready = 0;
+    while signalled.elapsed() < Duration::from_millis(1500) {
+        match server.get("/readyz").await.status().as_u16() {
+            503 => not_ready += 1,
+            200 => {}
+            other => panic!("/readyz answered {other} while draining"),
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(not_ready > 0, "/readyz never said 503");
+    assert_eq!(server.get("/healthz").await.status(), 200);
+    server.terminate();
+    assert!(
+        signalled.elapsed() >= Duration::from_secs(2),
+        "stopped after {:?}",
+        signalled.elapsed()
+    );
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_lets_a_short_job_finish() {
     let mut server = Server::start(&[

@@ -90,9 +90,10 @@ async fn run(config: Config) -> Result<(), String> {
         parsing: Arc::new(gate::ParseGate::new(&config.limits)),
     };
     let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
+    let listen_on = Duration::from_secs_f64(config.server.drain_seconds);
     tracing::info!(%addr, workers = config.jobs.workers, instance = jobs.instance(), "serving");
     axum::serve(listener, app::router(state))
-        .with_graceful_shutdown(drain(jobs.clone(), workers, grace))
+        .with_graceful_shutdown(drain(jobs.clone(), workers, grace, listen_on))
         .await
         .map_err(|e| format!("server error: {e}"))?;
     tracing::info!("stopped");
@@ -124,9 +125,17 @@ async fn relay_events(
 /// Resolves once the instance has drained after SIGTERM or SIGINT: the workers stop
 /// claiming and /readyz answers 503 at once (so a load balancer stops sending traffic), while
 /// the listener keeps serving; running jobs finish within the grace period or give their
-/// leases back. Then the server stops accepting and finishes the requests in flight.
-async fn drain(jobs: Arc<JobSystem>, workers: Vec<tokio::task::JoinHandle<()>>, grace: Duration) {
+/// leases back, and the listener serves for `listen_on` at least, so that health checks see
+/// the 503 before the port closes. Then the server stops accepting and finishes the requests
+/// in flight.
+async fn drain(
+    jobs: Arc<JobSystem>,
+    workers: Vec<tokio::task::JoinHandle<()>>,
+    grace: Duration,
+    listen_on: Duration,
+) {
     shutdown_signal().await;
+    let listening = tokio::time::sleep(listen_on);
     tracing::info!(
         grace_seconds = grace.as_secs_f64(),
         "shutting down: not ready, draining jobs"
@@ -140,7 +149,9 @@ async fn drain(jobs: Arc<JobSystem>, workers: Vec<tokio::task::JoinHandle<()>>, 
     {
         tracing::warn!("workers did not stop in time");
     }
-    tracing::info!("jobs drained; closing the listener");
+    tracing::info!("jobs drained");
+    listening.await;
+    tracing::info!("closing the listener");
 }
 
 fn announce(addr: std::net::SocketAddr) {

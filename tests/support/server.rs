@@ -29,10 +29,18 @@ impl Server {
     pub fn start_with_args(env: &[(&str, &str)], args: &[&str]) -> Server {
         let temp = tempfile::tempdir().expect("temp dir");
         let dir = temp.path().to_path_buf();
-        let env = env
+        // no load balancer fronts a test instance: it stops listening once drained, unless
+        // the test asks for a drain period
+        let mut env: Vec<(String, String)> = env
             .iter()
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect();
+        if !env
+            .iter()
+            .any(|(k, _)| k == "AEROROM_SERVER__DRAIN_SECONDS")
+        {
+            env.push(("AEROROM_SERVER__DRAIN_SECONDS".into(), "0".into()));
+        }
         let mut server = Server {
             child: None,
             base: String::new(),
