@@ -557,3 +557,68 @@ fn a_controller_with_a_large_feedthrough() {
         "loewner {loewner}, best exact method {best}"
     );
 }
+
+/// A parametric model: `mach` picks the instance that is discretized. The zero-order hold
+/// keeps the steady state exactly (R(0) = 1, K_d(1) = K(0)), so K_d(1) of the discrete model
+/// at each Mach must equal the continuous instance's K(0) there, computed here; and the
+/// quasi-steady lift slope ∂c_l/∂θ of the flat plate follows Prandtl–Glauert,
+/// ∝ 1/√(1 − M²), from Mach 0.3 to 0.6 (ratio 1.1926) to the few percent of a thin-plate
+/// solver. Without `mach` the job is refused, naming it.
+#[test]
+fn a_parametric_model_is_discretized_at_the_mach_asked() {
+    let dataset = load_dataset("possio_train.json");
+    let options = aerorom::contract::options::parse_realize_options(Some(&json!({
+        "parametric": {"method": "global_basis"}, "tolerance": 1e-6, "polynomial_degree": 0,
+        "order": null
+    })))
+    .expect("valid options");
+    let model = aerorom::contract::model::run_realize(&dataset, &options, &NoMonitor)
+        .expect("parametric model");
+    let lift_slope = |mach: f64| -> f64 {
+        let job = parse_discretize_options(Some(&json!({
+            "method": "zoh", "sampling_time": 1e-3, "velocity": 100.0,
+            "reference_length": 0.5, "mach": mach
+        })))
+        .expect("valid options");
+        let discrete = run_discretize(&model, &job, "model_id", &NoMonitor)
+            .expect("discretized")
+            .instantiate(None, None)
+            .expect("instance")
+            .state_space_with_quality_json(None);
+        assert_eq!(discrete["time"], "discrete");
+        let continuous = model
+            .instantiate(Some(mach), None)
+            .expect("instance")
+            .state_space_json("m");
+        let k_d = dense_response(&discrete, c(1.0));
+        let k_0 = dense_response(&continuous, c(0.0));
+        // I − A_d ≈ −A·h is as ill-conditioned as the slowest aerodynamic lag is slow (data
+        // down to k = 1e-6): agreement to 1e-6 of the largest entry is what double precision
+        // leaves, while another Mach's instance differs by percents
+        let largest = k_0.iter().flatten().map(|s| s.abs()).fold(0.0, f64::max);
+        for (row_d, row_0) in k_d.iter().zip(&k_0) {
+            for (d, s) in row_d.iter().zip(row_0) {
+                assert!(
+                    (*d - *s).abs() <= 1e-6 * largest,
+                    "{d:?} against {s:?} (largest {largest:e})"
+                );
+            }
+        }
+        // output c_l, input θ
+        k_d[0][1].re
+    };
+    let ratio = lift_slope(0.3) / lift_slope(0.6);
+    let prandtl_glauert = (1.0f64 - 0.6 * 0.6).sqrt().recip() / (1.0f64 - 0.3 * 0.3).sqrt().recip();
+    assert!(
+        (ratio * prandtl_glauert - 1.0).abs() < 0.05,
+        "lift slopes 0.3/0.6: {ratio}, Prandtl–Glauert {}",
+        1.0 / prandtl_glauert
+    );
+    let without_mach = parse_discretize_options(Some(&json!({
+        "method": "zoh", "sampling_time": 1e-3, "velocity": 100.0, "reference_length": 0.5
+    })))
+    .expect("valid options");
+    let refused = run_discretize(&model, &without_mach, "model_id", &NoMonitor)
+        .expect_err("no mach for a parametric model");
+    assert!(format!("{refused:?}").contains("mach"), "{refused:?}");
+}
