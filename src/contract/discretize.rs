@@ -6,7 +6,7 @@ use serde_json::{json, Map, Value};
 
 use crate::contract::jobs::engine_problem;
 use crate::contract::matrix::finite_number;
-use crate::contract::model::{Names, StoredModel};
+use crate::contract::model::StoredModel;
 use crate::contract::problem::Errors;
 use crate::contract::reduce::ModelFacts;
 use crate::contract::Problem;
@@ -334,15 +334,9 @@ pub fn run_discretize(
         ),
         other => engine_problem(other),
     })?;
-    StoredModel::from_model(
-        &discrete,
-        Names {
-            name: format!("{} (discretized)", model.name()),
-            inputs: model.inputs.clone(),
-            outputs: model.outputs.clone(),
-        },
-    )
-    .map_err(engine_problem)
+    model
+        .derived(&discrete, "discretized")
+        .map_err(engine_problem)
 }
 
 #[cfg(test)]

@@ -135,6 +135,19 @@ pub fn run_realize(
 
 impl StoredModel {
     /// The stored form of an engine model.
+    /// A model a job made from this one (reduced, discretized): its channel names, and its
+    /// name with what was done in parentheses.
+    pub fn derived(&self, made: &Model, what: &str) -> Result<StoredModel, numerics::Error> {
+        StoredModel::from_model(
+            made,
+            Names {
+                name: format!("{} ({what})", self.name()),
+                inputs: self.inputs.clone(),
+                outputs: self.outputs.clone(),
+            },
+        )
+    }
+
     pub fn from_model(model: &Model, names: Names) -> Result<StoredModel, numerics::Error> {
         let realizations = match model {
             Model::Linear(m) => Realizations::StateSpace {

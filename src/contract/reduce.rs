@@ -6,7 +6,7 @@ use serde_json::{json, Map, Value};
 
 use crate::contract::jobs::engine_problem;
 use crate::contract::matrix::finite_number;
-use crate::contract::model::{Names, StoredModel};
+use crate::contract::model::StoredModel;
 use crate::contract::problem::Errors;
 use crate::contract::Problem;
 use crate::numerics::jobs::{self, ReduceJob};
@@ -315,15 +315,7 @@ pub fn run_reduce(
     let engine_model = model.to_model()?;
     let job = engine_job(job, engine_model.unit());
     let reduced = jobs::reduce(&engine_model, &job, monitor).map_err(engine_problem)?;
-    StoredModel::from_model(
-        &reduced,
-        Names {
-            name: format!("{} (reduced)", model.name()),
-            inputs: model.inputs.clone(),
-            outputs: model.outputs.clone(),
-        },
-    )
-    .map_err(engine_problem)
+    model.derived(&reduced, "reduced").map_err(engine_problem)
 }
 
 #[cfg(test)]
