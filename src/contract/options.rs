@@ -7,13 +7,17 @@ use crate::contract::matrix::finite_number;
 use crate::contract::problem::Errors;
 use crate::contract::Problem;
 use crate::numerics::jobs::{Comparison, RealizeJob};
+use crate::numerics::models::quality::Refinement;
 use crate::numerics::parametric::Method;
 use crate::numerics::realization::lags::Lags;
+use crate::numerics::realization::minimal_state::START_ITERATIONS;
 use crate::numerics::realization::realize::{FitMethod, Selection, Weighting};
 use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
 
-const NAMES: [&str; 20] = [
+const NAMES: [&str; 22] = [
     "method",
+    "refinement",
+    "refinement_iterations",
     "smoothing",
     "max_validation_ratio",
     "order",
@@ -90,6 +94,7 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
             }
         },
     };
+    engine.refinement = refinement(body, &engine, &mut errors);
     let compare = compare(body.get("compare"), &mut errors);
     engine.tangential = choice(
         body,
@@ -126,6 +131,77 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
         parametric,
         compare,
     })
+}
+
+const REFINEMENTS: [&str; 5] = [
+    "auto",
+    "minimax",
+    "least_squares",
+    "minimum_state_start",
+    "roger_start",
+];
+
+/// `refinement` and `refinement_iterations`: the stage of a minimal-state fit to return, for
+/// a Loewner fit with a number of states (`states`, `max_states`, `order: "auto"`).
+fn refinement(
+    body: &Map<String, Value>,
+    engine: &numerics::RealizeOptions,
+    errors: &mut Errors,
+) -> Option<Refinement> {
+    let name = match body.get("refinement") {
+        None => "auto",
+        Some(v) => match v.as_str().filter(|n| REFINEMENTS.contains(n)) {
+            Some(n) => n,
+            None => {
+                errors.push(
+                    "options.refinement",
+                    format!("must be one of {}", REFINEMENTS.join(", ")),
+                );
+                "auto"
+            }
+        },
+    };
+    let iterations = match body.get("refinement_iterations") {
+        None => 0,
+        Some(v) => match v.as_u64().filter(|n| *n as usize <= START_ITERATIONS) {
+            Some(n) if name.ends_with("_start") => n as usize,
+            Some(_) => {
+                errors.push(
+                    "options.refinement_iterations",
+                    "only with \"refinement\": \"minimum_state_start\" or \"roger_start\"",
+                );
+                0
+            }
+            None => {
+                errors.push(
+                    "options.refinement_iterations",
+                    format!("must be an integer from 0 to {START_ITERATIONS}"),
+                );
+                0
+            }
+        },
+    };
+    let explicit = name != "auto";
+    if explicit && engine.method != FitMethod::Loewner {
+        errors.push(
+            "options.refinement",
+            "only for \"method\": \"loewner\" (the incumbents have no stages)",
+        );
+    }
+    if explicit && engine.selection == Selection::Loewner {
+        errors.push(
+            "options.refinement",
+            "applies to fits with a number of states (`states`, `max_states`, `order`: \"auto\"), \
+             not to the Loewner step's `order` or `tolerance`",
+        );
+    }
+    match name {
+        "minimax" => Some(Refinement::Minimax),
+        "least_squares" => Some(Refinement::LeastSquares),
+        "minimum_state_start" => Some(Refinement::MinimumStateStart { iterations }),
+        "roger_start" => Some(Refinement::RogerStart { iterations }),
+        _ => None,
+    }
 }
 
 const WEIGHTING: [(&str, Weighting); 2] = [
@@ -488,7 +564,11 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
         "validation": e.validate,
         "smoothing": e.smoothing,
         "max_validation_ratio": e.max_validation_ratio,
+        "refinement": e.refinement.map_or("auto", Refinement::as_str),
     });
+    if let Some(n) = e.refinement.and_then(Refinement::iterations) {
+        v["refinement_iterations"] = json!(n);
+    }
     match e.selection {
         Selection::States(s) => v["states"] = json!(s),
         Selection::MaxStates { max, target } => {

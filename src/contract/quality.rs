@@ -78,12 +78,21 @@ fn held_out_json(h: &HeldOut) -> Value {
     });
     if let Some(r) = h.refinement {
         v["refinement"] = json!(r.as_str());
+        if let Some(n) = r.iterations() {
+            v["refinement_iterations"] = json!(n);
+        }
     }
     if !h.alternatives.is_empty() {
         v["alternatives"] = h
             .alternatives
             .iter()
-            .map(|(r, e)| json!({"refinement": r.as_str(), "value": number(*e)}))
+            .map(|(r, e)| {
+                let mut a = json!({"refinement": r.as_str(), "value": number(*e)});
+                if let Some(n) = r.iterations() {
+                    a["iterations"] = json!(n);
+                }
+                a
+            })
             .collect();
     }
     v

@@ -24,7 +24,7 @@ use crate::service::schema;
         schema::Problem, schema::FieldError, schema::Health,
         schema::DatasetInput, schema::SampleInput, schema::DatasetSummary, schema::DatasetPage,
         schema::ModelImport, schema::ModelSummary, schema::ModelPage, schema::ModelSource,
-        schema::Quality, schema::PerMach, schema::ValidationError, schema::RefinementError, schema::SelectionCandidate,
+        schema::Quality, schema::PerMach, schema::ValidationError, schema::RefinementError, schema::RefinementChoice, schema::SelectionCandidate,
         schema::ComparisonRow, schema::Weighting, schema::CompareOptions, schema::StateSpace, schema::ComplexVector,
         schema::EvaluateRequest, schema::EvaluateResponse,
         schema::JobRequest, schema::Job, schema::JobErrorView, schema::JobPage,

@@ -392,18 +392,37 @@ pub struct ValidationError {
     /// A model with a number of states: the stage of its fit that is returned, the one with
     /// the smallest `value` — `minimax` (least squares made minimax by Lawson's iteration),
     /// `least_squares` (the joint refinement alone), `minimum_state_start` or `roger_start`
-    /// (Karpel's or Roger's fit, a start of the refinement, before it moved).
+    /// (Karpel's or Roger's fit, a start of the refinement, after `refinement_iterations`
+    /// iterations of the refinement from it: early stopping).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement: Option<String>,
+    /// With `minimum_state_start` and `roger_start`: iterations of the joint refinement from
+    /// the incumbent's fit (0, 1, 2, 4, 8 or 16 are tried).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement_iterations: Option<usize>,
     /// Each stage's worst held-out error, from the same refits.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub alternatives: Vec<RefinementError>,
+}
+
+/// The stage of a minimal-state fit an option pins.
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RefinementChoice {
+    Auto,
+    Minimax,
+    LeastSquares,
+    MinimumStateStart,
+    RogerStart,
 }
 
 /// One stage of a fit and its worst held-out error.
 #[derive(Serialize, ToSchema)]
 pub struct RefinementError {
     pub refinement: String,
+    /// With `minimum_state_start` and `roger_start`: iterations of the refinement from it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
     pub value: f64,
 }
 
@@ -661,6 +680,15 @@ pub struct RealizeOptions {
     /// is — a model that predicts much worse between the samples than at them has begun to
     /// interpolate, and its fit error would mislead. Null: no bound.
     pub max_validation_ratio: Option<f64>,
+    /// Default `auto`: the stage of a Loewner fit with a number of states (`states`,
+    /// `max_states`, `order: "auto"`) to return — by default the one with the smallest
+    /// held-out error (`quality.validation_error.refinement`), the minimax one without
+    /// validation. Pinning it refits exactly one procedure, e.g. to reproduce a held-out error.
+    pub refinement: Option<RefinementChoice>,
+    /// 0 to 30, default 0; only with `minimum_state_start` or `roger_start`: iterations of the
+    /// joint refinement from that incumbent's fit.
+    #[schema(minimum = 0, maximum = 30)]
+    pub refinement_iterations: Option<u64>,
     /// Other methods at other numbers of states, reported in `quality.comparison`.
     pub compare: Option<CompareOptions>,
     /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.

@@ -137,10 +137,11 @@ pub enum Refinement {
     Minimax,
     /// the joint least-squares refinement of the best start
     LeastSquares,
-    /// Karpel's minimum-state fit the refinement can start from, before it moves
-    MinimumStateStart,
-    /// Roger's fit the refinement can start from, before it moves
-    RogerStart,
+    /// Karpel's minimum-state fit the refinement can start from, after this many iterations
+    /// of the joint refinement from it (0: as Karpel's method leaves it)
+    MinimumStateStart { iterations: usize },
+    /// Roger's fit the refinement can start from, the same way
+    RogerStart { iterations: usize },
 }
 
 impl Refinement {
@@ -148,8 +149,17 @@ impl Refinement {
         match self {
             Refinement::Minimax => "minimax",
             Refinement::LeastSquares => "least_squares",
-            Refinement::MinimumStateStart => "minimum_state_start",
-            Refinement::RogerStart => "roger_start",
+            Refinement::MinimumStateStart { .. } => "minimum_state_start",
+            Refinement::RogerStart { .. } => "roger_start",
+        }
+    }
+
+    /// Iterations of the joint refinement from an incumbent's start; None for the other stages.
+    pub fn iterations(self) -> Option<usize> {
+        match self {
+            Refinement::MinimumStateStart { iterations }
+            | Refinement::RogerStart { iterations } => Some(iterations),
+            _ => None,
         }
     }
 }

@@ -15,7 +15,9 @@ use crate::numerics::monitor::{check_cancelled, checkpoint, CancelOnly};
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
 use crate::numerics::realization::ode_form::FitSet;
-use crate::numerics::realization::pole_refinement::{refine, WeightedData, MAX_ITERATIONS};
+use crate::numerics::realization::pole_refinement::{
+    refine, refine_path, WeightedData, MAX_ITERATIONS,
+};
 use crate::numerics::realization::realize::{
     realize_response, RealizeOptions, Selection, Weighting, EQUATIONS_PER_UNKNOWN,
 };
@@ -29,10 +31,14 @@ const ALTERNATIONS: usize = 3;
 /// Every start is refined this far, and only the best to convergence: starts that differ
 /// matter in the first iterations, and the full refinement of all of them was most of the
 /// time of a fit.
-const START_ITERATIONS: usize = 30;
+pub const START_ITERATIONS: usize = 30;
 /// A Lawson round starts from the previous round's model with slightly changed weights: a
 /// few iterations follow it.
 const LAWSON_ITERATIONS: usize = 20;
+/// Points on the refinement's path from an incumbent's start kept as stages (early stopping):
+/// one per doubling of the iterations, so the path is resolved evenly on the logarithmic scale
+/// on which its cost falls, up to the START_ITERATIONS every start is refined by.
+const PATH_ITERATIONS: [usize; 6] = [0, 1, 2, 4, 8, 16];
 
 /// How hard a fit searches. A sweep over numbers of states refits every size once per
 /// held-out fold, so it takes the quick search; a model that is returned (and its own
@@ -118,11 +124,16 @@ pub fn fit_states_weighted(
             prepared.restore(&grown.least_squares),
         ),
     ];
-    if let Some(karpel) = &grown.minimum_state_start {
-        stages.push((Refinement::MinimumStateStart, prepared.restore(karpel)));
+    let path = path_iterations(options);
+    for (&iterations, karpel) in path.iter().zip(&grown.minimum_state_path) {
+        let stage = Refinement::MinimumStateStart { iterations };
+        stages.push((stage, prepared.restore(karpel)));
     }
-    if let Some(roger) = &grown.roger_start {
-        stages.push((Refinement::RogerStart, prepared.restore(roger)));
+    for (&iterations, roger) in path.iter().zip(&grown.roger_path) {
+        stages.push((
+            Refinement::RogerStart { iterations },
+            prepared.restore(roger),
+        ));
     }
     Ok(StatesFit {
         model: prepared.restore(&model),
@@ -132,13 +143,24 @@ pub fn fit_states_weighted(
     })
 }
 
-/// The least-squares model with `states` states, and Karpel's start it may have come from.
+/// The iterations after which the refinement from an incumbent's start is kept as a stage:
+/// PATH_ITERATIONS, or the one a request pins.
+fn path_iterations(options: &RealizeOptions) -> Vec<usize> {
+    match options.refinement.and_then(Refinement::iterations) {
+        Some(n) => vec![n],
+        None => PATH_ITERATIONS.to_vec(),
+    }
+}
+
+/// The least-squares model with `states` states, and the incumbents' starts it may have come
+/// from.
 struct GrownFit {
     least_squares: RankOneModel,
-    /// Karpel's minimum-state fit made consistent in this model class, when it was a start
-    minimum_state_start: Option<RankOneModel>,
+    /// Karpel's minimum-state fit made consistent in this model class, when it was a start, and
+    /// its refinement after each of PATH_ITERATIONS (empty otherwise)
+    minimum_state_path: Vec<RankOneModel>,
     /// Roger's fit, the same way
-    roger_start: Option<RankOneModel>,
+    roger_path: Vec<RankOneModel>,
 }
 
 /// The least-squares model with `states` states. Growing from the model with half as many
@@ -181,19 +203,29 @@ fn grown_fit(
     let roger_index = roger.is_some().then_some(starts.len());
     starts.extend(roger);
     let mut refined = Vec::with_capacity(starts.len());
-    let (mut minimum_state_start, mut roger_start) = (None, None);
+    let (mut minimum_state_path, mut roger_path) = (Vec::new(), Vec::new());
     let count = starts.len();
     for (n, start) in starts.into_iter().enumerate() {
         check_cancelled(monitor)?;
         checkpoint(monitor, n as f64 / count as f64)?;
         let consistent = alternate(start, &data, monitor)?;
+        let incumbent = top && [karpel_index, roger_index].contains(&Some(n));
+        let snapshots = if incumbent {
+            path_iterations(options)
+        } else {
+            Vec::new()
+        };
+        let (model, path) = refine_path(consistent, &data, START_ITERATIONS, &snapshots, monitor)?;
+        let path: Vec<RankOneModel> = path
+            .into_iter()
+            .take_while(|m| data.cost(m).is_finite())
+            .collect();
         if karpel_index == Some(n) {
-            minimum_state_start = Some(consistent.clone());
+            minimum_state_path = path;
+        } else if roger_index == Some(n) {
+            roger_path = path;
         }
-        if roger_index == Some(n) {
-            roger_start = Some(consistent.clone());
-        }
-        refined.push(refine(consistent, &data, START_ITERATIONS, monitor)?);
+        refined.push(model);
     }
     // a start whose least squares broke down (a non-finite cost) is no candidate: total_cmp
     // would rank a negative NaN first
@@ -206,8 +238,8 @@ fn grown_fit(
         .ok_or(Error::NoConvergence("the minimal-state fit"))?;
     Ok(GrownFit {
         least_squares: refine(best, &data, MAX_ITERATIONS, monitor)?,
-        minimum_state_start: minimum_state_start.filter(|m| data.cost(m).is_finite()),
-        roger_start: roger_start.filter(|m| data.cost(m).is_finite()),
+        minimum_state_path,
+        roger_path,
     })
 }
 

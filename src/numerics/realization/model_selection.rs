@@ -456,14 +456,6 @@ struct Settled {
     held: Option<HeldOut>,
 }
 
-/// The stages a minimal-state fit is measured at, in the order of preference on a tie.
-const STAGES: [Refinement; 4] = [
-    Refinement::Minimax,
-    Refinement::LeastSquares,
-    Refinement::MinimumStateStart,
-    Refinement::RogerStart,
-];
-
 /// Fits `states` states and measures the held-out error from refits with the same options. A
 /// minimal-state fit's stages are each measured from the same refits; the one returned has
 /// the smallest worst held-out error among those within `ratio` times their fit error (among
@@ -476,11 +468,12 @@ fn fit_and_validate(
     ratio: Option<f64>,
     monitor: &dyn Monitor,
 ) -> Result<Settled, Error> {
-    let mut fitted = fit(response, options, states, search, monitor)?;
+    let mut fitted = pinned(fit(response, options, states, search, monitor)?, options)?;
+    // in the order of the fit's stages, which decides a tie: minimax first
     let stages: Vec<Option<Refinement>> = if fitted.stages.is_empty() {
         vec![None]
     } else {
-        STAGES.iter().map(|s| Some(*s)).collect()
+        fitted.stages.iter().map(|(s, _)| Some(*s)).collect()
     };
     let refits = |kept: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
         let refit = fit(kept, options, states, search, &NoMonitor)?;
@@ -542,6 +535,34 @@ fn fit_and_validate(
         fit_error,
         held: Some(held),
     })
+}
+
+/// A fit reduced to the stage `options.refinement` pins, when it does; an error naming the
+/// option when the fit has no such stage (Roger's start needs a multiple of min(n_y, n_u)
+/// states; the incumbents' fits can fail on some data).
+fn pinned(mut fitted: Fitted, options: &RealizeOptions) -> Result<Fitted, Error> {
+    let Some(stage) = options.refinement else {
+        return Ok(fitted);
+    };
+    let Some(model) = stage_model(&fitted, Some(stage)).cloned() else {
+        return Err(Error::option(
+            "refinement",
+            format!(
+                "this fit has no stage \"{}\" (available: {})",
+                stage.as_str(),
+                available_stages(&fitted)
+            ),
+        ));
+    };
+    fitted.ode = model.clone();
+    fitted.stages = vec![(stage, model)];
+    Ok(fitted)
+}
+
+fn available_stages(fitted: &Fitted) -> String {
+    let mut names: Vec<&str> = fitted.stages.iter().map(|(s, _)| s.as_str()).collect();
+    names.dedup();
+    names.join(", ")
 }
 
 /// The model of a stage of the fit, or the fit's own model for None.

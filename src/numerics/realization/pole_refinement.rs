@@ -39,6 +39,27 @@ pub fn refine(
     max_iterations: usize,
     monitor: &dyn Monitor,
 ) -> Result<RankOneModel, Error> {
+    Ok(refine_path(start, data, max_iterations, &[], monitor)?.0)
+}
+
+/// `refine`, also returning the model after each number of iterations in `snapshots` (the
+/// final model for those the iteration did not reach, having converged before): points on
+/// the path from the start to the least-squares minimum, which a held-out error can choose
+/// from (early stopping).
+pub fn refine_path(
+    start: RankOneModel,
+    data: &WeightedData<'_>,
+    max_iterations: usize,
+    snapshots: &[usize],
+    monitor: &dyn Monitor,
+) -> Result<(RankOneModel, Vec<RankOneModel>), Error> {
+    let mut path: Vec<Option<RankOneModel>> = vec![None; snapshots.len()];
+    let mut take_snapshots = |done: usize, model: &RankOneModel| {
+        for (slot, _) in path.iter_mut().zip(snapshots).filter(|(_, &n)| n == done) {
+            *slot = Some(upper_half_plane(model.clone()));
+        }
+    };
+    take_snapshots(0, &start);
     let layout = Layout::of(&start);
     let mut x = layout.pack(&start);
     let mut model = start;
@@ -47,7 +68,7 @@ pub fn refine(
     let mut damping = 1e-3;
     let mut scales = vec![0.0; x.len()];
     let mut small_steps = 0;
-    for _ in 0..max_iterations {
+    for done in 1..=max_iterations {
         check_cancelled(monitor)?;
         let j = jacobian(&model, &layout, data);
         let normal = sequential_product(&j, &j);
@@ -81,8 +102,14 @@ pub fn refine(
         if !accepted || small_steps >= 2 || cost == 0.0 {
             break;
         }
+        take_snapshots(done, &model);
     }
-    Ok(upper_half_plane(model))
+    let model = upper_half_plane(model);
+    let path = path
+        .into_iter()
+        .map(|m| m.unwrap_or_else(|| model.clone()))
+        .collect();
+    Ok((model, path))
 }
 
 /// Each pair by its pole of positive imaginary part (the parameters let ω change sign; the
@@ -390,6 +417,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The path's points are the refinement stopped after that many iterations: the start at
+    /// 0, each snapshot's cost no higher than the one before, and the point after n
+    /// iterations the model a refinement limited to n iterations returns.
+    #[test]
+    fn the_path_is_the_refinement_stopped_early() {
+        let truth = example();
+        let omegas: Vec<f64> = (0..40).map(|k| 0.02 * 1.12f64.powi(k)).collect();
+        let values = truth.response(&omegas);
+        let weights = vec![1.0; omegas.len()];
+        let data = WeightedData {
+            omegas: &omegas,
+            values: &values,
+            weights: &weights,
+        };
+        let mut start = truth.clone();
+        start.reals[0].pole = -0.5;
+        start.pairs[0].pole = c64::new(-0.06, 1.2);
+        let snapshots = [0, 1, 2, 4, 8, 16];
+        let (last, path) = refine_path(start.clone(), &data, 30, &snapshots, &NoMonitor).unwrap();
+        assert_eq!(data.cost(&path[0]), data.cost(&start));
+        for pair in path.windows(2) {
+            assert!(data.cost(&pair[1]) <= data.cost(&pair[0]));
+        }
+        assert!(data.cost(&last) <= data.cost(&path[5]));
+        for (&n, point) in snapshots.iter().zip(&path) {
+            let stopped = refine(start.clone(), &data, n, &NoMonitor).unwrap();
+            assert_eq!(
+                data.cost(&stopped),
+                data.cost(point),
+                "after {n} iterations"
+            );
+        }
+        assert!(
+            data.cost(&path[1]) < data.cost(&start),
+            "the first step descends"
+        );
     }
 
     /// From a perturbed start (poles moved by 5–20 %), the refinement returns to the model

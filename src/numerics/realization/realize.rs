@@ -9,7 +9,7 @@ use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::metrics::{max_abs_error, normalized_error};
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::poles::{descriptor_poles, finite_poles};
-use crate::numerics::models::quality::Quality;
+use crate::numerics::models::quality::{Quality, Refinement};
 use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::{is_stable, Stabilize};
@@ -61,6 +61,9 @@ pub struct RealizeOptions {
     /// automatic choices (`"auto"`, `max_states`) consider only the models whose held-out
     /// error is at most this multiple of their fit error, when any is; None: all
     pub max_validation_ratio: Option<f64>,
+    /// the stage of a minimal-state fit to return; None: the one the held-out error chooses
+    /// (the minimax one without validation)
+    pub refinement: Option<Refinement>,
 }
 
 /// How the model is built: the Loewner framework, or an incumbent rational-function fit.
@@ -137,6 +140,7 @@ impl Default for RealizeOptions {
             validate: true,
             smoothing: 0.0,
             max_validation_ratio: Some(DEFAULT_MAX_VALIDATION_RATIO),
+            refinement: None,
         }
     }
 }
