@@ -5,6 +5,13 @@
 # rebuilds (`down -v` removes it). Trust authentication is for this local setup only; for a
 # managed database set AEROROM_DATABASE_URL to its URL instead and drop the `postgres`
 # service. (Not built here: written without a Docker daemon at hand.)
+#
+# The instances listen on 0.0.0.0 inside their containers, so they refuse to start without
+# bearer tokens (an open service must stay on loopback). Create the tokens' file first, next
+# to this one; it is mounted over the image's configuration (any subset of
+# config/default.toml), and holds only SHA-256 digests, never the secrets:
+#   cargo run --release -- token create --name ci --tenant wing-team --scopes read,write \
+#     | jq -r .config >> docker/aerorom.toml     # keep the printed secret for the client
 x-aerorom: &aerorom
   build:
     context: ..
@@ -15,6 +22,8 @@ x-aerorom: &aerorom
     AEROROM_DATABASE_URL: "postgres://aerorom@postgres:5432/aerorom"
     AEROROM_LOG__FORMAT: "json"
     AEROROM_JOBS__WORKERS: "2"
+  volumes:
+    - ./aerorom.toml:/etc/aerorom/config.toml:ro
   depends_on:
     postgres:
       condition: service_healthy

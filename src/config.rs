@@ -21,6 +21,41 @@ pub struct Config {
     pub cache: CacheConfig,
     pub limits: LimitsConfig,
     pub log: LogConfig,
+    pub auth: AuthConfig,
+}
+
+/// `[auth]`: bearer tokens, what stays open without one, and the per-token and per-tenant
+/// limits (issue 12; README, "Authentication and tenants").
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuthConfig {
+    pub required: bool,
+    pub allow_open_beyond_loopback: bool,
+    pub open_metrics: bool,
+    pub open_docs: bool,
+    pub requests_per_second: f64,
+    pub burst: u32,
+    pub max_active_jobs: u64,
+    pub storage_quota_bytes: u64,
+    #[serde(default)]
+    pub tokens: Vec<TokenConfig>,
+}
+
+/// One `[[auth.tokens]]` table: the SHA-256 of the secret (never the secret), and whose it
+/// is; the limits may be set per token.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TokenConfig {
+    pub name: String,
+    pub tenant: String,
+    pub scopes: Vec<String>,
+    pub hash: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub requests_per_second: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub burst: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_active_jobs: Option<u64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -156,6 +191,9 @@ impl Config {
                 "limits.large_bodies_at_once",
                 self.limits.large_bodies_at_once as f64,
             ),
+            ("auth.requests_per_second", self.auth.requests_per_second),
+            ("auth.burst", f64::from(self.auth.burst)),
+            ("auth.max_active_jobs", self.auth.max_active_jobs as f64),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

@@ -99,6 +99,28 @@ enum Command {
     },
     /// Print the OpenAPI document
     Openapi,
+    /// Manage bearer tokens of the service
+    Token {
+        #[command(subcommand)]
+        action: TokenAction,
+    },
+}
+
+#[derive(Subcommand)]
+enum TokenAction {
+    /// Print {"secret", "config"}: a new secret (shown once) and the [[auth.tokens]] table
+    /// to append to the configuration file
+    Create {
+        /// the token's name, unique; recorded as the owner of what it creates
+        #[arg(long)]
+        name: String,
+        /// the tenant whose objects the token sees
+        #[arg(long)]
+        tenant: String,
+        /// comma-separated: read, write, admin
+        #[arg(long)]
+        scopes: String,
+    },
 }
 
 fn main() -> ExitCode {
@@ -115,6 +137,23 @@ fn main() -> ExitCode {
             println!("{}", aerorom::service::openapi_json());
             ExitCode::SUCCESS
         }
+        Command::Token {
+            action:
+                TokenAction::Create {
+                    name,
+                    tenant,
+                    scopes,
+                },
+        } => match aerorom::service::auth::create::create(&name, &tenant, &scopes) {
+            Ok(json) => {
+                println!("{json}");
+                ExitCode::SUCCESS
+            }
+            Err(message) => {
+                eprintln!("aerorom token create: {message}");
+                ExitCode::from(2)
+            }
+        },
         Command::Realize {
             dataset,
             options,

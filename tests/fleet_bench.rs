@@ -135,6 +135,8 @@ async fn claim_latency_and_wake_up() {
                 mach: None,
                 size_bytes: 2,
                 created_at: now,
+                tenant: "default".into(),
+                owner: "anonymous".into(),
             },
             "{}",
         )
@@ -149,8 +151,14 @@ async fn claim_latency_and_wake_up() {
             request_options: json!({}),
             resolved_options: json!({}),
             created_at: now + chrono::Duration::microseconds(i),
+            tenant: "default".into(),
+            owner: "anonymous".into(),
         };
-        store.enqueue_job(&job, 1_000_000).await.unwrap();
+        let limits = store::EnqueueLimits {
+            queue_length: 1_000_000,
+            owner_active: None,
+        };
+        store.enqueue_job(&job, limits).await.unwrap();
     }
     let mut tasks = Vec::new();
     for w in 0..6 {
@@ -290,7 +298,7 @@ async fn cost_of_the_cache_coherence_check() {
     let mut alone = Vec::new();
     for _ in 0..n {
         let t = Instant::now();
-        assert!(store.model_exists(&id).await.unwrap());
+        assert!(store.model_exists("default", &id).await.unwrap());
         alone.push(t.elapsed());
     }
     alone.sort();

@@ -34,6 +34,8 @@ pub struct AppState {
     pub openapi: Arc<String>,
     /// how many large dataset bodies are parsed at once
     pub parsing: Arc<crate::service::gate::ParseGate>,
+    /// the configured tokens (none: the open mode)
+    pub auth: Arc<crate::service::auth::Tokens>,
 }
 
 pub fn router(state: AppState) -> Router {
@@ -61,6 +63,11 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs/{id}", get(jobs::get).delete(jobs::cancel))
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
+        // innermost: 401/403/429 are traced, counted and carry the request id like the rest
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            crate::service::auth::layer::authorize,
+        ))
         .layer(DefaultBodyLimit::max(body_limit))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),

@@ -13,6 +13,8 @@ pub struct InstanceKey {
     /// Bits of the Mach number (with -0 folded into +0), so equal numbers share an entry.
     pub mach_bits: Option<u64>,
     pub form: Option<String>,
+    /// the tenant that may be served the entry (issue 12: no instance crosses tenants)
+    pub tenant: String,
 }
 
 impl InstanceKey {
@@ -21,7 +23,13 @@ impl InstanceKey {
             model_id: model_id.to_string(),
             mach_bits: mach.map(|m| (m + 0.0).to_bits()),
             form: form.map(str::to_string),
+            tenant: String::new(),
         }
+    }
+
+    pub fn for_tenant(mut self, tenant: &str) -> InstanceKey {
+        self.tenant = tenant.to_string();
+        self
     }
 }
 

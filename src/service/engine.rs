@@ -14,6 +14,13 @@ use crate::service::error::{ApiError, ApiResult};
 use crate::service::jobs::JobMonitor;
 use crate::service::store::{DatasetRecord, JobError, JobInput as StoreInput, ModelRecord};
 
+/// Whose a new record is: the tenant and the name of the token that made it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Owner {
+    pub tenant: String,
+    pub name: String,
+}
+
 pub use crate::contract::instance::Instance;
 
 impl Monitor for JobMonitor {
@@ -46,6 +53,7 @@ pub fn dataset_record(
     body: &[u8],
     limits: DatasetLimits,
     now: DateTime<Utc>,
+    owner: &Owner,
 ) -> ApiResult<(DatasetRecord, String)> {
     let dataset = parse_dataset(body, limits)?;
     let text = String::from_utf8(body.to_vec())
@@ -62,6 +70,8 @@ pub fn dataset_record(
         mach: dataset.mach.clone(),
         size_bytes: body.len() as u64,
         created_at: now,
+        tenant: owner.tenant.clone(),
+        owner: owner.name.clone(),
     };
     Ok((record, text))
 }
@@ -77,10 +87,15 @@ pub fn job_options(
     Ok(jobs::job_options(kind, options, input, memory_limit)?)
 }
 
-pub fn import_model(id: &str, body: &[u8], now: DateTime<Utc>) -> ApiResult<(ModelRecord, String)> {
+pub fn import_model(
+    id: &str,
+    body: &[u8],
+    now: DateTime<Utc>,
+    owner: &Owner,
+) -> ApiResult<(ModelRecord, String)> {
     let value = parse_json(body)?;
     let model = StoredModel::import(&value)?;
-    model_record(id, &model, None, now).map_err(ApiError::internal)
+    model_record(id, &model, None, now, owner).map_err(ApiError::internal)
 }
 
 /// The store row of an engine model and the model's serialized form.
@@ -89,6 +104,7 @@ fn model_record(
     model: &StoredModel,
     source: Option<Value>,
     now: DateTime<Utc>,
+    owner: &Owner,
 ) -> Result<(ModelRecord, String), String> {
     let body =
         serde_json::to_string(model).map_err(|e| format!("cannot serialize the model: {e}"))?;
@@ -107,6 +123,8 @@ fn model_record(
         source,
         quality: model.quality_json(),
         created_at: now,
+        tenant: owner.tenant.clone(),
+        owner: owner.name.clone(),
     };
     Ok((record, body))
 }
@@ -136,6 +154,8 @@ pub struct JobInput {
     pub resolved_options: Value,
     /// jobs.memory_limit_bytes
     pub memory_limit: u64,
+    /// the job's tenant and token, which the model it builds belongs to
+    pub owner: Owner,
 }
 
 fn job_error(title: &str, detail: impl Into<String>) -> JobError {
@@ -170,5 +190,6 @@ pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, S
         StoreInput::Model(id) => source["model_id"] = json!(id),
     }
     let id = uuid::Uuid::new_v4().to_string();
-    model_record(&id, &model, Some(source), Utc::now()).map_err(|e| job_error("internal error", e))
+    model_record(&id, &model, Some(source), Utc::now(), &input.owner)
+        .map_err(|e| job_error("internal error", e))
 }

@@ -11,8 +11,9 @@ pub const PROBLEM_JSON: &str = "application/problem+json";
 #[derive(Debug)]
 pub struct ApiError {
     pub problem: Problem,
-    /// Seconds for a `Retry-After` header (429, 503).
-    pub retry_after: Option<u64>,
+    /// Seconds for a `Retry-After` header (429, 503). u32, not u64: every handler's
+    /// `Result` carries an ApiError, which stays under clippy's large-error bound with it.
+    pub retry_after: Option<u32>,
 }
 
 pub type ApiResult<T> = Result<T, ApiError>;
@@ -31,6 +32,15 @@ impl ApiError {
         ApiError::from(Problem::not_found(format!("no {what} with id {id:?}")))
     }
 
+    /// 403: the object is the tenant's, but another token created it and this one is no
+    /// admin (only said within the tenant, so it reveals nothing across tenants).
+    pub fn not_owner(what: &str, id: &str) -> ApiError {
+        ApiError::new(
+            StatusCode::FORBIDDEN,
+            format!("{what} {id} was created by another token; only it or an admin token of the tenant may remove it"),
+        )
+    }
+
     pub fn conflict(detail: impl Into<String>) -> ApiError {
         ApiError::from(Problem::conflict(detail))
     }
@@ -42,7 +52,7 @@ impl ApiError {
 
     pub fn too_many(detail: impl Into<String>, retry_after: u64) -> ApiError {
         let mut e = ApiError::new(StatusCode::TOO_MANY_REQUESTS, detail);
-        e.retry_after = Some(retry_after);
+        e.retry_after = Some(u32::try_from(retry_after).unwrap_or(u32::MAX));
         e
     }
 

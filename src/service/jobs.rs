@@ -20,7 +20,7 @@ use tracing::Instrument;
 
 use crate::config::JobsConfig;
 use crate::contract::jobs::JobKind;
-use crate::service::engine::{self, JobInput};
+use crate::service::engine::{self, JobInput, Owner};
 use crate::service::store::{
     Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, ModelRecord, RetryPolicy,
     Store, StoreResult,
@@ -337,8 +337,8 @@ impl JobSystem {
             _ => return Err(internal("the job names no input".into())),
         };
         let body = match &input {
-            StoreInput::Dataset(id) => self.store.get_dataset_body(id).await,
-            StoreInput::Model(id) => self.store.get_model_body(id).await,
+            StoreInput::Dataset(id) => self.store.get_dataset_body(&job.tenant, id).await,
+            StoreInput::Model(id) => self.store.get_model_body(&job.tenant, id).await,
         }
         .map_err(|e| internal(e.to_string()))?;
         let body = body.ok_or_else(|| {
@@ -359,6 +359,10 @@ impl JobSystem {
             request_options: job.request_options.clone(),
             resolved_options: job.resolved_options.clone(),
             memory_limit: self.config.memory_limit_bytes,
+            owner: Owner {
+                tenant: job.tenant.clone(),
+                name: job.owner.clone(),
+            },
         })
     }
 

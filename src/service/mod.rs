@@ -2,6 +2,7 @@
 //! queue run by a pool of workers, and a cache of model instances.
 
 pub mod app;
+pub mod auth;
 pub mod cache;
 pub mod docs;
 pub mod engine;
@@ -36,12 +37,15 @@ pub fn openapi_json() -> String {
 pub fn serve(config: Option<PathBuf>) -> Result<(), String> {
     let config = Config::load(config.as_deref())?;
     init_logging(&config.log);
+    let tokens = auth::Tokens::from_config(&config.auth)?;
+    auth::startup::announce(&config, &tokens);
+    auth::startup::check(&config, &tokens)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("aerorom-rt")
         .build()
         .map_err(|e| format!("cannot start the runtime: {e}"))?;
-    let result = runtime.block_on(run(config));
+    let result = runtime.block_on(run(config, Arc::new(tokens)));
     // Blocking-pool work still running belongs to requests nobody waits for any more.
     runtime.shutdown_timeout(Duration::from_secs(1));
     result
@@ -60,7 +64,7 @@ fn init_logging(log: &LogConfig) {
     };
 }
 
-async fn run(config: Config) -> Result<(), String> {
+async fn run(config: Config, tokens: Arc<auth::Tokens>) -> Result<(), String> {
     let config = Arc::new(config);
     let store = store::open_with(
         &config.store.database_url,
@@ -88,6 +92,7 @@ async fn run(config: Config) -> Result<(), String> {
         metrics: Arc::default(),
         openapi: Arc::new(openapi::document()),
         parsing: Arc::new(gate::ParseGate::new(&config.limits)),
+        auth: tokens,
     };
     let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
     let listen_on = Duration::from_secs_f64(config.server.drain_seconds);

@@ -2,6 +2,7 @@
 
 use utoipa::OpenApi;
 
+use crate::service::auth::openapi::Security;
 use crate::service::handlers::{datasets, health, jobs, models};
 use crate::service::schema;
 
@@ -33,6 +34,7 @@ use crate::service::schema;
         schema::DiscretizeOptions, schema::DiscretizeMethod, schema::DiscretizationQuality,
         schema::DiscretizationGrid, schema::LoewnerDiscretization, schema::DiscretizationStageSeconds,
     )),
+    modifiers(&Security),
     tags(
         (name = "service", description = "health, readiness, metrics, this document"),
         (name = "datasets", description = "sampled frequency responses"),

@@ -86,6 +86,12 @@ pub struct Problem {
     pub detail: String,
     /// Present for validation errors (422): every error found, with its field path.
     pub errors: Option<Vec<FieldError>>,
+    /// Storage quota refusals (413): the tenant's quota in bytes (auth.storage_quota_bytes).
+    pub quota_bytes: Option<u64>,
+    /// Storage quota refusals (413): the bytes the tenant stores now.
+    pub used_bytes: Option<u64>,
+    /// Storage quota refusals (413): the bytes the request would add (0 for a job).
+    pub request_bytes: Option<u64>,
 }
 
 #[derive(Serialize, ToSchema)]

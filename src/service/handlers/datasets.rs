@@ -7,6 +7,7 @@ use axum::Json;
 
 use crate::contract::dataset::DatasetLimits;
 use crate::service::app::AppState;
+use crate::service::auth::{quota, Caller};
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::{JsonBytes, PathId, QueryPairs};
@@ -29,8 +30,11 @@ use crate::service::store::{Cursor, DeleteOutcome};
 )]
 pub async fn create(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     JsonBytes(body): JsonBytes,
 ) -> ApiResult<Response> {
+    quota::check(&state, &caller.tenant, body.len() as u64).await?;
+    let owner = caller.owner();
     let id = uuid::Uuid::new_v4().to_string();
     let now = chrono::Utc::now();
     let limits = DatasetLimits {
@@ -40,7 +44,7 @@ pub async fn create(
     // number of clients.
     let _permit = state.parsing.acquire_for(body.len()).await?;
     let (record, text) =
-        engine::blocking(move || engine::dataset_record(&id, &body, limits, now)).await?;
+        engine::blocking(move || engine::dataset_record(&id, &body, limits, now, &owner)).await?;
     state.store.insert_dataset(&record, &text).await?;
     let location = format!("/v1/datasets/{}", record.id);
     Ok(with_location(
@@ -64,11 +68,12 @@ pub async fn create(
 )]
 pub async fn list(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     query: QueryPairs,
 ) -> ApiResult<Json<DatasetPage>> {
     query.only(&["limit", "cursor"])?;
     let (page, limit) = page_request(&query)?;
-    let records = state.store.list_datasets(&page).await?;
+    let records = state.store.list_datasets(&caller.tenant, &page).await?;
     let (records, next_cursor) = finish_page(records, limit, |d| Cursor {
         created_at: d.created_at,
         id: d.id.clone(),
@@ -88,13 +93,14 @@ pub async fn list(
 )]
 pub async fn get(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<Json<DatasetSummary>> {
     query.only(&[])?;
     let record = state
         .store
-        .get_dataset(&id)
+        .get_dataset(&caller.tenant, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("dataset", &id))?;
     Ok(Json(DatasetSummary::from(&record)))
@@ -111,13 +117,14 @@ pub async fn get(
 )]
 pub async fn data(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<Response> {
     query.only(&[])?;
     let body = state
         .store
-        .get_dataset_body(&id)
+        .get_dataset_body(&caller.tenant, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("dataset", &id))?;
     Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
@@ -135,13 +142,19 @@ pub async fn data(
 )]
 pub async fn delete(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<StatusCode> {
     query.only(&[])?;
-    match state.store.delete_dataset(&id).await? {
+    let outcome = state
+        .store
+        .delete_dataset(&caller.tenant, &id, caller.only_owner())
+        .await?;
+    match outcome {
         DeleteOutcome::Deleted => Ok(StatusCode::NO_CONTENT),
         DeleteOutcome::NotFound => Err(ApiError::not_found("dataset", &id)),
+        DeleteOutcome::NotOwner => Err(ApiError::not_owner("dataset", &id)),
         DeleteOutcome::InUse => Err(ApiError::conflict(format!(
             "dataset {id} is used by a queued or running job; cancel it or wait for it to finish"
         ))),

@@ -10,13 +10,14 @@ use crate::contract::jobs::{InputFacts, JobKind};
 use crate::contract::reduce::ModelFacts;
 use crate::numerics::jobs::realize::DataShape;
 use crate::service::app::AppState;
+use crate::service::auth::{quota, Caller, Principal};
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::{JsonBytes, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
 use crate::service::schema::{Job, JobPage, JobRequest, JobState, Problem};
 use crate::service::store::{
-    CancelOutcome, Cursor, EnqueueOutcome, JobInput, JobRecord, JobStatus, NewJob,
+    CancelOutcome, Cursor, EnqueueLimits, EnqueueOutcome, JobInput, JobRecord, JobStatus, NewJob,
 };
 
 const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
@@ -38,6 +39,7 @@ const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
 )]
 pub async fn create(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     query: QueryPairs,
     JsonBytes(body): JsonBytes,
 ) -> ApiResult<Response> {
@@ -47,7 +49,9 @@ pub async fn create(
         .as_object()
         .ok_or_else(|| ApiError::invalid("", "the body must be a JSON object"))?;
     let (kind, input) = kind_and_input(fields)?;
-    let facts = input_facts(&state, &input).await?;
+    let facts = input_facts(&state, &caller.tenant, &input).await?;
+    // the job's model will be stored in the tenant: refused while it is at its quota
+    quota::check(&state, &caller.tenant, 0).await?;
     let options = fields.get("options").filter(|v| !v.is_null());
     let (request_options, resolved_options) =
         engine::job_options(kind, options, &facts, state.config.jobs.memory_limit_bytes)?;
@@ -58,10 +62,17 @@ pub async fn create(
         request_options,
         resolved_options,
         created_at: chrono::Utc::now(),
+        tenant: caller.tenant.clone(),
+        owner: caller.name.clone(),
     };
     let queue_length = state.config.jobs.queue_length;
-    match state.store.enqueue_job(&job, queue_length).await? {
+    let limits = EnqueueLimits {
+        queue_length,
+        owner_active: caller.max_active_jobs,
+    };
+    match state.store.enqueue_job(&job, limits).await? {
         EnqueueOutcome::Queued => {}
+        EnqueueOutcome::OwnerLimit => return Err(owner_limit(&state, &caller)),
         EnqueueOutcome::QueueFull => {
             return Err(ApiError::too_many(
                 format!("the job queue is full ({queue_length} queued); retry later"),
@@ -79,11 +90,24 @@ pub async fn create(
     ))
 }
 
-/// What the options are checked against: the kind of dataset or model the job reads.
-async fn input_facts(state: &AppState, input: &JobInput) -> ApiResult<InputFacts> {
+fn owner_limit(state: &AppState, caller: &Principal) -> ApiError {
+    ApiError::too_many(
+        format!(
+            "token {:?} has {} jobs queued or running, its limit (auth.max_active_jobs); \
+             retry when one finished",
+            caller.name,
+            caller.max_active_jobs.unwrap_or_default()
+        ),
+        state.config.jobs.retry_after_seconds,
+    )
+}
+
+/// What the options are checked against: the kind of dataset or model the job reads, looked
+/// up in the caller's tenant only (another tenant's id is as unknown as a missing one).
+async fn input_facts(state: &AppState, tenant: &str, input: &JobInput) -> ApiResult<InputFacts> {
     match input {
         JobInput::Dataset(id) => {
-            let dataset = state.store.get_dataset(id).await?;
+            let dataset = state.store.get_dataset(tenant, id).await?;
             let dataset = dataset.ok_or_else(|| unknown_input(input))?;
             Ok(InputFacts::Dataset {
                 shape: DataShape {
@@ -95,7 +119,7 @@ async fn input_facts(state: &AppState, input: &JobInput) -> ApiResult<InputFacts
             })
         }
         JobInput::Model(id) => {
-            let model = state.store.get_model(id).await?;
+            let model = state.store.get_model(tenant, id).await?;
             let model = model.ok_or_else(|| unknown_input(input))?;
             Ok(InputFacts::Model(ModelFacts {
                 parametric: model.kind == "parametric",
@@ -185,6 +209,8 @@ fn queued(job: NewJob) -> JobRecord {
         created_at: job.created_at,
         started_at: None,
         finished_at: None,
+        tenant: job.tenant,
+        owner: job.owner,
     }
 }
 
@@ -201,7 +227,11 @@ fn queued(job: NewJob) -> JobRecord {
         (status = 422, description = "bad status, limit or cursor", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult<Json<JobPage>> {
+pub async fn list(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    query: QueryPairs,
+) -> ApiResult<Json<JobPage>> {
     query.only(&["status", "limit", "cursor"])?;
     let status = match query.get("status") {
         None => None,
@@ -213,7 +243,11 @@ pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult
         })?),
     };
     let (page, limit) = page_request(&query)?;
-    let records = state.store.list_jobs(status, &page).await?;
+    // a token lists the jobs it queued; an admin token every job of the tenant
+    let records = state
+        .store
+        .list_jobs(&caller.tenant, caller.only_owner(), status, &page)
+        .await?;
     let (records, next_cursor) = finish_page(records, limit, |j| Cursor {
         created_at: j.created_at,
         id: j.id.clone(),
@@ -233,13 +267,14 @@ pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult
 )]
 pub async fn get(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<Json<Job>> {
     query.only(&[])?;
     let job = state
         .store
-        .get_job(&id)
+        .get_job(&caller.tenant, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("job", &id))?;
     Ok(Json(Job::from(&job)))
@@ -258,11 +293,16 @@ pub async fn get(
 )]
 pub async fn cancel(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
     query.only(&[])?;
-    match state.store.cancel_job(&id, chrono::Utc::now()).await? {
+    let outcome = state
+        .store
+        .cancel_job(&caller.tenant, &id, caller.only_owner(), chrono::Utc::now())
+        .await?;
+    match outcome {
         CancelOutcome::Cancelled(job) => Ok((StatusCode::OK, Json(Job::from(&job)))),
         CancelOutcome::Requested(job) => {
             state.jobs.cancel_local(&id);
@@ -273,5 +313,6 @@ pub async fn cancel(
             job.status.as_str()
         ))),
         CancelOutcome::NotFound => Err(ApiError::not_found("job", &id)),
+        CancelOutcome::NotOwner => Err(ApiError::not_owner("job", &id)),
     }
 }

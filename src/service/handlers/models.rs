@@ -10,6 +10,7 @@ use axum::Json;
 use serde_json::Value;
 
 use crate::service::app::AppState;
+use crate::service::auth::{quota, Caller};
 use crate::service::cache::InstanceKey;
 use crate::service::engine::{self, Instance};
 use crate::service::error::{ApiError, ApiResult};
@@ -39,11 +40,15 @@ const INLINE_POINTS: usize = 256;
 )]
 pub async fn import(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     JsonBytes(body): JsonBytes,
 ) -> ApiResult<Response> {
+    quota::check(&state, &caller.tenant, body.len() as u64).await?;
     let id = uuid::Uuid::new_v4().to_string();
     let now = chrono::Utc::now();
-    let (record, text) = engine::blocking(move || engine::import_model(&id, &body, now)).await?;
+    let owner = caller.owner();
+    let (record, text) =
+        engine::blocking(move || engine::import_model(&id, &body, now, &owner)).await?;
     state.store.insert_model(&record, &text).await?;
     let location = format!("/v1/models/{}", record.id);
     Ok(with_location(
@@ -65,10 +70,14 @@ pub async fn import(
         (status = 422, description = "bad limit or cursor", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult<Json<ModelPage>> {
+pub async fn list(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    query: QueryPairs,
+) -> ApiResult<Json<ModelPage>> {
     query.only(&["limit", "cursor"])?;
     let (page, limit) = page_request(&query)?;
-    let records = state.store.list_models(&page).await?;
+    let records = state.store.list_models(&caller.tenant, &page).await?;
     let (records, next_cursor) = finish_page(records, limit, |m| Cursor {
         created_at: m.created_at,
         id: m.id.clone(),
@@ -88,13 +97,14 @@ pub async fn list(State(state): State<AppState>, query: QueryPairs) -> ApiResult
 )]
 pub async fn get(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<Json<ModelSummary>> {
     query.only(&[])?;
     let record = state
         .store
-        .get_model(&id)
+        .get_model(&caller.tenant, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("model", &id))?;
     Ok(Json(ModelSummary::from(&record)))
@@ -112,17 +122,23 @@ pub async fn get(
 )]
 pub async fn delete(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<StatusCode> {
     query.only(&[])?;
-    match state.store.delete_model(&id).await? {
+    let outcome = state
+        .store
+        .delete_model(&caller.tenant, &id, caller.only_owner())
+        .await?;
+    match outcome {
         DeleteOutcome::Deleted => {
             // Purged after the delete, and barred from coming back, so no instance outlives it.
             state.cache.remove_model(&id);
             Ok(StatusCode::NO_CONTENT)
         }
         DeleteOutcome::NotFound => Err(ApiError::not_found("model", &id)),
+        DeleteOutcome::NotOwner => Err(ApiError::not_owner("model", &id)),
         DeleteOutcome::InUse => Err(ApiError::conflict(format!(
             "model {id} is read by a queued or running job; cancel it or wait for it to finish"
         ))),
@@ -145,6 +161,7 @@ pub async fn delete(
 )]
 pub async fn state_space(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
 ) -> ApiResult<Json<Value>> {
@@ -163,7 +180,7 @@ pub async fn state_space(
             ))
         }
     };
-    let instance = instance(&state, &id, mach, form).await?;
+    let instance = instance(&state, &caller.tenant, &id, mach, form).await?;
     Ok(Json(engine::state_space(&instance, &id)))
 }
 
@@ -182,6 +199,7 @@ pub async fn state_space(
 )]
 pub async fn evaluate(
     State(state): State<AppState>,
+    Caller(caller): Caller,
     PathId(id): PathId,
     query: QueryPairs,
     JsonBytes(body): JsonBytes,
@@ -204,7 +222,7 @@ pub async fn evaluate(
         Some(Value::Number(n)) => n.as_f64(),
         Some(_) => return Err(ApiError::invalid("mach", "must be a number")),
     };
-    let instance = instance(&state, &id, mach, None).await?;
+    let instance = instance(&state, &caller.tenant, &id, mach, None).await?;
     if points > INLINE_POINTS {
         engine::blocking(move || engine::evaluate(&instance, &request))
             .await
@@ -222,20 +240,22 @@ fn parse_mach(text: &str) -> ApiResult<f64> {
 }
 
 /// The model at (mach, form): from the cache, or instantiated off the async threads and
-/// cached.
+/// cached. The key holds the tenant, so an entry filled by one tenant is never a hit for
+/// another: a foreign id misses and the store, asked with the caller's tenant, finds nothing.
 async fn instance(
     state: &AppState,
+    tenant: &str,
     id: &str,
     mach: Option<f64>,
     form: Option<String>,
 ) -> ApiResult<Arc<Instance>> {
-    let key = InstanceKey::new(id, mach, form.as_deref());
+    let key = InstanceKey::new(id, mach, form.as_deref()).for_tenant(tenant);
     if let Some(hit) = state.cache.get(&key) {
         // Another instance may have deleted the model: on a shared store, a hit is served
         // only while the model exists (cache.check_store_on_hit).
         if state.store.is_shared()
             && state.config.cache.check_store_on_hit
-            && !state.store.model_exists(id).await?
+            && !state.store.model_exists(tenant, id).await?
         {
             state.cache.remove_model(id);
             return Err(ApiError::not_found("model", id));
@@ -244,7 +264,7 @@ async fn instance(
     }
     let body = state
         .store
-        .get_model_body(id)
+        .get_model_body(tenant, id)
         .await?
         .ok_or_else(|| ApiError::not_found("model", id))?;
     let built = engine::blocking(move || engine::instantiate(&body, mach, form.as_deref())).await?;

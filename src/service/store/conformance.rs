@@ -25,6 +25,8 @@ fn dataset(id: &str, t: i64) -> DatasetRecord {
         mach: Some(vec![0.1, 0.5]),
         size_bytes: 9,
         created_at: at(t),
+        tenant: T.into(),
+        owner: "o1".into(),
     }
 }
 
@@ -36,6 +38,8 @@ fn job(id: &str, dataset_id: &str, t: i64) -> NewJob {
         request_options: json!({"tolerance": 1e-6}),
         resolved_options: json!({"tolerance": 1e-6, "method": "loewner"}),
         created_at: at(t),
+        tenant: T.into(),
+        owner: "o1".into(),
     }
 }
 
@@ -55,6 +59,19 @@ fn model(id: &str) -> ModelRecord {
         source: Some(json!({"job_id": "j"})),
         quality: None,
         created_at: at(100),
+        tenant: T.into(),
+        owner: "o1".into(),
+    }
+}
+
+/// The tenant of every record the single-tenant checks make.
+const T: &str = "t1";
+
+/// The queue limit alone, as before tenants.
+fn lim(queue_length: u64) -> EnqueueLimits {
+    EnqueueLimits {
+        queue_length,
+        owner_active: None,
     }
 }
 
@@ -82,18 +99,18 @@ pub async fn datasets_and_paging(store: Arc<dyn Store>) {
             .await
             .unwrap();
     }
-    let got = store.get_dataset("b").await.unwrap().unwrap();
+    let got = store.get_dataset(T, "b").await.unwrap().unwrap();
     assert_eq!(
         (got.mach.clone(), got.created_at),
         (Some(vec![0.1, 0.5]), at(1))
     );
     assert_eq!(
-        store.get_dataset_body("b").await.unwrap().as_deref(),
+        store.get_dataset_body(T, "b").await.unwrap().as_deref(),
         Some("{\"x\":1}")
     );
-    assert!(store.get_dataset("zz").await.unwrap().is_none());
+    assert!(store.get_dataset(T, "zz").await.unwrap().is_none());
 
-    let first = store.list_datasets(&page(2, None)).await.unwrap();
+    let first = store.list_datasets(T, &page(2, None)).await.unwrap();
     assert_eq!(
         first.iter().map(|d| d.id.as_str()).collect::<Vec<_>>(),
         ["c", "b"]
@@ -102,7 +119,10 @@ pub async fn datasets_and_paging(store: Arc<dyn Store>) {
         created_at: first[1].created_at,
         id: first[1].id.clone(),
     };
-    let rest = store.list_datasets(&page(2, Some(cursor))).await.unwrap();
+    let rest = store
+        .list_datasets(T, &page(2, Some(cursor)))
+        .await
+        .unwrap();
     assert_eq!(
         rest.iter().map(|d| d.id.as_str()).collect::<Vec<_>>(),
         ["a"]
@@ -111,16 +131,16 @@ pub async fn datasets_and_paging(store: Arc<dyn Store>) {
     // A duplicate id is refused whole.
     assert!(store.insert_dataset(&dataset("a", 9), "{}").await.is_err());
     assert_eq!(
-        store.get_dataset("a").await.unwrap().unwrap().created_at,
+        store.get_dataset(T, "a").await.unwrap().unwrap().created_at,
         at(0)
     );
 
     assert_eq!(
-        store.delete_dataset("a").await.unwrap(),
+        store.delete_dataset(T, "a", None).await.unwrap(),
         DeleteOutcome::Deleted
     );
     assert_eq!(
-        store.delete_dataset("a").await.unwrap(),
+        store.delete_dataset(T, "a", None).await.unwrap(),
         DeleteOutcome::NotFound
     );
 }
@@ -128,40 +148,43 @@ pub async fn datasets_and_paging(store: Arc<dyn Store>) {
 pub async fn queue_rules(store: Arc<dyn Store>) {
     store.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
     assert!(matches!(
-        store.enqueue_job(&job("j1", "d", 1), 2).await.unwrap(),
+        store.enqueue_job(&job("j1", "d", 1), lim(2)).await.unwrap(),
         EnqueueOutcome::Queued
     ));
     assert!(matches!(
-        store.enqueue_job(&job("j2", "d", 2), 2).await.unwrap(),
+        store.enqueue_job(&job("j2", "d", 2), lim(2)).await.unwrap(),
         EnqueueOutcome::Queued
     ));
     assert!(matches!(
-        store.enqueue_job(&job("j3", "d", 3), 2).await.unwrap(),
+        store.enqueue_job(&job("j3", "d", 3), lim(2)).await.unwrap(),
         EnqueueOutcome::QueueFull
     ));
     assert!(matches!(
-        store.enqueue_job(&job("j4", "nope", 4), 9).await.unwrap(),
+        store
+            .enqueue_job(&job("j4", "nope", 4), lim(9))
+            .await
+            .unwrap(),
         EnqueueOutcome::InputMissing
     ));
-    assert!(store.get_job("j3").await.unwrap().is_none());
+    assert!(store.get_job(T, "j3").await.unwrap().is_none());
     assert_eq!(
-        store.delete_dataset("d").await.unwrap(),
+        store.delete_dataset(T, "d", None).await.unwrap(),
         DeleteOutcome::InUse
     );
 
-    let j = store.get_job("j1").await.unwrap().unwrap();
+    let j = store.get_job(T, "j1").await.unwrap().unwrap();
     assert_eq!(
         (j.status, j.attempts, j.progress),
         (JobStatus::Queued, 0, 0.0)
     );
     assert_eq!(j.request_options, json!({"tolerance": 1e-6}));
     let queued = store
-        .list_jobs(Some(JobStatus::Queued), &page(10, None))
+        .list_jobs(T, None, Some(JobStatus::Queued), &page(10, None))
         .await
         .unwrap();
     assert_eq!(queued.len(), 2);
     assert!(store
-        .list_jobs(Some(JobStatus::Running), &page(10, None))
+        .list_jobs(T, None, Some(JobStatus::Running), &page(10, None))
         .await
         .unwrap()
         .is_empty());
@@ -177,39 +200,51 @@ pub async fn jobs_on_models(store: Arc<dyn Store>) {
         ..job(id, "unused", 1)
     };
     assert!(matches!(
-        store.enqueue_job(&on_model("r1", "m"), 9).await.unwrap(),
+        store
+            .enqueue_job(&on_model("r1", "m"), lim(9))
+            .await
+            .unwrap(),
         EnqueueOutcome::Queued
     ));
     assert!(matches!(
         store
-            .enqueue_job(&on_model("r2", "missing"), 9)
+            .enqueue_job(&on_model("r2", "missing"), lim(9))
             .await
             .unwrap(),
         EnqueueOutcome::InputMissing
     ));
-    let queued = store.get_job("r1").await.unwrap().unwrap();
+    let queued = store.get_job(T, "r1").await.unwrap().unwrap();
     assert_eq!(queued.input_model_id.as_deref(), Some("m"));
     assert_eq!(queued.dataset_id, None);
     assert_eq!(queued.model_id, None);
-    assert_eq!(store.delete_model("m").await.unwrap(), DeleteOutcome::InUse);
+    assert_eq!(
+        store.delete_model(T, "m", None).await.unwrap(),
+        DeleteOutcome::InUse
+    );
     assert!(matches!(
-        store.cancel_job("r1", at(2)).await.unwrap(),
+        store.cancel_job(T, "r1", None, at(2)).await.unwrap(),
         CancelOutcome::Cancelled(_)
     ));
     assert_eq!(
-        store.delete_model("m").await.unwrap(),
+        store.delete_model(T, "m", None).await.unwrap(),
         DeleteOutcome::Deleted
     );
     assert_eq!(
-        store.delete_model("m").await.unwrap(),
+        store.delete_model(T, "m", None).await.unwrap(),
         DeleteOutcome::NotFound
     );
 }
 
 pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
     store.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
-    store.enqueue_job(&job("old", "d", 1), 9).await.unwrap();
-    store.enqueue_job(&job("new", "d", 2), 9).await.unwrap();
+    store
+        .enqueue_job(&job("old", "d", 1), lim(9))
+        .await
+        .unwrap();
+    store
+        .enqueue_job(&job("new", "d", 2), lim(9))
+        .await
+        .unwrap();
 
     // Oldest first, one attempt per claim, never the same job twice.
     let a = store
@@ -246,7 +281,7 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
         }
     );
     assert!(matches!(
-        store.cancel_job("new", at(11)).await.unwrap(),
+        store.cancel_job(T, "new", None, at(11)).await.unwrap(),
         CancelOutcome::Requested(_)
     ));
     let held = store.heartbeat("new", "w2", 0.2, at(30)).await.unwrap();
@@ -266,18 +301,18 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
         .finish_job("old", "w2", &outcome, at(12))
         .await
         .unwrap());
-    assert!(store.get_model("m1").await.unwrap().is_none());
+    assert!(store.get_model(T, "m1").await.unwrap().is_none());
     assert!(store
         .finish_job("old", "w1", &outcome, at(12))
         .await
         .unwrap());
-    let done = store.get_job("old").await.unwrap().unwrap();
+    let done = store.get_job(T, "old").await.unwrap().unwrap();
     assert_eq!(
         (done.status, done.model_id.as_deref(), done.progress),
         (JobStatus::Succeeded, Some("m1"), 1.0)
     );
     assert_eq!(
-        store.get_model("m1").await.unwrap().unwrap().mach_range,
+        store.get_model(T, "m1").await.unwrap().unwrap().mach_range,
         Some([0.1, 0.5])
     );
     assert!(!store
@@ -285,7 +320,7 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
         .await
         .unwrap());
     assert!(matches!(
-        store.cancel_job("old", at(13)).await.unwrap(),
+        store.cancel_job(T, "old", None, at(13)).await.unwrap(),
         CancelOutcome::Finished(_)
     ));
 
@@ -297,19 +332,19 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
     assert!(counts.contains(&("realize".into(), JobStatus::Succeeded, 1)));
     assert!(counts.contains(&("realize".into(), JobStatus::Cancelled, 1)));
     assert_eq!(
-        store.delete_model("m1").await.unwrap(),
+        store.delete_model(T, "m1", None).await.unwrap(),
         DeleteOutcome::Deleted
     );
     assert_eq!(
-        store.delete_dataset("d").await.unwrap(),
+        store.delete_dataset(T, "d", None).await.unwrap(),
         DeleteOutcome::Deleted
     );
 }
 
 pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
     store.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
-    store.enqueue_job(&job("j", "d", 1), 9).await.unwrap();
-    store.enqueue_job(&job("c", "d", 2), 9).await.unwrap();
+    store.enqueue_job(&job("j", "d", 1), lim(9)).await.unwrap();
+    store.enqueue_job(&job("c", "d", 2), lim(9)).await.unwrap();
 
     // A lease that ran out goes back to the queue; nothing happens before it runs out.
     store
@@ -327,7 +362,7 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         .await
         .unwrap();
     assert_eq!((r.requeued, r.failed), (1, 0));
-    let j = store.get_job("j").await.unwrap().unwrap();
+    let j = store.get_job(T, "j").await.unwrap().unwrap();
     assert_eq!((j.status, j.attempts), (JobStatus::Queued, 1));
 
     // Released by a shutdown: queued again, the interrupted attempt not counted.
@@ -337,7 +372,7 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         .unwrap()
         .unwrap();
     assert!(store.release_job("j", "w").await.unwrap());
-    assert_eq!(store.get_job("j").await.unwrap().unwrap().attempts, 1);
+    assert_eq!(store.get_job(T, "j").await.unwrap().unwrap().attempts, 1);
 
     // The last allowed attempt dies: failed.
     let j = store
@@ -352,26 +387,26 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         .await
         .unwrap()
         .unwrap();
-    store.cancel_job("c", at(24)).await.unwrap();
+    store.cancel_job(T, "c", None, at(24)).await.unwrap();
     let r = store
         .requeue_expired(at(31), &policy(2, 1.0))
         .await
         .unwrap();
     assert_eq!(r.failed, 1);
-    let j = store.get_job("j").await.unwrap().unwrap();
+    let j = store.get_job(T, "j").await.unwrap().unwrap();
     assert_eq!(j.status, JobStatus::Failed);
     assert_eq!(
         j.error.map(|e| e.title).as_deref(),
         Some("attempts exhausted")
     );
     assert_eq!(
-        store.get_job("c").await.unwrap().unwrap().status,
+        store.get_job(T, "c").await.unwrap().unwrap().status,
         JobStatus::Cancelled
     );
 
     // A queued job is cancelled at once.
-    store.enqueue_job(&job("q", "d", 3), 9).await.unwrap();
-    let CancelOutcome::Cancelled(q) = store.cancel_job("q", at(32)).await.unwrap() else {
+    store.enqueue_job(&job("q", "d", 3), lim(9)).await.unwrap();
+    let CancelOutcome::Cancelled(q) = store.cancel_job(T, "q", None, at(32)).await.unwrap() else {
         panic!("a queued job is cancelled at once");
     };
     assert_eq!(
@@ -379,7 +414,7 @@ pub async fn expiry_release_and_attempts(store: Arc<dyn Store>) {
         (JobStatus::Cancelled, Some(at(32)))
     );
     assert!(matches!(
-        store.cancel_job("zz", at(32)).await.unwrap(),
+        store.cancel_job(T, "zz", None, at(32)).await.unwrap(),
         CancelOutcome::NotFound
     ));
 }
@@ -393,7 +428,7 @@ pub async fn requeue_backs_off(store: Arc<dyn Store>) {
         backoff_max: std::time::Duration::from_secs(25),
     };
     store.insert_dataset(&dataset("d", 0), "{}").await.unwrap();
-    store.enqueue_job(&job("j", "d", 1), 9).await.unwrap();
+    store.enqueue_job(&job("j", "d", 1), lim(9)).await.unwrap();
     // (attempt, earliest claim, latest claim) in ms after the requeue at 100 s:
     // 10 s · [0.5, 1], 20 s · [0.5, 1], then the cap of 25 s · [0.5, 1].
     let mut now = 100_000;
@@ -411,7 +446,7 @@ pub async fn requeue_backs_off(store: Arc<dyn Store>) {
             .await
             .unwrap()
             .is_none());
-        let queued = store.get_job("j").await.unwrap().unwrap();
+        let queued = store.get_job(T, "j").await.unwrap().unwrap();
         assert_eq!(queued.status, JobStatus::Queued);
         // claimed at the latest possible end of the backoff, then left to expire again
         now += hi + 10_000;
@@ -421,9 +456,9 @@ pub async fn requeue_backs_off(store: Arc<dyn Store>) {
         .await
         .unwrap()
         .is_some());
-    assert!(store.model_exists("nope").await.is_ok_and(|e| !e));
+    assert!(store.model_exists(T, "nope").await.is_ok_and(|e| !e));
     store.insert_model(&model("m"), "{}").await.unwrap();
-    assert!(store.model_exists("m").await.unwrap());
+    assert!(store.model_exists(T, "m").await.unwrap());
 }
 
 /// Many workers claiming at once never get the same job, and together they get them all.
@@ -432,7 +467,7 @@ pub async fn concurrent_claims_are_exclusive(store: Arc<dyn Store>) {
     let n = 60;
     for i in 0..n {
         store
-            .enqueue_job(&job(&format!("j{i:03}"), "d", i), 1_000)
+            .enqueue_job(&job(&format!("j{i:03}"), "d", i), lim(1_000))
             .await
             .unwrap();
     }
@@ -468,8 +503,253 @@ pub async fn concurrent_claims_are_exclusive(store: Arc<dyn Store>) {
     all.sort();
     all.dedup();
     assert_eq!((total, all.len()), (n as usize, n as usize));
-    let models = store.list_models(&page(500, None)).await.unwrap();
+    let models = store.list_models(T, &page(500, None)).await.unwrap();
     assert_eq!(models.len(), n as usize);
+}
+
+/// Tenants are enforced by the store's own queries (issue 12): another tenant's id is not
+/// found by any read, list, cursor, delete, cancel or enqueue; within a tenant a delete or
+/// cancel narrowed to an owner refuses another owner's object; the per-owner job limit
+/// counts queued and running jobs of that owner only; storage is summed per tenant.
+pub async fn tenants_are_isolated(store: Arc<dyn Store>) {
+    let owned = |id: &str, t: i64, tenant: &str, owner: &str| DatasetRecord {
+        tenant: tenant.into(),
+        owner: owner.into(),
+        ..dataset(id, t)
+    };
+    store
+        .insert_dataset(&owned("a1", 1, "ta", "alice"), "{\"a\":1}")
+        .await
+        .unwrap();
+    store
+        .insert_dataset(&owned("a2", 2, "ta", "carol"), "{\"a\":2}")
+        .await
+        .unwrap();
+    store
+        .insert_dataset(&owned("b1", 3, "tb", "bob"), "{\"b\":1}")
+        .await
+        .unwrap();
+
+    // reads and lists see only the tenant's rows; a cursor made from a foreign row finds
+    // nothing of the other tenant either
+    assert!(store.get_dataset("tb", "a1").await.unwrap().is_none());
+    assert!(store.get_dataset_body("tb", "a1").await.unwrap().is_none());
+    assert_eq!(
+        store.get_dataset("ta", "a1").await.unwrap().unwrap().owner,
+        "alice"
+    );
+    let ids = |v: Vec<DatasetRecord>| v.into_iter().map(|d| d.id).collect::<Vec<_>>();
+    assert_eq!(
+        ids(store.list_datasets("ta", &page(10, None)).await.unwrap()),
+        ["a2", "a1"]
+    );
+    assert_eq!(
+        ids(store.list_datasets("tb", &page(10, None)).await.unwrap()),
+        ["b1"]
+    );
+    let foreign = Cursor {
+        created_at: at(3),
+        id: "b1".into(),
+    };
+    assert_eq!(
+        ids(store
+            .list_datasets("ta", &page(10, Some(foreign.clone())))
+            .await
+            .unwrap()),
+        ["a2", "a1"]
+    );
+    assert!(store
+        .list_datasets(
+            "tb",
+            &page(
+                10,
+                Some(Cursor {
+                    created_at: at(2),
+                    id: "a2".into()
+                })
+            )
+        )
+        .await
+        .unwrap()
+        .is_empty());
+
+    // 9 bytes per dataset record, 7 per model body
+    assert_eq!(store.storage_used("ta").await.unwrap(), 18);
+    assert_eq!(store.storage_used("tb").await.unwrap(), 9);
+    assert_eq!(store.storage_used("nobody").await.unwrap(), 0);
+
+    // deletes: a foreign id is not found (and stays), another owner's is refused
+    assert_eq!(
+        store.delete_dataset("tb", "a1", None).await.unwrap(),
+        DeleteOutcome::NotFound
+    );
+    assert_eq!(
+        store
+            .delete_dataset("ta", "a1", Some("carol"))
+            .await
+            .unwrap(),
+        DeleteOutcome::NotOwner
+    );
+    assert!(store.get_dataset("ta", "a1").await.unwrap().is_some());
+
+    // jobs cannot name a foreign input
+    let new_job = |id: &str, input: &str, tenant: &str, owner: &str| NewJob {
+        tenant: tenant.into(),
+        owner: owner.into(),
+        ..job(id, input, 10)
+    };
+    assert!(matches!(
+        store
+            .enqueue_job(&new_job("x", "a1", "tb", "bob"), lim(9))
+            .await
+            .unwrap(),
+        EnqueueOutcome::InputMissing
+    ));
+    assert!(store.get_job("tb", "x").await.unwrap().is_none());
+    let one_each = EnqueueLimits {
+        queue_length: 99,
+        owner_active: Some(1),
+    };
+    for (id, owner) in [("ja", "alice"), ("jc", "carol")] {
+        assert!(matches!(
+            store
+                .enqueue_job(&new_job(id, "a1", "ta", owner), one_each)
+                .await
+                .unwrap(),
+            EnqueueOutcome::Queued
+        ));
+    }
+    assert!(matches!(
+        store
+            .enqueue_job(&new_job("ja2", "a1", "ta", "alice"), one_each)
+            .await
+            .unwrap(),
+        EnqueueOutcome::OwnerLimit
+    ));
+    assert!(store.get_job("ta", "ja2").await.unwrap().is_none());
+    // the same owner name in another tenant is another owner
+    store
+        .insert_dataset(&owned("b2", 4, "tb", "alice"), "{}")
+        .await
+        .unwrap();
+    assert!(matches!(
+        store
+            .enqueue_job(&new_job("jb", "b2", "tb", "alice"), one_each)
+            .await
+            .unwrap(),
+        EnqueueOutcome::Queued
+    ));
+
+    let job_ids = |v: Vec<JobRecord>| v.into_iter().map(|j| j.id).collect::<Vec<_>>();
+    assert_eq!(
+        job_ids(
+            store
+                .list_jobs("ta", Some("alice"), None, &page(10, None))
+                .await
+                .unwrap()
+        ),
+        ["ja"]
+    );
+    let mut all = job_ids(
+        store
+            .list_jobs("ta", None, None, &page(10, None))
+            .await
+            .unwrap(),
+    );
+    all.sort();
+    assert_eq!(all, ["ja", "jc"]);
+    assert_eq!(
+        job_ids(
+            store
+                .list_jobs("tb", None, None, &page(10, None))
+                .await
+                .unwrap()
+        ),
+        ["jb"]
+    );
+    assert_eq!(
+        store.get_job("ta", "ja").await.unwrap().unwrap().owner,
+        "alice"
+    );
+    assert!(store.get_job("tb", "ja").await.unwrap().is_none());
+
+    // cancels: foreign not found (still queued), another owner's refused
+    assert!(matches!(
+        store.cancel_job("tb", "ja", None, at(11)).await.unwrap(),
+        CancelOutcome::NotFound
+    ));
+    assert!(matches!(
+        store
+            .cancel_job("ta", "ja", Some("carol"), at(11))
+            .await
+            .unwrap(),
+        CancelOutcome::NotOwner
+    ));
+    assert_eq!(
+        store.get_job("ta", "ja").await.unwrap().unwrap().status,
+        JobStatus::Queued
+    );
+    assert!(matches!(
+        store
+            .cancel_job("ta", "ja", Some("alice"), at(11))
+            .await
+            .unwrap(),
+        CancelOutcome::Cancelled(_)
+    ));
+    // a cancelled job no longer counts against its owner
+    assert!(matches!(
+        store
+            .enqueue_job(&new_job("ja3", "a1", "ta", "alice"), one_each)
+            .await
+            .unwrap(),
+        EnqueueOutcome::Queued
+    ));
+
+    // models: the same rules, and the model a worker stores keeps the record's tenant
+    let m = ModelRecord {
+        tenant: "ta".into(),
+        owner: "alice".into(),
+        ..model("ma")
+    };
+    store.insert_model(&m, "{\"x\":1}").await.unwrap();
+    assert_eq!(store.storage_used("ta").await.unwrap(), 25);
+    assert!(store.get_model("tb", "ma").await.unwrap().is_none());
+    assert!(store.get_model_body("tb", "ma").await.unwrap().is_none());
+    assert!(!store.model_exists("tb", "ma").await.unwrap());
+    assert!(store.model_exists("ta", "ma").await.unwrap());
+    assert!(store
+        .list_models("tb", &page(10, None))
+        .await
+        .unwrap()
+        .is_empty());
+    assert_eq!(
+        store.delete_model("tb", "ma", None).await.unwrap(),
+        DeleteOutcome::NotFound
+    );
+    assert_eq!(
+        store.delete_model("ta", "ma", Some("carol")).await.unwrap(),
+        DeleteOutcome::NotOwner
+    );
+    assert_eq!(
+        store.delete_model("ta", "ma", None).await.unwrap(),
+        DeleteOutcome::Deleted
+    );
+
+    // claims serve every tenant; the job row carries its tenant and owner to the worker
+    let claimed = store
+        .claim_next_job("w", at(20), at(30))
+        .await
+        .unwrap()
+        .unwrap();
+    // oldest first, then by id: ja3, jb and jc were queued at the same instant
+    assert_eq!(
+        (
+            claimed.id.as_str(),
+            claimed.tenant.as_str(),
+            claimed.owner.as_str()
+        ),
+        ("ja3", "ta", "alice")
+    );
 }
 
 /// The outcome of opening a store whose schema a newer aerorom migrated.
@@ -530,6 +810,12 @@ mod sqlite_store {
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn tenants_are_isolated() {
+        let (_keep, store) = open().await;
+        super::tenants_are_isolated(store).await;
+    }
+
+    #[tokio::test]
     async fn concurrent_claims_are_exclusive() {
         let (_dir, store) = open().await;
         super::concurrent_claims_are_exclusive(store).await;
@@ -565,7 +851,7 @@ mod sqlite_store {
             .unwrap();
         drop(store);
         let store = super::super::open(&url, 2).await.unwrap();
-        assert!(store.get_dataset("kept").await.unwrap().is_some());
+        assert!(store.get_dataset(T, "kept").await.unwrap().is_some());
     }
 }
 
@@ -619,6 +905,12 @@ mod postgres_store {
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn tenants_are_isolated() {
+        let (_keep, store) = open().await;
+        super::tenants_are_isolated(store).await;
+    }
+
+    #[tokio::test]
     async fn concurrent_claims_are_exclusive() {
         let (_db, store) = open().await;
         super::concurrent_claims_are_exclusive(store).await;
@@ -652,7 +944,7 @@ mod postgres_store {
             .unwrap();
         drop(store);
         let store = super::super::open(&db.url, 2).await.unwrap();
-        assert!(store.get_dataset("kept").await.unwrap().is_some());
+        assert!(store.get_dataset(T, "kept").await.unwrap().is_some());
     }
 
     /// Subscribes now; the future tells whether `want` arrived within `within`.
@@ -691,7 +983,7 @@ mod postgres_store {
                 StoreEvent::JobQueued,
                 std::time::Duration::from_millis(200),
             );
-            a.enqueue_job(&job(&format!("j{i}"), "d", i), 999)
+            a.enqueue_job(&job(&format!("j{i}"), "d", i), lim(999))
                 .await
                 .unwrap();
             if probe.await {
@@ -705,7 +997,10 @@ mod postgres_store {
             StoreEvent::ModelDeleted("m".into()),
             std::time::Duration::from_secs(10),
         );
-        assert_eq!(a.delete_model("m").await.unwrap(), DeleteOutcome::Deleted);
+        assert_eq!(
+            a.delete_model(T, "m", None).await.unwrap(),
+            DeleteOutcome::Deleted
+        );
         assert!(deleted.await, "the deletion was not relayed");
     }
 }

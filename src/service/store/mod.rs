@@ -110,6 +110,9 @@ pub struct DatasetRecord {
     pub mach: Option<Vec<f64>>,
     pub size_bytes: u64,
     pub created_at: DateTime<Utc>,
+    /// the tenant it belongs to, and the name of the token that stored it
+    pub tenant: String,
+    pub owner: String,
 }
 
 #[derive(Debug, Clone)]
@@ -129,6 +132,9 @@ pub struct ModelRecord {
     pub source: Option<Value>,
     pub quality: Option<Value>,
     pub created_at: DateTime<Utc>,
+    /// the tenant it belongs to, and the name of the token that imported it or created its job
+    pub tenant: String,
+    pub owner: String,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -215,6 +221,10 @@ pub struct JobRecord {
     pub created_at: DateTime<Utc>,
     pub started_at: Option<DateTime<Utc>>,
     pub finished_at: Option<DateTime<Utc>>,
+    /// the tenant it belongs to, and the name of the token that queued it; the model it
+    /// builds belongs to them too
+    pub tenant: String,
+    pub owner: String,
 }
 
 #[derive(Debug, Clone)]
@@ -225,6 +235,8 @@ pub struct NewJob {
     pub request_options: Value,
     pub resolved_options: Value,
     pub created_at: DateTime<Utc>,
+    pub tenant: String,
+    pub owner: String,
 }
 
 /// Where a page starts: just after (older than) this item.
@@ -266,19 +278,33 @@ pub enum DeleteOutcome {
     Deleted,
     NotFound,
     InUse,
+    /// It exists in the tenant, but the caller may delete only what its own token created.
+    NotOwner,
+}
+
+/// What bounds an enqueue: the whole queue, and the queued plus running jobs of the job's
+/// owner (its token) if set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EnqueueLimits {
+    pub queue_length: u64,
+    pub owner_active: Option<u64>,
 }
 
 #[derive(Debug, Clone)]
 pub enum EnqueueOutcome {
     Queued,
     QueueFull,
-    /// the dataset or model the job names does not exist
+    /// the owner has `owner_active` jobs queued or running already
+    OwnerLimit,
+    /// the dataset or model the job names does not exist in the job's tenant
     InputMissing,
 }
 
 #[derive(Debug, Clone)]
 pub enum CancelOutcome {
     NotFound,
+    /// It exists in the tenant, but the caller may cancel only its own token's jobs.
+    NotOwner,
     /// It was queued and is now cancelled.
     Cancelled(JobRecord),
     /// It is running; its worker stops it at the next checkpoint.
@@ -355,39 +381,81 @@ pub struct RequeueReport {
     pub failed: u64,
 }
 
+/// Every method that reads or changes a dataset, model or job by id or lists them takes the
+/// tenant, and the backends filter by it in the query itself (issue 12): an id of another
+/// tenant is not found, whatever the handler does. `only_owner` (a token's name) narrows a
+/// delete, cancel or job list to what that token created; `None` is the admin's view of the
+/// whole tenant. The worker methods (claim, heartbeat, finish, release, requeue) work on
+/// every tenant's jobs: the job row carries its tenant and owner to the model it builds.
 pub trait Store: Send + Sync {
     fn ping(&self) -> BoxFuture<'_, ()>;
 
     fn insert_dataset<'a>(&'a self, record: &'a DatasetRecord, body: &'a str) -> BoxFuture<'a, ()>;
-    fn get_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<DatasetRecord>>;
+    fn get_dataset<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+    ) -> BoxFuture<'a, Option<DatasetRecord>>;
     /// The dataset exactly as posted.
-    fn get_dataset_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>>;
-    fn list_datasets<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<DatasetRecord>>;
+    fn get_dataset_body<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+    ) -> BoxFuture<'a, Option<String>>;
+    fn list_datasets<'a>(
+        &'a self,
+        tenant: &'a str,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<DatasetRecord>>;
     /// Refuses (InUse) while a queued or running job names the dataset.
-    fn delete_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome>;
+    fn delete_dataset<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome>;
 
     fn insert_model<'a>(&'a self, record: &'a ModelRecord, body: &'a str) -> BoxFuture<'a, ()>;
-    fn get_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>>;
+    fn get_model<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>>;
     /// The serialized engine model.
-    fn get_model_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>>;
-    fn list_models<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<ModelRecord>>;
+    fn get_model_body<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<String>>;
+    fn list_models<'a>(
+        &'a self,
+        tenant: &'a str,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<ModelRecord>>;
     /// Refuses (InUse) while a queued or running job reads the model.
-    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome>;
+    fn delete_model<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome>;
 
-    /// Inserts the job as queued unless `queue_limit` jobs are queued already or its input
-    /// (dataset or model) does not exist, atomically with both checks.
+    /// Inserts the job as queued unless the limits are reached or its input (dataset or
+    /// model) does not exist in the job's tenant, atomically with every check.
     fn enqueue_job<'a>(
         &'a self,
         job: &'a NewJob,
-        queue_limit: u64,
+        limits: EnqueueLimits,
     ) -> BoxFuture<'a, EnqueueOutcome>;
-    fn get_job<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<JobRecord>>;
+    fn get_job<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<JobRecord>>;
     fn list_jobs<'a>(
         &'a self,
+        tenant: &'a str,
+        only_owner: Option<&'a str>,
         status: Option<JobStatus>,
         page: &'a PageRequest,
     ) -> BoxFuture<'a, Vec<JobRecord>>;
-    fn cancel_job<'a>(&'a self, id: &'a str, now: DateTime<Utc>) -> BoxFuture<'a, CancelOutcome>;
+    fn cancel_job<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+        now: DateTime<Utc>,
+    ) -> BoxFuture<'a, CancelOutcome>;
+    /// Bytes the tenant stores: its datasets as posted and its models' serialized bodies.
+    fn storage_used<'a>(&'a self, tenant: &'a str) -> BoxFuture<'a, u64>;
 
     /// Takes the oldest queued job for `worker`, marks it running and leases it until
     /// `lease_until`; each claim counts one attempt.
@@ -426,8 +494,8 @@ pub trait Store: Send + Sync {
     ) -> BoxFuture<'a, RequeueReport>;
     /// Number of jobs by (kind, status), for /metrics.
     fn job_counts(&self) -> BoxFuture<'_, Vec<(String, JobStatus, u64)>>;
-    /// Whether the model exists (the cache's coherence check on a shared store).
-    fn model_exists<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool>;
+    /// Whether the model exists in the tenant (the cache's coherence check on a shared store).
+    fn model_exists<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, bool>;
 
     /// Whether other instances may share this store (they may delete a model this instance
     /// has cached, or queue jobs it should wake up for).

@@ -19,9 +19,9 @@ use sqlx::{PgPool, Row};
 use tokio::sync::broadcast;
 
 use super::{
-    BoxFuture, CancelOutcome, DatasetRecord, DeleteOutcome, EnqueueOutcome, Heartbeat, JobError,
-    JobInput, JobOutcome, JobRecord, JobStatus, ModelRecord, NewJob, PageRequest, RequeueReport,
-    RetryPolicy, Store, StoreError, StoreEvent, StoreResult,
+    BoxFuture, CancelOutcome, DatasetRecord, DeleteOutcome, EnqueueLimits, EnqueueOutcome,
+    Heartbeat, JobError, JobInput, JobOutcome, JobRecord, JobStatus, ModelRecord, NewJob,
+    PageRequest, RequeueReport, RetryPolicy, Store, StoreError, StoreEvent, StoreResult,
 };
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/postgres");
@@ -51,14 +51,14 @@ fn db(e: sqlx::Error) -> StoreError {
 }
 
 const DATASET_COLUMNS: &str = "id, name, description, n_inputs, n_outputs, n_frequencies, \
-     frequency_unit, parameter, mach::text AS mach, size_bytes, created_at";
+     frequency_unit, parameter, mach::text AS mach, size_bytes, created_at, tenant, owner";
 const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequency_unit, form, \
      model_order, n_inputs, n_outputs, mach_lo, mach_hi, source::text AS source, \
-     quality::text AS quality, created_at";
+     quality::text AS quality, created_at, tenant, owner";
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, \
      request_options::text AS request_options, resolved_options::text AS resolved_options, \
      error_title, error_detail, result_model_id, attempts, cancel_requested, created_at, \
-     started_at, finished_at";
+     started_at, finished_at, tenant, owner";
 
 impl PgStore {
     pub async fn open(
@@ -198,6 +198,8 @@ fn dataset_from_row(row: &PgRow) -> StoreResult<DatasetRecord> {
         mach,
         size_bytes: count(row.try_get("size_bytes").map_err(db)?),
         created_at: row.try_get("created_at").map_err(db)?,
+        tenant: row.try_get("tenant").map_err(db)?,
+        owner: row.try_get("owner").map_err(db)?,
     })
 }
 
@@ -219,6 +221,8 @@ fn model_from_row(row: &PgRow) -> StoreResult<ModelRecord> {
         source: opt_json(row.try_get("source").map_err(db)?)?,
         quality: opt_json(row.try_get("quality").map_err(db)?)?,
         created_at: row.try_get("created_at").map_err(db)?,
+        tenant: row.try_get("tenant").map_err(db)?,
+        owner: row.try_get("owner").map_err(db)?,
     })
 }
 
@@ -248,28 +252,33 @@ fn job_from_row(row: &PgRow) -> StoreResult<JobRecord> {
         created_at: row.try_get("created_at").map_err(db)?,
         started_at: row.try_get("started_at").map_err(db)?,
         finished_at: row.try_get("finished_at").map_err(db)?,
+        tenant: row.try_get("tenant").map_err(db)?,
+        owner: row.try_get("owner").map_err(db)?,
     })
 }
 
 impl PgStore {
+    /// One tenant's newest-first page after the cursor; jobs may be narrowed to a status and
+    /// an owner ('' for any).
     async fn fetch_page(
         &self,
         table: &str,
         columns: &str,
-        status: Option<JobStatus>,
+        tenant: &str,
+        filter: (Option<JobStatus>, Option<&str>),
         page: &PageRequest,
     ) -> StoreResult<Vec<PgRow>> {
         // Every parameter appears in the text whether it is used or not (PostgreSQL refuses a
         // bind of more parameters than the statement has).
-        let filter = if table == "jobs" {
-            "($3 = '' OR status = $3)"
+        let filter_sql = if table == "jobs" {
+            "($3 = '' OR status = $3) AND ($6 = '' OR owner = $6)"
         } else {
-            "$3 = $3"
+            "$3 = $3 AND $6 = $6"
         };
         let sql = format!(
             "SELECT {columns} FROM {table} \
-             WHERE ($1::timestamptz IS NULL OR (created_at, id) < ($1, $2)) AND {filter} \
-             ORDER BY created_at DESC, id DESC LIMIT $4"
+             WHERE tenant = $5 AND ($1::timestamptz IS NULL OR (created_at, id) < ($1, $2)) \
+             AND {filter_sql} ORDER BY created_at DESC, id DESC LIMIT $4"
         );
         let (time, id) = match &page.after {
             Some(c) => (Some(c.created_at), c.id.clone()),
@@ -278,40 +287,57 @@ impl PgStore {
         sqlx::query(&sql)
             .bind(time)
             .bind(id)
-            .bind(status.map(JobStatus::as_str).unwrap_or_default())
+            .bind(filter.0.map(JobStatus::as_str).unwrap_or_default())
             .bind(i64::from(page.limit))
+            .bind(tenant)
+            .bind(filter.1.unwrap_or_default())
             .fetch_all(&self.pool)
             .await
             .map_err(db)
     }
 
-    async fn fetch_job(&self, id: &str) -> StoreResult<Option<JobRecord>> {
-        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1");
+    async fn fetch_job(&self, tenant: &str, id: &str) -> StoreResult<Option<JobRecord>> {
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1 AND tenant = $2");
         let row = sqlx::query(&sql)
             .bind(id)
+            .bind(tenant)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
         row.as_ref().map(job_from_row).transpose()
     }
 
-    async fn exists(&self, table: &str, id: &str) -> StoreResult<bool> {
-        let sql = format!("SELECT EXISTS (SELECT 1 FROM {table} WHERE id = $1)");
+    async fn exists(&self, table: &str, tenant: &str, id: &str) -> StoreResult<bool> {
+        let sql = format!("SELECT EXISTS (SELECT 1 FROM {table} WHERE id = $1 AND tenant = $2)");
         sqlx::query_scalar(&sql)
             .bind(id)
+            .bind(tenant)
             .fetch_one(&self.pool)
             .await
             .map_err(db)
     }
 
-    async fn body(&self, table: &str, id: &str) -> StoreResult<Option<String>> {
-        let sql = format!("SELECT body FROM {table} WHERE id = $1");
+    async fn body(&self, table: &str, tenant: &str, id: &str) -> StoreResult<Option<String>> {
+        let sql = format!("SELECT body FROM {table} WHERE id = $1 AND tenant = $2");
         let bytes: Option<Vec<u8>> = sqlx::query_scalar(&sql)
             .bind(id)
+            .bind(tenant)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
         bytes.map(text_body).transpose()
+    }
+
+    async fn used(&self, tenant: &str) -> StoreResult<u64> {
+        let bytes: i64 = sqlx::query_scalar(
+            "SELECT ((SELECT COALESCE(SUM(size_bytes), 0) FROM datasets WHERE tenant = $1) \
+             + (SELECT COALESCE(SUM(size_bytes), 0) FROM models WHERE tenant = $1))::bigint",
+        )
+        .bind(tenant)
+        .fetch_one(&self.pool)
+        .await
+        .map_err(db)?;
+        Ok(count(bytes))
     }
 
     async fn do_insert_model(
@@ -322,8 +348,8 @@ impl PgStore {
         sqlx::query(
             "INSERT INTO models (id, name, kind, time_domain, sampling_time, frequency_unit, form, \
              model_order, n_inputs, n_outputs, mach_lo, mach_hi, source, quality, body, \
-             created_at) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, \
-             $13::jsonb, $14::jsonb, $15, $16)",
+             created_at, tenant, owner, size_bytes) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, \
+             $10, $11, $12, $13::jsonb, $14::jsonb, $15, $16, $17, $18, $19)",
         )
         .bind(&m.id)
         .bind(&m.name)
@@ -341,6 +367,9 @@ impl PgStore {
         .bind(m.quality.as_ref().map(Value::to_string))
         .bind(body.as_bytes())
         .bind(m.created_at)
+        .bind(&m.tenant)
+        .bind(&m.owner)
+        .bind(big(body.len() as u64))
         .execute(conn)
         .await
         .map_err(db)?;
@@ -461,14 +490,23 @@ impl PgStore {
         Ok(report)
     }
 
-    async fn cancel(&self, id: &str, now: DateTime<Utc>) -> StoreResult<CancelOutcome> {
+    async fn cancel(
+        &self,
+        tenant: &str,
+        id: &str,
+        only_owner: Option<&str>,
+        now: DateTime<Utc>,
+    ) -> StoreResult<CancelOutcome> {
+        let mine = "id = $1 AND tenant = $3 AND ($4 = '' OR owner = $4)";
         let queued = format!(
             "UPDATE jobs SET status = 'cancelled', finished_at = $2 \
-             WHERE id = $1 AND status = 'queued' RETURNING {JOB_COLUMNS}"
+             WHERE {mine} AND status = 'queued' RETURNING {JOB_COLUMNS}"
         );
         let row = sqlx::query(&queued)
             .bind(id)
             .bind(now)
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
@@ -477,23 +515,28 @@ impl PgStore {
         }
         let running = format!(
             "UPDATE jobs SET cancel_requested = TRUE \
-             WHERE id = $1 AND status = 'running' RETURNING {JOB_COLUMNS}"
+             WHERE {mine} AND $2::timestamptz IS NOT NULL AND status = 'running' \
+             RETURNING {JOB_COLUMNS}"
         );
         let row = sqlx::query(&running)
             .bind(id)
+            .bind(now)
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
         if let Some(row) = row {
             return Ok(CancelOutcome::Requested(job_from_row(&row)?));
         }
-        Ok(match self.fetch_job(id).await? {
+        Ok(match self.fetch_job(tenant, id).await? {
+            Some(job) if only_owner.is_some_and(|o| o != job.owner) => CancelOutcome::NotOwner,
             Some(job) => CancelOutcome::Finished(job),
             None => CancelOutcome::NotFound,
         })
     }
 
-    async fn enqueue(&self, job: &NewJob, queue_limit: u64) -> StoreResult<EnqueueOutcome> {
+    async fn enqueue(&self, job: &NewJob, limits: EnqueueLimits) -> StoreResult<EnqueueOutcome> {
         let mut tx = self.pool.begin().await.map_err(db)?;
         // The input row is share-locked until the job is committed: a concurrent delete of
         // the input waits, then sees the job and refuses (or it went first, and the lock
@@ -502,12 +545,15 @@ impl PgStore {
             JobInput::Dataset(id) => ("datasets", id),
             JobInput::Model(id) => ("models", id),
         };
-        let present = sqlx::query(&format!("SELECT 1 FROM {table} WHERE id = $1 FOR SHARE"))
-            .bind(id)
-            .fetch_optional(&mut *tx)
-            .await
-            .map_err(db)?
-            .is_some();
+        let present = sqlx::query(&format!(
+            "SELECT 1 FROM {table} WHERE id = $1 AND tenant = $2 FOR SHARE"
+        ))
+        .bind(id)
+        .bind(&job.tenant)
+        .fetch_optional(&mut *tx)
+        .await
+        .map_err(db)?
+        .is_some();
         if !present {
             return Ok(EnqueueOutcome::InputMissing);
         }
@@ -520,13 +566,28 @@ impl PgStore {
             .fetch_one(&mut *tx)
             .await
             .map_err(db)?;
-        if count(queued) >= queue_limit {
+        if count(queued) >= limits.queue_length {
             return Ok(EnqueueOutcome::QueueFull);
+        }
+        if let Some(limit) = limits.owner_active {
+            // under the same advisory lock, so two posts of one token cannot both pass
+            let active: i64 = sqlx::query_scalar(
+                "SELECT COUNT(*) FROM jobs WHERE tenant = $1 AND owner = $2 \
+                 AND status IN ('queued', 'running')",
+            )
+            .bind(&job.tenant)
+            .bind(&job.owner)
+            .fetch_one(&mut *tx)
+            .await
+            .map_err(db)?;
+            if count(active) >= limit {
+                return Ok(EnqueueOutcome::OwnerLimit);
+            }
         }
         sqlx::query(
             "INSERT INTO jobs (id, kind, dataset_id, model_id, status, progress, request_options, \
-             resolved_options, created_at) \
-             VALUES ($1, $2, $3, $4, 'queued', 0, $5::jsonb, $6::jsonb, $7)",
+             resolved_options, created_at, tenant, owner) \
+             VALUES ($1, $2, $3, $4, 'queued', 0, $5::jsonb, $6::jsonb, $7, $8, $9)",
         )
         .bind(&job.id)
         .bind(&job.kind)
@@ -535,6 +596,8 @@ impl PgStore {
         .bind(job.request_options.to_string())
         .bind(job.resolved_options.to_string())
         .bind(job.created_at)
+        .bind(&job.tenant)
+        .bind(&job.owner)
         .execute(&mut *tx)
         .await
         .map_err(db)?;
@@ -550,17 +613,24 @@ impl PgStore {
         &self,
         table: &str,
         column: &str,
+        tenant: &str,
         id: &str,
+        only_owner: Option<&str>,
     ) -> StoreResult<DeleteOutcome> {
         let mut tx = self.pool.begin().await.map_err(db)?;
-        let present = sqlx::query(&format!("SELECT 1 FROM {table} WHERE id = $1 FOR UPDATE"))
-            .bind(id)
-            .fetch_optional(&mut *tx)
-            .await
-            .map_err(db)?
-            .is_some();
-        if !present {
+        let owner: Option<String> = sqlx::query_scalar(&format!(
+            "SELECT owner FROM {table} WHERE id = $1 AND tenant = $2 FOR UPDATE"
+        ))
+        .bind(id)
+        .bind(tenant)
+        .fetch_optional(&mut *tx)
+        .await
+        .map_err(db)?;
+        let Some(owner) = owner else {
             return Ok(DeleteOutcome::NotFound);
+        };
+        if only_owner.is_some_and(|o| o != owner) {
+            return Ok(DeleteOutcome::NotOwner);
         }
         let in_use: bool = sqlx::query_scalar(&format!(
             "SELECT EXISTS (SELECT 1 FROM jobs WHERE {column} = $1 \
@@ -573,11 +643,14 @@ impl PgStore {
         if in_use {
             return Ok(DeleteOutcome::InUse);
         }
-        sqlx::query(&format!("DELETE FROM {table} WHERE id = $1"))
-            .bind(id)
-            .execute(&mut *tx)
-            .await
-            .map_err(db)?;
+        sqlx::query(&format!(
+            "DELETE FROM {table} WHERE id = $1 AND tenant = $2"
+        ))
+        .bind(id)
+        .bind(tenant)
+        .execute(&mut *tx)
+        .await
+        .map_err(db)?;
         if table == "models" {
             sqlx::query("SELECT pg_notify($1, $2)")
                 .bind(MODELS_CHANNEL)
@@ -623,8 +696,8 @@ impl Store for PgStore {
             };
             sqlx::query(
                 "INSERT INTO datasets (id, name, description, n_inputs, n_outputs, n_frequencies, \
-                 frequency_unit, parameter, mach, size_bytes, body, created_at) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9::jsonb, $10, $11, $12)",
+                 frequency_unit, parameter, mach, size_bytes, body, created_at, tenant, owner) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9::jsonb, $10, $11, $12, $13, $14)",
             )
             .bind(&d.id)
             .bind(&d.name)
@@ -638,6 +711,8 @@ impl Store for PgStore {
             .bind(big(d.size_bytes))
             .bind(body.as_bytes())
             .bind(d.created_at)
+            .bind(&d.tenant)
+            .bind(&d.owner)
             .execute(&self.pool)
             .await
             .map_err(db)?;
@@ -645,11 +720,17 @@ impl Store for PgStore {
         })
     }
 
-    fn get_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<DatasetRecord>> {
+    fn get_dataset<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+    ) -> BoxFuture<'a, Option<DatasetRecord>> {
         Box::pin(async move {
-            let sql = format!("SELECT {DATASET_COLUMNS} FROM datasets WHERE id = $1");
+            let sql =
+                format!("SELECT {DATASET_COLUMNS} FROM datasets WHERE id = $1 AND tenant = $2");
             let row = sqlx::query(&sql)
                 .bind(id)
+                .bind(tenant)
                 .fetch_optional(&self.pool)
                 .await
                 .map_err(db)?;
@@ -657,21 +738,34 @@ impl Store for PgStore {
         })
     }
 
-    fn get_dataset_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>> {
-        Box::pin(self.body("datasets", id))
+    fn get_dataset_body<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+    ) -> BoxFuture<'a, Option<String>> {
+        Box::pin(self.body("datasets", tenant, id))
     }
 
-    fn list_datasets<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<DatasetRecord>> {
+    fn list_datasets<'a>(
+        &'a self,
+        tenant: &'a str,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<DatasetRecord>> {
         Box::pin(async move {
             let rows = self
-                .fetch_page("datasets", DATASET_COLUMNS, None, page)
+                .fetch_page("datasets", DATASET_COLUMNS, tenant, (None, None), page)
                 .await?;
             rows.iter().map(dataset_from_row).collect()
         })
     }
 
-    fn delete_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome> {
-        Box::pin(self.delete_input("datasets", "dataset_id", id))
+    fn delete_dataset<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome> {
+        Box::pin(self.delete_input("datasets", "dataset_id", tenant, id, only_owner))
     }
 
     fn insert_model<'a>(&'a self, m: &'a ModelRecord, body: &'a str) -> BoxFuture<'a, ()> {
@@ -681,11 +775,12 @@ impl Store for PgStore {
         })
     }
 
-    fn get_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>> {
+    fn get_model<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>> {
         Box::pin(async move {
-            let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = $1");
+            let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = $1 AND tenant = $2");
             let row = sqlx::query(&sql)
                 .bind(id)
+                .bind(tenant)
                 .fetch_optional(&self.pool)
                 .await
                 .map_err(db)?;
@@ -693,42 +788,71 @@ impl Store for PgStore {
         })
     }
 
-    fn get_model_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>> {
-        Box::pin(self.body("models", id))
+    fn get_model_body<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<String>> {
+        Box::pin(self.body("models", tenant, id))
     }
 
-    fn list_models<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<ModelRecord>> {
+    fn list_models<'a>(
+        &'a self,
+        tenant: &'a str,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<ModelRecord>> {
         Box::pin(async move {
-            let rows = self.fetch_page("models", MODEL_COLUMNS, None, page).await?;
+            let rows = self
+                .fetch_page("models", MODEL_COLUMNS, tenant, (None, None), page)
+                .await?;
             rows.iter().map(model_from_row).collect()
         })
     }
 
-    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome> {
-        Box::pin(self.delete_input("models", "model_id", id))
+    fn delete_model<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome> {
+        Box::pin(self.delete_input("models", "model_id", tenant, id, only_owner))
     }
 
-    fn enqueue_job<'a>(&'a self, job: &'a NewJob, limit: u64) -> BoxFuture<'a, EnqueueOutcome> {
-        Box::pin(self.enqueue(job, limit))
+    fn enqueue_job<'a>(
+        &'a self,
+        job: &'a NewJob,
+        limits: EnqueueLimits,
+    ) -> BoxFuture<'a, EnqueueOutcome> {
+        Box::pin(self.enqueue(job, limits))
     }
 
-    fn get_job<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<JobRecord>> {
-        Box::pin(self.fetch_job(id))
+    fn get_job<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<JobRecord>> {
+        Box::pin(self.fetch_job(tenant, id))
     }
 
     fn list_jobs<'a>(
         &'a self,
+        tenant: &'a str,
+        only_owner: Option<&'a str>,
         status: Option<JobStatus>,
         page: &'a PageRequest,
     ) -> BoxFuture<'a, Vec<JobRecord>> {
         Box::pin(async move {
-            let rows = self.fetch_page("jobs", JOB_COLUMNS, status, page).await?;
+            let rows = self
+                .fetch_page("jobs", JOB_COLUMNS, tenant, (status, only_owner), page)
+                .await?;
             rows.iter().map(job_from_row).collect()
         })
     }
 
-    fn cancel_job<'a>(&'a self, id: &'a str, now: DateTime<Utc>) -> BoxFuture<'a, CancelOutcome> {
-        Box::pin(self.cancel(id, now))
+    fn cancel_job<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+        now: DateTime<Utc>,
+    ) -> BoxFuture<'a, CancelOutcome> {
+        Box::pin(self.cancel(tenant, id, only_owner, now))
+    }
+
+    fn storage_used<'a>(&'a self, tenant: &'a str) -> BoxFuture<'a, u64> {
+        Box::pin(self.used(tenant))
     }
 
     fn claim_next_job<'a>(
@@ -858,8 +982,8 @@ impl Store for PgStore {
         })
     }
 
-    fn model_exists<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool> {
-        Box::pin(self.exists("models", id))
+    fn model_exists<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, bool> {
+        Box::pin(self.exists("models", tenant, id))
     }
 
     fn is_shared(&self) -> bool {

@@ -14,8 +14,8 @@ use sqlx::{Row, SqlitePool};
 
 use super::{
     parse_timestamp, timestamp, BoxFuture, CancelOutcome, DatasetRecord, DeleteOutcome,
-    EnqueueOutcome, Heartbeat, JobError, JobInput, JobOutcome, JobRecord, JobStatus, ModelRecord,
-    NewJob, PageRequest, RequeueReport, RetryPolicy, Store, StoreError, StoreResult,
+    EnqueueLimits, EnqueueOutcome, Heartbeat, JobError, JobInput, JobOutcome, JobRecord, JobStatus,
+    ModelRecord, NewJob, PageRequest, RequeueReport, RetryPolicy, Store, StoreError, StoreResult,
 };
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/sqlite");
@@ -29,12 +29,13 @@ fn db(e: sqlx::Error) -> StoreError {
 }
 
 const DATASET_COLUMNS: &str = "id, name, description, n_inputs, n_outputs, n_frequencies, \
-     frequency_unit, parameter, mach_json, size_bytes, created_at";
+     frequency_unit, parameter, mach_json, size_bytes, created_at, tenant, owner";
 const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequency_unit, form, \
-     model_order, n_inputs, n_outputs, mach_lo, mach_hi, source_json, quality_json, created_at";
+     model_order, n_inputs, n_outputs, mach_lo, mach_hi, source_json, quality_json, created_at, \
+     tenant, owner";
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, request_options, \
      resolved_options, error_title, error_detail, result_model_id, attempts, cancel_requested, \
-     created_at, started_at, finished_at";
+     created_at, started_at, finished_at, tenant, owner";
 
 impl SqliteStore {
     pub async fn open(url: &str, max_connections: u32) -> StoreResult<SqliteStore> {
@@ -121,6 +122,8 @@ fn dataset_from_row(row: &SqliteRow) -> StoreResult<DatasetRecord> {
         mach,
         size_bytes: count(row.try_get("size_bytes").map_err(db)?),
         created_at: parse_timestamp(&row.try_get::<String, _>("created_at").map_err(db)?)?,
+        tenant: row.try_get("tenant").map_err(db)?,
+        owner: row.try_get("owner").map_err(db)?,
     })
 }
 
@@ -142,6 +145,8 @@ fn model_from_row(row: &SqliteRow) -> StoreResult<ModelRecord> {
         source: opt_json(row.try_get("source_json").map_err(db)?)?,
         quality: opt_json(row.try_get("quality_json").map_err(db)?)?,
         created_at: parse_timestamp(&row.try_get::<String, _>("created_at").map_err(db)?)?,
+        tenant: row.try_get("tenant").map_err(db)?,
+        owner: row.try_get("owner").map_err(db)?,
     })
 }
 
@@ -172,70 +177,92 @@ fn job_from_row(row: &SqliteRow) -> StoreResult<JobRecord> {
         created_at: parse_timestamp(&row.try_get::<String, _>("created_at").map_err(db)?)?,
         started_at: opt_time(row.try_get("started_at").map_err(db)?)?,
         finished_at: opt_time(row.try_get("finished_at").map_err(db)?)?,
+        tenant: row.try_get("tenant").map_err(db)?,
+        owner: row.try_get("owner").map_err(db)?,
     })
 }
 
-/// `WHERE` clause and binds of a newest-first page after the cursor.
-fn page_clause(page: &PageRequest) -> (&'static str, Option<(String, String)>) {
-    match &page.after {
-        Some(c) => (
-            "(created_at < ?1 OR (created_at = ?1 AND id < ?2))",
-            Some((timestamp(c.created_at), c.id.clone())),
-        ),
-        None => ("1 = 1", None),
-    }
+/// What a list shows of one tenant: jobs may be narrowed to a status and to an owner.
+#[derive(Default)]
+struct PageFilter<'a> {
+    status: Option<JobStatus>,
+    owner: Option<&'a str>,
 }
 
 impl SqliteStore {
+    /// One tenant's newest-first page after the cursor. Every parameter appears in the text
+    /// whether it is used or not, so the binds are the same for every table.
     async fn fetch_page(
         &self,
         table: &str,
         columns: &str,
-        extra: Option<(&str, String)>,
+        tenant: &str,
+        filter: PageFilter<'_>,
         page: &PageRequest,
     ) -> StoreResult<Vec<SqliteRow>> {
-        let (cursor_sql, cursor) = page_clause(page);
-        let extra_sql = extra.as_ref().map_or("1 = 1", |(sql, _)| sql);
+        let cursor_sql = if page.after.is_some() {
+            "(created_at < ?1 OR (created_at = ?1 AND id < ?2))"
+        } else {
+            "?1 = ?1 AND ?2 = ?2"
+        };
+        let filter_sql = if table == "jobs" {
+            "(?5 = '' OR status = ?5) AND (?6 = '' OR owner = ?6)"
+        } else {
+            "?5 = ?5 AND ?6 = ?6"
+        };
         let sql = format!(
-            "SELECT {columns} FROM {table} WHERE {cursor_sql} AND {extra_sql} \
+            "SELECT {columns} FROM {table} WHERE tenant = ?3 AND {cursor_sql} AND {filter_sql} \
              ORDER BY created_at DESC, id DESC LIMIT ?4"
         );
-        let (time, id) = cursor.unwrap_or_default();
-        let value = extra.map(|(_, v)| v).unwrap_or_default();
+        let (time, id) = page
+            .after
+            .as_ref()
+            .map(|c| (timestamp(c.created_at), c.id.clone()))
+            .unwrap_or_default();
         sqlx::query(&sql)
             .bind(time)
             .bind(id)
-            .bind(value)
+            .bind(tenant)
             .bind(i64::from(page.limit))
+            .bind(filter.status.map(JobStatus::as_str).unwrap_or_default())
+            .bind(filter.owner.unwrap_or_default())
             .fetch_all(&self.pool)
             .await
             .map_err(db)
     }
 
-    async fn fetch_job(&self, id: &str) -> StoreResult<Option<JobRecord>> {
-        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = ?1");
+    async fn fetch_job(&self, tenant: &str, id: &str) -> StoreResult<Option<JobRecord>> {
+        let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = ?1 AND tenant = ?2");
         let row = sqlx::query(&sql)
             .bind(id)
+            .bind(tenant)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
         row.as_ref().map(job_from_row).transpose()
     }
 
-    async fn exists(&self, table: &str, id: &str) -> StoreResult<bool> {
-        let sql = format!("SELECT 1 FROM {table} WHERE id = ?1");
+    /// The owner of the row if it exists in the tenant.
+    async fn owner_of(&self, table: &str, tenant: &str, id: &str) -> StoreResult<Option<String>> {
+        let sql = format!("SELECT owner FROM {table} WHERE id = ?1 AND tenant = ?2");
         let row = sqlx::query(&sql)
             .bind(id)
+            .bind(tenant)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
-        Ok(row.is_some())
+        row.map(|r| r.try_get("owner").map_err(db)).transpose()
     }
 
-    async fn body(&self, table: &str, id: &str) -> StoreResult<Option<String>> {
-        let sql = format!("SELECT body FROM {table} WHERE id = ?1");
+    async fn exists(&self, table: &str, tenant: &str, id: &str) -> StoreResult<bool> {
+        Ok(self.owner_of(table, tenant, id).await?.is_some())
+    }
+
+    async fn body(&self, table: &str, tenant: &str, id: &str) -> StoreResult<Option<String>> {
+        let sql = format!("SELECT body FROM {table} WHERE id = ?1 AND tenant = ?2");
         let row = sqlx::query(&sql)
             .bind(id)
+            .bind(tenant)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
@@ -250,7 +277,8 @@ impl SqliteStore {
         sqlx::query(
             "INSERT INTO models (id, name, kind, time_domain, sampling_time, frequency_unit, form, \
              model_order, n_inputs, n_outputs, mach_lo, mach_hi, source_json, quality_json, body, \
-             created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
+             created_at, tenant, owner, size_bytes) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, \
+             ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19)",
         )
         .bind(&m.id)
         .bind(&m.name)
@@ -268,6 +296,9 @@ impl SqliteStore {
         .bind(m.quality.as_ref().map(json_text))
         .bind(body)
         .bind(timestamp(m.created_at))
+        .bind(&m.tenant)
+        .bind(&m.owner)
+        .bind(i64::try_from(body.len()).unwrap_or(i64::MAX))
         .execute(conn)
         .await
         .map_err(db)?;
@@ -376,14 +407,23 @@ impl SqliteStore {
         Ok(RequeueReport { requeued, failed })
     }
 
-    async fn cancel(&self, id: &str, now: DateTime<Utc>) -> StoreResult<CancelOutcome> {
+    async fn cancel(
+        &self,
+        tenant: &str,
+        id: &str,
+        only_owner: Option<&str>,
+        now: DateTime<Utc>,
+    ) -> StoreResult<CancelOutcome> {
+        let mine = "id = ?1 AND tenant = ?3 AND (?4 = '' OR owner = ?4)";
         let queued = format!(
             "UPDATE jobs SET status = 'cancelled', finished_at = ?2 \
-             WHERE id = ?1 AND status = 'queued' RETURNING {JOB_COLUMNS}"
+             WHERE {mine} AND status = 'queued' RETURNING {JOB_COLUMNS}"
         );
         let row = sqlx::query(&queued)
             .bind(id)
             .bind(timestamp(now))
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
@@ -392,30 +432,39 @@ impl SqliteStore {
         }
         let running = format!(
             "UPDATE jobs SET cancel_requested = 1 \
-             WHERE id = ?1 AND status = 'running' RETURNING {JOB_COLUMNS}"
+             WHERE {mine} AND ?2 = ?2 AND status = 'running' RETURNING {JOB_COLUMNS}"
         );
         let row = sqlx::query(&running)
             .bind(id)
+            .bind(timestamp(now))
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
         if let Some(row) = row {
             return Ok(CancelOutcome::Requested(job_from_row(&row)?));
         }
-        Ok(match self.fetch_job(id).await? {
+        Ok(match self.fetch_job(tenant, id).await? {
+            Some(job) if only_owner.is_some_and(|o| o != job.owner) => CancelOutcome::NotOwner,
             Some(job) => CancelOutcome::Finished(job),
             None => CancelOutcome::NotFound,
         })
     }
 
-    async fn enqueue(&self, job: &NewJob, queue_limit: u64) -> StoreResult<EnqueueOutcome> {
+    async fn enqueue(&self, job: &NewJob, limits: EnqueueLimits) -> StoreResult<EnqueueOutcome> {
+        let owner_limit = limits
+            .owner_active
+            .map_or(-1, |n| i64::try_from(n).unwrap_or(i64::MAX));
         let inserted = sqlx::query(
             "INSERT INTO jobs (id, kind, dataset_id, model_id, status, progress, request_options, \
-             resolved_options, created_at) \
-             SELECT ?1, ?2, ?3, ?8, 'queued', 0, ?4, ?5, ?6 \
-             WHERE (EXISTS (SELECT 1 FROM datasets WHERE id = ?3) \
-                    OR EXISTS (SELECT 1 FROM models WHERE id = ?8)) \
-             AND (SELECT COUNT(*) FROM jobs WHERE status = 'queued') < ?7",
+             resolved_options, created_at, tenant, owner) \
+             SELECT ?1, ?2, ?3, ?8, 'queued', 0, ?4, ?5, ?6, ?9, ?10 \
+             WHERE (EXISTS (SELECT 1 FROM datasets WHERE id = ?3 AND tenant = ?9) \
+                    OR EXISTS (SELECT 1 FROM models WHERE id = ?8 AND tenant = ?9)) \
+             AND (SELECT COUNT(*) FROM jobs WHERE status = 'queued') < ?7 \
+             AND (?11 < 0 OR (SELECT COUNT(*) FROM jobs WHERE tenant = ?9 AND owner = ?10 \
+                              AND status IN ('queued', 'running')) < ?11)",
         )
         .bind(&job.id)
         .bind(&job.kind)
@@ -423,42 +472,85 @@ impl SqliteStore {
         .bind(json_text(&job.request_options))
         .bind(json_text(&job.resolved_options))
         .bind(timestamp(job.created_at))
-        .bind(i64::try_from(queue_limit).unwrap_or(i64::MAX))
+        .bind(i64::try_from(limits.queue_length).unwrap_or(i64::MAX))
         .bind(job.input.model_id())
+        .bind(&job.tenant)
+        .bind(&job.owner)
+        .bind(owner_limit)
         .execute(&self.pool)
         .await
         .map_err(db)?
         .rows_affected();
-        let input_exists = match &job.input {
-            JobInput::Dataset(id) => self.exists("datasets", id).await?,
-            JobInput::Model(id) => self.exists("models", id).await?,
-        };
         if inserted == 1 {
-            Ok(EnqueueOutcome::Queued)
-        } else if input_exists {
-            Ok(EnqueueOutcome::QueueFull)
+            return Ok(EnqueueOutcome::Queued);
+        }
+        // Which check refused it, looked at after the fact (the insert itself was atomic).
+        let input_exists = match &job.input {
+            JobInput::Dataset(id) => self.exists("datasets", &job.tenant, id).await?,
+            JobInput::Model(id) => self.exists("models", &job.tenant, id).await?,
+        };
+        if !input_exists {
+            return Ok(EnqueueOutcome::InputMissing);
+        }
+        let active: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM jobs WHERE tenant = ?1 AND owner = ?2 \
+             AND status IN ('queued', 'running')",
+        )
+        .bind(&job.tenant)
+        .bind(&job.owner)
+        .fetch_one(&self.pool)
+        .await
+        .map_err(db)?;
+        if owner_limit >= 0 && active >= owner_limit {
+            Ok(EnqueueOutcome::OwnerLimit)
         } else {
-            Ok(EnqueueOutcome::InputMissing)
+            Ok(EnqueueOutcome::QueueFull)
         }
     }
 
-    async fn delete_dataset_inner(&self, id: &str) -> StoreResult<DeleteOutcome> {
-        let deleted = sqlx::query(
-            "DELETE FROM datasets WHERE id = ?1 AND NOT EXISTS (SELECT 1 FROM jobs \
-             WHERE dataset_id = ?1 AND status IN ('queued', 'running'))",
-        )
-        .bind(id)
-        .execute(&self.pool)
-        .await
-        .map_err(db)?
-        .rows_affected();
+    /// Deletes a dataset or model of the tenant (of `only_owner`, if set) unless a queued or
+    /// running job reads it: one statement, so no job can slip in between check and delete.
+    async fn delete_input(
+        &self,
+        table: &str,
+        column: &str,
+        tenant: &str,
+        id: &str,
+        only_owner: Option<&str>,
+    ) -> StoreResult<DeleteOutcome> {
+        let sql = format!(
+            "DELETE FROM {table} WHERE id = ?1 AND tenant = ?2 AND (?3 = '' OR owner = ?3) \
+             AND NOT EXISTS (SELECT 1 FROM jobs WHERE {column} = ?1 AND tenant = ?2 \
+             AND status IN ('queued', 'running'))"
+        );
+        let deleted = sqlx::query(&sql)
+            .bind(id)
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
+            .execute(&self.pool)
+            .await
+            .map_err(db)?
+            .rows_affected();
         if deleted == 1 {
-            Ok(DeleteOutcome::Deleted)
-        } else if self.exists("datasets", id).await? {
-            Ok(DeleteOutcome::InUse)
-        } else {
-            Ok(DeleteOutcome::NotFound)
+            return Ok(DeleteOutcome::Deleted);
         }
+        Ok(match self.owner_of(table, tenant, id).await? {
+            None => DeleteOutcome::NotFound,
+            Some(owner) if only_owner.is_some_and(|o| o != owner) => DeleteOutcome::NotOwner,
+            Some(_) => DeleteOutcome::InUse,
+        })
+    }
+
+    async fn used(&self, tenant: &str) -> StoreResult<u64> {
+        let bytes: i64 = sqlx::query_scalar(
+            "SELECT (SELECT COALESCE(SUM(size_bytes), 0) FROM datasets WHERE tenant = ?1) \
+             + (SELECT COALESCE(SUM(size_bytes), 0) FROM models WHERE tenant = ?1)",
+        )
+        .bind(tenant)
+        .fetch_one(&self.pool)
+        .await
+        .map_err(db)?;
+        Ok(count(bytes))
     }
 }
 
@@ -481,8 +573,8 @@ impl Store for SqliteStore {
                 .map(|m| serde_json::to_string(m).unwrap_or_else(|_| "[]".into()));
             sqlx::query(
                 "INSERT INTO datasets (id, name, description, n_inputs, n_outputs, n_frequencies, \
-                 frequency_unit, parameter, mach_json, size_bytes, body, created_at) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+                 frequency_unit, parameter, mach_json, size_bytes, body, created_at, tenant, owner) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)",
             )
             .bind(&d.id)
             .bind(&d.name)
@@ -496,6 +588,8 @@ impl Store for SqliteStore {
             .bind(i64::try_from(d.size_bytes).unwrap_or(i64::MAX))
             .bind(body)
             .bind(timestamp(d.created_at))
+            .bind(&d.tenant)
+            .bind(&d.owner)
             .execute(&self.pool)
             .await
             .map_err(db)?;
@@ -503,11 +597,17 @@ impl Store for SqliteStore {
         })
     }
 
-    fn get_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<DatasetRecord>> {
+    fn get_dataset<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+    ) -> BoxFuture<'a, Option<DatasetRecord>> {
         Box::pin(async move {
-            let sql = format!("SELECT {DATASET_COLUMNS} FROM datasets WHERE id = ?1");
+            let sql =
+                format!("SELECT {DATASET_COLUMNS} FROM datasets WHERE id = ?1 AND tenant = ?2");
             let row = sqlx::query(&sql)
                 .bind(id)
+                .bind(tenant)
                 .fetch_optional(&self.pool)
                 .await
                 .map_err(db)?;
@@ -515,21 +615,40 @@ impl Store for SqliteStore {
         })
     }
 
-    fn get_dataset_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>> {
-        Box::pin(self.body("datasets", id))
+    fn get_dataset_body<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+    ) -> BoxFuture<'a, Option<String>> {
+        Box::pin(self.body("datasets", tenant, id))
     }
 
-    fn list_datasets<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<DatasetRecord>> {
+    fn list_datasets<'a>(
+        &'a self,
+        tenant: &'a str,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<DatasetRecord>> {
         Box::pin(async move {
             let rows = self
-                .fetch_page("datasets", DATASET_COLUMNS, None, page)
+                .fetch_page(
+                    "datasets",
+                    DATASET_COLUMNS,
+                    tenant,
+                    PageFilter::default(),
+                    page,
+                )
                 .await?;
             rows.iter().map(dataset_from_row).collect()
         })
     }
 
-    fn delete_dataset<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome> {
-        Box::pin(self.delete_dataset_inner(id))
+    fn delete_dataset<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome> {
+        Box::pin(self.delete_input("datasets", "dataset_id", tenant, id, only_owner))
     }
 
     fn insert_model<'a>(&'a self, m: &'a ModelRecord, body: &'a str) -> BoxFuture<'a, ()> {
@@ -539,11 +658,12 @@ impl Store for SqliteStore {
         })
     }
 
-    fn get_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>> {
+    fn get_model<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<ModelRecord>> {
         Box::pin(async move {
-            let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = ?1");
+            let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = ?1 AND tenant = ?2");
             let row = sqlx::query(&sql)
                 .bind(id)
+                .bind(tenant)
                 .fetch_optional(&self.pool)
                 .await
                 .map_err(db)?;
@@ -551,60 +671,75 @@ impl Store for SqliteStore {
         })
     }
 
-    fn get_model_body<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<String>> {
-        Box::pin(self.body("models", id))
+    fn get_model_body<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<String>> {
+        Box::pin(self.body("models", tenant, id))
     }
 
-    fn list_models<'a>(&'a self, page: &'a PageRequest) -> BoxFuture<'a, Vec<ModelRecord>> {
+    fn list_models<'a>(
+        &'a self,
+        tenant: &'a str,
+        page: &'a PageRequest,
+    ) -> BoxFuture<'a, Vec<ModelRecord>> {
         Box::pin(async move {
-            let rows = self.fetch_page("models", MODEL_COLUMNS, None, page).await?;
+            let rows = self
+                .fetch_page("models", MODEL_COLUMNS, tenant, PageFilter::default(), page)
+                .await?;
             rows.iter().map(model_from_row).collect()
         })
     }
 
-    fn delete_model<'a>(&'a self, id: &'a str) -> BoxFuture<'a, DeleteOutcome> {
-        Box::pin(async move {
-            let n = sqlx::query(
-                "DELETE FROM models WHERE id = ?1 AND NOT EXISTS (SELECT 1 FROM jobs \
-                 WHERE model_id = ?1 AND status IN ('queued', 'running'))",
-            )
-            .bind(id)
-            .execute(&self.pool)
-            .await
-            .map_err(db)?
-            .rows_affected();
-            if n == 1 {
-                Ok(DeleteOutcome::Deleted)
-            } else if self.exists("models", id).await? {
-                Ok(DeleteOutcome::InUse)
-            } else {
-                Ok(DeleteOutcome::NotFound)
-            }
-        })
+    fn delete_model<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome> {
+        Box::pin(self.delete_input("models", "model_id", tenant, id, only_owner))
     }
 
-    fn enqueue_job<'a>(&'a self, job: &'a NewJob, limit: u64) -> BoxFuture<'a, EnqueueOutcome> {
-        Box::pin(self.enqueue(job, limit))
+    fn enqueue_job<'a>(
+        &'a self,
+        job: &'a NewJob,
+        limits: EnqueueLimits,
+    ) -> BoxFuture<'a, EnqueueOutcome> {
+        Box::pin(self.enqueue(job, limits))
     }
 
-    fn get_job<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<JobRecord>> {
-        Box::pin(self.fetch_job(id))
+    fn get_job<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<JobRecord>> {
+        Box::pin(self.fetch_job(tenant, id))
     }
 
     fn list_jobs<'a>(
         &'a self,
+        tenant: &'a str,
+        only_owner: Option<&'a str>,
         status: Option<JobStatus>,
         page: &'a PageRequest,
     ) -> BoxFuture<'a, Vec<JobRecord>> {
         Box::pin(async move {
-            let filter = status.map(|s| ("status = ?3", s.as_str().to_string()));
-            let rows = self.fetch_page("jobs", JOB_COLUMNS, filter, page).await?;
+            let filter = PageFilter {
+                status,
+                owner: only_owner,
+            };
+            let rows = self
+                .fetch_page("jobs", JOB_COLUMNS, tenant, filter, page)
+                .await?;
             rows.iter().map(job_from_row).collect()
         })
     }
 
-    fn cancel_job<'a>(&'a self, id: &'a str, now: DateTime<Utc>) -> BoxFuture<'a, CancelOutcome> {
-        Box::pin(self.cancel(id, now))
+    fn cancel_job<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+        now: DateTime<Utc>,
+    ) -> BoxFuture<'a, CancelOutcome> {
+        Box::pin(self.cancel(tenant, id, only_owner, now))
+    }
+
+    fn storage_used<'a>(&'a self, tenant: &'a str) -> BoxFuture<'a, u64> {
+        Box::pin(self.used(tenant))
     }
 
     fn claim_next_job<'a>(
@@ -700,8 +835,8 @@ impl Store for SqliteStore {
         Box::pin(self.requeue(now, policy))
     }
 
-    fn model_exists<'a>(&'a self, id: &'a str) -> BoxFuture<'a, bool> {
-        Box::pin(self.exists("models", id))
+    fn model_exists<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, bool> {
+        Box::pin(self.exists("models", tenant, id))
     }
 
     fn job_counts(&self) -> BoxFuture<'_, Vec<(String, JobStatus, u64)>> {
