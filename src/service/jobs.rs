@@ -41,6 +41,8 @@ pub enum StopReason {
 /// Progress and cancellation shared between a job's thread and its supervisor.
 pub struct JobMonitor {
     progress: AtomicU64,
+    /// the engine's current stage name (written by the job's thread, read by the renewals)
+    stage: std::sync::Mutex<Option<&'static str>>,
     reason: AtomicU8,
     deadline: Instant,
     pub(crate) hooks: TestHooks,
@@ -54,6 +56,7 @@ impl JobMonitor {
     pub fn with_hooks(deadline: Instant, hooks: TestHooks) -> JobMonitor {
         JobMonitor {
             progress: AtomicU64::new(0f64.to_bits()),
+            stage: std::sync::Mutex::new(None),
             reason: AtomicU8::new(StopReason::None as u8),
             deadline,
             hooks,
@@ -69,6 +72,16 @@ impl JobMonitor {
 
     pub fn progress(&self) -> f64 {
         f64::from_bits(self.progress.load(Ordering::Relaxed))
+    }
+
+    pub fn set_stage(&self, name: &'static str) {
+        if let Ok(mut stage) = self.stage.lock() {
+            *stage = Some(name);
+        }
+    }
+
+    pub fn stage(&self) -> Option<&'static str> {
+        self.stage.lock().ok().and_then(|s| *s)
     }
 
     pub fn stop(&self, reason: StopReason) {
@@ -410,7 +423,13 @@ impl JobSystem {
     ) -> Instant {
         let beat = self
             .store
-            .heartbeat(job_id, worker, monitor.progress(), self.lease_until())
+            .heartbeat(
+                job_id,
+                worker,
+                monitor.progress(),
+                monitor.stage(),
+                self.lease_until(),
+            )
             .await;
         if let Err(e) = &beat {
             tracing::warn!(error = %e, "lease renewal failed");

@@ -815,6 +815,9 @@ pub struct Job {
     pub status: String,
     /// 0.0 to 1.0.
     pub progress: f64,
+    /// The name of the stage a running job is in ("pencil", "singular values", "ODE form",
+    /// "quality", …, as of the last lease renewal); null while queued and once ended.
+    pub stage: Option<String>,
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
@@ -841,6 +844,7 @@ impl From<&JobRecord> for Job {
             kind: j.kind.clone(),
             status: j.status.as_str().to_string(),
             progress: j.progress,
+            stage: j.stage.clone(),
             created_at: timestamp(j.created_at),
             started_at: j.started_at.map(timestamp),
             finished_at: j.finished_at.map(timestamp),

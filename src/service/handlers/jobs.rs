@@ -176,6 +176,7 @@ fn queued(job: NewJob) -> JobRecord {
         input_model_id: job.input.model_id().map(str::to_string),
         status: JobStatus::Queued,
         progress: 0.0,
+        stage: None,
         request_options: job.request_options,
         resolved_options: job.resolved_options,
         error: None,

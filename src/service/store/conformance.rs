@@ -235,21 +235,36 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
 
     // Only the owner renews; a cancel shows up in the heartbeat.
     assert_eq!(
-        store.heartbeat("old", "w2", 0.5, at(30)).await.unwrap(),
+        store
+            .heartbeat("old", "w2", 0.5, Some("pencil"), at(30))
+            .await
+            .unwrap(),
         Heartbeat::Lost
     );
-    let held = store.heartbeat("old", "w1", 0.5, at(30)).await.unwrap();
+    let held = store
+        .heartbeat("old", "w1", 0.5, Some("pencil"), at(30))
+        .await
+        .unwrap();
     assert_eq!(
         held,
         Heartbeat::Held {
             cancel_requested: false
         }
     );
+    // the stage the renewal reported is the job's until it ends
+    let renewed = store.get_job("old").await.unwrap().unwrap();
+    assert_eq!(
+        (renewed.progress, renewed.stage.as_deref()),
+        (0.5, Some("pencil"))
+    );
     assert!(matches!(
         store.cancel_job("new", at(11)).await.unwrap(),
         CancelOutcome::Requested(_)
     ));
-    let held = store.heartbeat("new", "w2", 0.2, at(30)).await.unwrap();
+    let held = store
+        .heartbeat("new", "w2", 0.2, None, at(30))
+        .await
+        .unwrap();
     assert_eq!(
         held,
         Heartbeat::Held {
@@ -273,8 +288,13 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
         .unwrap());
     let done = store.get_job("old").await.unwrap().unwrap();
     assert_eq!(
-        (done.status, done.model_id.as_deref(), done.progress),
-        (JobStatus::Succeeded, Some("m1"), 1.0)
+        (
+            done.status,
+            done.model_id.as_deref(),
+            done.progress,
+            done.stage
+        ),
+        (JobStatus::Succeeded, Some("m1"), 1.0, None)
     );
     assert_eq!(
         store.get_model("m1").await.unwrap().unwrap().mach_range,

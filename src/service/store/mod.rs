@@ -203,6 +203,8 @@ pub struct JobRecord {
     pub input_model_id: Option<String>,
     pub status: JobStatus,
     pub progress: f64,
+    /// the name of the stage a running job is in (null before it starts and once it ended)
+    pub stage: Option<String>,
     /// The options as the client sent them: what the worker parses again.
     pub request_options: Value,
     /// The options with defaults filled in: what the API shows.
@@ -397,12 +399,13 @@ pub trait Store: Send + Sync {
         now: DateTime<Utc>,
         lease_until: DateTime<Utc>,
     ) -> BoxFuture<'a, Option<JobRecord>>;
-    /// Renews the lease and records progress; tells whether a cancel was requested.
+    /// Renews the lease and records progress and stage; tells whether a cancel was requested.
     fn heartbeat<'a>(
         &'a self,
         job_id: &'a str,
         worker: &'a str,
         progress: f64,
+        stage: Option<&'a str>,
         lease_until: DateTime<Utc>,
     ) -> BoxFuture<'a, Heartbeat>;
     /// Ends a job the worker still holds (false: it no longer does, nothing changed); a

@@ -58,7 +58,7 @@ const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequen
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, \
      request_options::text AS request_options, resolved_options::text AS resolved_options, \
      error_title, error_detail, result_model_id, attempts, cancel_requested, created_at, \
-     started_at, finished_at";
+     started_at, finished_at, stage";
 
 impl PgStore {
     pub async fn open(
@@ -236,6 +236,7 @@ fn job_from_row(row: &PgRow) -> StoreResult<JobRecord> {
         input_model_id: row.try_get("model_id").map_err(db)?,
         status,
         progress: row.try_get("progress").map_err(db)?,
+        stage: row.try_get("stage").map_err(db)?,
         request_options: parse_json(&row.try_get::<String, _>("request_options").map_err(db)?)?,
         resolved_options: parse_json(&row.try_get::<String, _>("resolved_options").map_err(db)?)?,
         error: title.map(|title| JobError {
@@ -367,7 +368,7 @@ impl PgStore {
         // together with the job's end, and only by the lease's holder.
         let done = sqlx::query(
             "UPDATE jobs SET status = $3, \
-             progress = CASE WHEN $3 = 'succeeded' THEN 1.0 ELSE progress END, \
+             progress = CASE WHEN $3 = 'succeeded' THEN 1.0 ELSE progress END, stage = NULL, \
              error_title = $4, error_detail = $5, result_model_id = $6, finished_at = $7, \
              lease_owner = NULL, lease_expires_at = NULL \
              WHERE id = $1 AND lease_owner = $2 AND status = 'running'",
@@ -443,7 +444,7 @@ impl PgStore {
                 report.failed += 1;
             } else {
                 sqlx::query(
-                    "UPDATE jobs SET status = 'queued', progress = 0, lease_owner = NULL, \
+                    "UPDATE jobs SET status = 'queued', progress = 0, stage = NULL, lease_owner = NULL, \
                      lease_expires_at = NULL, run_after = $2 WHERE id = $1",
                 )
                 .bind(&id)
@@ -771,11 +772,12 @@ impl Store for PgStore {
         job_id: &'a str,
         worker: &'a str,
         progress: f64,
+        stage: Option<&'a str>,
         lease_until: DateTime<Utc>,
     ) -> BoxFuture<'a, Heartbeat> {
         Box::pin(async move {
             let cancel: Option<bool> = sqlx::query_scalar(
-                "UPDATE jobs SET progress = $3, lease_expires_at = $4 \
+                "UPDATE jobs SET progress = $3, lease_expires_at = $4, stage = $5 \
                  WHERE id = $1 AND lease_owner = $2 AND status = 'running' \
                  RETURNING cancel_requested",
             )
@@ -783,6 +785,7 @@ impl Store for PgStore {
             .bind(worker)
             .bind(progress.clamp(0.0, 1.0))
             .bind(lease_until)
+            .bind(stage)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
@@ -807,7 +810,7 @@ impl Store for PgStore {
         Box::pin(async move {
             let mut tx = self.pool.begin().await.map_err(db)?;
             let n = sqlx::query(
-                "UPDATE jobs SET status = 'queued', progress = 0, lease_owner = NULL, \
+                "UPDATE jobs SET status = 'queued', progress = 0, stage = NULL, lease_owner = NULL, \
                  lease_expires_at = NULL, attempts = GREATEST(attempts - 1, 0) \
                  WHERE id = $1 AND lease_owner = $2 AND status = 'running' \
                  AND NOT cancel_requested",

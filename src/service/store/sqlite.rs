@@ -34,7 +34,7 @@ const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequen
      model_order, n_inputs, n_outputs, mach_lo, mach_hi, source_json, quality_json, created_at";
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, request_options, \
      resolved_options, error_title, error_detail, result_model_id, attempts, cancel_requested, \
-     created_at, started_at, finished_at";
+     created_at, started_at, finished_at, stage";
 
 impl SqliteStore {
     pub async fn open(url: &str, max_connections: u32) -> StoreResult<SqliteStore> {
@@ -160,6 +160,7 @@ fn job_from_row(row: &SqliteRow) -> StoreResult<JobRecord> {
         input_model_id: row.try_get("model_id").map_err(db)?,
         status,
         progress: row.try_get("progress").map_err(db)?,
+        stage: row.try_get("stage").map_err(db)?,
         request_options: parse_json(&row.try_get::<String, _>("request_options").map_err(db)?)?,
         resolved_options: parse_json(&row.try_get::<String, _>("resolved_options").map_err(db)?)?,
         error: title.map(|title| JobError {
@@ -290,7 +291,7 @@ impl SqliteStore {
         };
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await.map_err(db)?;
         let done = sqlx::query(
-            "UPDATE jobs SET status = ?3, progress = CASE WHEN ?3 = 'succeeded' THEN 1.0 ELSE progress END, \
+            "UPDATE jobs SET status = ?3, progress = CASE WHEN ?3 = 'succeeded' THEN 1.0 ELSE progress END, stage = NULL, \
              error_title = ?4, error_detail = ?5, result_model_id = ?6, finished_at = ?7, \
              lease_owner = NULL, lease_expires_at = NULL \
              WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
@@ -362,7 +363,7 @@ impl SqliteStore {
             let attempts: i64 = row.try_get("attempts").map_err(db)?;
             let wait = policy.random_delay(u32::try_from(attempts).unwrap_or(u32::MAX));
             requeued += sqlx::query(
-                "UPDATE jobs SET status = 'queued', progress = 0, lease_owner = NULL, \
+                "UPDATE jobs SET status = 'queued', progress = 0, stage = NULL, lease_owner = NULL, \
                  lease_expires_at = NULL, run_after = ?2 WHERE id = ?1",
             )
             .bind(&id)
@@ -638,11 +639,12 @@ impl Store for SqliteStore {
         job_id: &'a str,
         worker: &'a str,
         progress: f64,
+        stage: Option<&'a str>,
         lease_until: DateTime<Utc>,
     ) -> BoxFuture<'a, Heartbeat> {
         Box::pin(async move {
             let row = sqlx::query(
-                "UPDATE jobs SET progress = ?3, lease_expires_at = ?4 \
+                "UPDATE jobs SET progress = ?3, lease_expires_at = ?4, stage = ?5 \
                  WHERE id = ?1 AND lease_owner = ?2 AND status = 'running' \
                  RETURNING cancel_requested",
             )
@@ -650,6 +652,7 @@ impl Store for SqliteStore {
             .bind(worker)
             .bind(progress.clamp(0.0, 1.0))
             .bind(timestamp(lease_until))
+            .bind(stage)
             .fetch_optional(&self.pool)
             .await
             .map_err(db)?;
@@ -678,7 +681,7 @@ impl Store for SqliteStore {
     fn release_job<'a>(&'a self, job_id: &'a str, worker: &'a str) -> BoxFuture<'a, bool> {
         Box::pin(async move {
             let n = sqlx::query(
-                "UPDATE jobs SET status = 'queued', progress = 0, lease_owner = NULL, \
+                "UPDATE jobs SET status = 'queued', progress = 0, stage = NULL, lease_owner = NULL, \
                  lease_expires_at = NULL, attempts = MAX(attempts - 1, 0) \
                  WHERE id = ?1 AND lease_owner = ?2 AND status = 'running' AND cancel_requested = 0",
             )
