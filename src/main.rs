@@ -6,8 +6,10 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Mutex;
 
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::Value;
 
 use aerorom::contract::dataset::{parse_dataset, DatasetLimits};
@@ -17,6 +19,7 @@ use aerorom::contract::discretize::{
 use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::model::StoredModel;
+use aerorom::contract::op4_dataset::{op4_dataset, Op4Fields, Op4Request};
 use aerorom::contract::options::{check_against_dataset, parse_realize_options};
 use aerorom::contract::quality::comparison_json;
 use aerorom::contract::reduce::{
@@ -44,16 +47,28 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
-    /// Realize a dataset file and print its state space as JSON
+    /// Realize a dataset file (or a matrix of an OP4 file) and print its state space as JSON
     Realize {
-        /// dataset in the format of POST /v1/datasets
-        dataset: PathBuf,
+        /// dataset in the format of POST /v1/datasets (or give --op4)
+        #[arg(required_unless_present = "op4", conflicts_with = "op4")]
+        dataset: Option<PathBuf>,
         /// realize options as a JSON object, e.g. '{"order": 8}'
         #[arg(long)]
         options: Option<String>,
-        /// Mach number(s) at which to instantiate a parametric model
-        #[arg(long)]
+        /// Mach number(s) at which to instantiate a parametric model (repeated or
+        /// comma-separated); with --op4 also the Mach numbers of the matrix's blocks
+        #[arg(long, value_delimiter = ',')]
         mach: Vec<f64>,
+        /// an ASCII NASTRAN OUTPUT4 file instead of a dataset (as POST /v1/datasets with
+        /// Content-Type application/x-nastran-op4)
+        #[arg(long, requires_all = ["matrix", "k"])]
+        op4: Option<PathBuf>,
+        /// with --op4: the name of the matrix in the file, e.g. QHH
+        #[arg(long, requires = "op4")]
+        matrix: Option<String>,
+        /// with --op4: the reduced frequencies of the matrix's blocks, comma-separated
+        #[arg(long, value_delimiter = ',', requires = "op4")]
+        k: Vec<f64>,
     },
     /// Reduce a state-space model file and print the reduced state space as JSON
     Reduce {
@@ -119,7 +134,21 @@ fn main() -> ExitCode {
             dataset,
             options,
             mach,
-        } => report(realize(&dataset, options.as_deref(), &mach)),
+            op4,
+            matrix,
+            k,
+        } => {
+            let input = match (dataset, op4) {
+                (_, Some(file)) => Input::Op4 {
+                    file,
+                    matrix: matrix.unwrap_or_default(),
+                    k,
+                },
+                (Some(path), None) => Input::Dataset(path),
+                (None, None) => Input::Dataset(PathBuf::new()),
+            };
+            report(realize(&input, options.as_deref(), &mach))
+        }
         Command::Reduce {
             model,
             options,
@@ -269,29 +298,58 @@ fn read_dataset(path: &PathBuf) -> Result<aerorom::contract::dataset::Dataset, P
     parse_dataset(&bytes, DatasetLimits::default())
 }
 
-/// Progress on standard error, for a person watching a terminal.
+/// Progress on standard error for a person watching a terminal: one indicatif bar per stage
+/// of the engine ("pencil", "singular values", "ODE form", …), each left finished on its line
+/// when the next begins. Nothing when standard error is not a terminal, so logs and the
+/// problem documents there stay plain.
 struct TerminalProgress {
-    visible: bool,
     what: &'static str,
+    /// None when standard error is not a terminal
+    bar: Option<Mutex<Option<ProgressBar>>>,
 }
+
+/// Steps of a bar: the fraction in thousandths.
+const BAR_STEPS: u64 = 1000;
 
 impl TerminalProgress {
     fn new(what: &'static str) -> Self {
         TerminalProgress {
-            visible: std::io::stderr().is_terminal(),
             what,
+            bar: std::io::stderr().is_terminal().then(|| Mutex::new(None)),
         }
+    }
+
+    fn start_bar(&self, stage: &str, position: u64) -> ProgressBar {
+        let style = ProgressStyle::with_template("{prefix} {msg:<28} [{bar:32}] {percent:>3}%")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+        let bar = ProgressBar::new(BAR_STEPS)
+            .with_style(style)
+            .with_prefix(self.what)
+            .with_message(stage.to_string());
+        bar.set_position(position);
+        bar
     }
 }
 
 impl Monitor for TerminalProgress {
-    fn progress(&self, fraction: f64) {
-        if self.visible {
-            eprint!("\r{}: {:>3.0}%", self.what, 100.0 * fraction);
-            if fraction >= 1.0 {
-                eprintln!();
-            }
+    fn stage(&self, name: &'static str) {
+        let Some(Ok(mut current)) = self.bar.as_ref().map(|b| b.lock()) else {
+            return;
+        };
+        let position = current.as_ref().map_or(0, ProgressBar::position);
+        if let Some(done) = current.take() {
+            done.finish();
         }
+        *current = Some(self.start_bar(name, position));
+    }
+
+    fn progress(&self, fraction: f64) {
+        let Some(Ok(mut current)) = self.bar.as_ref().map(|b| b.lock()) else {
+            return;
+        };
+        let bar = current.get_or_insert_with(|| self.start_bar("", 0));
+        bar.set_position((fraction.clamp(0.0, 1.0) * BAR_STEPS as f64) as u64);
     }
 
     fn is_cancelled(&self) -> bool {
@@ -299,8 +357,61 @@ impl Monitor for TerminalProgress {
     }
 }
 
-fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
-    let dataset = read_dataset(path)?;
+impl Drop for TerminalProgress {
+    fn drop(&mut self) {
+        if let Some(Ok(mut current)) = self.bar.as_ref().map(|b| b.lock()) {
+            if let Some(bar) = current.take() {
+                bar.finish();
+            }
+        }
+    }
+}
+
+/// What `aerorom realize` reads.
+enum Input {
+    Dataset(PathBuf),
+    Op4 {
+        file: PathBuf,
+        matrix: String,
+        k: Vec<f64>,
+    },
+}
+
+/// The matrix of an OP4 file as a dataset, as `POST /v1/datasets` reads it; errors name the
+/// command's options.
+fn read_op4_dataset(
+    file: &PathBuf,
+    matrix: &str,
+    k: &[f64],
+    mach: &[f64],
+) -> Result<aerorom::contract::dataset::Dataset, Problem> {
+    let bytes = std::fs::read(file).map_err(|e| {
+        Problem::new(
+            400,
+            "cannot read the OP4 file",
+            format!("{}: {e}", file.display()),
+        )
+    })?;
+    let request = Op4Request {
+        matrix: matrix.to_string(),
+        k: k.to_vec(),
+        mach: (!mach.is_empty()).then(|| mach.to_vec()),
+        name: None,
+        fields: Op4Fields::COMMAND_LINE,
+    };
+    op4_dataset(&bytes, &request, DatasetLimits::default()).map(|(dataset, _)| dataset)
+}
+
+fn realize(input: &Input, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
+    let dataset = match input {
+        Input::Dataset(path) => read_dataset(path)?,
+        Input::Op4 { file, matrix, k } => read_op4_dataset(file, matrix, k, mach)?,
+    };
+    // one Mach number of an OP4 file's blocks makes a non-parametric dataset, realized as is
+    let mach: &[f64] = match input {
+        Input::Op4 { .. } if dataset.parameter.is_none() => &[],
+        _ => mach,
+    };
     let options_value = read_options(options)?;
     let options = parse_realize_options(options_value.as_ref())?;
     let parametric = dataset.parameter.is_some();

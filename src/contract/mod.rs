@@ -10,10 +10,12 @@ pub mod jobs;
 pub mod json;
 pub mod matrix;
 pub mod model;
+pub mod op4_dataset;
 pub mod options;
 pub mod problem;
 pub mod quality;
 pub mod reduce;
+pub mod state_space_export;
 pub mod stream;
 
 pub use json::parse_json_lenient;

@@ -5,9 +5,10 @@
 use chrono::{DateTime, Utc};
 use serde_json::{json, Value};
 
-use crate::contract::dataset::{parse_dataset, DatasetLimits};
+use crate::contract::dataset::{parse_dataset, Dataset, DatasetLimits};
 use crate::contract::jobs::{self, InputFacts, JobData, JobKind};
 use crate::contract::model::StoredModel;
+use crate::contract::op4_dataset::{op4_dataset, Op4Request};
 use crate::contract::parse_json_lenient;
 use crate::numerics::Monitor;
 use crate::service::error::{ApiError, ApiResult};
@@ -24,6 +25,10 @@ impl Monitor for JobMonitor {
 
     fn is_cancelled(&self) -> bool {
         self.should_stop()
+    }
+
+    fn stage(&self, name: &'static str) {
+        self.set_stage(name);
     }
 }
 
@@ -50,7 +55,29 @@ pub fn dataset_record(
     let dataset = parse_dataset(body, limits)?;
     let text = String::from_utf8(body.to_vec())
         .map_err(|_| ApiError::new(axum::http::StatusCode::BAD_REQUEST, "body is not UTF-8"))?;
-    let record = DatasetRecord {
+    Ok((dataset_summary_record(id, &dataset, text.len(), now), text))
+}
+
+/// Reads the matrix of an OP4 body into a dataset (validated as a posted one); the dataset's
+/// JSON text is what is stored.
+pub fn op4_dataset_record(
+    id: &str,
+    body: &[u8],
+    request: &Op4Request,
+    limits: DatasetLimits,
+    now: DateTime<Utc>,
+) -> ApiResult<(DatasetRecord, String)> {
+    let (dataset, text) = op4_dataset(body, request, limits)?;
+    Ok((dataset_summary_record(id, &dataset, text.len(), now), text))
+}
+
+fn dataset_summary_record(
+    id: &str,
+    dataset: &Dataset,
+    size_bytes: usize,
+    now: DateTime<Utc>,
+) -> DatasetRecord {
+    DatasetRecord {
         id: id.to_string(),
         name: dataset.name.clone(),
         description: dataset.description.clone(),
@@ -60,10 +87,9 @@ pub fn dataset_record(
         frequency_unit: dataset.frequency_unit.as_str().to_string(),
         parameter: dataset.parameter.clone(),
         mach: dataset.mach.clone(),
-        size_bytes: body.len() as u64,
+        size_bytes: size_bytes as u64,
         created_at: now,
-    };
-    Ok((record, text))
+    }
 }
 
 /// The options as sent (what the worker parses again) and resolved (what the job shows),

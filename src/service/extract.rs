@@ -51,6 +51,50 @@ impl<S: Send + Sync> FromRequest<S> for JsonBytes {
     }
 }
 
+/// The body of `POST /v1/datasets`: a JSON dataset, or an OP4 file
+/// (`application/x-nastran-op4`) whose matrix the query describes.
+pub enum DatasetBody {
+    Json(Bytes),
+    Op4(Bytes),
+}
+
+impl<S: Send + Sync> FromRequest<S> for DatasetBody {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        let content_type = req
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("")
+            .to_string();
+        let essence = content_type.split(';').next().unwrap_or("").trim();
+        if !essence.eq_ignore_ascii_case(crate::contract::op4_dataset::OP4_CONTENT_TYPE) {
+            return match JsonBytes::from_request(req, state).await {
+                Ok(JsonBytes(bytes)) => Ok(DatasetBody::Json(bytes)),
+                Err(e) if e.problem.status == 415 => Err(ApiError::new(
+                    StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                    format!(
+                        "expected Content-Type application/json or {}, got {content_type:?}",
+                        crate::contract::op4_dataset::OP4_CONTENT_TYPE
+                    ),
+                )),
+                Err(e) => Err(e),
+            };
+        }
+        let bytes = Bytes::from_request(req, state)
+            .await
+            .map_err(|rejection| match rejection.status() {
+                StatusCode::PAYLOAD_TOO_LARGE => ApiError::new(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    "the request body is larger than the configured limit (server.body_limit_bytes)",
+                ),
+                status => ApiError::new(status, rejection.body_text()),
+            })?;
+        Ok(DatasetBody::Op4(bytes))
+    }
+}
+
 /// Query parameters as name/value pairs, so handlers can reject unknown names and report
 /// bad values as 422 naming the parameter.
 pub struct QueryPairs(pub Vec<(String, String)>);

@@ -5,6 +5,7 @@
 #![allow(dead_code, clippy::needless_range_loop)]
 
 pub mod norms;
+pub mod python;
 pub mod server;
 
 use std::path::{Path, PathBuf};

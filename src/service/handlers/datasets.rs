@@ -6,10 +6,11 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 
 use crate::contract::dataset::DatasetLimits;
+use crate::contract::op4_dataset::{op4_request_from_query, OP4_CONTENT_TYPE};
 use crate::service::app::AppState;
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
-use crate::service::extract::{JsonBytes, PathId, QueryPairs};
+use crate::service::extract::{DatasetBody, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
 use crate::service::schema::{DatasetInput, DatasetPage, DatasetSummary, Problem};
 use crate::service::store::{Cursor, DeleteOutcome};
@@ -17,30 +18,66 @@ use crate::service::store::{Cursor, DeleteOutcome};
 #[utoipa::path(
     post, path = "/v1/datasets", operation_id = "create_dataset", tag = "datasets",
     summary = "Store a dataset after validating it completely",
-    request_body(content = DatasetInput, content_type = "application/json"),
+    description = "A JSON dataset (application/json), or an ASCII NASTRAN OUTPUT4 file \
+        (application/x-nastran-op4) holding the generalized aerodynamic matrix as an aeroelastic \
+        solution writes it: n_h rows and n_h · N columns, block j being Q(i·k_j) for the j-th \
+        (Mach, k) pair in the order of the MKAERO cards (Mach-major). The query then gives the \
+        matrix's name and the reduced frequencies; the dataset is stored in reduced frequency, \
+        as the JSON that GET /v1/datasets/{id}/data returns.",
+    params(
+        ("matrix" = Option<String>, Query, description = "OP4 body only (required): the name of the matrix in the file, e.g. QHH"),
+        ("k" = Option<String>, Query, description = "OP4 body only (required): the reduced frequencies of the blocks, comma-separated, strictly increasing, e.g. 0.001,0.01,0.1"),
+        ("mach" = Option<String>, Query, description = "OP4 body only: the Mach numbers of the blocks, comma-separated; two or more make a parametric dataset (blocks Mach-major)"),
+        ("name" = Option<String>, Query, description = "OP4 body only: the dataset's name (default: the matrix's)"),
+    ),
+    request_body(content(
+        (DatasetInput = "application/json"),
+        (String = "application/x-nastran-op4", example = "       6       3       2       4QHH     1P,3E23.16\n       1       1       6\n ..."),
+    )),
     responses(
         (status = 201, description = "stored", body = DatasetSummary,
          headers(("Location" = String, description = "/v1/datasets/{id}"))),
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "body over the limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "invalid; every error with its field path", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "neither application/json nor application/x-nastran-op4", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid; every error with its field path (for an OP4 body: the query parameter, or `body` with the OP4 line and why)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn create(
     State(state): State<AppState>,
-    JsonBytes(body): JsonBytes,
+    query: QueryPairs,
+    body: DatasetBody,
 ) -> ApiResult<Response> {
     let id = uuid::Uuid::new_v4().to_string();
     let now = chrono::Utc::now();
     let limits = DatasetLimits {
         max_points: state.config.limits.max_points_per_dataset,
     };
-    // Large bodies are parsed a few at a time, so that memory follows the limit, not the
-    // number of clients.
-    let _permit = state.parsing.acquire_for(body.len()).await?;
-    let (record, text) =
-        engine::blocking(move || engine::dataset_record(&id, &body, limits, now)).await?;
+    let (record, text) = match body {
+        DatasetBody::Json(body) => {
+            if let Some((name, _)) = query
+                .0
+                .iter()
+                .find(|(n, _)| OP4_PARAMETERS.contains(&n.as_str()))
+            {
+                return Err(ApiError::invalid(
+                    name,
+                    format!("only with Content-Type {OP4_CONTENT_TYPE} (an OP4 body)"),
+                ));
+            }
+            // Large bodies are parsed a few at a time, so that memory follows the limit, not
+            // the number of clients.
+            let _permit = state.parsing.acquire_for(body.len()).await?;
+            engine::blocking(move || engine::dataset_record(&id, &body, limits, now)).await?
+        }
+        DatasetBody::Op4(body) => {
+            query.only(&OP4_PARAMETERS)?;
+            let request = op4_request_from_query(|name| query.get(name))?;
+            let _permit = state.parsing.acquire_for(body.len()).await?;
+            engine::blocking(move || engine::op4_dataset_record(&id, &body, &request, limits, now))
+                .await?
+        }
+    };
     state.store.insert_dataset(&record, &text).await?;
     let location = format!("/v1/datasets/{}", record.id);
     Ok(with_location(
@@ -49,6 +86,9 @@ pub async fn create(
         DatasetSummary::from(&record),
     ))
 }
+
+/// The query parameters of an OP4 body.
+const OP4_PARAMETERS: [&str; 4] = ["matrix", "k", "mach", "name"];
 
 #[utoipa::path(
     get, path = "/v1/datasets", operation_id = "list_datasets", tag = "datasets",

@@ -4,11 +4,12 @@
 use std::sync::Arc;
 
 use axum::extract::State;
-use axum::http::StatusCode;
-use axum::response::Response;
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::Value;
 
+use crate::contract::state_space_export::{export_file_name, export_state_space, ExportFormat};
 use crate::service::app::AppState;
 use crate::service::cache::InstanceKey;
 use crate::service::engine::{self, Instance};
@@ -132,23 +133,32 @@ pub async fn delete(
 #[utoipa::path(
     get, path = "/v1/models/{id}/state-space", operation_id = "get_state_space", tag = "models",
     summary = "The realization, at a Mach number for a parametric model",
+    description = "`format=mat` returns a MATLAB v5 MAT-file and `format=npz` a NumPy archive with \
+        the same numbers as the JSON: A, B, C, D, E, D1, D2 (those the model has), Ts (sampling \
+        time, 0 in continuous time), InputName and OutputName (cell arrays of char / arrays of \
+        str), time, frequency_unit, form, model_id, and mach for a parametric model's instance.",
     params(
         ("id" = String, Path, description = "model id"),
         ("mach" = Option<f64>, Query, description = "required for a parametric model (within mach_range), forbidden otherwise"),
         ("form" = Option<Form>, Query, description = "default: the form the model was built in"),
+        ("format" = Option<ExportFormatParam>, Query, description = "json (default), mat (MATLAB v5 MAT-file) or npz (NumPy archive)"),
     ),
     responses(
-        (status = 200, body = StateSpace),
+        (status = 200, description = "the realization; a file with Content-Disposition for format=mat|npz", content(
+            (StateSpace = "application/json"),
+            (BinaryFile = "application/x-matlab-data"),
+            (BinaryFile = "application/octet-stream"),
+        )),
         (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form or format", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn state_space(
     State(state): State<AppState>,
     PathId(id): PathId,
     query: QueryPairs,
-) -> ApiResult<Json<Value>> {
-    query.only(&["mach", "form"])?;
+) -> ApiResult<Response> {
+    query.only(&["mach", "form", "format"])?;
     let mach = match query.get("mach") {
         None => None,
         Some(text) => Some(parse_mach(text)?),
@@ -163,9 +173,41 @@ pub async fn state_space(
             ))
         }
     };
+    let format = ExportFormat::parse(query.get("format"))?;
     let instance = instance(&state, &id, mach, form).await?;
-    Ok(Json(engine::state_space(&instance, &id)))
+    let Some(format) = format else {
+        return Ok(Json(engine::state_space(&instance, &id)).into_response());
+    };
+    let file_name = export_file_name(&id, instance.engine.mach, format);
+    let bytes = engine::blocking(move || Ok(export_state_space(&instance, &id, format)?)).await?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, format.content_type().to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{file_name}\""),
+            ),
+        ],
+        bytes,
+    )
+        .into_response())
 }
+
+/// The `format` query parameter of the state-space endpoint (for the document).
+#[derive(utoipa::ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)]
+pub enum ExportFormatParam {
+    Json,
+    Mat,
+    Npz,
+}
+
+/// A file's bytes (for the document).
+#[derive(utoipa::ToSchema)]
+#[schema(value_type = String, format = Binary)]
+#[allow(dead_code)]
+pub struct BinaryFile(Vec<u8>);
 
 #[utoipa::path(
     post, path = "/v1/models/{id}/evaluate", operation_id = "evaluate_model", tag = "models",
