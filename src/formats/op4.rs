@@ -320,7 +320,6 @@ fn read_matrix(reader: &mut Lines) -> Result<Op4Matrix, Op4Error> {
         re: vec![0.0; size],
         im: vec![0.0; size],
     };
-    let mut last_column = 0;
     loop {
         let Some((line, text)) = reader.peek() else {
             return Err(error(
@@ -353,16 +352,16 @@ fn read_matrix(reader: &mut Lines) -> Result<Op4Matrix, Op4Error> {
             read_closing(reader, &header, line)?;
             return Ok(matrix);
         }
-        if icol < 1 || icol > header.ncols as i64 || icol < last_column {
+        // any column order: pyNastran's sparse writer does not sort its columns
+        if icol < 1 || icol > header.ncols as i64 {
             return Err(error(
                 line,
                 format!(
-                    "matrix {}: column {icol} is outside 1..={} or before column {last_column}",
+                    "matrix {}: column {icol} is outside 1..={}",
                     header.name, header.ncols
                 ),
             ));
         }
-        last_column = icol;
         let column = (icol - 1) as usize;
         if irow > 0 {
             read_dense(
