@@ -5,9 +5,10 @@
 use chrono::{DateTime, Utc};
 use serde_json::{json, Value};
 
-use crate::contract::dataset::{parse_dataset, DatasetLimits};
+use crate::contract::dataset::{parse_dataset, Dataset, DatasetLimits};
 use crate::contract::jobs::{self, InputFacts, JobData, JobKind};
 use crate::contract::model::StoredModel;
+use crate::contract::op4_dataset::{op4_dataset, Op4Request};
 use crate::contract::parse_json_lenient;
 use crate::numerics::Monitor;
 use crate::service::error::{ApiError, ApiResult};
@@ -31,6 +32,10 @@ impl Monitor for JobMonitor {
 
     fn is_cancelled(&self) -> bool {
         self.should_stop()
+    }
+
+    fn stage(&self, name: &'static str) {
+        self.set_stage(name);
     }
 }
 
@@ -58,7 +63,37 @@ pub fn dataset_record(
     let dataset = parse_dataset(body, limits)?;
     let text = String::from_utf8(body.to_vec())
         .map_err(|_| ApiError::new(axum::http::StatusCode::BAD_REQUEST, "body is not UTF-8"))?;
-    let record = DatasetRecord {
+    Ok((
+        dataset_summary_record(id, &dataset, text.len(), now, owner),
+        text,
+    ))
+}
+
+/// Reads the matrix of an OP4 body into a dataset (validated as a posted one); the dataset's
+/// JSON text is what is stored.
+pub fn op4_dataset_record(
+    id: &str,
+    body: &[u8],
+    request: &Op4Request,
+    limits: DatasetLimits,
+    now: DateTime<Utc>,
+    owner: &Owner,
+) -> ApiResult<(DatasetRecord, String)> {
+    let (dataset, text) = op4_dataset(body, request, limits)?;
+    Ok((
+        dataset_summary_record(id, &dataset, text.len(), now, owner),
+        text,
+    ))
+}
+
+fn dataset_summary_record(
+    id: &str,
+    dataset: &Dataset,
+    size_bytes: usize,
+    now: DateTime<Utc>,
+    owner: &Owner,
+) -> DatasetRecord {
+    DatasetRecord {
         id: id.to_string(),
         name: dataset.name.clone(),
         description: dataset.description.clone(),
@@ -68,12 +103,11 @@ pub fn dataset_record(
         frequency_unit: dataset.frequency_unit.as_str().to_string(),
         parameter: dataset.parameter.clone(),
         mach: dataset.mach.clone(),
-        size_bytes: body.len() as u64,
+        size_bytes: size_bytes as u64,
         created_at: now,
         tenant: owner.tenant.clone(),
         owner: owner.name.clone(),
-    };
-    Ok((record, text))
+    }
 }
 
 /// The options as sent (what the worker parses again) and resolved (what the job shows),
