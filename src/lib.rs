@@ -7,4 +7,5 @@
 pub mod config;
 pub mod contract;
 pub mod numerics;
+pub mod plots;
 pub mod service;

@@ -4,7 +4,7 @@
 //! (the published document).
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -54,6 +54,12 @@ enum Command {
         /// Mach number(s) at which to instantiate a parametric model
         #[arg(long)]
         mach: Vec<f64>,
+        /// also write SVG plots of the model into this directory (created if missing):
+        /// bode, sigma, poles, singular-values, error and, for a parametric model,
+        /// mach-sweep, as GET /v1/models/{id}/plots/{kind}.svg draws them; a parametric
+        /// model's bode, sigma and poles once per --mach, as KIND-mach-M.svg
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
     },
     /// Reduce a state-space model file and print the reduced state space as JSON
     Reduce {
@@ -119,7 +125,13 @@ fn main() -> ExitCode {
             dataset,
             options,
             mach,
-        } => report(realize(&dataset, options.as_deref(), &mach)),
+            plot,
+        } => report(realize(
+            &dataset,
+            options.as_deref(),
+            &mach,
+            plot.as_deref(),
+        )),
         Command::Reduce {
             model,
             options,
@@ -299,7 +311,12 @@ impl Monitor for TerminalProgress {
     }
 }
 
-fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
+fn realize(
+    path: &PathBuf,
+    options: Option<&str>,
+    mach: &[f64],
+    plot: Option<&Path>,
+) -> Result<String, Problem> {
     let dataset = read_dataset(path)?;
     let options_value = read_options(options)?;
     let options = parse_realize_options(options_value.as_ref())?;
@@ -319,6 +336,9 @@ fn realize(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
     }
     let monitor = TerminalProgress::new("realizing");
     let model = run_realize(&dataset, &options, &monitor).map_err(engine_problem)?;
+    if let Some(dir) = plot {
+        write_plots(dir, &model, &dataset, mach)?;
+    }
     let output: Value = if parametric {
         let instances: Result<Vec<Value>, Problem> = mach
             .iter()
@@ -438,4 +458,52 @@ fn read_model(path: &PathBuf) -> Result<StoredModel, Problem> {
         p
     })?;
     StoredModel::import(&value)
+}
+
+/// `realize --plot DIR`: every plot kind that applies to the model, with default options; a
+/// parametric model's Mach-dependent kinds once per `--mach`. The file names go to standard
+/// error, so that standard output stays the JSON.
+fn write_plots(
+    dir: &Path,
+    model: &StoredModel,
+    dataset: &aerorom::contract::dataset::Dataset,
+    mach: &[f64],
+) -> Result<(), Problem> {
+    use aerorom::plots::{applicable, render, PlotOptions, Subject};
+    let cannot = |e: std::io::Error| {
+        Problem::new(
+            500,
+            "cannot write the plots",
+            format!("{}: {e}", dir.display()),
+        )
+    };
+    std::fs::create_dir_all(dir).map_err(cannot)?;
+    let subject = Subject {
+        model,
+        data: Some(&dataset.data),
+        no_data: String::new(),
+    };
+    let parametric = subject.is_parametric();
+    for kind in applicable(&subject) {
+        let runs: Vec<(String, PlotOptions)> = if parametric && kind.needs_one_mach() {
+            mach.iter()
+                .map(|&m| {
+                    let options = PlotOptions {
+                        mach: vec![m],
+                        ..PlotOptions::default()
+                    };
+                    (format!("{}-mach-{m}.svg", kind.as_str()), options)
+                })
+                .collect()
+        } else {
+            vec![(format!("{}.svg", kind.as_str()), PlotOptions::default())]
+        };
+        for (name, options) in runs {
+            let svg = render(kind, &subject, &options)?;
+            let file = dir.join(&name);
+            std::fs::write(&file, svg).map_err(cannot)?;
+            eprintln!("wrote {}", file.display());
+        }
+    }
+    Ok(())
 }

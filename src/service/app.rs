@@ -16,7 +16,7 @@ use crate::config::Config;
 use crate::service::cache::Cache;
 use crate::service::engine::Instance;
 use crate::service::error::ApiError;
-use crate::service::handlers::{datasets, health, jobs, models};
+use crate::service::handlers::{datasets, health, jobs, models, plots};
 use crate::service::jobs::JobSystem;
 use crate::service::metrics::{self, Metrics};
 use crate::service::store::Store;
@@ -57,6 +57,7 @@ pub fn router(state: AppState) -> Router {
             "/v1/models/{id}/evaluate",
             axum::routing::post(models::evaluate),
         )
+        .route("/v1/models/{id}/plots/{file}", get(plots::plot))
         .route("/v1/jobs", get(jobs::list).post(jobs::create))
         .route("/v1/jobs/{id}", get(jobs::get).delete(jobs::cancel))
         .fallback(not_found)

@@ -29,7 +29,26 @@ pub const PAGE: &str = r##"<!doctype html>
 </head>
 <body>
 <header><h1 id="title">aerorom API</h1><p id="desc">Loading /openapi.json …</p></header>
-<main><p id="err"></p><div id="ops"></div></main>
+<main><p id="err"></p>
+<section id="plots">
+<h2>Plots</h2>
+<p>Every model has SVG pictures at <code>/v1/models/{id}/plots/{kind}.svg</code>, with
+<code>kind</code> one of <code>bode</code>, <code>sigma</code>, <code>poles</code>,
+<code>singular-values</code>, <code>error</code> and, for a parametric model, <code>mach-sweep</code>.
+Options: <code>mach</code> (parametric models), <code>frequencies=lo,hi</code> (in the model's unit),
+<code>channels=1-2,3-1</code> (bode), <code>entry=2-1</code> (mach-sweep); see
+<a href="#get_model_plot">get_model_plot</a>.</p>
+<form id="plot-form">
+ <input id="plot-model" placeholder="model id" size="38">
+ <select id="plot-kind"><option>bode</option><option>sigma</option><option>poles</option>
+  <option>singular-values</option><option>error</option><option>mach-sweep</option></select>
+ <input id="plot-query" placeholder="options, e.g. mach=0.5&amp;channels=1-1" size="36">
+ <button type="submit">Show</button> <a id="plot-link" href="#" hidden>open the SVG</a>
+</form>
+<p id="plot-error"></p>
+<img id="plot-image" alt="" hidden style="max-width: 100%; background: #fff; border: 1px solid #d8dce3">
+</section>
+<div id="ops"></div></main>
 <script>
 "use strict";
 let DOC = null;
@@ -162,6 +181,19 @@ async function main() {
   if (linked) { linked.open = true; linked.scrollIntoView(); }
 }
 main();
+// The plots form: the picture itself, or the problem document the service answered.
+document.getElementById("plot-form").onsubmit = async (event) => {
+  event.preventDefault();
+  const id = document.getElementById("plot-model").value.trim();
+  const kind = document.getElementById("plot-kind").value;
+  const query = document.getElementById("plot-query").value.trim();
+  const url = "/v1/models/" + encodeURIComponent(id) + "/plots/" + kind + ".svg" + (query ? "?" + query : "");
+  const image = document.getElementById("plot-image"), error = document.getElementById("plot-error");
+  const link = document.getElementById("plot-link");
+  const r = await fetch(url);
+  if (!r.ok) { image.hidden = true; link.hidden = true; error.textContent = r.status + ": " + await r.text(); return; }
+  error.textContent = ""; image.src = url; image.hidden = false; link.href = url; link.hidden = false;
+};
 </script>
 </body>
 </html>

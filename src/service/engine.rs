@@ -172,3 +172,25 @@ pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, S
     let id = uuid::Uuid::new_v4().to_string();
     model_record(&id, &model, Some(source), Utc::now()).map_err(|e| job_error("internal error", e))
 }
+
+/// A plot of a stored model (`crate::plots`), with the dataset it was realized from when
+/// that still exists.
+pub fn plot(
+    kind: crate::plots::PlotKind,
+    model_body: &str,
+    dataset_body: Option<&str>,
+    no_data: String,
+    options: &crate::plots::PlotOptions,
+) -> ApiResult<String> {
+    let model: StoredModel = serde_json::from_str(model_body)
+        .map_err(|e| ApiError::internal(format!("the stored model cannot be read: {e}")))?;
+    let dataset = dataset_body
+        .map(|b| parse_dataset(b.as_bytes(), DatasetLimits::default()))
+        .transpose()?;
+    let subject = crate::plots::Subject {
+        model: &model,
+        data: dataset.as_ref().map(|d| &d.data),
+        no_data,
+    };
+    Ok(crate::plots::render(kind, &subject, options)?)
+}

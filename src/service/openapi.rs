@@ -2,7 +2,7 @@
 
 use utoipa::OpenApi;
 
-use crate::service::handlers::{datasets, health, jobs, models};
+use crate::service::handlers::{datasets, health, jobs, models, plots};
 use crate::service::schema;
 
 #[derive(OpenApi)]
@@ -18,6 +18,7 @@ use crate::service::schema;
         datasets::create, datasets::list, datasets::get, datasets::data, datasets::delete,
         models::import, models::list, models::get, models::delete, models::state_space,
         models::evaluate,
+        plots::plot,
         jobs::create, jobs::list, jobs::get, jobs::cancel,
     ),
     components(schemas(

@@ -4,6 +4,7 @@ pub mod datasets;
 pub mod health;
 pub mod jobs;
 pub mod models;
+pub mod plots;
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
