@@ -146,7 +146,8 @@ pub fn title(kind: &str, name: &str, mach: Option<f64>, time: TimeDomain) -> Str
 /// A tick label: plain decimals where they are short, else a power of ten.
 pub fn tick(x: f64) -> String {
     let a = x.abs();
-    if a == 0.0 {
+    // a tick computed as 0.2 − 0.2 is rounding, not -2e-16
+    if a < 1e-12 {
         return "0".into();
     }
     if !(1e-3..1e5).contains(&a) {

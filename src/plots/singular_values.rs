@@ -33,7 +33,8 @@ pub fn draw(subject: &Subject) -> Result<String, Problem> {
             RGBColor(0, 0, 0),
             Style::Reference,
         ));
-        notes.push((format!(" order r = {r}"), (at, (y.0 * y.1).sqrt())));
+        // at the top, where the decay has not yet come near the line
+        notes.push((format!(" order r = {r}"), (at, y.1)));
         entries.push(Entry::line(
             format!("chosen order r = {r} (dashed)"),
             RGBColor(0, 0, 0),
