@@ -146,8 +146,7 @@ pub fn title(kind: &str, name: &str, mach: Option<f64>, time: TimeDomain) -> Str
 /// A tick label: plain decimals where they are short, else a power of ten.
 pub fn tick(x: f64) -> String {
     let a = x.abs();
-    // a tick computed as 0.2 − 0.2 is rounding, not -2e-16
-    if a < 1e-12 {
+    if a == 0.0 {
         return "0".into();
     }
     if !(1e-3..1e5).contains(&a) {
@@ -261,8 +260,8 @@ where
         .configure_mesh()
         .x_desc(axes.x)
         .y_desc(axes.y)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .x_label_formatter(&|v| tick(snap(*v, bounds.0)))
+        .y_label_formatter(&|v| tick(snap(*v, bounds.1)))
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
         .light_line_style(RGBColor(235, 235, 235))
@@ -309,6 +308,16 @@ where
         }
     }
     Ok(())
+}
+
+/// A tick of a linear axis through 0 computed as 0.2 − 0.2 is rounding: 0, not -2e-16. A
+/// log axis (lo > 0) keeps every value, 1e-15 included.
+fn snap(v: f64, (lo, hi): (f64, f64)) -> f64 {
+    if lo < 0.0 && hi > 0.0 && v.abs() < 1e-9 * (hi - lo) {
+        0.0
+    } else {
+        v
+    }
 }
 
 /// The label of an output-input pair: its names, or y_i ← u_j.
