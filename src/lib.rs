@@ -9,4 +9,5 @@ pub mod config;
 pub mod contract;
 pub mod formats;
 pub mod numerics;
+pub mod plots;
 pub mod service;

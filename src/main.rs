@@ -4,7 +4,7 @@
 //! (the published document).
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
 
@@ -69,6 +69,12 @@ enum Command {
         /// with --op4: the reduced frequencies of the matrix's blocks, comma-separated
         #[arg(long, value_delimiter = ',', requires = "op4")]
         k: Vec<f64>,
+        /// also write SVG plots of the model into this directory (created if missing):
+        /// bode, sigma, poles, singular-values, error and, for a parametric model,
+        /// mach-sweep, as GET /v1/models/{id}/plots/{kind}.svg draws them; a parametric
+        /// model's bode, sigma and poles once per --mach, as KIND-mach-M.svg
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
     },
     /// Reduce a state-space model file and print the reduced state space as JSON
     Reduce {
@@ -176,6 +182,7 @@ fn main() -> ExitCode {
             op4,
             matrix,
             k,
+            plot,
         } => {
             let input = match (dataset, op4) {
                 (_, Some(file)) => Input::Op4 {
@@ -186,7 +193,7 @@ fn main() -> ExitCode {
                 (Some(path), None) => Input::Dataset(path),
                 (None, None) => Input::Dataset(PathBuf::new()),
             };
-            report(realize(&input, options.as_deref(), &mach))
+            report(realize(&input, options.as_deref(), &mach, plot.as_deref()))
         }
         Command::Reduce {
             model,
@@ -441,7 +448,12 @@ fn read_op4_dataset(
     op4_dataset(&bytes, &request, DatasetLimits::default()).map(|(dataset, _)| dataset)
 }
 
-fn realize(input: &Input, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
+fn realize(
+    input: &Input,
+    options: Option<&str>,
+    mach: &[f64],
+    plot: Option<&Path>,
+) -> Result<String, Problem> {
     let dataset = match input {
         Input::Dataset(path) => read_dataset(path)?,
         Input::Op4 { file, matrix, k } => read_op4_dataset(file, matrix, k, mach)?,
@@ -469,6 +481,9 @@ fn realize(input: &Input, options: Option<&str>, mach: &[f64]) -> Result<String,
     }
     let monitor = TerminalProgress::new("realizing");
     let model = run_realize(&dataset, &options, &monitor).map_err(engine_problem)?;
+    if let Some(dir) = plot {
+        write_plots(dir, &model, &dataset, mach)?;
+    }
     let output: Value = if parametric {
         let instances: Result<Vec<Value>, Problem> = mach
             .iter()
@@ -588,4 +603,52 @@ fn read_model(path: &PathBuf) -> Result<StoredModel, Problem> {
         p
     })?;
     StoredModel::import(&value)
+}
+
+/// `realize --plot DIR`: every plot kind that applies to the model, with default options; a
+/// parametric model's Mach-dependent kinds once per `--mach`. The file names go to standard
+/// error, so that standard output stays the JSON.
+fn write_plots(
+    dir: &Path,
+    model: &StoredModel,
+    dataset: &aerorom::contract::dataset::Dataset,
+    mach: &[f64],
+) -> Result<(), Problem> {
+    use aerorom::plots::{applicable, render, PlotOptions, Subject};
+    let cannot = |e: std::io::Error| {
+        Problem::new(
+            500,
+            "cannot write the plots",
+            format!("{}: {e}", dir.display()),
+        )
+    };
+    std::fs::create_dir_all(dir).map_err(cannot)?;
+    let subject = Subject {
+        model,
+        data: Some(&dataset.data),
+        no_data: String::new(),
+    };
+    let parametric = subject.is_parametric();
+    for kind in applicable(&subject) {
+        let runs: Vec<(String, PlotOptions)> = if parametric && kind.needs_one_mach() {
+            mach.iter()
+                .map(|&m| {
+                    let options = PlotOptions {
+                        mach: vec![m],
+                        ..PlotOptions::default()
+                    };
+                    (format!("{}-mach-{m}.svg", kind.as_str()), options)
+                })
+                .collect()
+        } else {
+            vec![(format!("{}.svg", kind.as_str()), PlotOptions::default())]
+        };
+        for (name, options) in runs {
+            let svg = render(kind, &subject, &options)?;
+            let file = dir.join(&name);
+            std::fs::write(&file, svg).map_err(cannot)?;
+            eprintln!("wrote {}", file.display());
+        }
+    }
+    Ok(())
 }
