@@ -151,7 +151,12 @@ async fn exports_read_back_with_scipy_and_numpy() {
         .as_str()
         .expect("id")
         .to_string();
-    let parametric = realized(&server, &id, json!({})).await;
+    let parametric = realized(
+        &server,
+        &id,
+        json!({"parametric": {"method": "global_basis"}}),
+    )
+    .await;
     check_exports(&server, &parametric, "mach=0.45").await;
 
     // a discrete model, imported, without names

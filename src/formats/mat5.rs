@@ -9,7 +9,7 @@
 use crate::formats::Variable;
 
 const MI_INT8: u32 = 1;
-const MI_UINT16: u32 = 4;
+const MI_UTF8: u32 = 16;
 const MI_INT32: u32 = 5;
 const MI_UINT32: u32 = 6;
 const MI_DOUBLE: u32 = 9;
@@ -85,16 +85,14 @@ fn flags(class: u32) -> [u8; 8] {
     f
 }
 
-/// A 1 × n char array (0 × 0 when empty), as UTF-16 code units.
+/// A 1 × n char array (0 × 0 when empty), n counted in UTF-16 code units as MATLAB's char
+/// counts them, its data as miUTF8: MATLAB reads UTF-8 char data, and scipy's loadmat decodes
+/// it exactly, where it would truncate miUINT16 units to bytes under its default codec (so a
+/// name such as "δ elevator" would not come back).
 fn char_parts(text: &str) -> (u32, [usize; 2], Vec<u8>) {
-    let units: Vec<u16> = text.encode_utf16().collect();
-    let dims = if units.is_empty() {
-        [0, 0]
-    } else {
-        [1, units.len()]
-    };
-    let data: Vec<u8> = units.iter().flat_map(|u| u.to_le_bytes()).collect();
-    (MX_CHAR_CLASS, dims, element(MI_UINT16, &data))
+    let length = text.encode_utf16().count();
+    let dims = if length == 0 { [0, 0] } else { [1, length] };
+    (MX_CHAR_CLASS, dims, element(MI_UTF8, text.as_bytes()))
 }
 
 #[cfg(test)]

@@ -479,7 +479,9 @@ fn read_dense(
     // double) is accepted as well.
     let words = if header.kind.is_single() { 1 } else { 2 };
     let n = values.len() as i64;
-    if nw != n && nw != n * words {
+    // a complex record holds (re, im) pairs: an odd count is a cut record whatever NW says
+    let whole = n % if header.kind.is_complex() { 2 } else { 1 } == 0;
+    if !whole || (nw != n && nw != n * words) {
         return Err(error(
             line,
             format!(
