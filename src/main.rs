@@ -511,30 +511,9 @@ fn reduce(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Result<St
             "is required: a JSON object with `order` or `tolerance`, e.g. '{\"order\": 20}'",
         ));
     };
-    if let Some(m) = mach {
-        let Some(map) = options.as_object_mut() else {
-            return Err(Problem::invalid_field("--options", "must be a JSON object"));
-        };
-        if map.get("mach").is_some_and(|v| !v.is_null()) {
-            return Err(Problem::invalid_field(
-                "--mach",
-                "the Mach number is given in --options already: give it once",
-            ));
-        }
-        map.insert("mach".into(), serde_json::json!(m));
-    }
+    with_mach(&mut options, mach)?;
     let model = read_model(path)?;
-    // a Mach number given as --mach is named so in the errors
-    let named = |mut p: Problem| {
-        for e in p
-            .errors
-            .iter_mut()
-            .filter(|e| mach.is_some() && e.field == "options.mach")
-        {
-            e.field = "--mach".into();
-        }
-        p
-    };
+    let named = |p| mach_named(p, mach);
     let job = parse_reduce_options(Some(&options)).map_err(named)?;
     check_against_model(&job, &ModelFacts::of(&model), "time").map_err(named)?;
     let monitor = TerminalProgress::new("reducing");
@@ -556,29 +535,9 @@ fn discretize(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Resul
              '{\"sampling_time\": 0.05}'",
         ));
     };
-    if let Some(m) = mach {
-        let Some(map) = options.as_object_mut() else {
-            return Err(Problem::invalid_field("--options", "must be a JSON object"));
-        };
-        if map.get("mach").is_some_and(|v| !v.is_null()) {
-            return Err(Problem::invalid_field(
-                "--mach",
-                "the Mach number is given in --options already: give it once",
-            ));
-        }
-        map.insert("mach".into(), serde_json::json!(m));
-    }
+    with_mach(&mut options, mach)?;
     let model = read_model(path)?;
-    let named = |mut p: Problem| {
-        for e in p
-            .errors
-            .iter_mut()
-            .filter(|e| mach.is_some() && e.field == "options.mach")
-        {
-            e.field = "--mach".into();
-        }
-        p
-    };
+    let named = |p| mach_named(p, mach);
     let job = parse_discretize_options(Some(&options)).map_err(named)?;
     check_discretize_against_model(&job, &ModelFacts::of(&model), "model").map_err(named)?;
     let monitor = TerminalProgress::new("discretizing");
@@ -587,6 +546,36 @@ fn discretize(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Resul
         .instantiate(None, None)?
         .state_space_with_quality_json(None);
     Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
+}
+
+/// `--mach` of `reduce` and `discretize` goes into the job's options as `mach`, given once.
+fn with_mach(options: &mut Value, mach: Option<f64>) -> Result<(), Problem> {
+    let Some(m) = mach else {
+        return Ok(());
+    };
+    let Some(map) = options.as_object_mut() else {
+        return Err(Problem::invalid_field("--options", "must be a JSON object"));
+    };
+    if map.get("mach").is_some_and(|v| !v.is_null()) {
+        return Err(Problem::invalid_field(
+            "--mach",
+            "the Mach number is given in --options already: give it once",
+        ));
+    }
+    map.insert("mach".into(), serde_json::json!(m));
+    Ok(())
+}
+
+/// A Mach number given as `--mach` is named so in the errors.
+fn mach_named(mut p: Problem, mach: Option<f64>) -> Problem {
+    for e in p
+        .errors
+        .iter_mut()
+        .filter(|e| mach.is_some() && e.field == "options.mach")
+    {
+        e.field = "--mach".into();
+    }
+    p
 }
 
 /// A model file in the format of `POST /v1/models`, validated as the service validates it.
