@@ -22,6 +22,26 @@ pub struct Config {
     pub limits: LimitsConfig,
     pub log: LogConfig,
     pub auth: AuthConfig,
+    pub compute: ComputeConfig,
+}
+
+/// `[compute]`: the bounded pool on which requests' own computations run (issue 12).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComputeConfig {
+    /// 0: half the cores, at least one
+    pub threads: usize,
+}
+
+impl ComputeConfig {
+    /// The pool's size: `threads`, or half the cores (at least one) when it is 0.
+    pub fn pool_threads(&self) -> usize {
+        if self.threads > 0 {
+            return self.threads;
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        (cores / 2).max(1)
+    }
 }
 
 /// `[auth]`: bearer tokens, what stays open without one, and the per-token and per-tenant
@@ -74,6 +94,14 @@ pub struct ServerConfig {
     pub evaluate_max_points: usize,
     pub shutdown_grace_seconds: f64,
     pub drain_seconds: f64,
+    pub request_timeout_seconds: f64,
+    pub header_timeout_seconds: f64,
+    pub body_timeout_seconds: f64,
+    pub max_connections: usize,
+    pub allowed_hosts: Vec<String>,
+    pub max_uri_bytes: usize,
+    pub max_header_bytes: usize,
+    pub inline_json_bytes: usize,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -97,12 +125,14 @@ pub struct JobsConfig {
     pub memory_limit_bytes: u64,
     pub retry_backoff_seconds: f64,
     pub retry_backoff_max_seconds: f64,
+    pub threads_per_job: usize,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CacheConfig {
     pub capacity: usize,
+    pub capacity_bytes: u64,
     pub check_store_on_hit: bool,
 }
 
@@ -194,6 +224,25 @@ impl Config {
             ("auth.requests_per_second", self.auth.requests_per_second),
             ("auth.burst", f64::from(self.auth.burst)),
             ("auth.max_active_jobs", self.auth.max_active_jobs as f64),
+            (
+                "server.request_timeout_seconds",
+                self.server.request_timeout_seconds,
+            ),
+            (
+                "server.header_timeout_seconds",
+                self.server.header_timeout_seconds,
+            ),
+            (
+                "server.body_timeout_seconds",
+                self.server.body_timeout_seconds,
+            ),
+            ("server.max_connections", self.server.max_connections as f64),
+            ("server.max_uri_bytes", self.server.max_uri_bytes as f64),
+            (
+                "server.max_header_bytes",
+                self.server.max_header_bytes as f64,
+            ),
+            ("jobs.threads_per_job", self.jobs.threads_per_job as f64),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

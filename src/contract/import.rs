@@ -137,10 +137,28 @@ fn import_matrices(
         errors.push("A", "must be square");
         return None;
     }
+    if n == 0 {
+        // B and C of a model without states have no rows and columns to give it inputs and
+        // outputs: a 0 × 0 model describes nothing
+        errors.push(
+            "A",
+            "must have at least one state (a 0 × 0 model has no inputs or outputs)",
+        );
+        return None;
+    }
     let b = required("B", errors).and_then(|v| read_matrix(v, "B", Some(n), None, errors));
     let c = required("C", errors).and_then(|v| read_matrix(v, "C", None, Some(n), errors));
     let (b, c) = (b?, c?);
     let (p, m) = (c.nrows(), b.ncols());
+    if m == 0 {
+        errors.push("B", "must have at least one column (one per input)");
+    }
+    if p == 0 {
+        errors.push("C", "must have at least one row (one per output)");
+    }
+    if m == 0 || p == 0 {
+        return None;
+    }
     let d = match body.get("D").filter(|v| !v.is_null()) {
         Some(v) => read_matrix(v, "D", Some(p), Some(m), errors)?,
         None => Mat::zeros(p, m),

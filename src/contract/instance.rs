@@ -19,6 +19,18 @@ pub struct Instance {
 }
 
 impl Instance {
+    /// Bytes it holds: the engine's arrays, the channel names and the quality document.
+    pub fn heap_bytes(&self) -> u64 {
+        let names = |n: &Option<Vec<String>>| {
+            n.as_ref()
+                .map_or(0, |n| n.iter().map(|s| s.len() as u64 + 24).sum())
+        };
+        let quality = self.quality.as_ref().map_or(0, |q| {
+            serde_json::to_string(q).map_or(0, |t| t.len() as u64)
+        });
+        self.engine.heap_bytes() + names(&self.inputs) + names(&self.outputs) + quality
+    }
+
     pub fn stable(&self) -> bool {
         self.engine.stable()
     }

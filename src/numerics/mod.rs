@@ -12,6 +12,7 @@ pub mod monitor;
 pub mod parametric;
 pub mod realization;
 pub mod reduction;
+pub mod threads;
 
 pub use error::Error;
 pub use model::{LinearModel, Model};

@@ -1,5 +1,7 @@
-//! The router: routes, shared state, and the layers every request passes (request id,
-//! tracing span, metrics, body limit, panic guard).
+//! The router: routes, shared state, and the layers every request passes (request-id
+//! sanitising and assignment, tracing span, panic guard, metrics, Host allow-list, target and
+//! header sizes, request timeout, body timeout and limit, authentication; nosniff on every
+//! response).
 
 use std::sync::Arc;
 
@@ -10,15 +12,20 @@ use axum::routing::get;
 use axum::Router;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::set_header::SetResponseHeaderLayer;
+use tower_http::timeout::RequestBodyTimeoutLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 
 use crate::config::Config;
-use crate::service::cache::Cache;
+use crate::service::cache::{Cache, InstanceKey};
 use crate::service::engine::Instance;
 use crate::service::error::ApiError;
+use crate::service::guards::host::AllowedHosts;
+use crate::service::guards::{self, NOSNIFF};
 use crate::service::handlers::{datasets, health, jobs, models, plots};
 use crate::service::jobs::JobSystem;
 use crate::service::metrics::{self, Metrics};
+use crate::service::single_flight::SingleFlight;
 use crate::service::store::Store;
 
 pub const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
@@ -36,10 +43,18 @@ pub struct AppState {
     pub parsing: Arc<crate::service::gate::ParseGate>,
     /// the configured tokens (none: the open mode)
     pub auth: Arc<crate::service::auth::Tokens>,
+    /// the bounded pool requests compute on
+    pub compute: Arc<crate::service::compute::ComputePool>,
+    /// instances being built, so that concurrent misses of one key build it once
+    pub flights: Arc<SingleFlight<InstanceKey, Arc<Instance>>>,
+    /// the Host names served
+    pub allowed_hosts: Arc<AllowedHosts>,
 }
 
 pub fn router(state: AppState) -> Router {
     let body_limit = state.config.server.body_limit_bytes;
+    let body_timeout = std::time::Duration::from_secs_f64(state.config.server.body_timeout_seconds);
+    let (nosniff_name, nosniff_value) = NOSNIFF;
     Router::new()
         .route("/healthz", get(health::healthz))
         .route("/readyz", get(health::readyz))
@@ -70,6 +85,19 @@ pub fn router(state: AppState) -> Router {
             crate::service::auth::layer::authorize,
         ))
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(RequestBodyTimeoutLayer::new(body_timeout))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            guards::timeout::limit_time,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            guards::sizes::check_sizes,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            guards::host::check_host,
+        ))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             metrics::track,
@@ -82,6 +110,11 @@ pub fn router(state: AppState) -> Router {
         )
         .layer(PropagateRequestIdLayer::new(REQUEST_ID))
         .layer(SetRequestIdLayer::new(REQUEST_ID, MakeRequestUuid))
+        .layer(axum::middleware::from_fn(guards::request_id::sanitize))
+        .layer(SetResponseHeaderLayer::overriding(
+            nosniff_name,
+            nosniff_value,
+        ))
         .with_state(state)
 }
 

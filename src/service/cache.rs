@@ -1,7 +1,9 @@
-//! Bounded LRU cache of model instances keyed by (model, Mach, form).
+//! Bounded LRU cache of model instances keyed by (model, Mach, form, tenant).
 //!
 //! Instantiating a parametric model at a Mach number is the expensive step of a state-space
-//! or evaluate request; a hit makes the second request at the same Mach free of it.
+//! or evaluate request; a hit makes the second request at the same Mach free of it. The bound
+//! is in bytes (each value's estimated size) as well as in entries: one 2 000-state instance
+//! weighs as much as thousands of small ones.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -33,8 +35,27 @@ impl InstanceKey {
     }
 }
 
+/// What a cached value occupies in memory, estimated from its arrays.
+pub trait Weight {
+    fn weight_bytes(&self) -> u64;
+}
+
+impl Weight for u64 {
+    fn weight_bytes(&self) -> u64 {
+        *self
+    }
+}
+
+struct Entry<V> {
+    value: Arc<V>,
+    stamp: u64,
+    bytes: u64,
+}
+
 struct Inner<V> {
-    entries: HashMap<InstanceKey, (Arc<V>, u64)>,
+    entries: HashMap<InstanceKey, Entry<V>>,
+    /// the sum of the entries' bytes
+    bytes: u64,
     /// Use stamp → key: the smallest stamp is the least recently used entry.
     order: BTreeMap<u64, InstanceKey>,
     tick: u64,
@@ -44,17 +65,21 @@ struct Inner<V> {
 
 pub struct Cache<V> {
     capacity: usize,
+    capacity_bytes: u64,
     inner: Mutex<Inner<V>>,
     hits: AtomicU64,
     misses: AtomicU64,
 }
 
-impl<V> Cache<V> {
-    pub fn new(capacity: usize) -> Cache<V> {
+impl<V: Weight> Cache<V> {
+    /// At most `capacity` entries of together at most `capacity_bytes`.
+    pub fn new(capacity: usize, capacity_bytes: u64) -> Cache<V> {
         Cache {
             capacity,
+            capacity_bytes,
             inner: Mutex::new(Inner {
                 entries: HashMap::new(),
+                bytes: 0,
                 order: BTreeMap::new(),
                 tick: 0,
                 deleted: HashSet::new(),
@@ -76,9 +101,9 @@ impl<V> Cache<V> {
         inner.tick += 1;
         let tick = inner.tick;
         let found = match inner.entries.get_mut(key) {
-            Some((value, stamp)) => {
-                let old = std::mem::replace(stamp, tick);
-                Some((value.clone(), old))
+            Some(entry) => {
+                let old = std::mem::replace(&mut entry.stamp, tick);
+                Some((entry.value.clone(), old))
             }
             None => None,
         };
@@ -96,8 +121,17 @@ impl<V> Cache<V> {
         }
     }
 
+    /// The entry of `key` if present, counting neither a hit nor a miss (a second look by a
+    /// request that already missed).
+    pub fn peek(&self, key: &InstanceKey) -> Option<Arc<V>> {
+        self.lock().entries.get(key).map(|e| e.value.clone())
+    }
+
+    /// Keeps the value, evicting the least recently used entries until both bounds hold; a
+    /// value larger than the byte bound by itself is not kept.
     pub fn insert(&self, key: InstanceKey, value: Arc<V>) {
-        if self.capacity == 0 {
+        let bytes = value.weight_bytes();
+        if self.capacity == 0 || bytes > self.capacity_bytes {
             return;
         }
         let mut inner = self.lock();
@@ -105,16 +139,25 @@ impl<V> Cache<V> {
             return;
         }
         inner.tick += 1;
-        let tick = inner.tick;
-        if let Some((_, old)) = inner.entries.insert(key.clone(), (value, tick)) {
-            inner.order.remove(&old);
+        let stamp = inner.tick;
+        let entry = Entry {
+            value,
+            stamp,
+            bytes,
+        };
+        inner.bytes += bytes;
+        if let Some(old) = inner.entries.insert(key.clone(), entry) {
+            inner.order.remove(&old.stamp);
+            inner.bytes -= old.bytes;
         }
-        inner.order.insert(tick, key);
-        while inner.entries.len() > self.capacity {
+        inner.order.insert(stamp, key);
+        while inner.entries.len() > self.capacity || inner.bytes > self.capacity_bytes {
             let Some((_, oldest)) = inner.order.pop_first() else {
                 break;
             };
-            inner.entries.remove(&oldest);
+            if let Some(evicted) = inner.entries.remove(&oldest) {
+                inner.bytes -= evicted.bytes;
+            }
         }
     }
 
@@ -122,15 +165,17 @@ impl<V> Cache<V> {
     pub fn remove_model(&self, model_id: &str) {
         let mut inner = self.lock();
         inner.deleted.insert(model_id.to_string());
-        let stale: Vec<(InstanceKey, u64)> = inner
+        let stale: Vec<InstanceKey> = inner
             .entries
-            .iter()
-            .filter(|(k, _)| k.model_id == model_id)
-            .map(|(k, (_, stamp))| (k.clone(), *stamp))
+            .keys()
+            .filter(|k| k.model_id == model_id)
+            .cloned()
             .collect();
-        for (key, stamp) in stale {
-            inner.entries.remove(&key);
-            inner.order.remove(&stamp);
+        for key in stale {
+            if let Some(entry) = inner.entries.remove(&key) {
+                inner.order.remove(&entry.stamp);
+                inner.bytes -= entry.bytes;
+            }
         }
     }
 
@@ -139,10 +184,16 @@ impl<V> Cache<V> {
         let mut inner = self.lock();
         inner.entries.clear();
         inner.order.clear();
+        inner.bytes = 0;
     }
 
     pub fn len(&self) -> usize {
         self.lock().entries.len()
+    }
+
+    /// The estimated bytes of every entry together.
+    pub fn bytes(&self) -> u64 {
+        self.lock().bytes
     }
 
     pub fn is_empty(&self) -> bool {
@@ -168,7 +219,7 @@ mod tests {
 
     #[test]
     fn evicts_least_recently_used_and_counts() {
-        let cache = Cache::new(2);
+        let cache: Cache<u64> = Cache::new(2, u64::MAX);
         cache.insert(key("a", 0.1), Arc::new(1));
         cache.insert(key("a", 0.2), Arc::new(2));
         assert_eq!(cache.get(&key("a", 0.1)).as_deref(), Some(&1));
@@ -180,7 +231,7 @@ mod tests {
 
     #[test]
     fn removing_a_model_drops_and_bars_its_entries() {
-        let cache = Cache::new(8);
+        let cache: Cache<u64> = Cache::new(8, u64::MAX);
         cache.insert(key("a", 0.1), Arc::new(1));
         cache.insert(key("b", 0.1), Arc::new(2));
         cache.remove_model("a");
@@ -188,5 +239,24 @@ mod tests {
         cache.insert(key("a", 0.1), Arc::new(1));
         assert_eq!(cache.len(), 1);
         assert_eq!(key("x", -0.0), key("x", 0.0));
+        assert_eq!(cache.bytes(), 2);
+    }
+
+    #[test]
+    fn the_byte_bound_evicts_by_weight_and_refuses_a_value_above_it() {
+        // values are their own weights: 60 + 30 fit in 100, a third of 30 evicts the oldest
+        let cache: Cache<u64> = Cache::new(100, 100);
+        cache.insert(key("a", 0.1), Arc::new(60));
+        cache.insert(key("b", 0.1), Arc::new(30));
+        assert_eq!((cache.len(), cache.bytes()), (2, 90));
+        cache.insert(key("c", 0.1), Arc::new(30));
+        assert!(cache.get(&key("a", 0.1)).is_none());
+        assert_eq!((cache.len(), cache.bytes()), (2, 60));
+        cache.insert(key("d", 0.1), Arc::new(101));
+        assert!(cache.get(&key("d", 0.1)).is_none());
+        assert_eq!(cache.bytes(), 60);
+        // replacing an entry counts its new weight only
+        cache.insert(key("b", 0.1), Arc::new(40));
+        assert_eq!((cache.len(), cache.bytes()), (2, 70));
     }
 }

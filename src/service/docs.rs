@@ -1,5 +1,44 @@
 //! `/docs`: a self-contained page that renders `/openapi.json` with a little vanilla
 //! JavaScript. Nothing is loaded from elsewhere, so it works on a machine without internet.
+//!
+//! It is served with a Content-Security-Policy that allows exactly its own inline script and
+//! style (by their SHA-256, CSP level 2) and requests to this origin: an injected script or
+//! style, an inline handler or a request elsewhere is refused by the browser.
+
+use std::sync::OnceLock;
+
+use base64::Engine as _;
+use sha2::{Digest, Sha256};
+
+/// The page's Content-Security-Policy, computed once from the page itself.
+pub fn content_security_policy() -> &'static str {
+    static POLICY: OnceLock<String> = OnceLock::new();
+    POLICY.get_or_init(|| {
+        let script = inline_block(PAGE, "<script>", "</script>");
+        let style = inline_block(PAGE, "<style>", "</style>");
+        format!(
+            "default-src 'none'; script-src '{}'; style-src '{}'; connect-src 'self'; \
+             img-src 'self'; form-action 'none'; base-uri 'none'; frame-ancestors 'none'",
+            source_hash(script),
+            source_hash(style)
+        )
+    })
+}
+
+/// The text between the first `open` and the next `close` (empty if absent).
+fn inline_block<'a>(page: &'a str, open: &str, close: &str) -> &'a str {
+    page.split_once(open)
+        .and_then(|(_, rest)| rest.split_once(close))
+        .map_or("", |(inside, _)| inside)
+}
+
+fn source_hash(text: &str) -> String {
+    let digest = Sha256::digest(text.as_bytes());
+    format!(
+        "sha256-{}",
+        base64::engine::general_purpose::STANDARD.encode(digest)
+    )
+}
 
 pub const PAGE: &str = r##"<!doctype html>
 <html lang="en">
@@ -25,6 +64,7 @@ pub const PAGE: &str = r##"<!doctype html>
  input { font: 13px monospace; } button { margin-top: 6px; padding: 4px 14px; cursor: pointer; }
  .schema { font: 12.5px monospace; } .schema ul { margin: 0; padding-left: 18px; } .t { color: #7a4fc2; } .d { color: #666; font-family: system-ui; }
  #err { color: #c53030; }
+ #plot-image { max-width: 100%; background: #fff; border: 1px solid #d8dce3; }
 </style>
 </head>
 <body>
@@ -46,7 +86,7 @@ Options: <code>mach</code> (parametric models), <code>frequencies=lo,hi</code> (
  <button type="submit">Show</button> <a id="plot-link" href="#" hidden>open the SVG</a>
 </form>
 <p id="plot-error"></p>
-<img id="plot-image" alt="" hidden style="max-width: 100%; background: #fff; border: 1px solid #d8dce3">
+<img id="plot-image" alt="" hidden>
 </section>
 <div id="ops"></div></main>
 <script>
@@ -198,3 +238,24 @@ document.getElementById("plot-form").onsubmit = async (event) => {
 </body>
 </html>
 "##;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_policy_allows_exactly_the_one_script_and_style_of_the_page() {
+        assert_eq!(PAGE.matches("<script").count(), 1);
+        assert_eq!(PAGE.matches("<style").count(), 1);
+        assert!(
+            !PAGE.contains(" style=\""),
+            "inline style attributes need 'unsafe-inline'"
+        );
+        assert!(!PAGE.contains(" onclick=") && !PAGE.contains(" onsubmit="));
+        let policy = content_security_policy();
+        assert!(!policy.contains("unsafe"));
+        // SHA-256 of "" is a known constant: the blocks found are not empty
+        assert!(!policy.contains("47DEQpj8HBSa+/TImW+5JCeuQeRkm5NMpJWZG3hSuFU="));
+        assert_eq!(policy.matches("'sha256-").count(), 2);
+    }
+}

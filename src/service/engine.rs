@@ -39,13 +39,10 @@ impl Monitor for JobMonitor {
     }
 }
 
-/// Runs CPU work on the blocking pool, so request handling threads stay free.
-pub async fn blocking<T: Send + 'static>(
-    work: impl FnOnce() -> ApiResult<T> + Send + 'static,
-) -> ApiResult<T> {
-    tokio::task::spawn_blocking(work)
-        .await
-        .map_err(|e| ApiError::internal(format!("the request's computation failed: {e}")))?
+impl crate::service::cache::Weight for Instance {
+    fn weight_bytes(&self) -> u64 {
+        self.heap_bytes()
+    }
 }
 
 pub fn parse_json(body: &[u8]) -> ApiResult<Value> {

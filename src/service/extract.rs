@@ -1,6 +1,7 @@
 //! Request extractors whose rejections are problem documents (axum's own are plain text).
 
 use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
 use axum::extract::{FromRequest, FromRequestParts, Query, Request};
 use axum::http::request::Parts;
 use axum::http::{header, StatusCode};
@@ -38,17 +39,31 @@ impl<S: Send + Sync> FromRequest<S> for JsonBytes {
                 format!("expected Content-Type application/json, got {content_type:?}"),
             ));
         }
-        let bytes = Bytes::from_request(req, state)
-            .await
-            .map_err(|rejection| match rejection.status() {
-                StatusCode::PAYLOAD_TOO_LARGE => ApiError::new(
-                    StatusCode::PAYLOAD_TOO_LARGE,
-                    "the request body is larger than the configured limit (server.body_limit_bytes)",
-                ),
-                status => ApiError::new(status, rejection.body_text()),
-            })?;
+        let bytes = Bytes::from_request(req, state).await.map_err(body_error)?;
         Ok(JsonBytes(bytes))
     }
+}
+
+/// Why a body could not be read: over the limit (413), too slow (408: the body paused longer
+/// than `server.body_timeout_seconds`), or broken off.
+fn body_error(rejection: BytesRejection) -> ApiError {
+    if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        return ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "the request body is larger than the configured limit (server.body_limit_bytes)",
+        );
+    }
+    let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(&rejection);
+    while let Some(error) = cause {
+        if error.is::<tower_http::timeout::TimeoutError>() {
+            return ApiError::new(
+                StatusCode::REQUEST_TIMEOUT,
+                "the request body paused longer than server.body_timeout_seconds",
+            );
+        }
+        cause = error.source();
+    }
+    ApiError::new(rejection.status(), rejection.body_text())
 }
 
 /// The body of `POST /v1/datasets`: a JSON dataset, or an OP4 file
@@ -95,15 +110,7 @@ impl<S: Send + Sync> FromRequest<S> for DatasetBody {
                 Err(e) => Err(e),
             };
         }
-        let bytes = Bytes::from_request(req, state)
-            .await
-            .map_err(|rejection| match rejection.status() {
-                StatusCode::PAYLOAD_TOO_LARGE => ApiError::new(
-                    StatusCode::PAYLOAD_TOO_LARGE,
-                    "the request body is larger than the configured limit (server.body_limit_bytes)",
-                ),
-                status => ApiError::new(status, rejection.body_text()),
-            })?;
+        let bytes = Bytes::from_request(req, state).await.map_err(body_error)?;
         Ok(DatasetBody::Op4(bytes))
     }
 }

@@ -317,17 +317,22 @@ impl JobSystem {
         let (tx, rx) = oneshot::channel();
         let monitor = monitor.clone();
         let span = tracing::Span::current();
+        let threads = self.config.threads_per_job;
         std::thread::Builder::new()
             .name(format!("job-{}", &job.id[..job.id.len().min(8)]))
             .stack_size(16 << 20)
             .spawn(move || {
                 let _entered = span.enter();
-                let result = catch_unwind(AssertUnwindSafe(|| engine::run_job(&input, &monitor)))
-                    .map_err(|payload| {
-                        // the message may quote a dependency's source paths: the log keeps
-                        // it, the client gets a plain statement
-                        tracing::error!(panic = %panic_message(payload), "the engine panicked");
-                    });
+                let run = || {
+                    crate::numerics::threads::with_budget(threads, || {
+                        engine::run_job(&input, &monitor)
+                    })
+                };
+                let result = catch_unwind(AssertUnwindSafe(run)).map_err(|payload| {
+                    // the message may quote a dependency's source paths: the log keeps
+                    // it, the client gets a plain statement
+                    tracing::error!(panic = %panic_message(payload), "the engine panicked");
+                });
                 let _ = tx.send(result);
             })
             .map_err(|e| JobError {

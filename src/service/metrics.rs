@@ -36,6 +36,8 @@ struct HttpSeries {
 #[derive(Default)]
 pub struct Metrics {
     http: Mutex<HttpSeries>,
+    /// instances built from the store (the misses that computed: one per single flight)
+    instance_builds: std::sync::atomic::AtomicU64,
 }
 
 /// What a scrape reads from the rest of the service at that moment.
@@ -49,11 +51,19 @@ pub struct Snapshot {
     pub cache_hits: u64,
     pub cache_misses: u64,
     pub cache_entries: usize,
+    pub cache_bytes: u64,
+    pub compute_threads: usize,
+    pub compute_pending: u64,
 }
 
 impl Metrics {
     fn lock(&self) -> MutexGuard<'_, HttpSeries> {
         self.http.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    pub fn instance_built(&self) {
+        self.instance_builds
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
 
     pub fn record(&self, route: &str, method: &str, status: u16, elapsed: Duration) {
@@ -111,6 +121,21 @@ impl Metrics {
                 "Model instances in the cache.",
                 s.cache_entries as f64,
             ),
+            (
+                "aerorom_model_cache_bytes",
+                "Estimated bytes of the cached instances (bounded by cache.capacity_bytes).",
+                s.cache_bytes as f64,
+            ),
+            (
+                "aerorom_compute_threads",
+                "Threads of the compute pool (compute.threads).",
+                s.compute_threads as f64,
+            ),
+            (
+                "aerorom_compute_pending",
+                "Computations of requests running on the pool or waiting for a thread.",
+                s.compute_pending as f64,
+            ),
         ];
         for (name, help, value) in gauges {
             let _ = writeln!(
@@ -126,8 +151,14 @@ impl Metrics {
             ),
             (
                 "aerorom_model_cache_misses_total",
-                "Instance requests that instantiated a model.",
+                "Instance requests not found in the cache.",
                 s.cache_misses,
+            ),
+            (
+                "aerorom_model_instance_builds_total",
+                "Instances built from a stored model; concurrent misses of one instance build it once.",
+                self.instance_builds
+                    .load(std::sync::atomic::Ordering::Relaxed),
             ),
         ];
         for (name, help, value) in counters {
@@ -254,6 +285,9 @@ mod tests {
             cache_hits: 4,
             cache_misses: 5,
             cache_entries: 1,
+            cache_bytes: 0,
+            compute_threads: 1,
+            compute_pending: 0,
         });
         assert!(text.contains(
             "aerorom_http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 1"

@@ -4,16 +4,20 @@
 pub mod app;
 pub mod auth;
 pub mod cache;
+pub mod compute;
 pub mod docs;
 pub mod engine;
 pub mod error;
 pub mod extract;
 pub mod gate;
+pub mod guards;
 pub mod handlers;
 pub mod jobs;
+pub mod listener;
 pub mod metrics;
 pub mod openapi;
 pub mod schema;
+pub mod single_flight;
 pub mod store;
 pub mod test_hooks;
 
@@ -40,6 +44,9 @@ pub fn serve(config: Option<PathBuf>) -> Result<(), String> {
     let tokens = auth::Tokens::from_config(&config.auth)?;
     auth::startup::announce(&config, &tokens);
     auth::startup::check(&config, &tokens)?;
+    // Cores are shared out by the service's own bounds (jobs.workers × jobs.threads_per_job,
+    // compute.threads), not by faer spreading each factorization over every core.
+    faer::set_global_parallelism(faer::Par::Seq);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("aerorom-rt")
@@ -80,7 +87,10 @@ async fn run(config: Config, tokens: Arc<auth::Tokens>) -> Result<(), String> {
     let addr = listener.local_addr().map_err(|e| e.to_string())?;
     announce(addr);
     let workers = jobs.start();
-    let cache = Arc::new(Cache::new(config.cache.capacity));
+    let cache = Arc::new(Cache::new(
+        config.cache.capacity,
+        config.cache.capacity_bytes,
+    ));
     if let Some(events) = store.subscribe() {
         tokio::spawn(relay_events(events, jobs.clone(), cache.clone()));
     }
@@ -93,14 +103,34 @@ async fn run(config: Config, tokens: Arc<auth::Tokens>) -> Result<(), String> {
         openapi: Arc::new(openapi::document()),
         parsing: Arc::new(gate::ParseGate::new(&config.limits)),
         auth: tokens,
+        compute: Arc::new(compute::ComputePool::new(config.compute.pool_threads())),
+        flights: Arc::default(),
+        allowed_hosts: Arc::new(guards::host::AllowedHosts::from_config(
+            &config.server.allowed_hosts,
+            auth::startup::is_loopback(&config.server.listen),
+        )),
     };
     let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
     let listen_on = Duration::from_secs_f64(config.server.drain_seconds);
-    tracing::info!(%addr, workers = config.jobs.workers, instance = jobs.instance(), "serving");
-    axum::serve(listener, app::router(state))
-        .with_graceful_shutdown(drain(jobs.clone(), workers, grace, listen_on))
-        .await
-        .map_err(|e| format!("server error: {e}"))?;
+    tracing::info!(
+        %addr,
+        workers = config.jobs.workers,
+        compute_threads = state.compute.threads(),
+        instance = jobs.instance(),
+        "serving"
+    );
+    let limits = listener::ConnectionLimits {
+        header_timeout: Duration::from_secs_f64(config.server.header_timeout_seconds),
+        max_connections: config.server.max_connections,
+        close_grace: Duration::from_secs_f64(config.server.request_timeout_seconds),
+    };
+    listener::serve(
+        listener,
+        app::router(state),
+        limits,
+        drain(jobs.clone(), workers, grace, listen_on),
+    )
+    .await;
     tracing::info!("stopped");
     Ok(())
 }

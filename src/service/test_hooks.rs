@@ -6,6 +6,8 @@
 //!   a small job runs long enough to be cancelled, timed out or interrupted — and it stops at
 //!   the engine's own next checkpoint, as a real long job would.
 //! - `AEROROM_TEST_PANIC_DATASET_NAME`: a job on a dataset of this name panics.
+//! - `AEROROM_TEST_COMPUTE_DELAY_MS`: every task of the compute pool sleeps this long on its
+//!   thread first, so that a cheap request is as slow as a heavy one (timeouts, single flight).
 
 #[cfg(feature = "test-hooks")]
 use std::time::Duration;
@@ -16,18 +18,23 @@ pub struct TestHooks {
     checkpoint_delay: Option<Duration>,
     #[cfg(feature = "test-hooks")]
     panic_dataset: Option<String>,
+    #[cfg(feature = "test-hooks")]
+    compute_delay: Option<Duration>,
 }
 
 impl TestHooks {
     #[cfg(feature = "test-hooks")]
     pub fn from_env() -> TestHooks {
-        let checkpoint_delay = std::env::var("AEROROM_TEST_CHECKPOINT_DELAY_MS")
-            .ok()
-            .and_then(|v| v.parse::<u64>().ok())
-            .map(Duration::from_millis);
+        let millis = |name: &str| {
+            std::env::var(name)
+                .ok()
+                .and_then(|v| v.parse::<u64>().ok())
+                .map(Duration::from_millis)
+        };
         TestHooks {
-            checkpoint_delay,
+            checkpoint_delay: millis("AEROROM_TEST_CHECKPOINT_DELAY_MS"),
             panic_dataset: std::env::var("AEROROM_TEST_PANIC_DATASET_NAME").ok(),
+            compute_delay: millis("AEROROM_TEST_COMPUTE_DELAY_MS"),
         }
     }
 
@@ -40,6 +47,14 @@ impl TestHooks {
     pub fn at_checkpoint(&self) {
         #[cfg(feature = "test-hooks")]
         if let Some(delay) = self.checkpoint_delay {
+            std::thread::sleep(delay);
+        }
+    }
+
+    /// Called on the compute pool's thread before each task.
+    pub fn before_compute(&self) {
+        #[cfg(feature = "test-hooks")]
+        if let Some(delay) = self.compute_delay {
             std::thread::sleep(delay);
         }
     }

@@ -1,6 +1,7 @@
 //! Fast frequency-response evaluation: the modal (pole–residue) form costs O(n·n_y·n_u) per
 //! point after one eigendecomposition; a descriptor model falls back to one LU solve per point.
 
+use crate::numerics::models::state_space::matrix_bytes;
 use faer::{c64, Mat};
 
 use crate::numerics::linalg::solve::{solve_complex, to_complex};
@@ -33,6 +34,25 @@ pub struct Modal {
 }
 
 impl Evaluator {
+    /// Bytes of its arrays (for cache bounds).
+    pub fn heap_bytes(&self) -> u64 {
+        let complex = std::mem::size_of::<c64>();
+        match self {
+            Evaluator::Direct(ss) => ss.heap_bytes(),
+            Evaluator::Modal(m) => {
+                let optional = |d: &Option<Mat<f64>>| d.as_ref().map_or(0, matrix_bytes);
+                let complex_entries = m.poles.len()
+                    + m.left.nrows() * m.left.ncols()
+                    + m.right.nrows() * m.right.ncols();
+                let factors = m.row_factors.len() + m.column_factors.len();
+                (complex_entries * complex + factors * std::mem::size_of::<f64>()) as u64
+                    + matrix_bytes(&m.d)
+                    + optional(&m.d1)
+                    + optional(&m.d2)
+            }
+        }
+    }
+
     pub fn from_pole_residue(model: &PoleResidue) -> Self {
         let n = model.order();
         let n_y = model.d0.nrows();

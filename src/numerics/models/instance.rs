@@ -41,6 +41,13 @@ impl Instance {
         })
     }
 
+    /// Bytes of its matrices, poles and evaluator (what caching it costs).
+    pub fn heap_bytes(&self) -> u64 {
+        self.state_space.heap_bytes()
+            + (self.poles.len() * std::mem::size_of::<c64>()) as u64
+            + self.evaluator.heap_bytes()
+    }
+
     /// Continuous time: every pole in the open left half plane; discrete: inside the unit circle.
     pub fn stable(&self) -> bool {
         match self.time {

@@ -56,7 +56,24 @@ pub struct StateSpace {
     pub d2: Option<Mat<f64>>,
 }
 
+/// Bytes of a real matrix's entries.
+pub fn matrix_bytes(m: &Mat<f64>) -> u64 {
+    (m.nrows() * m.ncols() * std::mem::size_of::<f64>()) as u64
+}
+
 impl StateSpace {
+    /// Bytes of its matrices' entries (what holding it costs, for cache bounds).
+    pub fn heap_bytes(&self) -> u64 {
+        let optional = |m: &Option<Mat<f64>>| m.as_ref().map_or(0, matrix_bytes);
+        matrix_bytes(&self.a)
+            + matrix_bytes(&self.b)
+            + matrix_bytes(&self.c)
+            + matrix_bytes(&self.d)
+            + optional(&self.e)
+            + optional(&self.d1)
+            + optional(&self.d2)
+    }
+
     pub fn order(&self) -> usize {
         self.a.nrows()
     }

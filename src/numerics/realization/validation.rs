@@ -81,10 +81,7 @@ pub fn held_out_errors(
             })
             .collect()
     };
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(folds.len())
-        .max(1);
+    let threads = crate::numerics::threads::budget().min(folds.len()).max(1);
     let chunk = folds.len().div_ceil(threads);
     type FoldErrors = Vec<Vec<Option<Vec<f64>>>>;
     let per_thread: Vec<Result<FoldErrors, Error>> = std::thread::scope(|scope| {

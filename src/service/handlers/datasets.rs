@@ -72,17 +72,19 @@ pub async fn create(
             // Large bodies are parsed a few at a time, so that memory follows the limit, not
             // the number of clients.
             let _permit = state.parsing.acquire_for(body.len()).await?;
-            engine::blocking(move || engine::dataset_record(&id, &body, limits, now, &owner))
+            state
+                .compute
+                .run(move || engine::dataset_record(&id, &body, limits, now, &owner))
                 .await?
         }
         DatasetBody::Op4(body) => {
             query.only(&OP4_PARAMETERS)?;
             let request = op4_request_from_query(|name| query.get(name))?;
             let _permit = state.parsing.acquire_for(body.len()).await?;
-            engine::blocking(move || {
-                engine::op4_dataset_record(&id, &body, &request, limits, now, &owner)
-            })
-            .await?
+            state
+                .compute
+                .run(move || engine::op4_dataset_record(&id, &body, &request, limits, now, &owner))
+                .await?
         }
     };
     state.store.insert_dataset(&record, &text).await?;

@@ -63,6 +63,9 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         cache_hits: state.cache.hits(),
         cache_misses: state.cache.misses(),
         cache_entries: state.cache.len(),
+        cache_bytes: state.cache.bytes(),
+        compute_threads: state.compute.threads(),
+        compute_pending: state.compute.pending(),
     });
     let content_type = "text/plain; version=0.0.4; charset=utf-8";
     Ok(([(header::CONTENT_TYPE, content_type)], text).into_response())
@@ -86,6 +89,13 @@ pub async fn openapi(State(state): State<AppState>) -> Response {
     summary = "Interactive documentation rendered from /openapi.json (no external assets)",
     responses((status = 200, description = "an HTML page", body = String, content_type = "text/html"))
 )]
-pub async fn docs() -> Html<&'static str> {
-    Html(crate::service::docs::PAGE)
+pub async fn docs() -> Response {
+    (
+        [(
+            header::CONTENT_SECURITY_POLICY,
+            crate::service::docs::content_security_policy(),
+        )],
+        Html(crate::service::docs::PAGE),
+    )
+        .into_response()
 }

@@ -44,7 +44,7 @@ pub async fn create(
     JsonBytes(body): JsonBytes,
 ) -> ApiResult<Response> {
     query.only(&[])?;
-    let request = engine::parse_json(&body)?;
+    let request = crate::service::handlers::parse_body(&state, body).await?;
     let fields = request
         .as_object()
         .ok_or_else(|| ApiError::invalid("", "the body must be a JSON object"))?;

@@ -15,6 +15,21 @@ use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::QueryPairs;
 use crate::service::store::{Cursor, PageRequest};
 
+/// A JSON body: parsed here when small, on the compute pool from `server.inline_json_bytes`
+/// on, so that a large body does not hold a thread that answers requests.
+pub async fn parse_body(
+    state: &crate::service::app::AppState,
+    body: axum::body::Bytes,
+) -> ApiResult<serde_json::Value> {
+    if body.len() < state.config.server.inline_json_bytes {
+        return crate::service::engine::parse_json(&body);
+    }
+    state
+        .compute
+        .run(move || crate::service::engine::parse_json(&body))
+        .await
+}
+
 pub const DEFAULT_LIMIT: u32 = 50;
 pub const MAX_LIMIT: u32 = 500;
 

@@ -23,9 +23,6 @@ use crate::service::schema::{
 };
 use crate::service::store::{Cursor, DeleteOutcome};
 
-/// Evaluations with more points than this run on the blocking pool.
-const INLINE_POINTS: usize = 256;
-
 #[utoipa::path(
     post, path = "/v1/models", operation_id = "import_model", tag = "models",
     summary = "Import a state-space model",
@@ -48,8 +45,10 @@ pub async fn import(
     let id = uuid::Uuid::new_v4().to_string();
     let now = chrono::Utc::now();
     let owner = caller.owner();
-    let (record, text) =
-        engine::blocking(move || engine::import_model(&id, &body, now, &owner)).await?;
+    let (record, text) = state
+        .compute
+        .run(move || engine::import_model(&id, &body, now, &owner))
+        .await?;
     state.store.insert_model(&record, &text).await?;
     let location = format!("/v1/models/{}", record.id);
     Ok(with_location(
@@ -193,10 +192,18 @@ pub async fn state_space(
     let format = ExportFormat::parse(query.get("format"))?;
     let instance = instance(&state, &caller.tenant, &id, mach, form).await?;
     let Some(format) = format else {
-        return Ok(Json(engine::state_space(&instance, &id)).into_response());
+        // a 2 000-state model's body is tens of megabytes of text: written on the pool
+        let body = state
+            .compute
+            .run(move || json_bytes(&engine::state_space(&instance, &id)))
+            .await?;
+        return Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response());
     };
     let file_name = export_file_name(&id, instance.engine.mach, format);
-    let bytes = engine::blocking(move || Ok(export_state_space(&instance, &id, format)?)).await?;
+    let bytes = state
+        .compute
+        .run(move || Ok(export_state_space(&instance, &id, format)?))
+        .await?;
     Ok((
         [
             (header::CONTENT_TYPE, format.content_type().to_string()),
@@ -245,9 +252,9 @@ pub async fn evaluate(
     PathId(id): PathId,
     query: QueryPairs,
     JsonBytes(body): JsonBytes,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Response> {
     query.only(&[])?;
-    let request = engine::blocking(move || engine::parse_json(&body)).await?;
+    let request = crate::service::handlers::parse_body(&state, body).await?;
     let points = request
         .get("frequencies")
         .and_then(Value::as_array)
@@ -265,13 +272,17 @@ pub async fn evaluate(
         Some(_) => return Err(ApiError::invalid("mach", "must be a number")),
     };
     let instance = instance(&state, &caller.tenant, &id, mach, None).await?;
-    if points > INLINE_POINTS {
-        engine::blocking(move || engine::evaluate(&instance, &request))
-            .await
-            .map(Json)
-    } else {
-        engine::evaluate(&instance, &request).map(Json)
-    }
+    // evaluated and written out on the pool: 100 000 points are megabytes of text
+    let body = state
+        .compute
+        .run(move || json_bytes(&engine::evaluate(&instance, &request)?))
+        .await?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+}
+
+fn json_bytes(value: &Value) -> ApiResult<Vec<u8>> {
+    serde_json::to_vec(value)
+        .map_err(|e| ApiError::internal(format!("cannot write the response: {e}")))
 }
 
 fn parse_mach(text: &str) -> ApiResult<f64> {
@@ -281,9 +292,10 @@ fn parse_mach(text: &str) -> ApiResult<f64> {
     }
 }
 
-/// The model at (mach, form): from the cache, or instantiated off the async threads and
-/// cached. The key holds the tenant, so an entry filled by one tenant is never a hit for
-/// another: a foreign id misses and the store, asked with the caller's tenant, finds nothing.
+/// The model at (mach, form): from the cache, or instantiated on the compute pool and
+/// cached; concurrent misses of one key instantiate once (single flight). The key holds the
+/// tenant, so an entry filled by one tenant is never a hit for another: a foreign id misses
+/// and the store, asked with the caller's tenant, finds nothing.
 async fn instance(
     state: &AppState,
     tenant: &str,
@@ -304,13 +316,33 @@ async fn instance(
         }
         return Ok(hit);
     }
+    state
+        .flights
+        .run(&key, || build_instance(state, &key, mach, form))
+        .await
+}
+
+async fn build_instance(
+    state: &AppState,
+    key: &InstanceKey,
+    mach: Option<f64>,
+    form: Option<String>,
+) -> ApiResult<Arc<Instance>> {
+    // a flight that landed between this request's miss and its joining left its result here
+    if let Some(hit) = state.cache.peek(key) {
+        return Ok(hit);
+    }
     let body = state
         .store
-        .get_model_body(tenant, id)
+        .get_model_body(&key.tenant, &key.model_id)
         .await?
-        .ok_or_else(|| ApiError::not_found("model", id))?;
-    let built = engine::blocking(move || engine::instantiate(&body, mach, form.as_deref())).await?;
+        .ok_or_else(|| ApiError::not_found("model", &key.model_id))?;
+    let built = state
+        .compute
+        .run(move || engine::instantiate(&body, mach, form.as_deref()))
+        .await?;
+    state.metrics.instance_built();
     let built = Arc::new(built);
-    state.cache.insert(key, built.clone());
+    state.cache.insert(key.clone(), built.clone());
     Ok(built)
 }

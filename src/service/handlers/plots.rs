@@ -77,9 +77,10 @@ pub async fn plot(
         .await?
         .ok_or_else(|| ApiError::not_found("model", &id))?;
     let (dataset, no_data) = dataset_of(&state, &caller.tenant, record.source.as_ref()).await?;
-    let svg =
-        engine::blocking(move || engine::plot(kind, &body, dataset.as_deref(), no_data, &options))
-            .await?;
+    let svg = state
+        .compute
+        .run(move || engine::plot(kind, &body, dataset.as_deref(), no_data, &options))
+        .await?;
     Ok(([(header::CONTENT_TYPE, SVG)], svg).into_response())
 }
 

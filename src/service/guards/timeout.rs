@@ -1,0 +1,33 @@
+//! A request that has not been answered within `server.request_timeout_seconds` is answered
+//! 503 with Retry-After instead of hanging: the client learns that the service is saturated
+//! and may retry elsewhere, and its connection is free again.
+
+use axum::extract::{Request, State};
+use axum::http::StatusCode;
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+
+use crate::service::app::AppState;
+use crate::service::error::ApiError;
+
+/// Seconds advertised in Retry-After after a timeout.
+const RETRY_AFTER_SECONDS: u32 = 1;
+
+pub async fn limit_time(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    let limit = std::time::Duration::from_secs_f64(state.config.server.request_timeout_seconds);
+    match tokio::time::timeout(limit, next.run(request)).await {
+        Ok(response) => response,
+        Err(_) => {
+            let mut error = ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                format!(
+                    "the request was not answered within {} s (server.request_timeout_seconds); \
+                     the service is busy, retry later",
+                    limit.as_secs_f64()
+                ),
+            );
+            error.retry_after = Some(RETRY_AFTER_SECONDS);
+            error.into_response()
+        }
+    }
+}
