@@ -67,6 +67,20 @@ pub fn import_model(v: &Value) -> Result<StoredModel, Problem> {
     if time == "discrete" && sampling_time.is_none() {
         errors.push("sampling_time", "is required for a discrete-time model");
     }
+    if time == "continuous" && sampling_time.is_some() {
+        errors.push(
+            "sampling_time",
+            "only for a discrete-time model (\"time\": \"discrete\"); null or absent here",
+        );
+    }
+    if time == "discrete" {
+        // D1 s + D2 s² are terms of a continuous-time model's polynomial part
+        for key in ["D1", "D2"] {
+            if body.get(key).is_some_and(|v| !v.is_null()) {
+                errors.push(key, "only for a continuous-time model");
+            }
+        }
+    }
     let unit = match body.get("frequency_unit") {
         None | Some(Value::Null) => FrequencyUnit::RadPerS,
         Some(v) => v

@@ -1,5 +1,7 @@
 //! The OpenAPI 3.1 document, derived from the handlers' annotations and the schema types.
 
+use utoipa::openapi::link::{Link, LinkBuilder};
+use utoipa::openapi::RefOr;
 use utoipa::OpenApi;
 
 use crate::service::auth::openapi::Security;
@@ -24,16 +26,21 @@ use crate::service::schema;
     ),
     components(schemas(
         schema::Problem, schema::FieldError, schema::Health,
-        schema::DatasetInput, schema::SampleInput, schema::DatasetSummary, schema::DatasetPage,
-        schema::ModelImport, schema::ModelSummary, schema::ModelPage, schema::ModelSource,
+        schema::DatasetInput, schema::ResponseDataset, schema::ParametricDataset,
+        schema::SampleInput, schema::MachSampleInput, schema::DatasetSummary, schema::DatasetPage,
+        schema::ModelImport, schema::ContinuousModelImport, schema::DiscreteModelImport,
+        schema::ContinuousTime, schema::DiscreteTime, schema::ModelSummary, schema::ModelPage, schema::ModelSource,
         schema::Quality, schema::PerMach, schema::ValidationError, schema::RefinementError, schema::RefinementChoice, schema::SelectionCandidate,
         schema::ComparisonRow, schema::Weighting, schema::CompareOptions, schema::StateSpace, schema::ComplexVector,
         schema::EvaluateRequest, schema::EvaluateResponse,
-        schema::JobRequest, schema::Job, schema::JobErrorView, schema::JobPage,
-        schema::JobOptions, schema::RealizeOptions, schema::ParametricOptions,
+        schema::JobRequest, schema::RealizeJobRequest, schema::ReduceJobRequest,
+        schema::DiscretizeJobRequest, schema::RealizeKind, schema::ReduceKind, schema::DiscretizeKind,
+        schema::Job, schema::JobErrorView, schema::JobPage,
+        schema::RealizeOptions, schema::ParametricOptions,
         schema::ReduceOptions, schema::ReduceMethod, schema::ReductionQuality,
         schema::DiscretizeOptions, schema::DiscretizeMethod, schema::DiscretizationQuality,
         schema::DiscretizationGrid, schema::LoewnerDiscretization, schema::DiscretizationStageSeconds,
+        models::ExportFormatParam,
     )),
     modifiers(&Security),
     tags(
@@ -52,6 +59,173 @@ pub fn document() -> String {
     // The version is the contract's, not the crate's build, so the committed file only
     // changes when the API does.
     doc.info.version = "1".into();
-    doc.to_pretty_json()
-        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    add_links(&mut doc);
+    let text = doc
+        .to_pretty_json()
+        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    link_keys_in_camel_case(&text)
+}
+
+/// utoipa 5 writes a Link's `operationId` and `requestBody` in snake case (its serde
+/// attributes lack the rename), which no OpenAPI tool reads; no other object of this document
+/// has keys of those names, which the test below checks on the document before the rename.
+fn link_keys_in_camel_case(text: &str) -> String {
+    text.replace("\"operation_id\": ", "\"operationId\": ")
+        .replace("\"request_body\": ", "\"requestBody\": ")
+}
+
+/// An operation id, a status of it, and the named links of that response.
+type OperationLinks<'a> = (&'a str, &'a str, Vec<(&'a str, Link)>);
+
+/// OpenAPI links from what creates a resource to what reads it (dataset → job → model), so
+/// that clients and stateful test tools follow real ids instead of guessing them.
+fn add_links(doc: &mut utoipa::openapi::OpenApi) {
+    let id = "$response.body#/id";
+    let by_id = |operation: &str, expression: &str| {
+        LinkBuilder::new()
+            .operation_id(operation)
+            .parameter("id", expression)
+            .build()
+    };
+    let job_on = |kind: &str, field: &str| {
+        LinkBuilder::new()
+            .operation_id("create_job")
+            .request_body(Some(serde_json::json!({ "kind": kind, field: id })))
+            .build()
+    };
+    let links: [OperationLinks; 4] = [
+        (
+            "create_dataset",
+            "201",
+            vec![
+                ("GetDataset", by_id("get_dataset", id)),
+                ("GetDatasetData", by_id("get_dataset_data", id)),
+                ("DeleteDataset", by_id("delete_dataset", id)),
+                ("RealizeDataset", job_on("realize", "dataset_id")),
+            ],
+        ),
+        (
+            "import_model",
+            "201",
+            vec![
+                ("GetModel", by_id("get_model", id)),
+                ("GetStateSpace", by_id("get_state_space", id)),
+                ("EvaluateModel", by_id("evaluate_model", id)),
+                ("GetModelPlot", by_id("get_model_plot", id)),
+                ("DeleteModel", by_id("delete_model", id)),
+                ("ReduceModel", job_on("reduce", "model_id")),
+                ("DiscretizeModel", job_on("discretize", "model_id")),
+            ],
+        ),
+        (
+            "create_job",
+            "202",
+            vec![
+                ("GetJob", by_id("get_job", id)),
+                ("CancelJob", by_id("cancel_job", id)),
+            ],
+        ),
+        (
+            "get_job",
+            "200",
+            vec![
+                (
+                    "GetJobModel",
+                    by_id("get_model", "$response.body#/model_id"),
+                ),
+                (
+                    "GetJobStateSpace",
+                    by_id("get_state_space", "$response.body#/model_id"),
+                ),
+            ],
+        ),
+    ];
+    for (operation_id, status, named) in links {
+        let Some(response) = response_mut(doc, operation_id, status) else {
+            continue;
+        };
+        for (name, link) in named {
+            response.links.insert(name.to_string(), RefOr::T(link));
+        }
+    }
+}
+
+/// The response object of an operation's status, when it is written out inline.
+fn response_mut<'a>(
+    doc: &'a mut utoipa::openapi::OpenApi,
+    operation_id: &str,
+    status: &str,
+) -> Option<&'a mut utoipa::openapi::Response> {
+    doc.paths
+        .paths
+        .values_mut()
+        .flat_map(|item| {
+            [
+                item.get.as_mut(),
+                item.post.as_mut(),
+                item.delete.as_mut(),
+                item.put.as_mut(),
+                item.patch.as_mut(),
+            ]
+        })
+        .flatten()
+        .find(|op| op.operation_id.as_deref() == Some(operation_id))
+        .and_then(|op| op.responses.responses.get_mut(status))
+        .and_then(|r| match r {
+            RefOr::T(response) => Some(response),
+            RefOr::Ref(_) => None,
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn link_count(value: &serde_json::Value) -> usize {
+        match value {
+            serde_json::Value::Object(map) => {
+                let here = map
+                    .get("links")
+                    .and_then(|l| l.as_object())
+                    .map_or(0, |l| l.len());
+                here + map
+                    .iter()
+                    .filter(|(k, _)| k.as_str() != "links")
+                    .map(|(_, v)| link_count(v))
+                    .sum::<usize>()
+            }
+            serde_json::Value::Array(items) => items.iter().map(link_count).sum(),
+            _ => 0,
+        }
+    }
+
+    #[test]
+    fn links_name_existing_operations_in_camel_case() {
+        // before the rename: the two snake-case keys occur only inside links
+        let mut doc = ApiDoc::openapi();
+        let plain = doc.to_pretty_json().unwrap();
+        assert!(!plain.contains("\"operation_id\"") && !plain.contains("\"request_body\""));
+        add_links(&mut doc);
+        let value: serde_json::Value = serde_json::from_str(&document()).unwrap();
+        let operations: Vec<String> = value["paths"]
+            .as_object()
+            .unwrap()
+            .values()
+            .flat_map(|item| item.as_object().unwrap().values())
+            .filter_map(|op| op["operationId"].as_str().map(str::to_string))
+            .collect();
+        let text = document();
+        assert!(!text.contains("\"operation_id\"") && !text.contains("\"request_body\""));
+        assert_eq!(link_count(&value), 15);
+        for (_, item) in value["paths"].as_object().unwrap() {
+            for (_, op) in item.as_object().unwrap() {
+                for (_, response) in op["responses"].as_object().unwrap() {
+                    for (_, link) in response["links"].as_object().into_iter().flatten() {
+                        let target = link["operationId"].as_str().unwrap();
+                        assert!(operations.iter().any(|o| o == target), "{target}");
+                    }
+                }
+            }
+        }
+    }
 }

@@ -108,26 +108,52 @@ pub struct Health {
     pub status: HealthStatus,
 }
 
-/// One sample set of a dataset: H at every frequency (for a parametric dataset, at one Mach).
+/// The one sample set of a dataset without a parameter: H at every frequency.
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct SampleInput {
-    /// The sample's Mach number in [0, 1); only in a parametric dataset.
-    pub mach: Option<f64>,
     /// `[n_frequencies][n_outputs][n_inputs]`
     pub re: Vec<Vec<Vec<f64>>>,
     /// Same shape as `re`.
     pub im: Vec<Vec<Vec<f64>>>,
 }
 
-/// Body of `POST /v1/datasets`.
+/// One sample set of a parametric dataset: H at every frequency at one Mach number.
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MachSampleInput {
+    /// Distinct across the samples.
+    #[schema(minimum = 0.0, exclusive_maximum = 1.0)]
+    pub mach: f64,
+    /// `[n_frequencies][n_outputs][n_inputs]`
+    pub re: Vec<Vec<Vec<f64>>>,
+    /// Same shape as `re`.
+    pub im: Vec<Vec<Vec<f64>>>,
+}
+
+/// Body of `POST /v1/datasets` (and of `GET /v1/datasets/{id}/data`): one frequency response,
+/// or a parametric dataset of one response per Mach number. Every sample has one entry per
+/// frequency, of n_outputs rows of n_inputs numbers (the same for all samples), which JSON
+/// Schema cannot say: a body with other lengths is a 422 naming the sample.
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum DatasetInput {
+    Response(ResponseDataset),
+    Parametric(ParametricDataset),
+}
+
+/// A dataset of one frequency response.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({
-    "name": "possio typical section", "description": "optional free text",
-    "inputs": ["h/b", "theta", "beta"], "outputs": ["c_l", "c_m_theta", "c_m_beta"],
-    "frequency_unit": "reduced", "frequencies": [1e-6, 1.6e-6], "parameter": "mach",
-    "samples": [{"mach": 0.1, "re": [[[0.0]]], "im": [[[0.0]]]}]
+    "name": "first-order lag", "description": "H(s) = 1/(s + 1) at three frequencies",
+    "inputs": ["u"], "outputs": ["y"], "frequency_unit": "rad/s",
+    "frequencies": [0.0, 1.0, 10.0],
+    "samples": [{"re": [[[1.0]], [[0.5]], [[0.0099009901]]],
+                 "im": [[[0.0]], [[-0.5]], [[-0.099009901]]]}]
 }))]
-pub struct DatasetInput {
+pub struct ResponseDataset {
+    #[schema(min_length = 1)]
     pub name: String,
     pub description: Option<String>,
     /// Optional input names; the length must be n_inputs.
@@ -136,11 +162,39 @@ pub struct DatasetInput {
     pub outputs: Option<Vec<String>>,
     pub frequency_unit: FrequencyUnit,
     /// At least 2, finite, non-negative, strictly increasing.
+    #[schema(min_items = 2)]
     pub frequencies: Vec<f64>,
-    /// `"mach"` for a parametric dataset (two or more samples with distinct Mach); absent
-    /// for exactly one sample without Mach.
-    pub parameter: Option<Parameter>,
+    #[schema(min_items = 1, max_items = 1)]
     pub samples: Vec<SampleInput>,
+}
+
+/// A parametric dataset: one frequency response per Mach number, on common frequencies.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "name": "lag over Mach", "frequency_unit": "reduced", "frequencies": [0.0, 1.0],
+    "parameter": "mach",
+    "samples": [
+        {"mach": 0.3, "re": [[[1.0]], [[0.5]]], "im": [[[0.0]], [[-0.5]]]},
+        {"mach": 0.6, "re": [[[1.2]], [[0.6]]], "im": [[[0.0]], [[-0.6]]]}
+    ]
+}))]
+pub struct ParametricDataset {
+    #[schema(min_length = 1)]
+    pub name: String,
+    pub description: Option<String>,
+    /// Optional input names; the length must be n_inputs.
+    pub inputs: Option<Vec<String>>,
+    /// Optional output names; the length must be n_outputs.
+    pub outputs: Option<Vec<String>>,
+    pub frequency_unit: FrequencyUnit,
+    /// At least 2, finite, non-negative, strictly increasing.
+    #[schema(min_items = 2)]
+    pub frequencies: Vec<f64>,
+    pub parameter: Parameter,
+    /// Two or more, with distinct Mach numbers.
+    #[schema(min_items = 2)]
+    pub samples: Vec<MachSampleInput>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -187,37 +241,116 @@ pub struct DatasetPage {
     pub next_cursor: Option<String>,
 }
 
-/// Body of `POST /v1/models`: a state-space model to import. Matrices are arrays of rows
-/// (a 0 × n matrix is `[]`, an n × 0 matrix n empty rows).
+/// Body of `POST /v1/models`: a state-space model to import, in continuous or discrete time.
+/// Matrices are arrays of rows: A is n × n with n ≥ 1, B n × m, C p × n, D (and D1, D2) p × m,
+/// E n × n, with m, p ≥ 1 (sizes JSON Schema cannot relate: other sizes are a 422 naming the
+/// matrix).
 #[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum ModelImport {
+    Continuous(ContinuousModelImport),
+    Discrete(DiscreteModelImport),
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ContinuousTime {
+    Continuous,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscreteTime {
+    Discrete,
+}
+
+/// The JSON null (a field that must be null or absent).
+fn null_schema() -> utoipa::openapi::Object {
+    utoipa::openapi::ObjectBuilder::new()
+        .schema_type(utoipa::openapi::schema::Type::Null)
+        .build()
+}
+
+/// A continuous-time model: H(s) = C (sE − A)⁻¹ B + D + D1 s + D2 s².
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({
     "name": "controller", "time": "continuous", "sampling_time": null, "frequency_unit": "rad/s",
     "inputs": ["y1", "y2"], "outputs": ["u1", "u2"], "E": null,
     "A": [[-1.0, 0.0], [0.0, -2.0]], "B": [[1.0, 0.0], [0.0, 1.0]],
     "C": [[1.0, 0.0], [0.0, 1.0]], "D": [[0.0, 0.0], [0.0, 0.0]], "D1": null, "D2": null
 }))]
-pub struct ModelImport {
+pub struct ContinuousModelImport {
+    #[schema(min_length = 1, pattern = "\\S")]
     pub name: String,
-    pub time: TimeDomain,
-    /// Required for a discrete-time model, null otherwise.
+    /// Absent: continuous.
+    pub time: Option<ContinuousTime>,
+    /// Null or absent in continuous time.
+    #[schema(schema_with = null_schema)]
     pub sampling_time: Option<f64>,
-    pub frequency_unit: FrequencyUnit,
+    pub frequency_unit: Option<FrequencyUnit>,
     pub inputs: Option<Vec<String>>,
     pub outputs: Option<Vec<String>>,
     /// Null or omitted: the identity.
     #[serde(rename = "E")]
     pub e: Option<Vec<Vec<f64>>>,
     #[serde(rename = "A")]
+    #[schema(min_items = 1)]
     pub a: Vec<Vec<f64>>,
     #[serde(rename = "B")]
+    #[schema(min_items = 1)]
     pub b: Vec<Vec<f64>>,
     #[serde(rename = "C")]
+    #[schema(min_items = 1)]
     pub c: Vec<Vec<f64>>,
+    /// Null or omitted: zero.
     #[serde(rename = "D")]
-    pub d: Vec<Vec<f64>>,
+    pub d: Option<Vec<Vec<f64>>>,
     #[serde(rename = "D1")]
     pub d1: Option<Vec<Vec<f64>>>,
     #[serde(rename = "D2")]
+    pub d2: Option<Vec<Vec<f64>>>,
+}
+
+/// A discrete-time model with sampling time h: H(z) = C (zE − A)⁻¹ B + D.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "name": "sampled lag", "time": "discrete", "sampling_time": 0.05, "frequency_unit": "rad/s",
+    "A": [[0.95]], "B": [[1.0]], "C": [[0.05]], "D": [[0.0]]
+}))]
+pub struct DiscreteModelImport {
+    #[schema(min_length = 1, pattern = "\\S")]
+    pub name: String,
+    pub time: DiscreteTime,
+    /// h in seconds.
+    #[schema(exclusive_minimum = 0.0)]
+    pub sampling_time: f64,
+    pub frequency_unit: Option<FrequencyUnit>,
+    pub inputs: Option<Vec<String>>,
+    pub outputs: Option<Vec<String>>,
+    /// Null or omitted: the identity.
+    #[serde(rename = "E")]
+    pub e: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "A")]
+    #[schema(min_items = 1)]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    #[schema(min_items = 1)]
+    pub b: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    #[schema(min_items = 1)]
+    pub c: Vec<Vec<f64>>,
+    /// Null or omitted: zero.
+    #[serde(rename = "D")]
+    pub d: Option<Vec<Vec<f64>>>,
+    /// Null or absent in discrete time.
+    #[serde(rename = "D1")]
+    #[schema(schema_with = null_schema)]
+    pub d1: Option<Vec<Vec<f64>>>,
+    /// Null or absent in discrete time.
+    #[serde(rename = "D2")]
+    #[schema(schema_with = null_schema)]
     pub d2: Option<Vec<Vec<f64>>>,
 }
 
@@ -535,8 +668,10 @@ pub struct StateSpace {
     pub frequency_unit: FrequencyUnit,
     pub form: Form,
     pub order: u64,
-    pub inputs: Vec<String>,
-    pub outputs: Vec<String>,
+    /// The model's input names; null when it has none.
+    pub inputs: Option<Vec<String>>,
+    /// The model's output names; null when it has none.
+    pub outputs: Option<Vec<String>>,
     #[serde(rename = "E")]
     pub e: Option<Vec<Vec<f64>>>,
     #[serde(rename = "A")]
@@ -557,6 +692,7 @@ pub struct StateSpace {
 
 /// Body of `POST /v1/models/{id}/evaluate`.
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({"mach": 0.45, "frequencies": [0.01, 0.1, 1.0], "frequency_unit": "reduced"}))]
 pub struct EvaluateRequest {
     /// Required for a parametric model (within mach_range), forbidden otherwise.
@@ -627,6 +763,7 @@ pub enum Interpolation {
 }
 
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct ParametricOptions {
     pub method: ParametricMethod,
     pub interpolation: Option<Interpolation>,
@@ -641,6 +778,7 @@ pub enum Weighting {
 
 /// Every method at every number of states (up to 16 numbers).
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct CompareOptions {
     pub methods: Vec<RealizeMethod>,
     pub states: Vec<u64>,
@@ -648,6 +786,7 @@ pub struct CompareOptions {
 
 /// Options of a `realize` job; an unknown name is a 422.
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct RealizeOptions {
     /// Default `loewner`.
     pub method: Option<RealizeMethod>,
@@ -727,6 +866,7 @@ pub enum ReduceMethod {
 /// option (so the resolved options of a job can be sent again). `order` or `tolerance`,
 /// exactly one.
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({"method": "balanced_truncation", "order": 20}))]
 pub struct ReduceOptions {
     /// Default `balanced_truncation` (square-root method, paper 003 §2); `irka`: H2-optimal
@@ -769,6 +909,7 @@ pub enum DiscretizeMethod {
 /// `sampling_time` h) whose `quality.discretization` reports paper 004 eq. (36). The input
 /// must be continuous-time (a discrete one is a 422 naming `model_id`).
 #[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({"sampling_time": 0.05, "method": "loewner"}))]
 pub struct DiscretizeOptions {
     /// Required, > 0: h in seconds (for a model in reduced frequency also `velocity` and
@@ -811,27 +952,64 @@ pub struct DiscretizeOptions {
     pub mach: Option<f64>,
 }
 
-/// The options of a job, by kind.
+/// Body of `POST /v1/jobs`: one shape per kind.
 #[derive(Serialize, ToSchema)]
 #[serde(untagged)]
-pub enum JobOptions {
-    Realize(RealizeOptions),
-    Reduce(ReduceOptions),
-    Discretize(DiscretizeOptions),
+pub enum JobRequest {
+    Realize(RealizeJobRequest),
+    Reduce(ReduceJobRequest),
+    Discretize(DiscretizeJobRequest),
 }
 
-/// Body of `POST /v1/jobs`.
 #[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RealizeKind {
+    Realize,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ReduceKind {
+    Reduce,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscretizeKind {
+    Discretize,
+}
+
+/// A realize job: a model from a dataset.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"kind": "realize", "dataset_id": "…", "options": {"order": 8}}))]
+pub struct RealizeJobRequest {
+    pub kind: RealizeKind,
+    #[schema(min_length = 1)]
+    pub dataset_id: String,
+    pub options: Option<RealizeOptions>,
+}
+
+/// A reduce job: a smaller model of a stored one.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({"kind": "reduce", "model_id": "…", "options": {"method": "balanced_truncation", "order": 20}}))]
-pub struct JobRequest {
-    pub kind: JobKind,
-    /// For `realize`.
-    pub dataset_id: Option<String>,
-    /// For `reduce` and `discretize`.
-    pub model_id: Option<String>,
-    /// `RealizeOptions` for `realize`, `ReduceOptions` for `reduce`, `DiscretizeOptions` for
-    /// `discretize`.
-    pub options: Option<JobOptions>,
+pub struct ReduceJobRequest {
+    pub kind: ReduceKind,
+    #[schema(min_length = 1)]
+    pub model_id: String,
+    pub options: Option<ReduceOptions>,
+}
+
+/// A discretize job: a discrete-time model of a stored continuous-time one.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"kind": "discretize", "model_id": "…", "options": {"sampling_time": 0.05}}))]
+pub struct DiscretizeJobRequest {
+    pub kind: DiscretizeKind,
+    #[schema(min_length = 1)]
+    pub model_id: String,
+    pub options: Option<DiscretizeOptions>,
 }
 
 #[derive(Serialize, ToSchema)]

@@ -103,7 +103,7 @@ const OP4_PARAMETERS: [&str; 4] = ["matrix", "k", "mach", "name"];
     get, path = "/v1/datasets", operation_id = "list_datasets", tag = "datasets",
     summary = "List dataset summaries, newest first",
     params(
-        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("limit" = Option<u32>, Query, minimum = 1, maximum = 500, description = "1 to 500, default 50"),
         ("cursor" = Option<String>, Query, description = "next_cursor of the previous page"),
     ),
     responses(

@@ -220,7 +220,7 @@ fn queued(job: NewJob) -> JobRecord {
     summary = "List jobs, newest first",
     params(
         ("status" = Option<JobState>, Query, description = "only jobs in this state"),
-        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("limit" = Option<u32>, Query, minimum = 1, maximum = 500, description = "1 to 500, default 50"),
         ("cursor" = Option<String>, Query, description = "next_cursor of the previous page"),
     ),
     responses(

@@ -62,7 +62,7 @@ pub async fn import(
     get, path = "/v1/models", operation_id = "list_models", tag = "models",
     summary = "List model summaries, newest first",
     params(
-        ("limit" = Option<u32>, Query, description = "1 to 500, default 50"),
+        ("limit" = Option<u32>, Query, minimum = 1, maximum = 500, description = "1 to 500, default 50"),
         ("cursor" = Option<String>, Query, description = "next_cursor of the previous page"),
     ),
     responses(
