@@ -526,3 +526,29 @@ async fn out_of_range_numbers_and_empty_models_are_422() {
     let r = server.post("/v1/models", &model).await;
     assert_problem(r, 422, None).await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fields_of_the_other_time_domain_are_refused() {
+    let server = Server::start(&[]);
+    let mut continuous = read_data("controller8.json");
+    continuous["sampling_time"] = json!(0.05);
+    let r = server.post("/v1/models", &continuous).await;
+    assert_problem(r, 422, Some("sampling_time")).await;
+
+    let discrete = json!({"name": "lag", "time": "discrete", "sampling_time": 0.05,
+        "A": [[0.5]], "B": [[1.0]], "C": [[1.0]], "D1": [[1.0]]});
+    let r = server.post("/v1/models", &discrete).await;
+    assert_problem(r, 422, Some("D1")).await;
+    let mut without = discrete.clone();
+    without.as_object_mut().unwrap().remove("D1");
+    let r = server.post("/v1/models", &without).await;
+    assert_eq!(r.status(), 201);
+    // D may be omitted: zero
+    let ss = server
+        .get_json(&format!(
+            "/v1/models/{}/state-space",
+            r.json::<Value>().await.unwrap()["id"].as_str().unwrap()
+        ))
+        .await;
+    assert_eq!(ss["D"], json!([[0.0]]));
+}
