@@ -192,7 +192,13 @@ pub async fn state_space(
     let format = ExportFormat::parse(query.get("format"))?;
     let instance = instance(&state, &caller.tenant, &id, mach, form).await?;
     let Some(format) = format else {
-        // a 2 000-state model's body is tens of megabytes of text: written on the pool
+        // A 2 000-state model's body is tens of megabytes of text: written on the pool. A
+        // small one (a number takes about 24 characters of JSON, its f64 8 bytes) is written
+        // here, as the hop to the pool would cost more than the writing.
+        let json_estimate = instance.engine.state_space.heap_bytes() * 3;
+        if json_estimate < state.config.server.inline_json_bytes as u64 {
+            return Ok(Json(engine::state_space(&instance, &id)).into_response());
+        }
         let body = state
             .compute
             .run(move || json_bytes(&engine::state_space(&instance, &id)))
