@@ -30,8 +30,27 @@ use crate::service::store::Store;
 
 pub const REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
 
+/// What every handler and layer reads, behind one `Arc`: axum clones the state for every
+/// request and every `from_fn_with_state` layer, and cloning (then dropping) a dozen shared
+/// counters per clone cost a third of a cached request's time (measured with perf).
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+impl AppState {
+    pub fn new(shared: Shared) -> AppState {
+        AppState(Arc::new(shared))
+    }
+}
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
+}
+
+pub struct Shared {
     pub config: Arc<Config>,
     pub store: Arc<dyn Store>,
     pub jobs: Arc<JobSystem>,
@@ -88,15 +107,7 @@ pub fn router(state: AppState) -> Router {
         .layer(RequestBodyTimeoutLayer::new(body_timeout))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
-            guards::timeout::limit_time,
-        ))
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            guards::sizes::check_sizes,
-        ))
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            guards::host::check_host,
+            guards::screen,
         ))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),

@@ -94,7 +94,7 @@ async fn run(config: Config, tokens: Arc<auth::Tokens>) -> Result<(), String> {
     if let Some(events) = store.subscribe() {
         tokio::spawn(relay_events(events, jobs.clone(), cache.clone()));
     }
-    let state = AppState {
+    let state = AppState::new(app::Shared {
         config: config.clone(),
         store,
         jobs: jobs.clone(),
@@ -109,7 +109,7 @@ async fn run(config: Config, tokens: Arc<auth::Tokens>) -> Result<(), String> {
             &config.server.allowed_hosts,
             auth::startup::is_loopback(&config.server.listen),
         )),
-    };
+    });
     let grace = Duration::from_secs_f64(config.server.shutdown_grace_seconds);
     let listen_on = Duration::from_secs_f64(config.server.drain_seconds);
     tracing::info!(

@@ -2,12 +2,10 @@
 //! re-pointed at 127.0.0.1 reaches a desk instance with its own name in `Host`; only the names
 //! the instance is meant to be reached by are served (421 otherwise).
 
-use axum::extract::{Request, State};
+use axum::extract::Request;
 use axum::http::{header, StatusCode};
-use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use crate::service::app::AppState;
 use crate::service::error::ApiError;
 
 /// The names a request may address, decided once from the configuration.
@@ -70,30 +68,29 @@ fn host_name(authority: &str) -> String {
     name.trim_end_matches('.').to_ascii_lowercase()
 }
 
-pub async fn check_host(State(state): State<AppState>, request: Request, next: Next) -> Response {
+/// The 421 (or 400 without any name) for a request whose Host is not served, or None.
+pub fn refuse_host(allowed: &AllowedHosts, request: &Request) -> Option<Response> {
     // HTTP/2 carries the name in the URI's authority, HTTP/1.1 in the Host header
-    let authority = request
-        .uri()
-        .authority()
-        .map(|a| a.as_str().to_string())
-        .or_else(|| {
-            request
-                .headers()
-                .get(header::HOST)
-                .and_then(|v| v.to_str().ok())
-                .map(str::to_string)
-        });
+    let authority = request.uri().authority().map(|a| a.as_str()).or_else(|| {
+        request
+            .headers()
+            .get(header::HOST)
+            .and_then(|v| v.to_str().ok())
+    });
     match authority {
-        Some(name) if state.allowed_hosts.allows(&name) => next.run(request).await,
-        Some(_) => ApiError::new(
-            StatusCode::MISDIRECTED_REQUEST,
-            "this service does not answer to the host name in the request (server.allowed_hosts)",
-        )
-        .into_response(),
-        None if *state.allowed_hosts == AllowedHosts::Any => next.run(request).await,
-        None => {
-            ApiError::new(StatusCode::BAD_REQUEST, "the request has no Host header").into_response()
-        }
+        Some(name) if allowed.allows(name) => None,
+        Some(_) => Some(
+            ApiError::new(
+                StatusCode::MISDIRECTED_REQUEST,
+                "this service does not answer to the host name in the request (server.allowed_hosts)",
+            )
+            .into_response(),
+        ),
+        None if *allowed == AllowedHosts::Any => None,
+        None => Some(
+            ApiError::new(StatusCode::BAD_REQUEST, "the request has no Host header")
+                .into_response(),
+        ),
     }
 }
 

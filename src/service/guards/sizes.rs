@@ -2,29 +2,30 @@
 //! limit, so that a client sending too much gets a problem document (414, 431) like every
 //! other error rather than hyper's bare status line.
 
-use axum::extract::{Request, State};
+use axum::extract::Request;
 use axum::http::StatusCode;
-use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use crate::service::app::AppState;
+use crate::config::ServerConfig;
 use crate::service::error::ApiError;
 
-pub async fn check_sizes(State(state): State<AppState>, request: Request, next: Next) -> Response {
-    let server = &state.config.server;
+/// The 414 or 431 for a request over the configured sizes, or None.
+pub fn refuse_size(server: &ServerConfig, request: &Request) -> Option<Response> {
     let target = request
         .uri()
         .path_and_query()
         .map_or(0, |pq| pq.as_str().len());
     if target > server.max_uri_bytes {
-        return ApiError::new(
-            StatusCode::URI_TOO_LONG,
-            format!(
-                "the request target has {target} bytes; at most {} (server.max_uri_bytes)",
-                server.max_uri_bytes
-            ),
-        )
-        .into_response();
+        return Some(
+            ApiError::new(
+                StatusCode::URI_TOO_LONG,
+                format!(
+                    "the request target has {target} bytes; at most {} (server.max_uri_bytes)",
+                    server.max_uri_bytes
+                ),
+            )
+            .into_response(),
+        );
     }
     let headers: usize = request
         .headers()
@@ -32,14 +33,16 @@ pub async fn check_sizes(State(state): State<AppState>, request: Request, next: 
         .map(|(name, value)| name.as_str().len() + value.len())
         .sum();
     if headers > server.max_header_bytes {
-        return ApiError::new(
-            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
-            format!(
+        return Some(
+            ApiError::new(
+                StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+                format!(
                 "the request headers have {headers} bytes; at most {} (server.max_header_bytes)",
                 server.max_header_bytes
             ),
-        )
-        .into_response();
+            )
+            .into_response(),
+        );
     }
-    next.run(request).await
+    None
 }

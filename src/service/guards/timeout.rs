@@ -2,20 +2,22 @@
 //! 503 with Retry-After instead of hanging: the client learns that the service is saturated
 //! and may retry elsewhere, and its connection is free again.
 
-use axum::extract::{Request, State};
 use axum::http::StatusCode;
-use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use crate::service::app::AppState;
+use crate::config::ServerConfig;
 use crate::service::error::ApiError;
 
 /// Seconds advertised in Retry-After after a timeout.
 const RETRY_AFTER_SECONDS: u32 = 1;
 
-pub async fn limit_time(State(state): State<AppState>, request: Request, next: Next) -> Response {
-    let limit = std::time::Duration::from_secs_f64(state.config.server.request_timeout_seconds);
-    match tokio::time::timeout(limit, next.run(request)).await {
+/// The response of `handling`, or a 503 once `server.request_timeout_seconds` have passed.
+pub async fn limit_time(
+    server: &ServerConfig,
+    handling: impl std::future::Future<Output = Response>,
+) -> Response {
+    let limit = std::time::Duration::from_secs_f64(server.request_timeout_seconds);
+    match tokio::time::timeout(limit, handling).await {
         Ok(response) => response,
         Err(_) => {
             let mut error = ApiError::new(
