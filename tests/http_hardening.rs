@@ -347,14 +347,7 @@ async fn a_request_slower_than_the_timeout_is_a_503_and_nothing_is_half_written(
 }
 
 async fn import_controller(server: &Server) -> String {
-    let r = server
-        .post("/v1/models", &read_data("controller8.json"))
-        .await;
-    assert_eq!(r.status(), 201);
-    r.json::<Value>().await.unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_string()
+    server.import_model(&read_data("controller8.json")).await
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

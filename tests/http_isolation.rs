@@ -93,12 +93,7 @@ fn percentile(samples: &mut [Duration], p: f64) -> Duration {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn heavy_evaluations_do_not_delay_health_checks_or_stop_jobs() {
     let server = Server::start(&[]);
-    let r = server.post("/v1/models", &dense_model(STATES)).await;
-    assert_eq!(r.status(), 201);
-    let model = r.json::<Value>().await.unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    let model = server.import_model(&dense_model(STATES)).await;
     let frequencies: Vec<f64> = (0..POINTS).map(|k| 0.01 * (k + 1) as f64).collect();
     let request = serde_json::to_vec(&json!({ "frequencies": frequencies })).unwrap();
     // warm: the instance is built once, before the clock starts

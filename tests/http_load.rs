@@ -117,15 +117,6 @@ fn rss_kib(pid: u32) -> u64 {
         .unwrap_or(0)
 }
 
-async fn import(server: &Server, model: &Value) -> String {
-    let r = server.post("/v1/models", model).await;
-    assert_eq!(r.status(), 201);
-    r.json::<Value>().await.unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_string()
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "speed figures: run with --release -- --ignored --nocapture"]
 async fn service_speed_figures() {
@@ -135,7 +126,7 @@ async fn service_speed_figures() {
     let f = load(&server, |c, base| c.get(format!("{base}/healthz"))).await;
     report("GET /healthz", &f);
 
-    let id = import(&server, &model30(1)).await;
+    let id = server.import_model(&model30(1)).await;
     let path = format!("/v1/models/{id}/state-space");
     server.get_json(&path).await;
     let f = load(&server, move |c, base| c.get(format!("{base}{path}"))).await;
@@ -183,7 +174,7 @@ async fn memory(server: &Server) {
     let before = rss_kib(server.pid());
     let mut ids = Vec::new();
     for seed in 2..102 {
-        ids.push(import(server, &model30(seed)).await);
+        ids.push(server.import_model(&model30(seed)).await);
     }
     let with_models = rss_kib(server.pid());
     for id in &ids {

@@ -196,6 +196,14 @@ impl Server {
         v["id"].as_str().expect("id").to_string()
     }
 
+    /// Imports a model and returns its id.
+    pub async fn import_model(&self, model: &Value) -> String {
+        let r = self.post("/v1/models", model).await;
+        assert_eq!(r.status(), 201, "POST /v1/models");
+        let v: Value = r.json().await.expect("JSON");
+        v["id"].as_str().expect("id").to_string()
+    }
+
     /// Posts a realize job and returns its id.
     pub async fn create_job(&self, dataset_id: &str, options: Value) -> String {
         let r = self
