@@ -42,6 +42,12 @@ impl ComputePool {
         self.pending.load(Ordering::Relaxed)
     }
 
+    /// Threads running a computation: the permits taken, which a computation holds until it
+    /// ends even when its request was given up.
+    pub fn running(&self) -> usize {
+        self.threads.saturating_sub(self.permits.available_permits())
+    }
+
     /// Runs `work` on a blocking thread once a permit is free. The permit moves into the
     /// thread, so a request given up (timed out, client gone) still holds it until its work
     /// ends: the bound counts running computations, not waiting requests.

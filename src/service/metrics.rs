@@ -54,6 +54,7 @@ pub struct Snapshot {
     pub cache_bytes: u64,
     pub compute_threads: usize,
     pub compute_pending: u64,
+    pub compute_running: usize,
 }
 
 impl Metrics {
@@ -135,6 +136,12 @@ impl Metrics {
                 "aerorom_compute_pending",
                 "Computations of requests running on the pool or waiting for a thread.",
                 s.compute_pending as f64,
+            ),
+            (
+                "aerorom_compute_running",
+                "Threads of the compute pool running a computation; a request given up (timed \
+                 out, client gone) holds its thread until its computation ends.",
+                s.compute_running as f64,
             ),
         ];
         for (name, help, value) in gauges {
@@ -288,6 +295,7 @@ mod tests {
             cache_bytes: 0,
             compute_threads: 1,
             compute_pending: 0,
+            compute_running: 0,
         });
         assert!(text.contains(
             "aerorom_http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 1"

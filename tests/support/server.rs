@@ -106,6 +106,32 @@ impl Server {
         std::fs::read_to_string(self.dir.join("server.log")).unwrap_or_default()
     }
 
+    /// The log once it holds `needle` (the service writes its lines after it answers), or
+    /// after `timeout` whatever it holds, for the caller's assertion to say what is missing.
+    pub fn log_once_it_holds(&self, needle: &str, timeout: Duration) -> String {
+        let started = std::time::Instant::now();
+        loop {
+            let log = self.log();
+            if log.contains(needle) || started.elapsed() > timeout {
+                return log;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Polls a metric until `done` holds of it, or panics after `timeout`.
+    pub async fn wait_metric(&self, name: &str, done: impl Fn(f64) -> bool, timeout: Duration) {
+        let started = std::time::Instant::now();
+        loop {
+            let value = self.metric(name).await;
+            if done(value) {
+                return;
+            }
+            assert!(started.elapsed() < timeout, "{name} is still {value} after {timeout:?}");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
     pub fn pid(&self) -> u32 {
         self.child.as_ref().expect("running").id()
     }

@@ -66,6 +66,7 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         cache_bytes: state.cache.bytes(),
         compute_threads: state.compute.threads(),
         compute_pending: state.compute.pending(),
+        compute_running: state.compute.running(),
     });
     let content_type = "text/plain; version=0.0.4; charset=utf-8";
     Ok(([(header::CONTENT_TYPE, content_type)], text).into_response())

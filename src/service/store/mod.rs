@@ -5,6 +5,7 @@
 //! them with `FOR UPDATE SKIP LOCKED` while SQLite does them with single-statement updates.
 //! Futures are boxed so the trait is object-safe and the app holds an `Arc<dyn Store>`.
 
+mod migrations;
 pub mod postgres;
 pub mod sqlite;
 

@@ -24,7 +24,7 @@ use super::{
     PageRequest, RequeueReport, RetryPolicy, Store, StoreError, StoreEvent, StoreResult,
 };
 
-static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/postgres");
+use super::migrations::POSTGRES_MIGRATOR as MIGRATOR;
 
 /// `NOTIFY` channels: a job became claimable; a model was deleted (payload: its id).
 const JOBS_CHANNEL: &str = "aerorom_jobs";

@@ -1,4 +1,5 @@
-//! The embedded SQLite store (sqlx, runtime-checked queries, migrations embedded at build).
+//! The embedded SQLite store (sqlx, runtime-checked queries, migrations embedded at build:
+//! `migrations.rs`).
 //!
 //! Every operation that must be atomic is one statement (conditional INSERT … SELECT,
 //! UPDATE … WHERE … RETURNING), so concurrent requests never see half a change; the one
@@ -18,7 +19,7 @@ use super::{
     ModelRecord, NewJob, PageRequest, RequeueReport, RetryPolicy, Store, StoreError, StoreResult,
 };
 
-static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/sqlite");
+use super::migrations::SQLITE_MIGRATOR as MIGRATOR;
 
 pub struct SqliteStore {
     pool: SqlitePool,

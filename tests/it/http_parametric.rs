@@ -1,0 +1,118 @@
+//! A parametric model over Mach: global-basis realization of possio_train.json, instances
+//! cached by Mach, checked against possio_check.json.
+
+use std::time::Duration;
+
+use crate::support::server::*;
+use crate::support::*;
+use serde_json::{json, Value};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn possio_global_basis_at_mach_052() {
+    let server = Server::start(&[]);
+    let train = read_data("possio_train.json");
+    let check = read_data("possio_check.json");
+
+    let dataset_id = server.create_dataset(&train).await;
+    let summary = server.get_json(&format!("/v1/datasets/{dataset_id}")).await;
+    assert_eq!(summary["parameter"], "mach");
+    assert_eq!(summary["mach"].as_array().map(Vec::len), Some(19));
+
+    let options = json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6});
+    let job_id = server.create_job(&dataset_id, options).await;
+    let job = server
+        .wait_job(&job_id, None, Duration::from_secs(600))
+        .await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["options"]["parametric"]["method"], "global_basis");
+    let model_id = job["model_id"].as_str().unwrap().to_string();
+
+    let model = server.get_json(&format!("/v1/models/{model_id}")).await;
+    assert_eq!(model["kind"], "parametric");
+    let range = model["mach_range"].as_array().expect("mach_range");
+    assert!(range[0].as_f64().unwrap() <= 0.1 + 1e-12 && range[1].as_f64().unwrap() >= 0.7 - 1e-12);
+
+    // Twice at Mach 0.52: the second is a cache hit, visible in /metrics.
+    let path = format!("/v1/models/{model_id}/state-space?mach=0.52");
+    let (hits0, misses0) = cache_counts(&server).await;
+    let first = server.get_json(&path).await;
+    let (hits1, misses1) = cache_counts(&server).await;
+    let second = server.get_json(&path).await;
+    let (hits2, misses2) = cache_counts(&server).await;
+    assert_eq!(first, second);
+    assert_eq!(first["mach"], 0.52);
+    assert_eq!((hits1 - hits0, misses1 - misses0), (0.0, 1.0));
+    assert_eq!((hits2 - hits1, misses2 - misses1), (1.0, 0.0));
+
+    // Evaluate at possio_check.json's frequencies, Mach 0.52.
+    let sample = check["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| (s["mach"].as_f64().unwrap() - 0.52).abs() < 1e-12)
+        .expect("check sample at Mach 0.52");
+    let r = server
+        .post(
+            &format!("/v1/models/{model_id}/evaluate"),
+            &json!({"mach": 0.52, "frequencies": check["frequencies"], "frequency_unit": "reduced"}),
+        )
+        .await;
+    assert_eq!(r.status(), 200);
+    let ev: Value = r.json().await.unwrap();
+    let got = response(&ev["re"], &ev["im"]);
+    let error = normalized_error(&response(&sample["re"], &sample["im"]), &got);
+    println!("normalized error at Mach 0.52 against possio_check.json: {error:e}");
+    assert!(error <= 5e-4, "normalized error at Mach 0.52: {error:e}");
+
+    // The same instance answered evaluate: a hit, no new miss.
+    let (hits3, misses3) = cache_counts(&server).await;
+    assert_eq!((hits3 - hits2, misses3 - misses2), (1.0, 0.0));
+
+    // The evaluation agrees with the returned matrices (to the conditioning of sE − A at
+    // the lowest reduced frequencies, which a dense solve and a modal form reach differently).
+    let freqs: Vec<f64> = serde_json::from_value(check["frequencies"].clone()).unwrap();
+    let mine: Vec<_> = freqs
+        .iter()
+        .map(|&k| dense_response(&first, sample_point("reduced", k)))
+        .collect();
+    let rel = max_relative_difference(&got, &mine);
+    assert!(rel <= 1e-7, "service vs dense evaluation: {rel:e}");
+
+    // Mach outside the range, or missing, is a 422 naming mach.
+    for query in ["?mach=0.95", "?mach=0.01", ""] {
+        let r = server
+            .get(&format!("/v1/models/{model_id}/state-space{query}"))
+            .await;
+        assert_problem(r, 422, Some("mach")).await;
+    }
+    let r = server
+        .post(
+            &format!("/v1/models/{model_id}/evaluate"),
+            &json!({"mach": 0.9, "frequencies": [0.1]}),
+        )
+        .await;
+    assert_problem(r, 422, Some("mach")).await;
+
+    // Deleting the model drops its instances: the next request is a 404, not a cache hit.
+    let entries = server.metric("aerorom_model_cache_entries").await;
+    assert!(entries >= 1.0);
+    assert_eq!(
+        server
+            .delete(&format!("/v1/models/{model_id}"))
+            .await
+            .status(),
+        204
+    );
+    assert_eq!(
+        server.metric("aerorom_model_cache_entries").await,
+        entries - 1.0
+    );
+    assert_problem(server.get(&path).await, 404, None).await;
+}
+
+async fn cache_counts(server: &Server) -> (f64, f64) {
+    (
+        server.metric("aerorom_model_cache_hits_total").await,
+        server.metric("aerorom_model_cache_misses_total").await,
+    )
+}
