@@ -89,12 +89,18 @@ impl Instance {
         let mut im = Vec::with_capacity(frequencies.len());
         for (k, &f) in frequencies.iter().enumerate() {
             let omega = model_unit.angular(f * factor);
-            let h = self.engine.response_at(omega).map_err(|_| {
+            let singular = || {
                 Problem::invalid_field(
                     format!("frequencies[{k}]"),
                     "the model is singular at this frequency",
                 )
-            })?;
+            };
+            let h = self.engine.response_at(omega).map_err(|_| singular())?;
+            // JSON has no infinity: at (or within rounding of) a pole the response overflows,
+            // and a silent null in its place would read as a missing value (issue 23)
+            if !(0..h.nrows()).all(|i| (0..h.ncols()).all(|j| h[(i, j)].is_finite())) {
+                return Err(singular());
+            }
             re.push(complex_json(&h, |z| z.re));
             im.push(complex_json(&h, |z| z.im));
         }
