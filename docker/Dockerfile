@@ -1,13 +1,23 @@
 # syntax=docker/dockerfile:1
 # aerorom service image. Build from the repository root:
 #   docker build -f docker/Dockerfile -t aerorom .
-#   docker run -p 8080:8080 -v aerorom-data:/data aerorom
+# It listens on 0.0.0.0:8080 inside the container, so it needs bearer tokens: mount a
+# configuration file (any subset of config/default.toml) holding their [[auth.tokens]]
+# tables, made by `cargo run --release -- token create --name ci --tenant wing-team \
+# --scopes read,write | jq -r .config >> aerorom.toml` (keep the printed secret):
+#   docker run -p 8080:8080 -v aerorom-data:/data \
+#     -v "$PWD/aerorom.toml:/etc/aerorom/config.toml:ro" aerorom
+# or, to try it on a desk without tokens (the open mode: every request is served, so publish
+# the port on loopback only):
+#   docker run -p 127.0.0.1:8080:8080 -e AEROROM_AUTH__ALLOW_OPEN_BEYOND_LOOPBACK=true \
+#     -v aerorom-data:/data aerorom
+# (tests/it/container.rs runs the binary with this file's ENV and CMD in both ways.)
 
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
 # Everything the build reads: the sources, the SQL migrations of both stores (embedded by
-# sqlx::migrate!)
-# and config/default.toml (embedded as the defaults).
+# include_str!, src/service/store/migrations.rs) and config/default.toml (embedded as the
+# defaults).
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY migrations ./migrations
