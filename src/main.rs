@@ -19,7 +19,7 @@ use aerorom::contract::discretize::{
 use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::model::StoredModel;
-use aerorom::contract::op4_dataset::{op4_dataset, Op4Fields, Op4Request};
+use aerorom::contract::op4_dataset::{mkaero_cards, op4_dataset, Op4Fields, Op4Layout, Op4Request};
 use aerorom::contract::options::{check_against_dataset, parse_realize_options};
 use aerorom::contract::quality::comparison_json;
 use aerorom::contract::reduce::{
@@ -61,14 +61,18 @@ enum Command {
         mach: Vec<f64>,
         /// an ASCII NASTRAN OUTPUT4 file instead of a dataset (as POST /v1/datasets with
         /// Content-Type application/x-nastran-op4)
-        #[arg(long, requires_all = ["matrix", "k"])]
+        #[arg(long, requires = "matrix")]
         op4: Option<PathBuf>,
         /// with --op4: the name of the matrix in the file, e.g. QHH
         #[arg(long, requires = "op4")]
         matrix: Option<String>,
         /// with --op4: the reduced frequencies of the matrix's blocks, comma-separated
-        #[arg(long, value_delimiter = ',', requires = "op4")]
+        #[arg(long, value_delimiter = ',', requires = "op4", required_unless_present_any = ["mkaero", "dataset"])]
         k: Vec<f64>,
+        /// with --op4 in NASTRAN's layout (one record per (Mach, k), all of the same name):
+        /// the MKAERO1 cards in file order as JSON, '[{"mach": [0.5], "k": [0.1, 0.3]}]'
+        #[arg(long, requires = "op4", conflicts_with = "k")]
+        mkaero: Option<String>,
         /// also write SVG plots of the model into this directory (created if missing):
         /// bode, sigma, poles, singular-values, error and, for a parametric model,
         /// mach-sweep, as GET /v1/models/{id}/plots/{kind}.svg draws them; a parametric
@@ -182,6 +186,7 @@ fn main() -> ExitCode {
             op4,
             matrix,
             k,
+            mkaero,
             plot,
         } => {
             let input = match (dataset, op4) {
@@ -189,6 +194,7 @@ fn main() -> ExitCode {
                     file,
                     matrix: matrix.unwrap_or_default(),
                     k,
+                    mkaero,
                 },
                 (Some(path), None) => Input::Dataset(path),
                 (None, None) => Input::Dataset(PathBuf::new()),
@@ -420,6 +426,7 @@ enum Input {
         file: PathBuf,
         matrix: String,
         k: Vec<f64>,
+        mkaero: Option<String>,
     },
 }
 
@@ -429,6 +436,7 @@ fn read_op4_dataset(
     file: &PathBuf,
     matrix: &str,
     k: &[f64],
+    mkaero: Option<&str>,
     mach: &[f64],
 ) -> Result<aerorom::contract::dataset::Dataset, Problem> {
     let bytes = std::fs::read(file).map_err(|e| {
@@ -438,12 +446,21 @@ fn read_op4_dataset(
             format!("{}: {e}", file.display()),
         )
     })?;
+    let fields = Op4Fields::COMMAND_LINE;
+    let layout = match mkaero {
+        Some(cards) => Op4Layout::Records {
+            mkaero: mkaero_cards(cards, fields.mkaero)?,
+        },
+        None => Op4Layout::Wide {
+            k: k.to_vec(),
+            mach: (!mach.is_empty()).then(|| mach.to_vec()),
+        },
+    };
     let request = Op4Request {
         matrix: matrix.to_string(),
-        k: k.to_vec(),
-        mach: (!mach.is_empty()).then(|| mach.to_vec()),
+        layout,
         name: None,
-        fields: Op4Fields::COMMAND_LINE,
+        fields,
     };
     op4_dataset(&bytes, &request, DatasetLimits::default()).map(|(dataset, _)| dataset)
 }
@@ -456,7 +473,12 @@ fn realize(
 ) -> Result<String, Problem> {
     let dataset = match input {
         Input::Dataset(path) => read_dataset(path)?,
-        Input::Op4 { file, matrix, k } => read_op4_dataset(file, matrix, k, mach)?,
+        Input::Op4 {
+            file,
+            matrix,
+            k,
+            mkaero,
+        } => read_op4_dataset(file, matrix, k, mkaero.as_deref(), mach)?,
     };
     // one Mach number of an OP4 file's blocks makes a non-parametric dataset, realized as is
     let mach: &[f64] = match input {

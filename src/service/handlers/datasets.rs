@@ -21,14 +21,17 @@ use crate::service::store::{Cursor, DeleteOutcome};
     summary = "Store a dataset after validating it completely",
     description = "A JSON dataset (application/json), or an ASCII NASTRAN OUTPUT4 file \
         (application/x-nastran-op4) holding the generalized aerodynamic matrix as an aeroelastic \
-        solution writes it: n_h rows and n_h · N columns, block j being Q(i·k_j) for the j-th \
-        (Mach, k) pair in the order of the MKAERO cards (Mach-major). The query then gives the \
-        matrix's name and the reduced frequencies; the dataset is stored in reduced frequency, \
-        as the JSON that GET /v1/datasets/{id}/data returns.",
+        solution writes it, in either layout: one matrix of n_h rows and n_h · N columns, block j \
+        being Q(i·k_j) for the j-th (Mach, k) pair in the order of the MKAERO cards (Mach-major; \
+        the query gives `k` and `mach`), or MSC NASTRAN's own, one n_h × n_h record per \
+        (Mach, k), all of the same name, in the order of the MKAERO1 cards (the query gives the \
+        cards as `mkaero`). The dataset is stored in reduced frequency, as the JSON that \
+        GET /v1/datasets/{id}/data returns.",
     params(
         ("matrix" = Option<String>, Query, description = "OP4 body only (required): the name of the matrix in the file, e.g. QHH"),
-        ("k" = Option<String>, Query, description = "OP4 body only (required): the reduced frequencies of the blocks, comma-separated, strictly increasing, e.g. 0.001,0.01,0.1"),
+        ("k" = Option<String>, Query, description = "OP4 body in the one-matrix layout (required there): the reduced frequencies of the blocks, comma-separated, strictly increasing, e.g. 0.001,0.01,0.1"),
         ("mach" = Option<String>, Query, description = "OP4 body only: the Mach numbers of the blocks, comma-separated; two or more make a parametric dataset (blocks Mach-major)"),
+        ("mkaero" = Option<String>, Query, description = "OP4 body in NASTRAN's layout of one record per (Mach, k), instead of k and mach: the MKAERO1 cards in file order as JSON (URL-encoded), each card's records being its Mach numbers × its reduced frequencies, Mach-major, e.g. [{\"mach\": [0.5, 0.8], \"k\": [0.1, 0.3]}]. Every Mach number needs the same reduced frequencies (over all cards)."),
         ("name" = Option<String>, Query, description = "OP4 body only: the dataset's name (default: the matrix's)"),
     ),
     request_body(content(
@@ -97,7 +100,7 @@ pub async fn create(
 }
 
 /// The query parameters of an OP4 body.
-const OP4_PARAMETERS: [&str; 4] = ["matrix", "k", "mach", "name"];
+const OP4_PARAMETERS: [&str; 5] = ["matrix", "k", "mach", "mkaero", "name"];
 
 #[utoipa::path(
     get, path = "/v1/datasets", operation_id = "list_datasets", tag = "datasets",
