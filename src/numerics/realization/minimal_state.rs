@@ -196,7 +196,7 @@ fn grown_fit(
     }
     // the lag optimization costs several fits: the smaller models only seed the grown start
     let degree = options.polynomial_degree;
-    let karpel = minimum_state_start(prepared, states, degree, optimize_lags, monitor);
+    let karpel = minimum_state_start(prepared, states, degree, optimize_lags, monitor)?;
     let karpel_index = karpel.is_some().then_some(starts.len());
     starts.extend(karpel);
     let roger = top.then(|| roger_start(prepared, states, degree)).flatten();
@@ -255,7 +255,7 @@ fn minimum_state_start(
     degree: usize,
     optimize_lags: bool,
     monitor: &dyn Monitor,
-) -> Option<RankOneModel> {
+) -> Result<Option<RankOneModel>, Error> {
     let samples = prepared.samples();
     let fit = FitSet {
         omegas: &samples.omegas,
@@ -266,8 +266,12 @@ fn minimum_state_start(
         polynomial_degree: degree,
         optimize_lags,
     };
-    let model = minimum_state(&fit, &options, &CancelOnly(monitor)).ok()?;
-    in_this_class(&model, states, degree)
+    // a fit that fails is one start fewer; a cancellation stops the whole fit
+    match minimum_state(&fit, &options, &CancelOnly(monitor)) {
+        Ok(model) => Ok(in_this_class(&model, states, degree)),
+        Err(Error::Cancelled) => Err(Error::Cancelled),
+        Err(_) => Ok(None),
+    }
 }
 
 /// Roger's fit with states / min(n_y, n_u) lags at its default roots, as a start, when the
