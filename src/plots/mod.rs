@@ -28,7 +28,8 @@ use crate::numerics::FrequencyData;
 pub use options::{parse_options, PlotOptions};
 
 /// The kinds of plot, by the name in the URL.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, utoipa::ToSchema)]
+#[schema(rename_all = "kebab-case")]
 pub enum PlotKind {
     Bode,
     Sigma,

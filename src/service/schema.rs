@@ -134,12 +134,14 @@ pub struct MachSampleInput {
 /// Body of `POST /v1/datasets` (and of `GET /v1/datasets/{id}/data`): one frequency response,
 /// or a parametric dataset of one response per Mach number. Every sample has one entry per
 /// frequency, of n_outputs rows of n_inputs numbers (the same for all samples), which JSON
-/// Schema cannot say: a body with other lengths is a 422 naming the sample.
+/// Schema cannot say: a body with other lengths is a 422 naming the sample. The parametric
+/// variant comes first and requires `parameter`, which the other does not have: a client that
+/// tries the variants in order (as generated clients do) reads each body as its own kind.
 #[derive(Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum DatasetInput {
-    Response(ResponseDataset),
     Parametric(ParametricDataset),
+    Response(ResponseDataset),
 }
 
 /// A dataset of one frequency response.
@@ -211,6 +213,7 @@ pub struct DatasetSummary {
     pub parameter: Option<String>,
     pub mach: Option<Vec<f64>>,
     /// RFC 3339 UTC.
+    #[schema(format = DateTime)]
     pub created_at: String,
     /// Size of the dataset as posted.
     pub size_bytes: u64,
@@ -621,6 +624,7 @@ pub struct ModelSummary {
     pub source: Option<Value>,
     #[schema(value_type = Option<Quality>)]
     pub quality: Option<Value>,
+    #[schema(format = DateTime)]
     pub created_at: String,
 }
 
@@ -784,6 +788,23 @@ pub struct CompareOptions {
     pub states: Vec<u64>,
 }
 
+/// `order` of `realize`: a number of states, or `"auto"`.
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum OrderOption {
+    /// ≥ 1: the Loewner step's order
+    Count(u64),
+    /// chosen by held-out error
+    Auto(AutoOrder),
+}
+
+/// The automatic choice of an order.
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum AutoOrder {
+    Auto,
+}
+
 /// Options of a `realize` job; an unknown name is a 422.
 #[derive(Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -794,8 +815,7 @@ pub struct RealizeOptions {
     /// `"auto"` (the default unless `tolerance` is given): chosen by held-out error — the
     /// tolerance model when the data determine it (two real equations per unknown or more),
     /// else the fewest states within one standard error of the smallest mean held-out error.
-    #[schema(value_type = Option<Object>)]
-    pub order: Option<Value>,
+    pub order: Option<OrderOption>,
     /// Exactly this many states in the returned ODE-form model (rank-one residues, explicit
     /// polynomial part, poles and residues refined together). Excludes an integer `order`.
     pub states: Option<u64>,
@@ -1030,8 +1050,11 @@ pub struct Job {
     /// The name of the stage a running job is in ("pencil", "singular values", "ODE form",
     /// "quality", …, as of the last lease renewal); null while queued and once ended.
     pub stage: Option<String>,
+    #[schema(format = DateTime)]
     pub created_at: String,
+    #[schema(format = DateTime)]
     pub started_at: Option<String>,
+    #[schema(format = DateTime)]
     pub finished_at: Option<String>,
     /// The model the job built, once it succeeded.
     pub model_id: Option<String>,

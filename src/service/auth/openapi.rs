@@ -103,8 +103,9 @@ impl Modify for Security {
             let api = path.starts_with("/v1/");
             for (method, op) in operations(item) {
                 if probe {
-                    // always open: no requirement at all
-                    op.security = Some(vec![SecurityRequirement::default()]);
+                    // always open: no `security` at all (the document has no global one), so
+                    // that generated clients do not ask for a token; `[{}]` would make them
+                    op.security = None;
                     continue;
                 }
                 op.security = Some(optional.clone());

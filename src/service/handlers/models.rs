@@ -148,24 +148,17 @@ pub async fn delete(
 #[utoipa::path(
     get, path = "/v1/models/{id}/state-space", operation_id = "get_state_space", tag = "models",
     summary = "The realization, at a Mach number for a parametric model",
-    description = "`format=mat` returns a MATLAB v5 MAT-file and `format=npz` a NumPy archive with \
-        the same numbers as the JSON: A, B, C, D, E, D1, D2 (those the model has), Ts (sampling \
-        time, 0 in continuous time), InputName and OutputName (cell arrays of char / arrays of \
-        str), time, frequency_unit, form, model_id, and mach for a parametric model's instance.",
+    description = "The same numbers as files: GET /v1/models/{id}/state-space.mat (MATLAB) and \
+        /state-space.npz (NumPy); `format=mat|npz` here is still read, for older scripts.",
     params(
         ("id" = String, Path, description = "model id"),
         ("mach" = Option<f64>, Query, description = "required for a parametric model (within mach_range), forbidden otherwise"),
         ("form" = Option<Form>, Query, description = "default: the form the model was built in"),
-        ("format" = Option<ExportFormatParam>, Query, description = "json (default), mat (MATLAB v5 MAT-file) or npz (NumPy archive)"),
     ),
     responses(
-        (status = 200, description = "the realization; a file with Content-Disposition for format=mat|npz", content(
-            (StateSpace = "application/json"),
-            (BinaryFile = "application/x-matlab-data"),
-            (BinaryFile = "application/octet-stream"),
-        )),
+        (status = 200, description = "the realization", body = StateSpace, content_type = "application/json"),
         (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form or format", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn state_space(
@@ -175,22 +168,8 @@ pub async fn state_space(
     query: QueryPairs,
 ) -> ApiResult<Response> {
     query.only(&["mach", "form", "format"])?;
-    let mach = match query.get("mach") {
-        None => None,
-        Some(text) => Some(parse_mach(text)?),
-    };
-    let form = match query.get("form") {
-        None => None,
-        Some(f @ ("descriptor" | "ode")) => Some(f.to_string()),
-        Some(_) => {
-            return Err(ApiError::invalid(
-                "form",
-                "must be \"descriptor\" or \"ode\"",
-            ))
-        }
-    };
     let format = ExportFormat::parse(query.get("format"))?;
-    let instance = instance(&state, &caller.tenant, &id, mach, form).await?;
+    let instance = state_space_instance(&state, &caller.tenant, &id, &query).await?;
     let Some(format) = format else {
         // A 2 000-state model's body is tens of megabytes of text: written on the pool. A
         // small one (a number takes about 24 characters of JSON, its f64 8 bytes) is written
@@ -205,6 +184,95 @@ pub async fn state_space(
             .await?;
         return Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response());
     };
+    state_space_file(&state, instance, id, format).await
+}
+
+#[utoipa::path(
+    get, path = "/v1/models/{id}/state-space.mat", operation_id = "get_state_space_mat", tag = "models",
+    summary = "The realization as a MATLAB v5 MAT-file",
+    description = "The same numbers as the JSON: A, B, C, D, E, D1, D2 (those the model has), Ts \
+        (sampling time, 0 in continuous time), InputName and OutputName (cell arrays of char), \
+        time, frequency_unit, form, model_id, and mach for a parametric model's instance.",
+    params(
+        ("id" = String, Path, description = "model id"),
+        ("mach" = Option<f64>, Query, description = "required for a parametric model (within mach_range), forbidden otherwise"),
+        ("form" = Option<Form>, Query, description = "default: the form the model was built in"),
+    ),
+    responses(
+        (status = 200, description = "the file, with Content-Disposition", body = BinaryFile, content_type = "application/x-matlab-data"),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn state_space_mat(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Response> {
+    query.only(&["mach", "form"])?;
+    let instance = state_space_instance(&state, &caller.tenant, &id, &query).await?;
+    state_space_file(&state, instance, id, ExportFormat::Mat).await
+}
+
+#[utoipa::path(
+    get, path = "/v1/models/{id}/state-space.npz", operation_id = "get_state_space_npz", tag = "models",
+    summary = "The realization as a NumPy archive",
+    description = "The same numbers as the JSON: A, B, C, D, E, D1, D2 (those the model has), Ts \
+        (sampling time, 0 in continuous time), InputName and OutputName (arrays of str), time, \
+        frequency_unit, form, model_id, and mach for a parametric model's instance.",
+    params(
+        ("id" = String, Path, description = "model id"),
+        ("mach" = Option<f64>, Query, description = "required for a parametric model (within mach_range), forbidden otherwise"),
+        ("form" = Option<Form>, Query, description = "default: the form the model was built in"),
+    ),
+    responses(
+        (status = 200, description = "the file, with Content-Disposition", body = BinaryFile, content_type = "application/octet-stream"),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "mach missing, forbidden or outside mach_range; bad form", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn state_space_npz(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Response> {
+    query.only(&["mach", "form"])?;
+    let instance = state_space_instance(&state, &caller.tenant, &id, &query).await?;
+    state_space_file(&state, instance, id, ExportFormat::Npz).await
+}
+
+/// The instance the state-space endpoints answer with: `mach` and `form` of the query.
+async fn state_space_instance(
+    state: &AppState,
+    tenant: &str,
+    id: &str,
+    query: &QueryPairs,
+) -> ApiResult<Arc<Instance>> {
+    let mach = match query.get("mach") {
+        None => None,
+        Some(text) => Some(parse_mach(text)?),
+    };
+    let form = match query.get("form") {
+        None => None,
+        Some(f @ ("descriptor" | "ode")) => Some(f.to_string()),
+        Some(_) => {
+            return Err(ApiError::invalid(
+                "form",
+                "must be \"descriptor\" or \"ode\"",
+            ))
+        }
+    };
+    instance(state, tenant, id, mach, form).await
+}
+
+async fn state_space_file(
+    state: &AppState,
+    instance: Arc<Instance>,
+    id: String,
+    format: ExportFormat,
+) -> ApiResult<Response> {
     let file_name = export_file_name(&id, instance.engine.mach, format);
     let bytes = state
         .compute
@@ -221,16 +289,6 @@ pub async fn state_space(
         bytes,
     )
         .into_response())
-}
-
-/// The `format` query parameter of the state-space endpoint (for the document).
-#[derive(utoipa::ToSchema)]
-#[schema(rename_all = "lowercase")]
-#[allow(dead_code)]
-pub enum ExportFormatParam {
-    Json,
-    Mat,
-    Npz,
 }
 
 /// A file's bytes (for the document).

@@ -14,6 +14,7 @@ use crate::service::auth::Caller;
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::QueryPairs;
+use crate::service::handlers::models::BinaryFile;
 use crate::service::schema::Problem;
 
 pub const SVG: &str = "image/svg+xml";
@@ -32,14 +33,14 @@ pub const SVG: &str = "image/svg+xml";
         reduced frequency k); a discrete-time model is drawn up to π/h.",
     params(
         ("id" = String, Path, description = "model id"),
-        ("kind" = String, Path, description = "bode | sigma | poles | singular-values | error | mach-sweep"),
+        ("kind" = PlotKind, Path, description = "the picture (the path ends in .svg)"),
         ("mach" = Option<String>, Query, description = "parametric models: the Mach number (required for bode, sigma, poles); for mach-sweep and error a comma-separated list (default: five values over mach_range; every Mach of the data)"),
         ("frequencies" = Option<String>, Query, description = "lo,hi: the frequency range in the model's unit, 0 < lo < hi (at most π/h for a discrete-time model); default: the data's range, else a decade beyond the poles (bode, sigma, error, mach-sweep)"),
         ("channels" = Option<String>, Query, description = "bode: output-input pairs counted from 1, e.g. 1-2,3-1 (default: every pair, at most 16)"),
         ("entry" = Option<String>, Query, description = "mach-sweep: the output-input pair, e.g. 2-1 (default 1-1)"),
     ),
     responses(
-        (status = 200, description = "the picture", body = String, content_type = "image/svg+xml"),
+        (status = 200, description = "the picture", body = BinaryFile, content_type = "image/svg+xml"),
         (status = 404, description = "unknown model id or plot kind", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "an option the kind does not take or a bad value (named in `errors`), or a kind the model cannot have (`kind`: mach-sweep of a non-parametric model, singular-values without stored singular values, error without data)", body = Problem, content_type = "application/problem+json"),
     )
