@@ -293,7 +293,7 @@ pub fn check_discretize_against_model(
         let size = l.size.unwrap_or(LoewnerSize::States(model.order.max(1)));
         if model.n_outputs > 0 && model.n_inputs > 0 {
             if let Err(crate::numerics::Error::InvalidOption { option, message }) =
-                crate::numerics::discretization::loewner_driven::check_points(
+                crate::numerics::jobs::discretize::check_points(
                     &l,
                     size,
                     model.n_outputs,

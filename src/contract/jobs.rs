@@ -145,6 +145,38 @@ pub fn run_job(
     }
 }
 
+/// At POST, what only the stored model's matrices tell (the options are valid and fit the
+/// model's facts by now): an exact hold of a model with a polynomial part or a singular E is
+/// a 422 naming `model_id` with the way out, not a job that fails.
+pub fn check_job_against_matrices(
+    kind: JobKind,
+    options: Option<&Value>,
+    model_body: &str,
+) -> Result<(), Problem> {
+    if kind != JobKind::Discretize {
+        return Ok(());
+    }
+    let job = parse_discretize_options(options)?;
+    let model = stored_model(model_body)?.to_model()?;
+    crate::numerics::jobs::discretize::check_model(&model, &job).map_err(|e| match e {
+        crate::numerics::Error::InvalidModel(message) => {
+            Problem::invalid_field("model_id", message)
+        }
+        other => engine_problem(other),
+    })
+}
+
+/// Whether `check_job_against_matrices` needs the model's body for these options.
+pub fn needs_matrices(kind: JobKind, options: Option<&Value>) -> bool {
+    kind == JobKind::Discretize
+        && parse_discretize_options(options).is_ok_and(|job| {
+            !matches!(
+                job.options.method,
+                crate::numerics::discretization::DiscretizeMethod::Loewner(_)
+            )
+        })
+}
+
 fn stored_model(body: &str) -> Result<StoredModel, Problem> {
     serde_json::from_str(body).map_err(|e| {
         Problem::new(
@@ -156,6 +188,8 @@ fn stored_model(body: &str) -> Result<StoredModel, Problem> {
 }
 
 /// Engine errors caused by the request are client errors (422), the others failures (500).
+/// Every variant is named, so that a new one is classified where it is added instead of
+/// becoming a 500 by default.
 pub fn engine_problem(error: crate::numerics::Error) -> Problem {
     use crate::numerics::Error;
     match &error {
@@ -169,6 +203,14 @@ pub fn engine_problem(error: crate::numerics::Error) -> Problem {
             problem.title = error.title().to_string();
             problem
         }
-        _ => Problem::new(500, error.title(), error.to_string()),
+        // the data, not the engine: samples without dynamics to realize
+        Error::ZeroRank => Problem::invalid_field("samples", error.to_string()),
+        // what was asked is outside what the method does
+        Error::Unsupported(_) => Problem::new(422, error.title(), error.to_string()),
+        // the engine's own failures on an input it accepted
+        Error::SingularAt { .. }
+        | Error::NoConvergence(_)
+        | Error::NonFinite(_)
+        | Error::Cancelled => Problem::new(500, error.title(), error.to_string()),
     }
 }

@@ -6,6 +6,7 @@ use crate::numerics::models::instance::Instance;
 use crate::numerics::models::quality::Quality;
 use crate::numerics::models::state_space::{Form, StateSpace, TimeDomain};
 use crate::numerics::parametric::ParametricModel;
+use crate::numerics::realization::descriptor_ode::descriptor_to_ode;
 use crate::numerics::Error;
 
 /// A model that is not parametric: the realization in the form it was built in, and in the
@@ -140,16 +141,16 @@ impl Model {
 }
 
 impl LinearModel {
-    /// The realization in `form`: stored, or an ODE-form model without polynomial part seen
-    /// as a descriptor model with E = I.
+    /// The realization in `form`: stored, an ODE-form model without polynomial part seen as a
+    /// descriptor model with E = I, or a descriptor model (an imported one) in its ODE form.
     pub fn state_space(&self, form: Form) -> Result<StateSpace, Error> {
         match (form, &self.ode, &self.descriptor) {
             (Form::Ode, Some(ss), _) | (Form::Descriptor, _, Some(ss)) => Ok(ss.clone()),
             (Form::Descriptor, Some(ss), None) => ss.as_descriptor(),
-            (Form::Ode, None, _) => Err(Error::option(
-                "form",
-                "this model was imported in descriptor form; its ODE form is not available",
-            )),
+            (Form::Ode, None, Some(ss)) => descriptor_to_ode(ss),
+            (Form::Ode, None, None) => {
+                Err(Error::InvalidData("the model holds no realization".into()))
+            }
             (Form::Descriptor, None, None) => {
                 Err(Error::InvalidData("the model holds no realization".into()))
             }

@@ -9,7 +9,7 @@ use crate::contract::dataset::{parse_dataset, Dataset, DatasetLimits};
 use crate::contract::jobs::{self, InputFacts, JobData, JobKind};
 use crate::contract::model::StoredModel;
 use crate::contract::op4_dataset::{op4_dataset, Op4Request};
-use crate::contract::parse_json_lenient;
+use crate::contract::{parse_json_lenient, Problem};
 use crate::numerics::Monitor;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::jobs::JobMonitor;
@@ -190,9 +190,19 @@ pub struct JobInput {
 }
 
 fn job_error(title: &str, detail: impl Into<String>) -> JobError {
+    JobError::new(title, detail)
+}
+
+/// A job's error from the problem it failed with, its field errors included.
+fn job_problem(problem: Problem) -> JobError {
     JobError {
-        title: title.to_string(),
-        detail: detail.into(),
+        title: problem.title,
+        detail: problem.detail,
+        fields: problem
+            .errors
+            .into_iter()
+            .map(|e| (e.field, e.message))
+            .collect(),
     }
 }
 
@@ -211,7 +221,7 @@ pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, S
         input.memory_limit,
         monitor,
     )
-    .map_err(|p| job_error(&p.title, p.detail))?;
+    .map_err(job_problem)?;
     let mut source = json!({
         "job_id": input.job_id,
         "options": input.resolved_options,

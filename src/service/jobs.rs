@@ -338,6 +338,7 @@ impl JobSystem {
             .map_err(|e| JobError {
                 title: "internal error".into(),
                 detail: format!("cannot start a job thread: {e}"),
+                fields: Vec::new(),
             })?;
         Ok(rx)
     }
@@ -346,6 +347,7 @@ impl JobSystem {
         let internal = |detail: String| JobError {
             title: "internal error".into(),
             detail,
+            fields: Vec::new(),
         };
         let kind = JobKind::parse(&job.kind)
             .ok_or_else(|| internal(format!("unknown job kind {:?}", job.kind)))?;
@@ -367,6 +369,7 @@ impl JobSystem {
             JobError {
                 title: format!("{what} missing"),
                 detail: format!("{what} {id} no longer exists"),
+                fields: Vec::new(),
             }
         })?;
         Ok(JobInput {
@@ -522,6 +525,7 @@ fn decide(result: Option<ThreadResult>, reason: StopReason, limit: Duration) -> 
                 "the job ran longer than jobs.time_limit_seconds ({} s)",
                 limit.as_secs_f64()
             ),
+            fields: Vec::new(),
         }))
     };
     match (reason, result) {
@@ -532,12 +536,14 @@ fn decide(result: Option<ThreadResult>, reason: StopReason, limit: Duration) -> 
         (_, None) => Decision::Finish(JobOutcome::Failed(JobError {
             title: "internal error".into(),
             detail: "the job's thread ended without a result".into(),
+            fields: Vec::new(),
         })),
         (_, Some(Err(()))) => Decision::Finish(JobOutcome::Failed(JobError {
             title: "internal error".into(),
             detail: "the engine panicked: a defect of aerorom, not of the request; the \
                      server's log has the details"
                 .into(),
+            fields: Vec::new(),
         })),
         (StopReason::TimeLimit, Some(Ok(Err(_)))) => time_limit(),
         (StopReason::Shutdown, Some(Ok(Err(_)))) => Decision::Release,
@@ -609,7 +615,8 @@ mod tests {
             decide(
                 Some(Ok(Err(JobError {
                     title: "t".into(),
-                    detail: "d".into()
+                    detail: "d".into(),
+                    fields: Vec::new(),
                 }))),
                 StopReason::LeaseLost,
                 lease
@@ -624,6 +631,7 @@ mod tests {
             Some(Ok(Err(JobError {
                 title: "t".into(),
                 detail: "d".into(),
+                fields: Vec::new(),
             })))
         };
         let limit = Duration::from_secs(1);

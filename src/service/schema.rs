@@ -1032,10 +1032,13 @@ pub struct DiscretizeJobRequest {
     pub options: Option<DiscretizeOptions>,
 }
 
+/// Why a job failed: the problem the job ended with, as a 422 at POST would have said it.
 #[derive(Serialize, ToSchema)]
 pub struct JobErrorView {
     pub title: String,
     pub detail: String,
+    /// The field errors, as in a problem document (empty when the error names no field).
+    pub errors: Vec<FieldError>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -1087,6 +1090,14 @@ impl From<&JobRecord> for Job {
             error: j.error.as_ref().map(|e| JobErrorView {
                 title: e.title.clone(),
                 detail: e.detail.clone(),
+                errors: e
+                    .fields
+                    .iter()
+                    .map(|(field, message)| FieldError {
+                        field: field.clone(),
+                        message: message.clone(),
+                    })
+                    .collect(),
             }),
             options: j.resolved_options.clone(),
             dataset_id: j.dataset_id.clone(),

@@ -10,10 +10,10 @@ pub mod tustin;
 
 use std::time::Instant;
 
-use faer::linalg::solvers::Solve;
 use faer::{c64, Mat};
 
 use crate::numerics::linalg::eigen::eigenvalues;
+use crate::numerics::linalg::solve::well_conditioned_inverse;
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::poles::descriptor_poles;
 use crate::numerics::models::quality::DiscretizationQuality;
@@ -76,18 +76,6 @@ impl ProperModel {
     }
 }
 
-/// E is taken as singular when its condition number exceeds 1/√ε: E⁻¹A would then keep fewer
-/// than half of the digits of double precision.
-pub fn max_condition() -> f64 {
-    1.0 / f64::EPSILON.sqrt()
-}
-
-fn one_norm(m: &Mat<f64>) -> f64 {
-    (0..m.ncols())
-        .map(|j| m.col(j).iter().map(|x| x.abs()).sum::<f64>())
-        .fold(0.0, f64::max)
-}
-
 /// The model as (E⁻¹A, E⁻¹B, C, D) for the exact methods, which need a proper state space:
 /// a polynomial part D1 s + D2 s² has no sampled equivalent behind a hold, and the bilinear
 /// map would send it to a pole at z = −1; a singular E means such a part, or worse.
@@ -109,25 +97,16 @@ pub fn proper_model(model: &StateSpace, method: &str) -> Result<ProperModel, Err
             d: model.d.clone(),
         });
     };
-    let n = e.nrows();
-    let lu = e.full_piv_lu();
-    let inverse = lu.solve(Mat::<f64>::identity(n, n));
-    let finite = (0..n).all(|j| inverse.col(j).iter().all(|x| x.is_finite()));
-    let condition = if finite {
-        one_norm(e) * one_norm(&inverse)
-    } else {
-        f64::INFINITY
-    };
-    if !(condition.is_finite() && condition <= max_condition()) {
-        return Err(Error::InvalidModel(format!(
+    let inverse = well_conditioned_inverse(e).map_err(|condition| {
+        Error::InvalidModel(format!(
             "E is singular (condition number {condition:.3e} above 1/√ε): the descriptor model \
              has infinite poles (a polynomial part) and no proper state space for `{method}`; \
              use its ODE form or \"method\": \"loewner\""
-        )));
-    }
+        ))
+    })?;
     Ok(ProperModel {
-        a: lu.solve(&model.a),
-        b: lu.solve(&model.b),
+        a: &inverse * &model.a,
+        b: &inverse * &model.b,
         c: model.c.clone(),
         d: model.d.clone(),
     })

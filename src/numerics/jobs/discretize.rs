@@ -67,6 +67,35 @@ pub fn in_seconds(
     }
 }
 
+/// Enough `points` for the size asked for, checked when the job is posted (the model's shape
+/// is known, its matrices are not read).
+pub fn check_points(
+    method: &discretization::LoewnerDriven,
+    size: discretization::LoewnerSize,
+    n_outputs: usize,
+    n_inputs: usize,
+) -> Result<(), Error> {
+    discretization::loewner_driven::check_points(method, size, n_outputs, n_inputs)
+}
+
+/// What the model's matrices say the job cannot do, found before it is queued: an exact
+/// method (zoh, foh, tustin) needs a proper state space, which a model with a polynomial part
+/// D1·s + D2·s² or a singular E does not have. The Loewner-driven method reads only the
+/// response, so anything passes.
+pub fn check_model(model: &Model, job: &DiscretizeJob) -> Result<(), Error> {
+    if matches!(
+        job.options.method,
+        discretization::DiscretizeMethod::Loewner(_)
+    ) {
+        return Ok(());
+    }
+    if matches!(model.time(), TimeDomain::Discrete { .. }) {
+        return Ok(());
+    }
+    let instance = model.instance(job.mach, None)?;
+    discretization::proper_model(&instance.state_space, job.options.method.as_str()).map(|_| ())
+}
+
 pub fn discretize(
     model: &Model,
     job: &DiscretizeJob,

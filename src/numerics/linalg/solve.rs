@@ -36,3 +36,33 @@ pub fn solve_complex(m: MatRef<'_, c64>, rhs: MatRef<'_, c64>) -> Option<Mat<c64
 pub fn to_complex(m: MatRef<'_, f64>) -> Mat<c64> {
     Mat::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0))
 }
+
+/// The largest 1-norm condition number of a matrix whose inverse is used in place of a
+/// solve: 1/√ε, so that E⁻¹A keeps at least half the digits of A.
+pub fn max_condition() -> f64 {
+    1.0 / f64::EPSILON.sqrt()
+}
+
+/// E⁻¹ when E is square and its 1-norm condition number is at most `max_condition()`; else
+/// that condition number (infinite for a singular E).
+pub fn well_conditioned_inverse(e: &Mat<f64>) -> Result<Mat<f64>, f64> {
+    let n = e.nrows();
+    let inverse = e.full_piv_lu().solve(Mat::<f64>::identity(n, n));
+    let finite = (0..n).all(|j| inverse.col(j).iter().all(|x| x.is_finite()));
+    let condition = if finite {
+        one_norm(e.as_ref()) * one_norm(inverse.as_ref())
+    } else {
+        f64::INFINITY
+    };
+    if condition.is_finite() && condition <= max_condition() {
+        Ok(inverse)
+    } else {
+        Err(condition)
+    }
+}
+
+fn one_norm(m: MatRef<'_, f64>) -> f64 {
+    (0..m.ncols())
+        .map(|j| m.col(j).iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}

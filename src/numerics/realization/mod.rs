@@ -2,6 +2,7 @@
 //! stable ODE form, and the `realize` pipeline that sequences them; the lag-based rational
 //! function approximations of Roger and of Karpel (minimum-state).
 
+pub mod descriptor_ode;
 pub mod hinf_projection;
 pub mod lags;
 pub mod loewner;

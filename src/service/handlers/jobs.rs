@@ -6,7 +6,7 @@ use axum::response::Response;
 use axum::Json;
 use serde_json::{Map, Value};
 
-use crate::contract::jobs::{InputFacts, JobKind};
+use crate::contract::jobs::{self, InputFacts, JobKind};
 use crate::contract::reduce::ModelFacts;
 use crate::numerics::jobs::realize::DataShape;
 use crate::service::app::AppState;
@@ -55,6 +55,7 @@ pub async fn create(
     let options = fields.get("options").filter(|v| !v.is_null());
     let (request_options, resolved_options) =
         engine::job_options(kind, options, &facts, state.config.jobs.memory_limit_bytes)?;
+    check_matrices(&state, &caller.tenant, kind, &input, options).await?;
     let job = NewJob {
         id: uuid::Uuid::new_v4().to_string(),
         kind: kind.as_str().into(),
@@ -88,6 +89,37 @@ pub async fn create(
         &location,
         Job::from(&queued(job)),
     ))
+}
+
+/// What the model's matrices say the job cannot do (e.g. an exact hold of a model with a
+/// polynomial part): checked on the compute pool from the stored body, only for the options
+/// that need it, so that the job is refused now instead of failing in the queue.
+async fn check_matrices(
+    state: &AppState,
+    tenant: &str,
+    kind: JobKind,
+    input: &JobInput,
+    options: Option<&Value>,
+) -> ApiResult<()> {
+    let JobInput::Model(id) = input else {
+        return Ok(());
+    };
+    if !jobs::needs_matrices(kind, options) {
+        return Ok(());
+    }
+    let body = state.store.get_model_body(tenant, id).await?;
+    let body = body.ok_or_else(|| unknown_input(input))?;
+    let options = options.cloned();
+    state
+        .compute
+        .run(move || {
+            Ok(jobs::check_job_against_matrices(
+                kind,
+                options.as_ref(),
+                &body,
+            )?)
+        })
+        .await
 }
 
 fn owner_limit(state: &AppState, caller: &Principal) -> ApiError {

@@ -351,6 +351,38 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
     let counts = store.job_counts().await.unwrap();
     assert!(counts.contains(&("realize".into(), JobStatus::Succeeded, 1)));
     assert!(counts.contains(&("realize".into(), JobStatus::Cancelled, 1)));
+
+    // A failure keeps the problem's field errors, in order; one without keeps none.
+    for (id, fields) in [
+        (
+            "failing",
+            vec![
+                (
+                    "options.order".to_string(),
+                    "too large: \"40\" > 12".to_string(),
+                ),
+                ("model_id".to_string(), "has D1 ≠ 0".to_string()),
+            ],
+        ),
+        ("plain", Vec::new()),
+    ] {
+        store.enqueue_job(&job(id, "d", 15), lim(9)).await.unwrap();
+        let claimed = store
+            .claim_next_job("w3", at(15), at(25))
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(claimed.id, id);
+        let error = JobError {
+            title: "invalid".into(),
+            detail: "d".into(),
+            fields,
+        };
+        let failed = JobOutcome::Failed(error.clone());
+        assert!(store.finish_job(id, "w3", &failed, at(16)).await.unwrap());
+        let done = store.get_job(T, id).await.unwrap().unwrap();
+        assert_eq!((done.status, done.error), (JobStatus::Failed, Some(error)));
+    }
     assert_eq!(
         store.delete_model(T, "m1", None).await.unwrap(),
         DeleteOutcome::Deleted

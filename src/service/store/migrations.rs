@@ -35,6 +35,11 @@ const SQLITE: &[Embedded] = &[
         "job stage",
         include_str!("../../../migrations/sqlite/20261214000003_job_stage.sql"),
     ),
+    (
+        20261222000001,
+        "job error fields",
+        include_str!("../../../migrations/sqlite/20261222000001_job_error_fields.sql"),
+    ),
 ];
 
 const POSTGRES: &[Embedded] = &[
@@ -52,6 +57,11 @@ const POSTGRES: &[Embedded] = &[
         20261214000003,
         "job stage",
         include_str!("../../../migrations/postgres/20261214000003_job_stage.sql"),
+    ),
+    (
+        20261222000001,
+        "job error fields",
+        include_str!("../../../migrations/postgres/20261222000001_job_error_fields.sql"),
     ),
 ];
 

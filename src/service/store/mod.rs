@@ -175,6 +175,46 @@ impl JobStatus {
 pub struct JobError {
     pub title: String,
     pub detail: String,
+    /// (field, message) of each field error of the problem the job failed with
+    pub fields: Vec<(String, String)>,
+}
+
+impl JobError {
+    pub fn new(title: impl Into<String>, detail: impl Into<String>) -> JobError {
+        JobError {
+            title: title.into(),
+            detail: detail.into(),
+            fields: Vec::new(),
+        }
+    }
+
+    /// The field errors as stored: a JSON array of {"field", "message"}, None when empty.
+    pub fn fields_json(&self) -> Option<String> {
+        (!self.fields.is_empty()).then(|| {
+            let items: Vec<Value> = self
+                .fields
+                .iter()
+                .map(|(field, message)| serde_json::json!({"field": field, "message": message}))
+                .collect();
+            Value::Array(items).to_string()
+        })
+    }
+
+    /// The field errors from their stored form; unreadable text reads as none.
+    pub fn fields_from_json(text: Option<&str>) -> Vec<(String, String)> {
+        let Some(Ok(Value::Array(items))) = text.map(serde_json::from_str::<Value>) else {
+            return Vec::new();
+        };
+        items
+            .iter()
+            .filter_map(|item| {
+                Some((
+                    item.get("field")?.as_str()?.to_string(),
+                    item.get("message")?.as_str()?.to_string(),
+                ))
+            })
+            .collect()
+    }
 }
 
 /// What a job works on: a dataset (realize) or a model (reduce, discretize).

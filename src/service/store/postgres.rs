@@ -57,7 +57,7 @@ const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequen
      quality::text AS quality, created_at, tenant, owner";
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, \
      request_options::text AS request_options, resolved_options::text AS resolved_options, \
-     error_title, error_detail, result_model_id, attempts, cancel_requested, created_at, \
+     error_title, error_detail, error_fields, result_model_id, attempts, cancel_requested, created_at, \
      started_at, finished_at, tenant, owner, stage";
 
 impl PgStore {
@@ -232,6 +232,7 @@ fn job_from_row(row: &PgRow) -> StoreResult<JobRecord> {
         .ok_or_else(|| StoreError::new(format!("unknown job status {status:?}")))?;
     let title: Option<String> = row.try_get("error_title").map_err(db)?;
     let detail: Option<String> = row.try_get("error_detail").map_err(db)?;
+    let fields: Option<String> = row.try_get("error_fields").map_err(db)?;
     let attempts: i32 = row.try_get("attempts").map_err(db)?;
     Ok(JobRecord {
         id: row.try_get("id").map_err(db)?,
@@ -246,6 +247,7 @@ fn job_from_row(row: &PgRow) -> StoreResult<JobRecord> {
         error: title.map(|title| JobError {
             title,
             detail: detail.unwrap_or_default(),
+            fields: JobError::fields_from_json(fields.as_deref()),
         }),
         model_id: row.try_get("result_model_id").map_err(db)?,
         attempts: u32::try_from(attempts).unwrap_or(0),
@@ -399,6 +401,7 @@ impl PgStore {
             "UPDATE jobs SET status = $3, \
              progress = CASE WHEN $3 = 'succeeded' THEN 1.0 ELSE progress END, stage = NULL, \
              error_title = $4, error_detail = $5, result_model_id = $6, finished_at = $7, \
+             error_fields = $8, \
              lease_owner = NULL, lease_expires_at = NULL \
              WHERE id = $1 AND lease_owner = $2 AND status = 'running'",
         )
@@ -409,6 +412,7 @@ impl PgStore {
         .bind(error.map(|e| e.detail.clone()))
         .bind(model.map(|(m, _)| m.id.clone()))
         .bind(now)
+        .bind(error.and_then(JobError::fields_json))
         .execute(&mut *tx)
         .await
         .map_err(db)?

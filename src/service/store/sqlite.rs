@@ -35,7 +35,7 @@ const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequen
      model_order, n_inputs, n_outputs, mach_lo, mach_hi, source_json, quality_json, created_at, \
      tenant, owner";
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, request_options, \
-     resolved_options, error_title, error_detail, result_model_id, attempts, cancel_requested, \
+     resolved_options, error_title, error_detail, error_fields, result_model_id, attempts, cancel_requested, \
      created_at, started_at, finished_at, tenant, owner, stage";
 
 impl SqliteStore {
@@ -157,6 +157,7 @@ fn job_from_row(row: &SqliteRow) -> StoreResult<JobRecord> {
         .ok_or_else(|| StoreError::new(format!("unknown job status {status:?}")))?;
     let title: Option<String> = row.try_get("error_title").map_err(db)?;
     let detail: Option<String> = row.try_get("error_detail").map_err(db)?;
+    let fields: Option<String> = row.try_get("error_fields").map_err(db)?;
     let attempts: i64 = row.try_get("attempts").map_err(db)?;
     let cancel: i64 = row.try_get("cancel_requested").map_err(db)?;
     Ok(JobRecord {
@@ -172,6 +173,7 @@ fn job_from_row(row: &SqliteRow) -> StoreResult<JobRecord> {
         error: title.map(|title| JobError {
             title,
             detail: detail.unwrap_or_default(),
+            fields: JobError::fields_from_json(fields.as_deref()),
         }),
         model_id: row.try_get("result_model_id").map_err(db)?,
         attempts: u32::try_from(attempts).unwrap_or(0),
@@ -325,6 +327,7 @@ impl SqliteStore {
         let done = sqlx::query(
             "UPDATE jobs SET status = ?3, progress = CASE WHEN ?3 = 'succeeded' THEN 1.0 ELSE progress END, stage = NULL, \
              error_title = ?4, error_detail = ?5, result_model_id = ?6, finished_at = ?7, \
+             error_fields = ?8, \
              lease_owner = NULL, lease_expires_at = NULL \
              WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
         )
@@ -335,6 +338,7 @@ impl SqliteStore {
         .bind(error.map(|e| e.detail.clone()))
         .bind(model.map(|(m, _)| m.id.clone()))
         .bind(timestamp(now))
+        .bind(error.and_then(JobError::fields_json))
         .execute(&mut *tx)
         .await
         .map_err(db)?
