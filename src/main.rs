@@ -291,11 +291,10 @@ fn compare(
         });
     let response = aerorom::numerics::models::data::Response::from_data(&dataset.data, 0);
     let monitor = TerminalProgress::new("comparing");
-    let rows = aerorom::numerics::realization::model_selection::compare(
+    let rows = aerorom::numerics::jobs::realize::compare_methods(
         &response,
         &options.options,
-        &comparison.methods,
-        &comparison.states,
+        &comparison,
         &monitor,
     )
     .map_err(engine_problem)?;

@@ -28,6 +28,23 @@ pub struct Comparison {
     pub states: Vec<usize>,
 }
 
+/// `aerorom compare`: every method of the comparison at every number of states on one response,
+/// each with its held-out error, without a model to keep.
+pub fn compare_methods(
+    response: &Response,
+    options: &RealizeOptions,
+    comparison: &Comparison,
+    monitor: &dyn Monitor,
+) -> Result<Vec<crate::numerics::models::quality::ComparisonRow>, Error> {
+    compare(
+        response,
+        options,
+        &comparison.methods,
+        &comparison.states,
+        monitor,
+    )
+}
+
 pub fn realize(
     data: &FrequencyData,
     job: &RealizeJob,
