@@ -1,11 +1,13 @@
 //! Spectral splitting of a model by an ordered real Schur form and one Sylvester equation
 //! (Golub & Van Loan, Matrix Computations 4th ed., §7.6.3): block-diagonalization, and the
 //! shift-and-invert split of a descriptor model sE − A = (A − σE)((s − σ)M − I) into the part
-//! with a chosen set of eigenvalues and the rest. Shared by reduction and stabilization.
+//! with a chosen set of eigenvalues and the rest. Shared by reduction and stabilization. A
+//! model is balanced (a diagonal similarity, linalg/balance.rs) before its Schur form.
 
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat, MatRef};
 
+use crate::numerics::linalg::balance::{balance, Balanced};
 use crate::numerics::linalg::eigen::{infinite_eigenvalue_level, well_conditioned_shift};
 use crate::numerics::linalg::schur::{real_schur, reorder, RealSchur};
 use crate::numerics::linalg::sylvester::solve_quasi_triangular_sylvester;
@@ -17,6 +19,22 @@ pub struct StrictlyProper {
     pub a: Mat<f64>,
     pub b: Mat<f64>,
     pub c: Mat<f64>,
+}
+
+impl StrictlyProper {
+    /// (D⁻¹AD, D⁻¹B, CD) with D from balancing A: powers of two, so the similarity is exact
+    /// and the transfer function the same; a model and any diagonal similarity of it become
+    /// the same matrix up to a factor of about 2 per state, and ‖A‖ comes near max |λ|.
+    pub fn balanced(&self) -> StrictlyProper {
+        let Balanced { a, scale } = balance(self.a.as_ref());
+        let b = Mat::from_fn(self.b.nrows(), self.b.ncols(), |i, j| {
+            self.b[(i, j)] / scale[i]
+        });
+        let c = Mat::from_fn(self.c.nrows(), self.c.ncols(), |i, j| {
+            self.c[(i, j)] * scale[j]
+        });
+        StrictlyProper { a, b, c }
+    }
 }
 
 /// T = [T11 T12; 0 T22] block-diagonalized: with T11 X − X T22 + T12 = 0,

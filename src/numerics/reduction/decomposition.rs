@@ -5,9 +5,12 @@
 //! decoupling, Golub & Van Loan §7.6.3), and the stable strictly proper part G_s to reduce.
 
 use faer::linalg::solvers::Solve;
-use faer::{Mat, MatRef};
+use faer::{c64, Mat, MatRef};
 
-use crate::numerics::linalg::schur::{real_schur, reorder, RealSchur};
+use crate::numerics::linalg::eigenvalue_condition::eigenvalue_condition;
+use crate::numerics::linalg::schur::{
+    block_eigenvalue, quasi_blocks, real_schur, reorder, RealSchur,
+};
 pub use crate::numerics::models::spectral_split::StrictlyProper;
 use crate::numerics::models::spectral_split::{decouple, nilpotent_radius, shifted_split};
 use crate::numerics::{Error, StateSpace};
@@ -17,13 +20,15 @@ use crate::numerics::{Error, StateSpace};
 pub struct Decomposition {
     /// the stable part, A quasi-upper-triangular (its real Schur form with Q = I)
     pub stable: StrictlyProper,
-    /// poles with Re λ ≥ −margin, kept exactly
+    /// poles on or right of the imaginary axis (Re λ ≥ −their own uncertainty, see
+    /// AxisTest), kept exactly
     pub kept: StrictlyProper,
     pub d: Mat<f64>,
     pub d1: Option<Mat<f64>>,
     pub d2: Option<Mat<f64>>,
     pub scaling: Scaling,
-    /// the margin (in the scaled variable) below which Re λ counts as on the axis
+    /// the smallest uncertainty of an eigenvalue (in the scaled variable): Re λ < −margin is
+    /// necessary for a pole to count as stable (a badly conditioned one needs more)
     pub margin: f64,
 }
 
@@ -130,10 +135,12 @@ fn direct_inverse_limit() -> f64 {
 }
 
 /// Splits a model into its polynomial part, its part on or right of the imaginary axis and
-/// its stable strictly proper part.
+/// its stable strictly proper part. The states are balanced (linalg/balance.rs) before the
+/// Schur form, so a model and a diagonal similarity of it split alike.
 pub fn decompose(model: &StateSpace) -> Result<Decomposition, Error> {
     check_finite(model)?;
     let (proper, d, d1, d2) = ode_form(model)?;
+    let proper = proper.balanced();
     let scaling = Scaling::of(&proper);
     let scaled = scaling.apply(&proper);
     let (stable, kept, margin) = split_stable(&scaled)?;
@@ -270,23 +277,112 @@ fn polynomial_part(
     Ok([d0, d1, p2])
 }
 
-/// Eigenvalues with Re λ ≥ −margin are on or right of the axis. The computed Schur form is
-/// exact for A + ΔA with ‖ΔA‖ = η‖A‖ (η its measured backward error, at least n·ε); a
-/// semisimple eigenvalue moves by O(η‖A‖), a 2×2 Jordan block — the double pole s = 0 of a
-/// rigid-body mode — by O(√η‖A‖). The margin √η·‖A‖_F covers both: an eigenvalue that close to
-/// the axis cannot be told from one on it.
-fn axis_margin(a: MatRef<'_, f64>, schur: &RealSchur) -> f64 {
-    let n = a.nrows() as f64;
-    let eta = schur.backward_error(a).max(n * f64::EPSILON);
-    eta.sqrt() * a.norm_l2()
+/// Which eigenvalues of the balanced, scaled A count as on or right of the imaginary axis.
+///
+/// The rule: λ is stable when Re λ < −u(λ), u(λ) = min(2κ(λ)‖E‖, √(‖E‖‖A‖)) its own
+/// uncertainty; otherwise it is on the axis (or right of it) and kept exactly. Derivation:
+/// - The computed Schur form is exact for A + E, ‖E‖_F = η‖A‖_F, with η measured on the
+///   factorization itself (residual ‖A − QTQᵀ‖_F/‖A‖_F plus the departure ‖QᵀQ − I‖_F of Q
+///   from an orthogonal matrix, at least ε). A simple eigenvalue then moves by at most
+///   κ(λ)‖E‖ to first order (κ its condition number, linalg/eigenvalue_condition.rs) — LAPACK's
+///   approximate error bound ε‖A‖/s of dgeevx (Users' Guide §4.8.1), with the measured η for
+///   ε. An eigenvalue with |Re λ| within that cannot be told from one on the axis.
+/// - A 2×2 Jordan block — the double pole s = 0 of a rigid-body mode, coupling ν — is split by
+///   a perturbation e ≤ ‖E‖ across it into λ = ±√(eν), whose κ ≈ ½√(ν/e): the first-order
+///   estimate κ‖E‖ ≥ ½|λ| falls short of the move by the factor 2 (JORDAN_PAIR_FACTOR), so
+///   u = 2κ‖E‖ covers it, and an undamped oscillator or a rigid-body pair computed slightly
+///   left of the axis stays kept.
+/// - No eigenvalue of a block of size ≤ 2 moves by more than about √(‖E‖‖A‖) = √η‖A‖_F (the
+///   global margin of the earlier rule): u is capped there, which matters where first-order
+///   theory breaks down (κ of order 1/ε at an exactly repeated defective eigenvalue).
+///
+/// Scale: every quantity is that of the balanced matrix (linalg/balance.rs), so a diagonal
+/// similarity of the model does not change it beyond a factor of about 2 per state of the
+/// balancing's stopping rule; a time scaling multiplies Re λ and u alike. On a finite-element
+/// model in physical coordinates ‖A‖ ≈ ω_max² drops to about max |λ| and κ of the lowest mode
+/// is about ω_max/ω₁: it is kept only if its damping ζ₁ω₁ is below about ε·ω_max²/ω₁, the
+/// accuracy at which any backward-stable eigensolver finds it.
+struct AxisTest {
+    /// ‖E‖_F, the backward error's size
+    perturbation: f64,
+    /// √(‖E‖_F‖A‖_F), the largest move of an eigenvalue in a block of size ≤ 2
+    cap: f64,
+    /// (λ, κ(λ)) per diagonal block of the Schur form, in order; κ is computed (O(n²) each)
+    /// only where it decides: for −cap < Re λ < 0 (elsewhere it is left at 1)
+    blocks: Vec<(c64, f64)>,
+}
+
+/// The first-order estimate's shortfall at a 2×2 Jordan block (see AxisTest).
+const JORDAN_PAIR_FACTOR: f64 = 2.0;
+
+impl AxisTest {
+    fn of(a: MatRef<'_, f64>, schur: &RealSchur) -> AxisTest {
+        let size = a.norm_l2();
+        let perturbation = factorization_error(a, schur) * size;
+        let cap = (perturbation * size).sqrt();
+        let t = schur.t.as_ref();
+        let all = quasi_blocks(t);
+        let blocks = all
+            .iter()
+            .map(|&block| {
+                let lambda = block_eigenvalue(t, block);
+                let decided = lambda.re <= -cap || lambda.re >= 0.0;
+                let kappa = if decided {
+                    1.0
+                } else {
+                    eigenvalue_condition(t, &all, block)
+                };
+                (lambda, kappa)
+            })
+            .collect();
+        AxisTest {
+            perturbation,
+            cap,
+            blocks,
+        }
+    }
+
+    /// The smallest uncertainty of any eigenvalue (κ ≥ 1): Re λ < −margin is the weakest
+    /// possible claim of stability, the one the iterative methods apply to their iterates.
+    fn margin(&self) -> f64 {
+        self.uncertainty(1.0)
+    }
+
+    fn uncertainty(&self, kappa: f64) -> f64 {
+        (JORDAN_PAIR_FACTOR * kappa * self.perturbation).min(self.cap)
+    }
+
+    /// Stable: Re λ < −uncertainty(λ). `reorder` asks about each block before it moves any
+    /// block below it, so λ is bit-identical to a value of `blocks`; equal eigenvalues are
+    /// stable only if every copy is. An unknown value (none is expected) gets the cap.
+    fn is_stable(&self, lambda: c64) -> bool {
+        let mut copies = self
+            .blocks
+            .iter()
+            .filter(|(mu, _)| *mu == lambda)
+            .peekable();
+        if copies.peek().is_none() {
+            return lambda.re < -self.cap;
+        }
+        copies.all(|&(_, kappa)| lambda.re < -self.uncertainty(kappa))
+    }
+}
+
+/// η of A + E = Q̃TQ̃ᵀ (Q̃ orthogonal): with Q = Q̃(I + Δ), ‖E‖ ≤ ‖A − QTQᵀ‖ + 2‖Δ‖‖T‖ and
+/// 2‖Δ‖ ≈ ‖QᵀQ − I‖, relative to ‖A‖_F; at least ε (rounding of A itself).
+fn factorization_error(a: MatRef<'_, f64>, schur: &RealSchur) -> f64 {
+    let n = a.nrows();
+    let gram = schur.q.transpose() * &schur.q;
+    let departure = (&gram - Mat::<f64>::identity(n, n)).norm_l2();
+    (schur.backward_error(a) + departure).max(f64::EPSILON)
 }
 
 /// (stable part in Schur coordinates, kept part, margin).
 fn split_stable(m: &StrictlyProper) -> Result<(StrictlyProper, StrictlyProper, f64), Error> {
     let n = m.a.nrows();
     let mut schur = real_schur(m.a.as_ref())?;
-    let margin = axis_margin(m.a.as_ref(), &schur);
-    let stable_count = reorder(&mut schur, |lambda| lambda.re < -margin)?;
+    let axis = AxisTest::of(m.a.as_ref(), &schur);
+    let stable_count = reorder(&mut schur, |lambda| axis.is_stable(lambda))?;
     let decoupled = decouple(&schur, stable_count)?;
     let b = decoupled.input_in_blocks(&m.b);
     let c = decoupled.output_in_blocks(&m.c);
@@ -297,7 +393,7 @@ fn split_stable(m: &StrictlyProper) -> Result<(StrictlyProper, StrictlyProper, f
         b: b.subrows(start, size).to_owned(),
         c: c.subcols(start, size).to_owned(),
     };
-    Ok((part(0, k), part(k, n - k), margin))
+    Ok((part(0, k), part(k, n - k), axis.margin()))
 }
 
 #[cfg(test)]
@@ -305,7 +401,6 @@ mod tests {
     use super::*;
     use crate::numerics::linalg::rng::Rng;
     use crate::numerics::models::evaluate::direct_eval;
-    use faer::c64;
 
     fn response_error(a: &StateSpace, b: &StateSpace, omegas: &[f64]) -> f64 {
         omegas
@@ -344,7 +439,7 @@ mod tests {
         let stable = parts.stable_schur();
         assert!(stable.eigenvalues().iter().all(|z| z.re < -parts.margin));
         let kept = real_schur(parts.kept.a.as_ref()).unwrap();
-        assert!(kept.eigenvalues().iter().all(|z| z.re >= -parts.margin));
+        assert!(kept.eigenvalues().iter().all(|z| z.re > 0.0));
         assert!(parts.kept.a.nrows() > 0 && parts.stable.a.nrows() > 0);
         let rebuilt = parts.reassemble(&parts.stable.clone());
         let omegas = [0.0, 0.1, 0.7, 2.0, 9.0, 50.0];
