@@ -13,6 +13,7 @@ mod container;
 mod engine_discretize;
 mod engine_minimal_states;
 mod engine_parametric;
+mod engine_physical_beam;
 mod engine_reduction;
 mod engine_reference;
 mod engine_robustness;

@@ -243,7 +243,7 @@ mod tests {
         for kappa in eigenvalue_conditions(t.as_ref()) {
             assert!((kappa - 1.0).abs() < 1e-14, "{kappa}");
         }
-        let (tt, delta) = (10.0, 1e-3);
+        let (tt, delta) = (10.0f64, 1e-3f64);
         let pair = Mat::from_fn(2, 2, |i, j| match (i, j) {
             (0, 0) => 1.0,
             (0, 1) => tt,

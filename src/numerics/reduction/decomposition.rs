@@ -281,31 +281,37 @@ fn polynomial_part(
 ///
 /// The rule: λ is stable when Re λ < −u(λ), u(λ) = min(2κ(λ)‖E‖, √(‖E‖‖A‖)) its own
 /// uncertainty; otherwise it is on the axis (or right of it) and kept exactly. Derivation:
-/// - The computed Schur form is exact for A + E, ‖E‖_F = η‖A‖_F, with η measured on the
-///   factorization itself (residual ‖A − QTQᵀ‖_F/‖A‖_F plus the departure ‖QᵀQ − I‖_F of Q
-///   from an orthogonal matrix, at least ε). A simple eigenvalue then moves by at most
-///   κ(λ)‖E‖ to first order (κ its condition number, linalg/eigenvalue_condition.rs) — LAPACK's
-///   approximate error bound ε‖A‖/s of dgeevx (Users' Guide §4.8.1), with the measured η for
-///   ε. An eigenvalue with |Re λ| within that cannot be told from one on the axis.
+/// - The computed Schur form QTQᵀ is exact for A + E with Q̃ the orthogonal matrix nearest to
+///   Q: Q = Q̃(I + Δ), 2‖Δ‖ ≈ ‖QᵀQ − I‖, so ‖E‖ ≤ ‖A − QTQᵀ‖ + ‖QᵀQ − I‖‖A‖, measured on the
+///   factorization itself (at least ε‖A‖, the rounding of A). A simple eigenvalue then moves
+///   by at most κ(λ)‖E‖₂ to first order (κ = ‖x‖‖y‖/|yᴴx| its condition number in the
+///   2-norm, linalg/eigenvalue_condition.rs) — LAPACK's approximate error bound ε‖A‖/s of
+///   dgeevx (Users' Guide §4.8.1), with the measured backward error for ε‖A‖. An eigenvalue
+///   with |Re λ| within that cannot be told from one on the axis.
+/// - The norms are 2-norms, computed (singular values): the Frobenius norm or √(‖·‖₁‖·‖∞) are
+///   upper bounds too, but larger by up to √n on a rounding residual — on the finite-element
+///   beam in physical coordinates of tests/it/engine_physical_beam.rs (ζ = 1% at the lowest
+///   mode) either puts that mode at its own uncertainty.
 /// - A 2×2 Jordan block — the double pole s = 0 of a rigid-body mode, coupling ν — is split by
 ///   a perturbation e ≤ ‖E‖ across it into λ = ±√(eν), whose κ ≈ ½√(ν/e): the first-order
 ///   estimate κ‖E‖ ≥ ½|λ| falls short of the move by the factor 2 (JORDAN_PAIR_FACTOR), so
-///   u = 2κ‖E‖ covers it, and an undamped oscillator or a rigid-body pair computed slightly
-///   left of the axis stays kept.
-/// - No eigenvalue of a block of size ≤ 2 moves by more than about √(‖E‖‖A‖) = √η‖A‖_F (the
-///   global margin of the earlier rule): u is capped there, which matters where first-order
-///   theory breaks down (κ of order 1/ε at an exactly repeated defective eigenvalue).
+///   u = 2κ‖E‖ ≥ |λ| covers it, and an undamped oscillator or a rigid-body pair computed
+///   slightly left of the axis stays kept.
+/// - No eigenvalue of a block of size ≤ 2 moves by more than about √(‖E‖‖A‖) (the coupling ν
+///   is at most ‖A‖): u is capped there, which matters where first-order theory breaks down
+///   (κ of order 1/ε at an exactly repeated defective eigenvalue).
 ///
 /// Scale: every quantity is that of the balanced matrix (linalg/balance.rs), so a diagonal
 /// similarity of the model does not change it beyond a factor of about 2 per state of the
-/// balancing's stopping rule; a time scaling multiplies Re λ and u alike. On a finite-element
-/// model in physical coordinates ‖A‖ ≈ ω_max² drops to about max |λ| and κ of the lowest mode
-/// is about ω_max/ω₁: it is kept only if its damping ζ₁ω₁ is below about ε·ω_max²/ω₁, the
+/// balancing's stopping rule; a time scaling multiplies Re λ and u alike. No quantity is
+/// measured against ‖A‖ of the unbalanced model: on a finite-element model in physical
+/// coordinates ‖A‖ ≈ ω_max² drops to about max |λ| = ω_max, κ of the lowest mode is about
+/// ω_max/ω₁, and that mode is kept only if its damping ζ₁ω₁ is below about ε·ω_max²/ω₁, the
 /// accuracy at which any backward-stable eigensolver finds it.
 struct AxisTest {
-    /// ‖E‖_F, the backward error's size
+    /// the bound on ‖E‖₂, the backward error of the Schur form
     perturbation: f64,
-    /// √(‖E‖_F‖A‖_F), the largest move of an eigenvalue in a block of size ≤ 2
+    /// √(‖E‖₂‖A‖₂), the largest move of an eigenvalue in a block of size ≤ 2
     cap: f64,
     /// (λ, κ(λ)) per diagonal block of the Schur form, in order; κ is computed (O(n²) each)
     /// only where it decides: for −cap < Re λ < 0 (elsewhere it is left at 1)
@@ -317,8 +323,8 @@ const JORDAN_PAIR_FACTOR: f64 = 2.0;
 
 impl AxisTest {
     fn of(a: MatRef<'_, f64>, schur: &RealSchur) -> AxisTest {
-        let size = a.norm_l2();
-        let perturbation = factorization_error(a, schur) * size;
+        let size = two_norm(a);
+        let perturbation = backward_error_bound(a, schur, size);
         let cap = (perturbation * size).sqrt();
         let t = schur.t.as_ref();
         let all = quasi_blocks(t);
@@ -368,13 +374,22 @@ impl AxisTest {
     }
 }
 
-/// η of A + E = Q̃TQ̃ᵀ (Q̃ orthogonal): with Q = Q̃(I + Δ), ‖E‖ ≤ ‖A − QTQᵀ‖ + 2‖Δ‖‖T‖ and
-/// 2‖Δ‖ ≈ ‖QᵀQ − I‖, relative to ‖A‖_F; at least ε (rounding of A itself).
-fn factorization_error(a: MatRef<'_, f64>, schur: &RealSchur) -> f64 {
+/// ‖M‖₂, the largest singular value (O(n³), as the Schur form itself); the Frobenius norm,
+/// an upper bound, if the singular values fail to converge.
+fn two_norm(m: MatRef<'_, f64>) -> f64 {
+    m.singular_values()
+        .ok()
+        .and_then(|values| values.first().copied())
+        .unwrap_or_else(|| m.norm_l2())
+}
+
+/// ‖E‖₂ ≤ ‖A − QTQᵀ‖₂ + ‖QᵀQ − I‖₂‖A‖₂ (see AxisTest), at least ε‖A‖₂; `size` = ‖A‖₂.
+fn backward_error_bound(a: MatRef<'_, f64>, schur: &RealSchur, size: f64) -> f64 {
     let n = a.nrows();
-    let gram = schur.q.transpose() * &schur.q;
-    let departure = (&gram - Mat::<f64>::identity(n, n)).norm_l2();
-    (schur.backward_error(a) + departure).max(f64::EPSILON)
+    let residual = a - &schur.q * &schur.t * schur.q.transpose();
+    let departure = schur.q.transpose() * &schur.q - Mat::<f64>::identity(n, n);
+    let bound = two_norm(residual.as_ref()) + two_norm(departure.as_ref()) * size;
+    bound.max(f64::EPSILON * size)
 }
 
 /// (stable part in Schur coordinates, kept part, margin).
