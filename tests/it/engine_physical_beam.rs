@@ -554,6 +554,71 @@ mod beam {
     /// against an error of 5·10⁻⁷; so 2% of the error.
     const BT_AGREEMENT: f64 = 0.02;
 
+    /// The relative level ε·max|λ|/(2 min|Re λ|) of the rounding of Gramians computed outside
+    /// modal coordinates: the Lyapunov operator X ↦ AX + XAᵀ has an inverse of norm at least
+    /// 1/(2 min|Re λ|), so a backward-stable solve on A of norm max |λ| (balanced) leaves errors
+    /// of that size relative to σ₁. Hankel singular values below it (σ₃₅ and after here, of
+    /// 1.4·10⁻⁸σ₁) are not determined by the physical model's Gramians; the modal ones resolve
+    /// them because there the equations decouple into 2 × 2 blocks.
+    fn gramian_noise(modes: &Modes) -> f64 {
+        let poles = modes.poles();
+        let largest = poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let slowest = poles
+            .iter()
+            .map(|p| p.re.abs())
+            .fold(f64::INFINITY, f64::min);
+        f64::EPSILON * largest / (2.0 * slowest)
+    }
+
+    /// The engine's relative H2 error at `order` against the modal balanced truncation's:
+    /// - where σ_order is above the Gramian noise (10 and 20 states), equal to BT_AGREEMENT;
+    /// - beyond (40 states), where no Gramian of the physical model resolves σ_order, no worse
+    ///   than the modal balanced truncation to the last resolved order r₀ (35: σ_{r₀} above the
+    ///   noise), and than modal truncation to `order` (a reduction without Gramians). With kept
+    ///   poles the first comparison is not made: the additive split's Sylvester decoupling
+    ///   adds its own rounding, ε‖A‖/sep(stable, kept)², sep about |λ₁|²/ν against the
+    ///   rigid-body Jordan block (coupling ν).
+    fn assert_like_modal(
+        error: f64,
+        modes: &Modes,
+        reference: &ModalBalanced,
+        order: usize,
+        kept: usize,
+    ) {
+        let expected = relative_h2_error(modes, &pole_residue(&reference.truncate(order)));
+        let noise = gramian_noise(modes) * reference.hankel[0];
+        let resolved = reference
+            .hankel
+            .iter()
+            .position(|&sigma| sigma < noise)
+            .unwrap_or(reference.hankel.len());
+        if order <= resolved {
+            assert!(
+                (error - expected).abs() <= BT_AGREEMENT * expected,
+                "order {order}: {error:e}, modal balanced truncation {expected:e}"
+            );
+            return;
+        }
+        let modal = modes.modal_truncation_error(order);
+        assert!(
+            error <= modal,
+            "order {order}: {error:e}, modal truncation {modal:e}"
+        );
+        if kept == 0 {
+            let at_resolved =
+                relative_h2_error(modes, &pole_residue(&reference.truncate(resolved)));
+            assert!(
+                error <= at_resolved,
+                "order {order}: {error:e}, modal balanced truncation to the {resolved} \
+                 resolved states {at_resolved:e}"
+            );
+        }
+        eprintln!(
+            "  {order} states: beyond the {resolved} states the Gramians resolve; modal balanced \
+             truncation {expected:.3e}"
+        );
+    }
+
     /// The orders at which Glover's bound 2Σ_{k>r}σₖ is checked on the grid: 10 and 20 states
     /// (bounds 2·10⁻³ and 4·10⁻⁵). At 40 states the bound, 2·10⁻⁸, is 3·10⁻⁹ of ‖G‖∞ ≈ 6.1 — below
     /// the accuracy to which the physical matrices determine the lowest resonance: its pole,
@@ -598,10 +663,7 @@ mod beam {
                  modal balanced truncation {expected:.4e}, modal truncation {modal:.4e})",
                 q.h2_error
             );
-            assert!(
-                (error - expected).abs() <= BT_AGREEMENT * expected,
-                "order {order}: {error:e}, modal balanced truncation {expected:e}"
-            );
+            assert_like_modal(error, &modes, &reference, order, 0);
             assert!(
                 (error - q.h2_error).abs() <= BT_AGREEMENT * error,
                 "order {order}: {error:e} here, {:e} reported",
@@ -669,11 +731,11 @@ mod beam {
             assert!(reduced_beam.poles.iter().all(|p| p.re < -0.01));
             let error = relative_h2_error(&modes, &reduced_beam);
             let expected = relative_h2_error(&modes, &pole_residue(&reference.truncate(order)));
-            eprintln!("beam + rigid + divergent, {order} states: relative H2 error {error:.4e}");
-            assert!(
-                (error - expected).abs() <= BT_AGREEMENT * expected,
-                "order {order}: {error:e}, modal balanced truncation {expected:e}"
+            eprintln!(
+                "beam + rigid + divergent, {order} states: relative H2 error {error:.4e} \
+                 (modal balanced truncation {expected:.4e})"
             );
+            assert_like_modal(error, &modes, &reference, order, 3);
             // the whole reduced model: G − G_r = beam − reduced beam, the kept part exact
             let peak = h_infinity_on_grid(&grid, |s| {
                 let reduced = transfer(&reduction.model, s);
@@ -773,9 +835,9 @@ mod beam {
     }
 
     /// A diagonal similarity T⁻¹AT of the model (entries of T over 8 decades) splits alike —
-    /// the same counts, the same poles — and reduces alike: the same H2 error at 10, 20 and
-    /// 40 states as the model itself (to the agreement of two balanced truncations above),
-    /// for the beam alone and with the rigid-body and divergent poles.
+    /// the same counts, the same poles — and reduces alike: at 10, 20 and 40 states the H2
+    /// error of the model and of its similar copy both meet `assert_like_modal`, for the beam
+    /// alone and with the rigid-body and divergent poles.
     #[test]
     fn a_diagonal_similarity_splits_and_reduces_alike() {
         let beam = beam(DAMPING_RATIO);
@@ -783,6 +845,7 @@ mod beam {
         let alone = physical(&beam);
         let divergence = 0.8;
         let augmented = with_rigid_body_and_divergence(&alone, 0.5, divergence);
+        let reference = modal_balanced(&modes);
         let mut rng = Rng::new(21);
         for (model, kept) in [(alone, 0), (augmented, 3)] {
             let similar_model = diagonally_similar(&model, &mut rng);
@@ -806,12 +869,9 @@ mod beam {
                     "{kept} kept, {order} states: H2 errors {:.4e}, {:.4e}",
                     errors[0], errors[1]
                 );
-                assert!(
-                    (errors[0] - errors[1]).abs() <= BT_AGREEMENT * errors[0],
-                    "order {order}: {:e} vs {:e}",
-                    errors[0],
-                    errors[1]
-                );
+                for error in errors {
+                    assert_like_modal(error, &modes, &reference, order, kept);
+                }
             }
         }
     }
