@@ -570,7 +570,8 @@ mod beam {
         f64::EPSILON * largest / (2.0 * slowest)
     }
 
-    /// The engine's relative H2 error at `order` against the modal balanced truncation's:
+    /// The engine's relative H2 error at `order` against the modal balanced truncation's (true
+    /// where the order is resolved and the errors are compared to BT_AGREEMENT):
     /// - where σ_order is above the Gramian noise (10 and 20 states), equal to BT_AGREEMENT;
     /// - beyond (40 states), where no Gramian of the physical model resolves σ_order, no worse
     ///   than the modal balanced truncation to the last resolved order r₀ (35: σ_{r₀} above the
@@ -584,7 +585,7 @@ mod beam {
         reference: &ModalBalanced,
         order: usize,
         kept: usize,
-    ) {
+    ) -> bool {
         let expected = relative_h2_error(modes, &pole_residue(&reference.truncate(order)));
         let noise = gramian_noise(modes) * reference.hankel[0];
         let resolved = reference
@@ -597,7 +598,7 @@ mod beam {
                 (error - expected).abs() <= BT_AGREEMENT * expected,
                 "order {order}: {error:e}, modal balanced truncation {expected:e}"
             );
-            return;
+            return true;
         }
         let modal = modes.modal_truncation_error(order);
         assert!(
@@ -617,6 +618,7 @@ mod beam {
             "  {order} states: beyond the {resolved} states the Gramians resolve; modal balanced \
              truncation {expected:.3e}"
         );
+        false
     }
 
     /// The orders at which Glover's bound 2Σ_{k>r}σₖ is checked on the grid: 10 and 20 states
@@ -663,12 +665,17 @@ mod beam {
                  modal balanced truncation {expected:.4e}, modal truncation {modal:.4e})",
                 q.h2_error
             );
-            assert_like_modal(error, &modes, &reference, order, 0);
-            assert!(
-                (error - q.h2_error).abs() <= BT_AGREEMENT * error,
-                "order {order}: {error:e} here, {:e} reported",
-                q.h2_error
-            );
+            // the engine's own figure, from its Gramians of the error system: to BT_AGREEMENT
+            // where its Gramians resolve the order, else within the same bounds as the error
+            if assert_like_modal(error, &modes, &reference, order, 0) {
+                assert!(
+                    (error - q.h2_error).abs() <= BT_AGREEMENT * error,
+                    "order {order}: {error:e} here, {:e} reported",
+                    q.h2_error
+                );
+            } else {
+                assert_like_modal(q.h2_error, &modes, &reference, order, 0);
+            }
             assert!(
                 error <= 2.0 * modal,
                 "order {order}: {error:e}, modal {modal:e}"

@@ -22,18 +22,26 @@ pub struct StrictlyProper {
 }
 
 impl StrictlyProper {
-    /// (D⁻¹AD, D⁻¹B, CD) with D from balancing A: powers of two, so the similarity is exact
-    /// and the transfer function the same; a model and any diagonal similarity of it become
-    /// the same matrix up to a factor of about 2 per state, and ‖A‖ comes near max |λ|.
-    pub fn balanced(&self) -> StrictlyProper {
-        let Balanced { a, scale } = balance(self.a.as_ref());
+    /// (D⁻¹PAPᵀD, D⁻¹PB, CPᵀD) with P and D from balancing A (linalg/balance.rs): a
+    /// permutation and powers of two, so the similarity is exact and the transfer function
+    /// the same; a model and any diagonal similarity of it become the same matrix up to a
+    /// factor of about 2 per state, and ‖A‖ comes near max |λ|. With the range low..high of
+    /// the states not isolated by the permutation.
+    pub fn balanced(&self) -> (StrictlyProper, std::ops::Range<usize>) {
+        let Balanced {
+            a,
+            scale,
+            perm,
+            low,
+            high,
+        } = balance(self.a.as_ref());
         let b = Mat::from_fn(self.b.nrows(), self.b.ncols(), |i, j| {
-            self.b[(i, j)] / scale[i]
+            self.b[(perm[i], j)] / scale[i]
         });
         let c = Mat::from_fn(self.c.nrows(), self.c.ncols(), |i, j| {
-            self.c[(i, j)] * scale[j]
+            self.c[(i, perm[j])] * scale[j]
         });
-        StrictlyProper { a, b, c }
+        (StrictlyProper { a, b, c }, low..high)
     }
 }
 

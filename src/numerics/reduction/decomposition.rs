@@ -140,10 +140,10 @@ fn direct_inverse_limit() -> f64 {
 pub fn decompose(model: &StateSpace) -> Result<Decomposition, Error> {
     check_finite(model)?;
     let (proper, d, d1, d2) = ode_form(model)?;
-    let proper = proper.balanced();
+    let (proper, coupled) = proper.balanced();
     let scaling = Scaling::of(&proper);
     let scaled = scaling.apply(&proper);
-    let (stable, kept, margin) = split_stable(&scaled)?;
+    let (stable, kept, margin) = split_stable(&scaled, coupled)?;
     Ok(Decomposition {
         stable,
         kept,
@@ -392,10 +392,42 @@ fn backward_error_bound(a: MatRef<'_, f64>, schur: &RealSchur, size: f64) -> f64
     bound.max(f64::EPSILON * size)
 }
 
+/// The real Schur form of A = [[T₁, X, Y], [0, B, Z], [0, 0, T₂]] (balancing's permuted form,
+/// T₁ and T₂ upper triangular, B = A[coupled, coupled]) from that of B alone, B = Q_B T_B Q_Bᵀ:
+/// Q = diag(I, Q_B, I), T = [[T₁, X Q_B, Y], [0, T_B, Q_BᵀZ], [0, 0, T₂]] (dgebal + dhseqr with
+/// ilo, ihi). The isolated eigenvalues stay exact, and exactly decoupled from B's where A's
+/// X, Y, Z are zero (a rigid-body or divergent state not coupled to the rest).
+fn permuted_schur(a: MatRef<'_, f64>, coupled: std::ops::Range<usize>) -> Result<RealSchur, Error> {
+    let n = a.nrows();
+    let (low, size) = (coupled.start, coupled.len());
+    let inner = real_schur(a.submatrix(low, low, size, size))?;
+    let mut t = a.to_owned();
+    let mut q = Mat::<f64>::identity(n, n);
+    q.as_mut()
+        .submatrix_mut(low, low, size, size)
+        .copy_from(&inner.q);
+    t.as_mut()
+        .submatrix_mut(low, low, size, size)
+        .copy_from(&inner.t);
+    let above = a.submatrix(0, low, low, size) * &inner.q;
+    t.as_mut()
+        .submatrix_mut(0, low, low, size)
+        .copy_from(&above);
+    let right = n - low - size;
+    let beside = inner.q.transpose() * a.submatrix(low, low + size, size, right);
+    t.as_mut()
+        .submatrix_mut(low, low + size, size, right)
+        .copy_from(&beside);
+    Ok(RealSchur { t, q })
+}
+
 /// (stable part in Schur coordinates, kept part, margin).
-fn split_stable(m: &StrictlyProper) -> Result<(StrictlyProper, StrictlyProper, f64), Error> {
+fn split_stable(
+    m: &StrictlyProper,
+    coupled: std::ops::Range<usize>,
+) -> Result<(StrictlyProper, StrictlyProper, f64), Error> {
     let n = m.a.nrows();
-    let mut schur = real_schur(m.a.as_ref())?;
+    let mut schur = permuted_schur(m.a.as_ref(), coupled)?;
     let axis = AxisTest::of(m.a.as_ref(), &schur);
     let stable_count = reorder(&mut schur, |lambda| axis.is_stable(lambda))?;
     let decoupled = decouple(&schur, stable_count)?;
