@@ -5,9 +5,12 @@
 //! decoupling, Golub & Van Loan §7.6.3), and the stable strictly proper part G_s to reduce.
 
 use faer::linalg::solvers::Solve;
-use faer::{Mat, MatRef};
+use faer::{c64, Mat, MatRef};
 
-use crate::numerics::linalg::schur::{real_schur, reorder, RealSchur};
+use crate::numerics::linalg::eigenvalue_condition::eigenvalue_condition;
+use crate::numerics::linalg::schur::{
+    block_eigenvalue, quasi_blocks, real_schur, reorder, RealSchur,
+};
 pub use crate::numerics::models::spectral_split::StrictlyProper;
 use crate::numerics::models::spectral_split::{decouple, nilpotent_radius, shifted_split};
 use crate::numerics::{Error, StateSpace};
@@ -17,13 +20,15 @@ use crate::numerics::{Error, StateSpace};
 pub struct Decomposition {
     /// the stable part, A quasi-upper-triangular (its real Schur form with Q = I)
     pub stable: StrictlyProper,
-    /// poles with Re λ ≥ −margin, kept exactly
+    /// poles on or right of the imaginary axis (Re λ ≥ −their own uncertainty, see
+    /// AxisTest), kept exactly
     pub kept: StrictlyProper,
     pub d: Mat<f64>,
     pub d1: Option<Mat<f64>>,
     pub d2: Option<Mat<f64>>,
     pub scaling: Scaling,
-    /// the margin (in the scaled variable) below which Re λ counts as on the axis
+    /// the smallest uncertainty of an eigenvalue (in the scaled variable): Re λ < −margin is
+    /// necessary for a pole to count as stable (a badly conditioned one needs more)
     pub margin: f64,
 }
 
@@ -130,13 +135,15 @@ fn direct_inverse_limit() -> f64 {
 }
 
 /// Splits a model into its polynomial part, its part on or right of the imaginary axis and
-/// its stable strictly proper part.
+/// its stable strictly proper part. The states are balanced (linalg/balance.rs) before the
+/// Schur form, so a model and a diagonal similarity of it split alike.
 pub fn decompose(model: &StateSpace) -> Result<Decomposition, Error> {
     check_finite(model)?;
     let (proper, d, d1, d2) = ode_form(model)?;
+    let (proper, coupled) = proper.balanced();
     let scaling = Scaling::of(&proper);
     let scaled = scaling.apply(&proper);
-    let (stable, kept, margin) = split_stable(&scaled)?;
+    let (stable, kept, margin) = split_stable(&scaled, coupled)?;
     Ok(Decomposition {
         stable,
         kept,
@@ -270,23 +277,159 @@ fn polynomial_part(
     Ok([d0, d1, p2])
 }
 
-/// Eigenvalues with Re λ ≥ −margin are on or right of the axis. The computed Schur form is
-/// exact for A + ΔA with ‖ΔA‖ = η‖A‖ (η its measured backward error, at least n·ε); a
-/// semisimple eigenvalue moves by O(η‖A‖), a 2×2 Jordan block — the double pole s = 0 of a
-/// rigid-body mode — by O(√η‖A‖). The margin √η·‖A‖_F covers both: an eigenvalue that close to
-/// the axis cannot be told from one on it.
-fn axis_margin(a: MatRef<'_, f64>, schur: &RealSchur) -> f64 {
-    let n = a.nrows() as f64;
-    let eta = schur.backward_error(a).max(n * f64::EPSILON);
-    eta.sqrt() * a.norm_l2()
+/// Which eigenvalues of the balanced, scaled A count as on or right of the imaginary axis.
+///
+/// The rule: λ is stable when Re λ < −u(λ), u(λ) = min(2κ(λ)‖E‖, √(‖E‖‖A‖)) its own
+/// uncertainty; otherwise it is on the axis (or right of it) and kept exactly. Derivation:
+/// - The computed Schur form QTQᵀ is exact for A + E with Q̃ the orthogonal matrix nearest to
+///   Q: Q = Q̃(I + Δ), 2‖Δ‖ ≈ ‖QᵀQ − I‖, so ‖E‖ ≤ ‖A − QTQᵀ‖ + ‖QᵀQ − I‖‖A‖, measured on the
+///   factorization itself (at least ε‖A‖, the rounding of A). A simple eigenvalue then moves
+///   by at most κ(λ)‖E‖₂ to first order (κ = ‖x‖‖y‖/|yᴴx| its condition number in the
+///   2-norm, linalg/eigenvalue_condition.rs) — LAPACK's approximate error bound ε‖A‖/s of
+///   dgeevx (Users' Guide §4.8.1), with the measured backward error for ε‖A‖. An eigenvalue
+///   with |Re λ| within that cannot be told from one on the axis.
+/// - The norms are 2-norms, computed (singular values): the Frobenius norm or √(‖·‖₁‖·‖∞) are
+///   upper bounds too, but larger by up to √n on a rounding residual — on the finite-element
+///   beam in physical coordinates of tests/it/engine_physical_beam.rs (ζ = 1% at the lowest
+///   mode) either puts that mode at its own uncertainty.
+/// - A 2×2 Jordan block — the double pole s = 0 of a rigid-body mode, coupling ν — is split by
+///   a perturbation e ≤ ‖E‖ across it into λ = ±√(eν), whose κ ≈ ½√(ν/e): the first-order
+///   estimate κ‖E‖ ≥ ½|λ| falls short of the move by the factor 2 (JORDAN_PAIR_FACTOR), so
+///   u = 2κ‖E‖ ≥ |λ| covers it, and an undamped oscillator or a rigid-body pair computed
+///   slightly left of the axis stays kept.
+/// - No eigenvalue of a block of size ≤ 2 moves by more than about √(‖E‖‖A‖) (the coupling ν
+///   is at most ‖A‖): u is capped there, which matters where first-order theory breaks down
+///   (κ of order 1/ε at an exactly repeated defective eigenvalue).
+///
+/// Scale: every quantity is that of the balanced matrix (linalg/balance.rs), so a diagonal
+/// similarity of the model does not change it beyond a factor of about 2 per state of the
+/// balancing's stopping rule; a time scaling multiplies Re λ and u alike. No quantity is
+/// measured against ‖A‖ of the unbalanced model: on a finite-element model in physical
+/// coordinates ‖A‖ ≈ ω_max² drops to about max |λ| = ω_max, κ of the lowest mode is about
+/// ω_max/ω₁, and that mode is kept only if its damping ζ₁ω₁ is below about ε·ω_max²/ω₁, the
+/// accuracy at which any backward-stable eigensolver finds it.
+struct AxisTest {
+    /// the bound on ‖E‖₂, the backward error of the Schur form
+    perturbation: f64,
+    /// √(‖E‖₂‖A‖₂), the largest move of an eigenvalue in a block of size ≤ 2
+    cap: f64,
+    /// (λ, κ(λ)) per diagonal block of the Schur form, in order; κ is computed (O(n²) each)
+    /// only where it decides: for −cap < Re λ < 0 (elsewhere it is left at 1)
+    blocks: Vec<(c64, f64)>,
+}
+
+/// The first-order estimate's shortfall at a 2×2 Jordan block (see AxisTest).
+const JORDAN_PAIR_FACTOR: f64 = 2.0;
+
+impl AxisTest {
+    fn of(a: MatRef<'_, f64>, schur: &RealSchur) -> AxisTest {
+        let size = two_norm(a);
+        let perturbation = backward_error_bound(a, schur, size);
+        let cap = (perturbation * size).sqrt();
+        let t = schur.t.as_ref();
+        let all = quasi_blocks(t);
+        let blocks = all
+            .iter()
+            .map(|&block| {
+                let lambda = block_eigenvalue(t, block);
+                let decided = lambda.re <= -cap || lambda.re >= 0.0;
+                let kappa = if decided {
+                    1.0
+                } else {
+                    eigenvalue_condition(t, &all, block)
+                };
+                (lambda, kappa)
+            })
+            .collect();
+        AxisTest {
+            perturbation,
+            cap,
+            blocks,
+        }
+    }
+
+    /// The smallest uncertainty of any eigenvalue (κ ≥ 1): Re λ < −margin is the weakest
+    /// possible claim of stability, the one the iterative methods apply to their iterates.
+    fn margin(&self) -> f64 {
+        self.uncertainty(1.0)
+    }
+
+    fn uncertainty(&self, kappa: f64) -> f64 {
+        (JORDAN_PAIR_FACTOR * kappa * self.perturbation).min(self.cap)
+    }
+
+    /// Stable: Re λ < −uncertainty(λ). `reorder` asks about each block before it moves any
+    /// block below it, so λ is bit-identical to a value of `blocks`; equal eigenvalues are
+    /// stable only if every copy is. An unknown value (none is expected) gets the cap.
+    fn is_stable(&self, lambda: c64) -> bool {
+        let mut copies = self
+            .blocks
+            .iter()
+            .filter(|(mu, _)| *mu == lambda)
+            .peekable();
+        if copies.peek().is_none() {
+            return lambda.re < -self.cap;
+        }
+        copies.all(|&(_, kappa)| lambda.re < -self.uncertainty(kappa))
+    }
+}
+
+/// ‖M‖₂, the largest singular value (O(n³), as the Schur form itself); the Frobenius norm,
+/// an upper bound, if the singular values fail to converge.
+fn two_norm(m: MatRef<'_, f64>) -> f64 {
+    m.singular_values()
+        .ok()
+        .and_then(|values| values.first().copied())
+        .unwrap_or_else(|| m.norm_l2())
+}
+
+/// ‖E‖₂ ≤ ‖A − QTQᵀ‖₂ + ‖QᵀQ − I‖₂‖A‖₂ (see AxisTest), at least ε‖A‖₂; `size` = ‖A‖₂.
+fn backward_error_bound(a: MatRef<'_, f64>, schur: &RealSchur, size: f64) -> f64 {
+    let n = a.nrows();
+    let residual = a - &schur.q * &schur.t * schur.q.transpose();
+    let departure = schur.q.transpose() * &schur.q - Mat::<f64>::identity(n, n);
+    let bound = two_norm(residual.as_ref()) + two_norm(departure.as_ref()) * size;
+    bound.max(f64::EPSILON * size)
+}
+
+/// The real Schur form of A = [[T₁, X, Y], [0, B, Z], [0, 0, T₂]] (balancing's permuted form,
+/// T₁ and T₂ upper triangular, B = A[coupled, coupled]) from that of B alone, B = Q_B T_B Q_Bᵀ:
+/// Q = diag(I, Q_B, I), T = [[T₁, X Q_B, Y], [0, T_B, Q_BᵀZ], [0, 0, T₂]] (dgebal + dhseqr with
+/// ilo, ihi). The isolated eigenvalues stay exact, and exactly decoupled from B's where A's
+/// X, Y, Z are zero (a rigid-body or divergent state not coupled to the rest).
+fn permuted_schur(a: MatRef<'_, f64>, coupled: std::ops::Range<usize>) -> Result<RealSchur, Error> {
+    let n = a.nrows();
+    let (low, size) = (coupled.start, coupled.len());
+    let inner = real_schur(a.submatrix(low, low, size, size))?;
+    let mut t = a.to_owned();
+    let mut q = Mat::<f64>::identity(n, n);
+    q.as_mut()
+        .submatrix_mut(low, low, size, size)
+        .copy_from(&inner.q);
+    t.as_mut()
+        .submatrix_mut(low, low, size, size)
+        .copy_from(&inner.t);
+    let above = a.submatrix(0, low, low, size) * &inner.q;
+    t.as_mut()
+        .submatrix_mut(0, low, low, size)
+        .copy_from(&above);
+    let right = n - low - size;
+    let beside = inner.q.transpose() * a.submatrix(low, low + size, size, right);
+    t.as_mut()
+        .submatrix_mut(low, low + size, size, right)
+        .copy_from(&beside);
+    Ok(RealSchur { t, q })
 }
 
 /// (stable part in Schur coordinates, kept part, margin).
-fn split_stable(m: &StrictlyProper) -> Result<(StrictlyProper, StrictlyProper, f64), Error> {
+fn split_stable(
+    m: &StrictlyProper,
+    coupled: std::ops::Range<usize>,
+) -> Result<(StrictlyProper, StrictlyProper, f64), Error> {
     let n = m.a.nrows();
-    let mut schur = real_schur(m.a.as_ref())?;
-    let margin = axis_margin(m.a.as_ref(), &schur);
-    let stable_count = reorder(&mut schur, |lambda| lambda.re < -margin)?;
+    let mut schur = permuted_schur(m.a.as_ref(), coupled)?;
+    let axis = AxisTest::of(m.a.as_ref(), &schur);
+    let stable_count = reorder(&mut schur, |lambda| axis.is_stable(lambda))?;
     let decoupled = decouple(&schur, stable_count)?;
     let b = decoupled.input_in_blocks(&m.b);
     let c = decoupled.output_in_blocks(&m.c);
@@ -297,7 +440,7 @@ fn split_stable(m: &StrictlyProper) -> Result<(StrictlyProper, StrictlyProper, f
         b: b.subrows(start, size).to_owned(),
         c: c.subcols(start, size).to_owned(),
     };
-    Ok((part(0, k), part(k, n - k), margin))
+    Ok((part(0, k), part(k, n - k), axis.margin()))
 }
 
 #[cfg(test)]
@@ -305,7 +448,6 @@ mod tests {
     use super::*;
     use crate::numerics::linalg::rng::Rng;
     use crate::numerics::models::evaluate::direct_eval;
-    use faer::c64;
 
     fn response_error(a: &StateSpace, b: &StateSpace, omegas: &[f64]) -> f64 {
         omegas
@@ -344,7 +486,7 @@ mod tests {
         let stable = parts.stable_schur();
         assert!(stable.eigenvalues().iter().all(|z| z.re < -parts.margin));
         let kept = real_schur(parts.kept.a.as_ref()).unwrap();
-        assert!(kept.eigenvalues().iter().all(|z| z.re >= -parts.margin));
+        assert!(kept.eigenvalues().iter().all(|z| z.re > 0.0));
         assert!(parts.kept.a.nrows() > 0 && parts.stable.a.nrows() > 0);
         let rebuilt = parts.reassemble(&parts.stable.clone());
         let omegas = [0.0, 0.1, 0.7, 2.0, 9.0, 50.0];
