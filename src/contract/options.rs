@@ -14,7 +14,7 @@ use crate::numerics::realization::minimal_state::START_ITERATIONS;
 use crate::numerics::realization::realize::{FitMethod, Selection, Weighting};
 use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
 
-const NAMES: [&str; 22] = [
+const NAMES: [&str; 23] = [
     "method",
     "refinement",
     "refinement_iterations",
@@ -36,6 +36,7 @@ const NAMES: [&str; 22] = [
     "polynomial_degree",
     "pole_cutoff",
     "stabilize",
+    "hinf_refit",
     "parametric",
 ];
 
@@ -106,6 +107,16 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
     engine.partition = choice(body, "partition", engine.partition, &PARTITION, &mut errors);
     engine.form = choice(body, "form", engine.form, &FORM, &mut errors);
     engine.stabilize = choice(body, "stabilize", engine.stabilize, &STABILIZE, &mut errors);
+    engine.hinf_refit = flag(body, "hinf_refit", false, &mut errors);
+    if engine.hinf_refit && engine.stabilize != Stabilize::Hinf {
+        errors.push("options.hinf_refit", "goes with \"stabilize\": \"hinf\"");
+    }
+    if engine.hinf_refit && engine.form == Form::Descriptor {
+        errors.push(
+            "options.hinf_refit",
+            "refits the ODE form; the descriptor form is the projection itself",
+        );
+    }
     engine.polynomial_degree = degree(body.get("polynomial_degree"), &mut errors);
     engine.pole_cutoff = cutoff(body.get("pole_cutoff"), &mut errors);
     let parametric = parametric(body.get("parametric"), &mut errors);
@@ -559,6 +570,7 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
         "polynomial_degree": e.polynomial_degree,
         "pole_cutoff": e.pole_cutoff,
         "stabilize": e.stabilize.as_str(),
+        "hinf_refit": e.hinf_refit,
         "parametric": options.parametric.map(|m| json!({"method": name_of(&PARAMETRIC, m), "interpolation": "lagrange"})),
         "weighting": e.weighting.as_str(),
         "validation": e.validate,

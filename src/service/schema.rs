@@ -868,8 +868,14 @@ pub struct RealizeOptions {
     pub polynomial_degree: Option<u8>,
     /// > 0; default derived from the data's highest frequency.
     pub pole_cutoff: Option<f64>,
-    /// Default `mirror`.
+    /// Default `mirror`. `hinf` returns Köhler's optimal RH∞ projection (paper 002 eq. 8) in
+    /// either form: at H∞ distance σ₁ (the largest Hankel singular value of the anti-stable
+    /// part) from the unstabilized model, with at most its number of states.
     pub stabilize: Option<Stabilize>,
+    /// Default false; only with `stabilize: "hinf"` and the ODE form: refit the projection's
+    /// input directions and polynomial part to the data, its poles and output directions kept
+    /// (no state added, a fit error that cannot grow; the distance σ₁ is given up).
+    pub hinf_refit: Option<bool>,
     /// Only for a parametric dataset.
     pub parametric: Option<ParametricOptions>,
 }

@@ -5,6 +5,7 @@ pub mod data;
 pub mod evaluate;
 pub mod instance;
 pub mod metrics;
+pub mod modal_form;
 pub mod pchip;
 pub mod pole_residue;
 pub mod poles;

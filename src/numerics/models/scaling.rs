@@ -6,7 +6,7 @@
 use faer::{c64, Mat};
 
 use crate::numerics::models::pole_residue::PoleResidue;
-use crate::numerics::models::state_space::StateSpace;
+use crate::numerics::models::state_space::{Descriptor, StateSpace};
 
 /// Alternating least-squares passes at most; a dense pattern is solved by the first.
 const MAX_PASSES: usize = 200;
@@ -100,6 +100,34 @@ impl Scaling {
         Mat::from_fn(h.nrows(), h.ncols(), |i, j| {
             h[(i, j)] / self.outputs[i] / self.inputs[j]
         })
+    }
+
+    /// H from H′ = diag(outputs)⁻¹·H·diag(inputs)⁻¹, one factor at a time.
+    pub fn restore(&self, h: &Mat<c64>) -> Mat<c64> {
+        Mat::from_fn(h.nrows(), h.ncols(), |i, j| {
+            h[(i, j)] * self.outputs[i] * self.inputs[j]
+        })
+    }
+
+    /// The descriptor realization of H from that of H′: C's rows and B's columns scaled.
+    pub fn restore_descriptor(&self, mut d: Descriptor) -> Descriptor {
+        scale_rows(&mut d.c, &self.outputs);
+        scale_columns(&mut d.b, &self.inputs);
+        d
+    }
+
+    /// The factors of this scaling that `uniform` leaves over: self = uniform ∘ relative, so
+    /// that relative.restore(H′) is H up to one power of two (a norm of it is the data's norm
+    /// up to that factor, whatever the units).
+    pub fn relative_to_uniform(&self) -> Scaling {
+        let uniform = self.uniform();
+        let divide = |factors: &[f64], by: &[f64]| -> Vec<f64> {
+            factors.iter().zip(by).map(|(f, u)| f / u).collect()
+        };
+        Scaling {
+            outputs: divide(&self.outputs, &uniform.outputs),
+            inputs: divide(&self.inputs, &uniform.inputs),
+        }
     }
 
     /// The state space of H from that of H′: C's rows and the polynomial part's rows times

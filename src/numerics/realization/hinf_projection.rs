@@ -5,17 +5,25 @@
 //! 1984, Thm 6.3; Zhou, Doyle & Glover, Robust and Optimal Control, Thm 8.6 with k = 0) on the
 //! mirror image F(s) = G₋(−s), which is stable: its optimal anti-stable approximant F̂ gives
 //! X(s) = F̂(−s), and G₋ − X is σ₁ times an all-pass, which is eq. 8's error.
+//!
+//! The projection is the model returned, in both forms: in descriptor form the pencil with G₋
+//! split off and X joined, in ODE form (paper 002 §3.1) G₊ and X in pole–residue form with
+//! their own residues, never refitted (a refit of full-rank residues on X's poles would
+//! multiply the states and lose the optimality).
 
 use faer::{c64, Mat, MatRef};
 
-use crate::numerics::linalg::eigen::eigenvalues;
 use crate::numerics::linalg::lyapunov::{controllability_factor, observability_factor};
 use crate::numerics::linalg::schur::{real_schur, reorder};
-use crate::numerics::models::poles::snap_to_real;
+use crate::numerics::linalg::solve::least_squares;
+use crate::numerics::models::modal_form::modal_form;
+use crate::numerics::models::pole_residue::PoleResidue;
+use crate::numerics::models::response::descriptor_response;
 use crate::numerics::models::spectral_split::{
-    decouple, nilpotent_radius, shifted_split, StrictlyProper,
+    decouple, nilpotent_radius, shifted_split, ShiftedSplit, StrictlyProper,
 };
 use crate::numerics::models::state_space::Descriptor;
+use crate::numerics::realization::ode_form::{polynomial_fit, FitSet};
 use crate::numerics::Error;
 
 /// Hankel singular values within this relative distance of σ₁ are σ₁ (a multiple value): √ε,
@@ -205,65 +213,432 @@ fn glover_all_pass(f: &Balanced) -> Result<System, Error> {
     })
 }
 
-/// The anti-stable part G₋ of a descriptor model: its finite poles with Re > 0 and modulus
-/// below `cutoff` (beyond it a pole is infinite, as in the ODE form). The shift-and-invert
-/// split of `models::spectral_split` gives the finite part in ODE form; an ordered Schur form
-/// and one Sylvester equation then separate the anti-stable block from it.
+/// The finite part of a descriptor model below a cut-off, split by the sign of its poles' real
+/// parts: G₊ (Re ≤ 0) and G₋ (Re > 0), both in ODE form.
+pub struct FiniteParts {
+    pub stable: StrictlyProper,
+    pub anti_stable: StrictlyProper,
+}
+
+/// G₊ and G₋ of a descriptor model: its finite poles of modulus below `cutoff` (beyond it a
+/// pole is infinite, as in the ODE form). The shift-and-invert split of
+/// `models::spectral_split` gives the finite part in ODE form; ordered Schur forms and
+/// Sylvester equations then separate the blocks.
+pub fn finite_parts(descriptor: &Descriptor, cutoff: f64) -> Result<FiniteParts, Error> {
+    let Some(split) = finite_split(descriptor)? else {
+        return Ok(FiniteParts {
+            stable: empty(descriptor),
+            anti_stable: empty(descriptor),
+        });
+    };
+    let (below, _) = split_by(&split.selected, |p| p.norm() < cutoff)?;
+    let (anti_stable, stable) = split_by(&below, |p| p.re > 0.0)?;
+    Ok(FiniteParts {
+        stable,
+        anti_stable,
+    })
+}
+
+/// The anti-stable part G₋ of a descriptor model (its finite poles with Re > 0 below `cutoff`).
 pub fn anti_stable_part(descriptor: &Descriptor, cutoff: f64) -> Result<StrictlyProper, Error> {
+    Ok(finite_parts(descriptor, cutoff)?.anti_stable)
+}
+
+/// Köhler's projection (eq. 8) in ODE form (paper 002 §3.1): G₊ and X exactly, one state per
+/// pole, as pole–residue terms; the polynomial part is the least-squares one of the data left
+/// over by the finite part G₊ + G₋ of the model (§3.1's residualization), plus X's constant
+/// term. No residue is refitted, so the model keeps the projection's distance σ₁ to the
+/// unstabilized one and at most its number of finite poles.
+pub fn projected_ode_form(
+    descriptor: &Descriptor,
+    fit: &FitSet<'_>,
+    cutoff: f64,
+    degree: usize,
+) -> Result<PoleResidue, Error> {
+    let parts = finite_parts(descriptor, cutoff)?;
+    let g_minus = &parts.anti_stable;
+    let x = stable_approximant(g_minus.a.as_ref(), g_minus.b.as_ref(), g_minus.c.as_ref())?;
+    let finite_values = add(
+        &strictly_proper_response(&parts.stable, fit.omegas)?,
+        &strictly_proper_response(g_minus, fit.omegas)?,
+    );
+    let left_over: Vec<Mat<c64>> = fit
+        .values
+        .iter()
+        .zip(&finite_values)
+        .map(|(h, g)| h - g)
+        .collect();
+    let polynomial = polynomial_fit(fit.omegas, &left_over, degree)?;
+    let stable = &parts.stable;
+    let mut model = modal_form(
+        stable.a.as_ref(),
+        stable.b.as_ref(),
+        stable.c.as_ref(),
+        (&polynomial.d0 + &x.d).as_ref(),
+    )?;
+    let approximant = modal_form(
+        x.a.as_ref(),
+        x.b.as_ref(),
+        x.c.as_ref(),
+        Mat::<f64>::zeros(x.d.nrows(), x.d.ncols()).as_ref(),
+    )?;
+    model.real_terms.extend(approximant.real_terms);
+    model.pair_terms.extend(approximant.pair_terms);
+    model.d1 = polynomial.d1;
+    model.d2 = polynomial.d2;
+    Ok(model)
+}
+
+/// The projection's ODE form refitted to the data without a state more: the poles and every
+/// term's output directions (the columns of its c) fixed, the input directions b and the
+/// polynomial part by linear least squares, one input column at a time. The projection itself
+/// is one of the candidates, so the fit error at `fit` cannot grow; the distance to the
+/// unstabilized model is no longer σ₁.
+pub fn refit_input_directions(
+    model: &PoleResidue,
+    fit: &FitSet<'_>,
+    degree: usize,
+) -> Result<PoleResidue, Error> {
+    let (n_y, n_u) = (model.d0.nrows(), model.d0.ncols());
+    let columns = direction_columns(model);
+    let n_unknowns = columns.len() + n_y * (degree + 1);
+    let n_rows = 2 * fit.omegas.len() * n_y;
+    if n_rows < n_unknowns {
+        return Err(Error::InvalidData(format!(
+            "{} frequencies cannot determine the {n_unknowns} coefficients of the refit",
+            fit.omegas.len()
+        )));
+    }
+    let mut design = Mat::<f64>::zeros(n_rows, n_unknowns);
+    for (p, &w) in fit.omegas.iter().enumerate() {
+        let s = c64::new(0.0, w);
+        let mut put = |i: usize, col: usize, z: c64| {
+            let row = 2 * (p * n_y + i);
+            design[(row, col)] = z.re;
+            design[(row + 1, col)] = z.im;
+        };
+        for (col, column) in columns.iter().enumerate() {
+            for i in 0..n_y {
+                put(i, col, column.at(i, s));
+            }
+        }
+        let mut power = c64::new(1.0, 0.0);
+        for q in 0..=degree {
+            for i in 0..n_y {
+                put(i, columns.len() + q * n_y + i, power);
+            }
+            power *= s;
+        }
+    }
+    let rhs = Mat::from_fn(n_rows, n_u, |row, j| {
+        let h = fit.values[row / (2 * n_y)][((row / 2) % n_y, j)];
+        if row % 2 == 0 {
+            h.re
+        } else {
+            h.im
+        }
+    });
+    let coefficients = least_squares(design.as_ref(), rhs.as_ref());
+    if !coefficients.is_all_finite() {
+        return Err(Error::NonFinite("the refit of the RH∞ projection"));
+    }
+    Ok(assemble_refit(model, &columns, &coefficients, degree))
+}
+
+/// One output direction of one term, with its pole: the basis function c/(s − p) of a real
+/// term, and for a pair the two real ones of Re b and Im b, c/(s − p) + c̄/(s − p̄) and
+/// i (c/(s − p) − c̄/(s − p̄)).
+struct DirectionColumn {
+    pole: c64,
+    c: Vec<c64>,
+    /// None: a real term; Some(false): Re b of a pair; Some(true): Im b of a pair
+    imaginary: Option<bool>,
+}
+
+impl DirectionColumn {
+    fn at(&self, i: usize, s: c64) -> c64 {
+        let f = self.c[i] / (s - self.pole);
+        match self.imaginary {
+            None => f,
+            Some(im) => {
+                let g = self.c[i].conj() / (s - self.pole.conj());
+                if im {
+                    c64::new(0.0, 1.0) * (f - g)
+                } else {
+                    f + g
+                }
+            }
+        }
+    }
+}
+
+fn direction_columns(model: &PoleResidue) -> Vec<DirectionColumn> {
+    let mut columns = Vec::new();
+    for t in &model.real_terms {
+        for k in 0..t.c.ncols() {
+            columns.push(DirectionColumn {
+                pole: c64::new(t.pole, 0.0),
+                c: (0..t.c.nrows())
+                    .map(|i| c64::new(t.c[(i, k)], 0.0))
+                    .collect(),
+                imaginary: None,
+            });
+        }
+    }
+    for t in &model.pair_terms {
+        for k in 0..t.c.ncols() {
+            for imaginary in [false, true] {
+                columns.push(DirectionColumn {
+                    pole: t.pole,
+                    c: (0..t.c.nrows()).map(|i| t.c[(i, k)]).collect(),
+                    imaginary: Some(imaginary),
+                });
+            }
+        }
+    }
+    columns
+}
+
+fn assemble_refit(
+    model: &PoleResidue,
+    columns: &[DirectionColumn],
+    coefficients: &Mat<f64>,
+    degree: usize,
+) -> PoleResidue {
+    let (n_y, n_u) = (model.d0.nrows(), model.d0.ncols());
+    let mut refit = model.clone();
+    let mut row = 0;
+    for t in &mut refit.real_terms {
+        t.b = Mat::from_fn(t.c.ncols(), n_u, |k, j| coefficients[(row + k, j)]);
+        row += t.c.ncols();
+    }
+    for t in &mut refit.pair_terms {
+        t.b = Mat::from_fn(t.c.ncols(), n_u, |k, j| {
+            c64::new(
+                coefficients[(row + 2 * k, j)],
+                coefficients[(row + 2 * k + 1, j)],
+            )
+        });
+        row += 2 * t.c.ncols();
+    }
+    debug_assert_eq!(row, columns.len());
+    let polynomial = |q: usize| {
+        if q <= degree {
+            Mat::from_fn(n_y, n_u, |i, j| coefficients[(row + q * n_y + i, j)])
+        } else {
+            Mat::zeros(n_y, n_u)
+        }
+    };
+    refit.d0 = polynomial(0);
+    refit.d1 = polynomial(1);
+    refit.d2 = polynomial(2);
+    refit
+}
+
+/// A descriptor model with a polynomial part: C (sE − A)⁻¹ B + D + D1 s + D2 s².
+pub struct ProjectedDescriptor {
+    pub descriptor: Descriptor,
+    pub d: Mat<f64>,
+    /// None is zero
+    pub d1: Option<Mat<f64>>,
+    pub d2: Option<Mat<f64>>,
+    /// ‖G − Ĝ‖∞ = σ₁(G₋)
+    pub distance: f64,
+}
+
+/// Köhler's projection (eq. 8) in descriptor form: the pencil's stable finite part (all its
+/// poles with Re ≤ 0, whatever their modulus: a descriptor model has no cut-off) and Nehari's
+/// X, block-diagonally with E = I, plus the pencil's infinite part. That part is the exact
+/// polynomial D + D1 s + D2 s² when its nilpotent block has index ≤ 3 (as the split assumes,
+/// `spectral_split::nilpotent_radius`), and stays a pencil block otherwise. Its order is the
+/// number of finite poles less the multiplicity of σ₁ at most.
+pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescriptor, Error> {
+    let (n_y, n_u) = (descriptor.c.nrows(), descriptor.b.ncols());
+    let Some(split) = finite_split(descriptor)? else {
+        return Ok(ProjectedDescriptor {
+            descriptor: descriptor.clone(),
+            d: Mat::zeros(n_y, n_u),
+            d1: None,
+            d2: None,
+            distance: 0.0,
+        });
+    };
+    let (g_minus, stable) = split_by(&split.selected, |p| p.re > 0.0)?;
+    let x = stable_approximant(g_minus.a.as_ref(), g_minus.b.as_ref(), g_minus.c.as_ref())?;
+    let approximant = StrictlyProper {
+        a: x.a,
+        b: x.b,
+        c: x.c,
+    };
+    let mut blocks = vec![with_identity(&stable), with_identity(&approximant)];
+    let (mut d, mut d1, mut d2) = (x.d, None, None);
+    match infinite_polynomial(&split) {
+        Some([p0, p1, p2]) => {
+            d += p0;
+            d1 = Some(p1);
+            d2 = Some(p2);
+        }
+        None => blocks.push(infinite_block(&split)),
+    }
+    Ok(ProjectedDescriptor {
+        descriptor: block_diagonal(&blocks),
+        d,
+        d1,
+        d2,
+        distance: x.distance,
+    })
+}
+
+/// The infinite part Ĉ₂((s − σ)M₂ − I)⁻¹B̂₂ as the pencil (E, A) = (M₂, σM₂ + I).
+fn infinite_block(split: &ShiftedSplit) -> Descriptor {
+    let m2 = &split.rest.a;
+    let mut a = m2 * faer::Scale(split.sigma);
+    for i in 0..m2.nrows() {
+        a[(i, i)] += 1.0;
+    }
+    Descriptor {
+        e: m2.clone(),
+        a,
+        b: split.rest.b.clone(),
+        c: split.rest.c.clone(),
+    }
+}
+
+/// The infinite part as [D, D1, D2] when M₂³ = 0 to rounding: then ((s − σ)M₂ − I)⁻¹ is
+/// −(I + (s − σ)M₂ + (s − σ)²M₂²) exactly, and with Tₖ = Ĉ₂M₂ᵏB̂₂ the part is
+/// −(T₀ − σT₁ + σ²T₂) − (T₁ − 2σT₂) s − T₂ s². M₂ is a nilpotent N of index ≤ 3 plus
+/// rounding Δ of the split's level (‖Δ‖ ≤ n·ε·‖M‖, ‖N‖ ≤ ‖M‖): to first order in Δ,
+/// ‖M₂³‖ ≤ 3·level·‖M‖², the test. None for a larger block (the pencil block is kept).
+fn infinite_polynomial(split: &ShiftedSplit) -> Option<[Mat<f64>; 3]> {
+    let (m2, b2, c2) = (&split.rest.a, &split.rest.b, &split.rest.c);
+    let m2_squared = m2 * m2;
+    let cubed = (&m2_squared * m2).norm_l2();
+    if !(cubed <= 3.0 * split.level * split.norm_m * split.norm_m) {
+        return None;
+    }
+    let t0 = c2 * b2;
+    let t1 = c2 * m2 * b2;
+    let t2 = c2 * &m2_squared * b2;
+    let sigma = split.sigma;
+    let d = -(&t0 - &t1 * faer::Scale(sigma) + &t2 * faer::Scale(sigma * sigma));
+    let d1 = -(&t1 - &t2 * faer::Scale(2.0 * sigma));
+    let d2 = -t2;
+    Some([d, d1, d2])
+}
+
+/// The split of a descriptor model into its finite part (ODE form) and its infinite
+/// eigenvalues: μ = 1/(λ − σ) within rounding of a nilpotent block is an infinite eigenvalue.
+/// None for an empty model.
+fn finite_split(descriptor: &Descriptor) -> Result<Option<ShiftedSplit>, Error> {
+    if descriptor.a.nrows() == 0 {
+        return Ok(None);
+    }
     let model = StrictlyProper {
         a: descriptor.a.clone(),
         b: descriptor.b.clone(),
         c: descriptor.c.clone(),
     };
-    if model.a.nrows() == 0 {
-        return Ok(model);
-    }
-    // μ = 1/(λ − σ) within rounding of a nilpotent block is an infinite eigenvalue
-    let finite = shifted_split(descriptor.e.as_ref(), &model, |mu, level, norm_m| {
+    let split = shifted_split(descriptor.e.as_ref(), &model, |mu, level, norm_m| {
         mu.norm() > nilpotent_radius(level, norm_m)
-    })?
-    .selected;
-    let mut schur = real_schur(finite.a.as_ref())?;
-    let count = reorder(&mut schur, |p| p.re > 0.0 && p.norm() < cutoff)?;
-    let decoupled = decouple(&schur, count)?;
-    let b = decoupled.input_in_blocks(&finite.b);
-    let c = decoupled.output_in_blocks(&finite.c);
-    Ok(StrictlyProper {
-        a: decoupled
-            .t
-            .as_ref()
-            .submatrix(0, 0, count, count)
-            .to_owned(),
-        b: b.subrows(0, count).to_owned(),
-        c: c.subcols(0, count).to_owned(),
-    })
+    })?;
+    Ok(Some(split))
 }
 
-/// The poles of Köhler's stable approximation of a descriptor model: its stable finite poles
-/// below `cutoff`, and in place of the anti-stable ones those of Nehari's approximant X of the
-/// anti-stable part (real ones, and one representative with Im > 0 per pair, as
-/// `models::poles::finite_poles`). With the residues refitted to the data (paper 002 §3.1),
-/// this is the ODE form of eq. 8's model.
-pub fn hinf_poles(
-    descriptor: &Descriptor,
-    finite_poles: Vec<c64>,
-    cutoff: f64,
-) -> Result<Vec<c64>, Error> {
-    let g_minus = anti_stable_part(descriptor, cutoff)?;
-    let x = stable_approximant(g_minus.a.as_ref(), g_minus.b.as_ref(), g_minus.c.as_ref())?;
-    let mut poles: Vec<c64> = finite_poles.into_iter().filter(|p| p.re < 0.0).collect();
-    poles.extend(
-        eigenvalues(x.a.as_ref())?
-            .into_iter()
-            .map(snap_to_real)
-            .filter(|p| p.im >= 0.0),
-    );
-    Ok(poles)
+/// C (sI − A)⁻¹ B as the part with the eigenvalues `select` picks plus the rest, by an ordered
+/// real Schur form and one Sylvester equation.
+fn split_by(
+    m: &StrictlyProper,
+    select: impl Fn(c64) -> bool,
+) -> Result<(StrictlyProper, StrictlyProper), Error> {
+    let n = m.a.nrows();
+    if n == 0 {
+        return Ok((m.clone(), m.clone()));
+    }
+    let mut schur = real_schur(m.a.as_ref())?;
+    let count = reorder(&mut schur, select)?;
+    let decoupled = decouple(&schur, count)?;
+    let b = decoupled.input_in_blocks(&m.b);
+    let c = decoupled.output_in_blocks(&m.c);
+    let t = decoupled.t.as_ref();
+    let part = |start: usize, size: usize| StrictlyProper {
+        a: t.submatrix(start, start, size, size).to_owned(),
+        b: b.subrows(start, size).to_owned(),
+        c: c.subcols(start, size).to_owned(),
+    };
+    Ok((part(0, count), part(count, n - count)))
+}
+
+fn empty(descriptor: &Descriptor) -> StrictlyProper {
+    StrictlyProper {
+        a: Mat::zeros(0, 0),
+        b: Mat::zeros(0, descriptor.b.ncols()),
+        c: Mat::zeros(descriptor.c.nrows(), 0),
+    }
+}
+
+fn with_identity(m: &StrictlyProper) -> Descriptor {
+    let n = m.a.nrows();
+    Descriptor {
+        e: Mat::identity(n, n),
+        a: m.a.clone(),
+        b: m.b.clone(),
+        c: m.c.clone(),
+    }
+}
+
+fn block_diagonal(parts: &[Descriptor]) -> Descriptor {
+    let n: usize = parts.iter().map(|p| p.a.nrows()).sum();
+    let (n_y, n_u) = (parts[0].c.nrows(), parts[0].b.ncols());
+    let mut joined = Descriptor {
+        e: Mat::zeros(n, n),
+        a: Mat::zeros(n, n),
+        b: Mat::zeros(n, n_u),
+        c: Mat::zeros(n_y, n),
+    };
+    let mut offset = 0;
+    for part in parts {
+        let k = part.a.nrows();
+        joined
+            .e
+            .as_mut()
+            .submatrix_mut(offset, offset, k, k)
+            .copy_from(&part.e);
+        joined
+            .a
+            .as_mut()
+            .submatrix_mut(offset, offset, k, k)
+            .copy_from(&part.a);
+        joined
+            .b
+            .as_mut()
+            .submatrix_mut(offset, 0, k, n_u)
+            .copy_from(&part.b);
+        joined
+            .c
+            .as_mut()
+            .submatrix_mut(0, offset, n_y, k)
+            .copy_from(&part.c);
+        offset += k;
+    }
+    joined
+}
+
+fn strictly_proper_response(m: &StrictlyProper, omegas: &[f64]) -> Result<Vec<Mat<c64>>, Error> {
+    let (n_y, n_u) = (m.c.nrows(), m.b.ncols());
+    if m.a.nrows() == 0 {
+        return Ok(vec![Mat::zeros(n_y, n_u); omegas.len()]);
+    }
+    descriptor_response(&with_identity(m), omegas)
+}
+
+fn add(x: &[Mat<c64>], y: &[Mat<c64>]) -> Vec<Mat<c64>> {
+    x.iter().zip(y).map(|(a, b)| a + b).collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numerics::linalg::eigen::eigenvalues;
     use crate::numerics::linalg::rng::Rng;
     use crate::numerics::linalg::solve::{solve_complex, to_complex};
     use faer::linalg::solvers::Solve;

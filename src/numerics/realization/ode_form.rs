@@ -9,7 +9,7 @@ use crate::numerics::models::pole_residue::{PairTerm, PoleResidue, RealTerm};
 use crate::numerics::models::poles::{finite_poles, smallest_poles};
 use crate::numerics::models::stability::{stabilize_poles, Stabilize};
 use crate::numerics::models::state_space::Descriptor;
-use crate::numerics::realization::hinf_projection::hinf_poles;
+use crate::numerics::realization::hinf_projection::{projected_ode_form, refit_input_directions};
 use crate::numerics::Error;
 
 /// A residue direction is dropped when its singular value is below this fraction of the
@@ -27,6 +27,8 @@ pub struct OdeSettings {
     /// poles with |λ| above this are infinite (same variable as the descriptor)
     pub cutoff: f64,
     pub stabilize: Stabilize,
+    /// with `Stabilize::Hinf`: refit the projection's input directions to the data
+    pub hinf_refit: bool,
     pub polynomial_degree: usize,
     /// instead of the cut-off: keep this many poles (with multiplicity), the smallest ones; a
     /// parametric model keeps its pole count fixed so that no pole appears or vanishes
@@ -48,23 +50,28 @@ pub fn ode_form(
     fit: &FitSet<'_>,
     settings: &OdeSettings,
 ) -> Result<PoleResidue, Error> {
-    let poles = match settings.pole_count {
-        None => finite_poles(descriptor, settings.cutoff)?,
-        Some(count) => smallest_poles(descriptor, count)?,
-    };
-    let poles = match (settings.stabilize, settings.pole_count) {
-        (Stabilize::Hinf, None) => hinf_poles(descriptor, poles, settings.cutoff)?,
+    if settings.stabilize == Stabilize::Hinf {
         // Nehari's approximant has fewer poles than the part it replaces, and how many fewer
         // changes with the data: a parametric model's pole count could not stay fixed
-        (Stabilize::Hinf, Some(_)) => {
+        if settings.pole_count.is_some() {
             return Err(Error::option(
                 "stabilize",
                 "\"hinf\" is for non-parametric datasets: the optimal RH∞ projection changes \
                  the number of poles from one Mach value to the next; use \"mirror\" or \"drop\"",
-            ))
+            ));
         }
-        (rule, _) => stabilize_poles(poles, rule),
+        let projection =
+            projected_ode_form(descriptor, fit, settings.cutoff, settings.polynomial_degree)?;
+        if settings.hinf_refit {
+            return refit_input_directions(&projection, fit, settings.polynomial_degree);
+        }
+        return Ok(projection);
+    }
+    let poles = match settings.pole_count {
+        None => finite_poles(descriptor, settings.cutoff)?,
+        Some(count) => smallest_poles(descriptor, count)?,
     };
+    let poles = stabilize_poles(poles, settings.stabilize);
     let poles = merge_duplicates(poles);
     fit_residues(
         &poles,
@@ -85,6 +92,15 @@ fn merge_duplicates(poles: Vec<c64>) -> Vec<c64> {
         }
     }
     kept
+}
+
+/// D0 + D1 s + D2 s² (up to `degree`) fitted to `values` at s = iω by least squares.
+pub(crate) fn polynomial_fit(
+    omegas: &[f64],
+    values: &[Mat<c64>],
+    degree: usize,
+) -> Result<PoleResidue, Error> {
+    fit_residues(&[], &FitSet { omegas, values }, degree, false)
 }
 
 /// Basis functions at s: one per real pole, two per pair (for Re and Im of its residue), then

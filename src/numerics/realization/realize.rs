@@ -15,6 +15,7 @@ use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::{is_stable, Stabilize};
 use crate::numerics::models::state_space::{Descriptor, Form, StateSpace};
 use crate::numerics::monitor::{begin_stage, checkpoint};
+use crate::numerics::realization::hinf_projection::projected_descriptor;
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::loewner::{
     build_pencil, order_too_large, projection_bases, LoewnerPencil, Side,
@@ -48,6 +49,10 @@ pub struct RealizeOptions {
     /// in the model's variable (rad/s for physical units); None: DEFAULT_CUTOFF_FACTOR·max|s|
     pub pole_cutoff: Option<f64>,
     pub stabilize: Stabilize,
+    /// with `Stabilize::Hinf`, the ODE form's input directions and polynomial part refitted to
+    /// the data on the projection's poles and output directions (no state added; the
+    /// projection's optimality given up for a smaller fit error)
+    pub hinf_refit: bool,
     /// what the fits of `states`, `max_states` and the incumbent methods minimize
     pub weighting: Weighting,
     pub method: FitMethod,
@@ -133,6 +138,7 @@ impl Default for RealizeOptions {
             polynomial_degree: 2,
             pole_cutoff: None,
             stabilize: Stabilize::Mirror,
+            hinf_refit: false,
             weighting: Weighting::Relative,
             method: FitMethod::Loewner,
             // the engine's default is the Loewner step as configured; the API's is "auto"
@@ -156,6 +162,12 @@ impl RealizeOptions {
         }
         if self.polynomial_degree > 2 {
             return Err(Error::option("polynomial_degree", "must be 0, 1 or 2"));
+        }
+        if self.hinf_refit && self.stabilize != Stabilize::Hinf {
+            return Err(Error::option(
+                "hinf_refit",
+                "goes with \"stabilize\": \"hinf\"",
+            ));
         }
         if self
             .pole_cutoff
@@ -374,6 +386,21 @@ pub fn realize_response(
         descriptor_realization(&normalized, &scaled, plan.tangential, options, monitor)?;
     begin_stage(monitor, "ODE form", 0.7)?;
 
+    // the optimal RH∞ projection is optimal in the data's units: the normalization's row and
+    // column factors would change the H∞ norm it minimizes, so it works on the data scaled by
+    // one power of two only
+    let (descriptor, normalized, units) = match options.stabilize {
+        Stabilize::Hinf => {
+            let relative = units.relative_to_uniform();
+            let values = normalized.iter().map(|h| relative.restore(h)).collect();
+            (
+                relative.restore_descriptor(descriptor),
+                values,
+                units.uniform(),
+            )
+        }
+        _ => (descriptor, normalized, units),
+    };
     let settings = ode_settings(options, scale);
     let (fit_omegas, fit_values) = fit_points(&descriptor, &scaled, &normalized, &settings)?;
     let fit = FitSet {
@@ -383,7 +410,8 @@ pub fn realize_response(
     let ode = units.restore_pole_residue(ode_form(&descriptor, &fit, &settings)?.rescaled(scale));
     begin_stage(monitor, "quality", 0.9)?;
 
-    let descriptor = units.restore_state_space(descriptor.into_physical(scale));
+    let descriptor =
+        units.restore_state_space(stabilized_descriptor(descriptor, options.stabilize, scale)?);
     let mut model = RealizedModel {
         form: options.form,
         descriptor: Some(descriptor),
@@ -394,6 +422,28 @@ pub fn realize_response(
     model.quality = quality(&model, response, singular_values)?;
     checkpoint(monitor, 1.0)?;
     Ok(model)
+}
+
+/// The descriptor form in the model's variable: Köhler's projection for `hinf` (paper 002
+/// eq. 8), the Loewner realization itself otherwise (`mirror` and `drop` act on the ODE form's
+/// poles; a descriptor model has no such poles to move).
+fn stabilized_descriptor(
+    descriptor: Descriptor,
+    stabilize: Stabilize,
+    scale: f64,
+) -> Result<StateSpace, Error> {
+    if stabilize != Stabilize::Hinf {
+        return Ok(descriptor.into_physical(scale));
+    }
+    let projected = projected_descriptor(&descriptor)?;
+    let mut physical = projected.descriptor.into_physical(scale);
+    physical.d = projected.d;
+    // D1 s′ + D2 s′² with s′ = s/scale, the variable the pencil was realized in
+    physical.d1 = projected.d1.map(|d1| d1 * faer::Scale(1.0 / scale));
+    physical.d2 = projected
+        .d2
+        .map(|d2| d2 * faer::Scale(1.0 / (scale * scale)));
+    Ok(physical)
 }
 
 /// The least-squares step of the ODE form needs several times more equations than unknowns,
@@ -434,6 +484,7 @@ pub fn ode_settings(options: &RealizeOptions, scale: f64) -> OdeSettings {
             .pole_cutoff
             .map_or(DEFAULT_CUTOFF_FACTOR, |c| c / scale),
         stabilize: options.stabilize,
+        hinf_refit: options.hinf_refit,
         polynomial_degree: options.polynomial_degree,
         pole_count: None,
         truncate_residues: true,
