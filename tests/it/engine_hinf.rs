@@ -144,8 +144,10 @@ fn to_rows(h: &Mat<c64>) -> Vec<Vec<C>> {
 }
 
 /// The state-space body of a realization of `data` with `options` in the form they ask for.
-fn realize(data: &Value, options: Value) -> Value {
+fn realize(data: &Value, mut options: Value) -> Value {
     let dataset = validate_dataset(data).expect("valid dataset");
+    // the held-out refits measure nothing this file checks, and cost ten realizations each
+    options["validation"] = json!(false);
     let form = options["form"].as_str().unwrap_or("ode").to_string();
     let options = parse_realize_options(Some(&options)).expect("valid options");
     let model = run_realize(&dataset, &options, &NoMonitor).expect("realization succeeds");
@@ -411,13 +413,18 @@ fn noisy_data_are_projected_onto_stable_models() {
     let g = unstable_system(&[1.0; N_Y], &[1.0; N_U]);
     let (_, frequencies, values) = dataset(&g);
     let mut rng = Rng::new(5);
+    // the response at f = 0 stays real (a real system's is; the dataset refuses it otherwise)
     let noisy: Vec<Vec<Vec<C>>> = values
         .iter()
-        .map(|h| {
+        .zip(&frequencies)
+        .map(|(h, &f)| {
             h.iter()
                 .map(|row| {
                     row.iter()
-                        .map(|z| *z + C::new(rng.normal(), rng.normal()).scale(1e-3 * z.abs()))
+                        .map(|z| {
+                            let im = if f == 0.0 { 0.0 } else { 1.0 };
+                            *z + C::new(rng.normal(), im * rng.normal()).scale(1e-3 * z.abs())
+                        })
                         .collect()
                 })
                 .collect()
@@ -444,16 +451,24 @@ fn noisy_data_are_projected_onto_stable_models() {
             bare_modal.poles.len()
         );
         if form == "descriptor" {
-            let largest = (0..2000)
+            let values: Vec<f64> = (0..2000)
                 .map(|k| {
                     let f = 10f64.powf(-3.0 + 6.0 * k as f64 / 1999.0);
                     let s = c64::new(0.0, std::f64::consts::TAU * f);
                     sigma_max(&(response(&bare, s) - response(&m, s)))
                 })
-                .fold(0.0, f64::max);
+                .collect();
+            let largest = values.iter().copied().fold(0.0, f64::max);
+            let smallest = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hsv = hankel_singular_values(&g_minus);
+            let farthest = g_minus.poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
             eprintln!(
-                "noisy: {} unstable poles, σ₁ {sigma1:.3e}, distance {largest:.3e}",
-                g_minus.poles.len()
+                "noisy: {} states, {} finite poles, {} unstable (largest |p| {farthest:.3e}), \
+                 σ {:.3?}, distance {largest:.3e} (min {smallest:.3e})",
+                bare.a.nrows(),
+                bare_modal.poles.len(),
+                g_minus.poles.len(),
+                &hsv[..4]
             );
             assert!(
                 (largest - sigma1).abs() <= 0.05 * sigma1,
