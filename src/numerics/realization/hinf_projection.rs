@@ -11,8 +11,10 @@
 //! their own residues, never refitted (a refit of full-rank residues on X's poles would
 //! multiply the states and lose the optimality).
 
+use faer::linalg::solvers::Solve;
 use faer::{c64, Mat, MatRef};
 
+use crate::numerics::linalg::eigen::eigenvalues;
 use crate::numerics::linalg::lyapunov::{controllability_factor, observability_factor};
 use crate::numerics::linalg::schur::{real_schur, reorder};
 use crate::numerics::linalg::solve::least_squares;
@@ -448,10 +450,14 @@ pub struct ProjectedDescriptor {
 
 /// Köhler's projection (eq. 8) in descriptor form: the pencil's stable finite part (all its
 /// poles with Re ≤ 0, whatever their modulus: a descriptor model has no cut-off) and Nehari's
-/// X, block-diagonally with E = I, plus the pencil's infinite part. That part is the exact
-/// polynomial D + D1 s + D2 s² when its nilpotent block has index ≤ 3 (as the split assumes,
-/// `spectral_split::nilpotent_radius`), and stays a pencil block otherwise. Its order is the
-/// number of finite poles less the multiplicity of σ₁ at most.
+/// X, block-diagonally with E = I, plus the pencil's infinite part. G₋ is every pole with
+/// Re > 0 the pencil has: the finite ones, and those of the infinite block above its rounding
+/// level (eigenvalues μ of M between n·ε·‖M‖ and the nilpotent radius are finite poles of the
+/// pencil as computed, however close to infinity; left in the infinite block, the anti-stable
+/// ones would stay unstable poles of the model and be missing from G₋, so that G − Ĝ would
+/// not be G₋ − X). The rest of the infinite part is the exact polynomial D + D1 s + D2 s² when
+/// its block is nilpotent to rounding (`infinite_polynomial`), and stays a pencil block
+/// otherwise. Its order is the number of poles less the multiplicity of σ₁ at most.
 pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescriptor, Error> {
     let (n_y, n_u) = (descriptor.c.nrows(), descriptor.b.ncols());
     let Some(split) = finite_split(descriptor)? else {
@@ -463,7 +469,12 @@ pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescript
             distance: 0.0,
         });
     };
-    let (g_minus, stable) = split_by(&split.selected, |p| p.re > 0.0)?;
+    let (finite_minus, stable) = split_by(&split.selected, |p| p.re > 0.0)?;
+    let (sigma, level) = (split.sigma, split.level);
+    let (near_infinite, infinite) = split_by(&split.rest, |mu| {
+        mu.norm() > level && (c64::new(sigma, 0.0) + c64::new(1.0, 0.0) / mu).re > 0.0
+    })?;
+    let g_minus = join(&finite_minus, &shifted_to_ode(&near_infinite, sigma)?);
     let x = stable_approximant(g_minus.a.as_ref(), g_minus.b.as_ref(), g_minus.c.as_ref())?;
     let approximant = StrictlyProper {
         a: x.a,
@@ -472,13 +483,13 @@ pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescript
     };
     let mut blocks = vec![with_identity(&stable), with_identity(&approximant)];
     let (mut d, mut d1, mut d2) = (x.d, None, None);
-    match infinite_polynomial(&split) {
+    match infinite_polynomial(&infinite, &split) {
         Some([p0, p1, p2]) => {
             d += p0;
             d1 = Some(p1);
             d2 = Some(p2);
         }
-        None => blocks.push(infinite_block(&split)),
+        None => blocks.push(infinite_block(&infinite, sigma)),
     }
     Ok(ProjectedDescriptor {
         descriptor: block_diagonal(&blocks),
@@ -489,28 +500,72 @@ pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescript
     })
 }
 
+/// A block (M₁, B̂₁, Ĉ₁) of the shifted pencil, Ĉ₁((s − σ)M₁ − I)⁻¹B̂₁, in ODE form:
+/// Ĉ₁(sI − (σI + M₁⁻¹))⁻¹M₁⁻¹B̂₁ (as `spectral_split::shifted_split` does for its selection).
+fn shifted_to_ode(block: &StrictlyProper, sigma: f64) -> Result<StrictlyProper, Error> {
+    let k = block.a.nrows();
+    if k == 0 {
+        return Ok(block.clone());
+    }
+    let inverse = block.a.partial_piv_lu().solve(Mat::<f64>::identity(k, k));
+    let mut a = inverse.clone();
+    for i in 0..k {
+        a[(i, i)] += sigma;
+    }
+    let part = StrictlyProper {
+        a,
+        b: &inverse * &block.b,
+        c: block.c.clone(),
+    };
+    if !(part.a.is_all_finite() && part.b.is_all_finite()) {
+        return Err(Error::NonFinite(
+            "the anti-stable poles near infinity of the descriptor model",
+        ));
+    }
+    Ok(part)
+}
+
+/// Two strictly proper systems side by side: C₁(sI − A₁)⁻¹B₁ + C₂(sI − A₂)⁻¹B₂.
+fn join(x: &StrictlyProper, y: &StrictlyProper) -> StrictlyProper {
+    let joined = block_diagonal(&[with_identity(x), with_identity(y)]);
+    StrictlyProper {
+        a: joined.a,
+        b: joined.b,
+        c: joined.c,
+    }
+}
+
 /// The infinite part Ĉ₂((s − σ)M₂ − I)⁻¹B̂₂ as the pencil (E, A) = (M₂, σM₂ + I).
-fn infinite_block(split: &ShiftedSplit) -> Descriptor {
-    let m2 = &split.rest.a;
-    let mut a = m2 * faer::Scale(split.sigma);
+fn infinite_block(rest: &StrictlyProper, sigma: f64) -> Descriptor {
+    let m2 = &rest.a;
+    let mut a = m2 * faer::Scale(sigma);
     for i in 0..m2.nrows() {
         a[(i, i)] += 1.0;
     }
     Descriptor {
         e: m2.clone(),
         a,
-        b: split.rest.b.clone(),
-        c: split.rest.c.clone(),
+        b: rest.b.clone(),
+        c: rest.c.clone(),
     }
 }
 
-/// The infinite part as [D, D1, D2] when M₂³ = 0 to rounding: then ((s − σ)M₂ − I)⁻¹ is
-/// −(I + (s − σ)M₂ + (s − σ)²M₂²) exactly, and with Tₖ = Ĉ₂M₂ᵏB̂₂ the part is
-/// −(T₀ − σT₁ + σ²T₂) − (T₁ − 2σT₂) s − T₂ s². M₂ is a nilpotent N of index ≤ 3 plus
-/// rounding Δ of the split's level (‖Δ‖ ≤ n·ε·‖M‖, ‖N‖ ≤ ‖M‖): to first order in Δ,
-/// ‖M₂³‖ ≤ 3·level·‖M‖², the test. None for a larger block (the pencil block is kept).
-fn infinite_polynomial(split: &ShiftedSplit) -> Option<[Mat<f64>; 3]> {
-    let (m2, b2, c2) = (&split.rest.a, &split.rest.b, &split.rest.c);
+/// The infinite part as [D, D1, D2] when M₂ is nilpotent of index ≤ 3 to rounding: then
+/// ((s − σ)M₂ − I)⁻¹ is −(I + (s − σ)M₂ + (s − σ)²M₂²) exactly, and with Tₖ = Ĉ₂M₂ᵏB̂₂ the
+/// part is −(T₀ − σT₁ + σ²T₂) − (T₁ − 2σT₂) s − T₂ s². M₂ is a nilpotent N plus rounding Δ
+/// of the split's level (‖Δ‖ ≤ n·ε·‖M‖, ‖N‖ ≤ ‖M‖): to first order in Δ, ‖M₂³‖ ≤
+/// 3·level·‖M‖². That alone would also pass a block of finite poles of modulus up to the
+/// nilpotent radius, which the truncated series does not represent: every eigenvalue of M₂
+/// must be at the rounding level besides (T₂ of an index-3 block, whose eigenvalues rounding
+/// spreads to the cube root, keeps its pencil block). None: the pencil block is kept.
+fn infinite_polynomial(rest: &StrictlyProper, split: &ShiftedSplit) -> Option<[Mat<f64>; 3]> {
+    let (m2, b2, c2) = (&rest.a, &rest.b, &rest.c);
+    if m2.nrows() > 0 {
+        let eigenvalues = eigenvalues(m2.as_ref()).ok()?;
+        if eigenvalues.iter().any(|mu| !(mu.norm() <= split.level)) {
+            return None;
+        }
+    }
     let m2_squared = m2 * m2;
     let cubed = (&m2_squared * m2).norm_l2();
     if !(cubed <= 3.0 * split.level * split.norm_m * split.norm_m) {
