@@ -873,8 +873,8 @@ pub struct RealizeOptions {
     /// part) from the unstabilized model, with at most its number of states.
     pub stabilize: Option<Stabilize>,
     /// Default false; only with `stabilize: "hinf"` and the ODE form: refit the projection's
-    /// input directions and polynomial part to the data, its poles and output directions kept
-    /// (no state added, a fit error that cannot grow; the distance σ₁ is given up).
+    /// input directions and constant term D0 to the data, its poles, output directions, D1 and
+    /// D2 kept (no state added, a fit error that cannot grow; the distance σ₁ is given up).
     pub hinf_refit: Option<bool>,
     /// Only for a parametric dataset.
     pub parametric: Option<ParametricOptions>,

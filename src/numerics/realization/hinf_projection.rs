@@ -293,15 +293,25 @@ pub fn projected_ode_form(
 
 /// The projection's ODE form refitted to the data without a state more: the poles and every
 /// term's output directions (the columns of its c) fixed, the input directions b and the
-/// polynomial part by linear least squares, one input column at a time. The projection itself
-/// is one of the candidates, so the fit error at `fit` cannot grow; the distance to the
-/// unstabilized model is no longer σ₁.
-pub fn refit_input_directions(
-    model: &PoleResidue,
-    fit: &FitSet<'_>,
-    degree: usize,
-) -> Result<PoleResidue, Error> {
+/// constant term D0 by linear least squares, one input column at a time. D1 and D2 stay the
+/// projection's: refitted, they absorb what the stable poles cannot follow inside the band
+/// and grow as s² outside it. The projection itself is one of the candidates, so the fit
+/// error at `fit` cannot grow; the distance to the unstabilized model is no longer σ₁.
+pub fn refit_input_directions(model: &PoleResidue, fit: &FitSet<'_>) -> Result<PoleResidue, Error> {
     let (n_y, n_u) = (model.d0.nrows(), model.d0.ncols());
+    let degree = 0;
+    // the data less the projection's D1 s + D2 s², which the refit keeps
+    let values: Vec<Mat<c64>> = fit
+        .omegas
+        .iter()
+        .zip(fit.values)
+        .map(|(&w, h)| {
+            let s = c64::new(0.0, w);
+            Mat::from_fn(n_y, n_u, |i, j| {
+                h[(i, j)] - s * model.d1[(i, j)] - s * s * model.d2[(i, j)]
+            })
+        })
+        .collect();
     let columns = direction_columns(model);
     let n_unknowns = columns.len() + n_y * (degree + 1);
     let n_rows = 2 * fit.omegas.len() * n_y;
@@ -333,7 +343,7 @@ pub fn refit_input_directions(
         }
     }
     let rhs = Mat::from_fn(n_rows, n_u, |row, j| {
-        let h = fit.values[row / (2 * n_y)][((row / 2) % n_y, j)];
+        let h = values[row / (2 * n_y)][((row / 2) % n_y, j)];
         if row % 2 == 0 {
             h.re
         } else {
@@ -344,7 +354,7 @@ pub fn refit_input_directions(
     if !coefficients.is_all_finite() {
         return Err(Error::NonFinite("the refit of the RH∞ projection"));
     }
-    Ok(assemble_refit(model, &columns, &coefficients, degree))
+    Ok(assemble_refit(model, &columns, &coefficients))
 }
 
 /// One output direction of one term, with its pole: the basis function c/(s − p) of a real
@@ -405,7 +415,6 @@ fn assemble_refit(
     model: &PoleResidue,
     columns: &[DirectionColumn],
     coefficients: &Mat<f64>,
-    degree: usize,
 ) -> PoleResidue {
     let (n_y, n_u) = (model.d0.nrows(), model.d0.ncols());
     let mut refit = model.clone();
@@ -424,16 +433,7 @@ fn assemble_refit(
         row += 2 * t.c.ncols();
     }
     debug_assert_eq!(row, columns.len());
-    let polynomial = |q: usize| {
-        if q <= degree {
-            Mat::from_fn(n_y, n_u, |i, j| coefficients[(row + q * n_y + i, j)])
-        } else {
-            Mat::zeros(n_y, n_u)
-        }
-    };
-    refit.d0 = polynomial(0);
-    refit.d1 = polynomial(1);
-    refit.d2 = polynomial(2);
+    refit.d0 = Mat::from_fn(n_y, n_u, |i, j| coefficients[(row + i, j)]);
     refit
 }
 

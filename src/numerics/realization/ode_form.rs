@@ -63,7 +63,7 @@ pub fn ode_form(
         let projection =
             projected_ode_form(descriptor, fit, settings.cutoff, settings.polynomial_degree)?;
         if settings.hinf_refit {
-            return refit_input_directions(&projection, fit, settings.polynomial_degree);
+            return refit_input_directions(&projection, fit);
         }
         return Ok(projection);
     }

@@ -49,8 +49,8 @@ pub struct RealizeOptions {
     /// in the model's variable (rad/s for physical units); None: DEFAULT_CUTOFF_FACTOR·max|s|
     pub pole_cutoff: Option<f64>,
     pub stabilize: Stabilize,
-    /// with `Stabilize::Hinf`, the ODE form's input directions and polynomial part refitted to
-    /// the data on the projection's poles and output directions (no state added; the
+    /// with `Stabilize::Hinf`, the ODE form's input directions and D0 refitted to the data on
+    /// the projection's poles, output directions, D1 and D2 (no state added; the
     /// projection's optimality given up for a smaller fit error)
     pub hinf_refit: bool,
     /// what the fits of `states`, `max_states` and the incumbent methods minimize
