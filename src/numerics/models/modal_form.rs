@@ -42,7 +42,7 @@ pub fn modal_form(
     let v_inv = solve_complex(v.as_ref(), identity.as_ref())
         .ok_or(Error::NoConvergence("eigendecomposition"))?;
     let condition = v.norm_l2() * v_inv.norm_l2();
-    if !(condition < CONDITION_LIMIT) {
+    if condition.is_nan() || condition >= CONDITION_LIMIT {
         return Err(nearly_defective());
     }
     let left = to_complex(c) * &v;

@@ -562,13 +562,17 @@ fn infinite_polynomial(rest: &StrictlyProper, split: &ShiftedSplit) -> Option<[M
     let (m2, b2, c2) = (&rest.a, &rest.b, &rest.c);
     if m2.nrows() > 0 {
         let eigenvalues = eigenvalues(m2.as_ref()).ok()?;
-        if eigenvalues.iter().any(|mu| !(mu.norm() <= split.level)) {
+        if eigenvalues
+            .iter()
+            .any(|mu| mu.norm().is_nan() || mu.norm() > split.level)
+        {
             return None;
         }
     }
     let m2_squared = m2 * m2;
     let cubed = (&m2_squared * m2).norm_l2();
-    if !(cubed <= 3.0 * split.level * split.norm_m * split.norm_m) {
+    let bound = 3.0 * split.level * split.norm_m * split.norm_m;
+    if cubed.is_nan() || bound.is_nan() || cubed > bound {
         return None;
     }
     let t0 = c2 * b2;
