@@ -211,8 +211,9 @@ const WEIGHTING: [(&str, Weighting); 2] = [
 const METHODS: [&str; 3] = ["loewner", "minimum_state", "roger"];
 
 fn method(body: &Map<String, Value>, errors: &mut Errors) -> FitMethod {
-    let lags = body.get("lags").and_then(|v| lags(v, errors));
-    let optimize = flag(body, "optimize_lags", false, errors);
+    let spec = body
+        .get("lags")
+        .map_or_else(LagsOption::default, |v| lags(v, errors));
     let name = match body.get("method") {
         None => "loewner",
         Some(v) => match v.as_str().filter(|n| METHODS.contains(n)) {
@@ -226,18 +227,26 @@ fn method(body: &Map<String, Value>, errors: &mut Errors) -> FitMethod {
             }
         },
     };
-    if name != "minimum_state" && body.contains_key("optimize_lags") {
-        errors.push(
-            "options.optimize_lags",
-            "only for \"method\": \"minimum_state\"",
-        );
+    if name != "minimum_state" {
+        if body.contains_key("optimize_lags") {
+            errors.push(
+                "options.optimize_lags",
+                "only for \"method\": \"minimum_state\"",
+            );
+        }
+        if spec.optimize.is_some() {
+            errors.push(
+                "options.lags.optimize",
+                "only for \"method\": \"minimum_state\"",
+            );
+        }
     }
     match name {
         "minimum_state" => FitMethod::MinimumState {
-            lags,
-            optimize_lags: optimize,
+            optimize_lags: optimize_lags(body, spec.optimize, errors),
+            lags: spec.lags,
         },
-        "roger" => FitMethod::Roger { lags },
+        "roger" => FitMethod::Roger { lags: spec.lags },
         _ => {
             if body.contains_key("lags") {
                 errors.push(
@@ -250,8 +259,67 @@ fn method(body: &Map<String, Value>, errors: &mut Errors) -> FitMethod {
     }
 }
 
-/// `lags`: a count ≥ 1 or a list of distinct positive roots.
-fn lags(v: &Value, errors: &mut Errors) -> Option<Lags> {
+/// `lags` as given: the roots (None: as many as `states` asks, or chosen by held-out error)
+/// and, in the object form, whether to optimize them.
+#[derive(Default)]
+struct LagsOption {
+    lags: Option<Lags>,
+    optimize: Option<bool>,
+}
+
+/// `lags`: a count ≥ 1, a list of distinct positive roots, or an object
+/// `{"count": n | "roots": [...], "optimize": bool}` (either of count and roots, or neither).
+fn lags(v: &Value, errors: &mut Errors) -> LagsOption {
+    let Some(object) = v.as_object() else {
+        return LagsOption {
+            lags: lag_roots(v, "options.lags", errors),
+            optimize: None,
+        };
+    };
+    for key in object
+        .keys()
+        .filter(|k| !["count", "roots", "optimize"].contains(&k.as_str()))
+    {
+        errors.push(
+            format!("options.lags.{key}"),
+            "unknown: `lags` takes `count` or `roots`, and `optimize`",
+        );
+    }
+    let count = object.get("count").and_then(|c| match c.as_u64() {
+        Some(n) if n >= 1 => Some(Lags::Count(n as usize)),
+        _ => {
+            errors.push("options.lags.count", "must be an integer ≥ 1");
+            None
+        }
+    });
+    let roots = object.get("roots").and_then(|r| match r.as_array() {
+        Some(_) => lag_roots(r, "options.lags.roots", errors),
+        None => {
+            errors.push("options.lags.roots", "must be a list of positive lag roots");
+            None
+        }
+    });
+    if object.contains_key("count") && object.contains_key("roots") {
+        errors.push(
+            "options.lags",
+            "give `count` or `roots`, not both (the roots fix the count)",
+        );
+    }
+    let optimize = object.get("optimize").and_then(|o| match o {
+        Value::Bool(b) => Some(*b),
+        _ => {
+            errors.push("options.lags.optimize", "must be true or false");
+            None
+        }
+    });
+    LagsOption {
+        lags: count.or(roots),
+        optimize,
+    }
+}
+
+/// A lag count ≥ 1 or a non-empty list of positive roots at `field`.
+fn lag_roots(v: &Value, field: &str, errors: &mut Errors) -> Option<Lags> {
     if let Some(n) = v.as_u64().filter(|n| *n >= 1) {
         return Some(Lags::Count(n as usize));
     }
@@ -264,11 +332,28 @@ fn lags(v: &Value, errors: &mut Errors) -> Option<Lags> {
         Some(r) if !r.is_empty() => Some(Lags::Roots(r)),
         _ => {
             errors.push(
-                "options.lags",
+                field,
                 "must be a number of lags (integer ≥ 1) or a list of positive lag roots",
             );
             None
         }
+    }
+}
+
+/// `lags.optimize`, or its shorthand `optimize_lags`; both given must agree.
+fn optimize_lags(body: &Map<String, Value>, in_lags: Option<bool>, errors: &mut Errors) -> bool {
+    let shorthand = body
+        .contains_key("optimize_lags")
+        .then(|| flag(body, "optimize_lags", false, errors));
+    match (in_lags, shorthand) {
+        (Some(a), Some(b)) if a != b => {
+            errors.push(
+                "options.optimize_lags",
+                "contradicts `lags.optimize`: give one of them",
+            );
+            a
+        }
+        (a, b) => a.or(b).unwrap_or(false),
     }
 }
 
@@ -584,10 +669,14 @@ pub fn resolved_options_json(options: &RealizeOptions) -> Value {
             lags: l,
             optimize_lags,
         } => {
-            if let Some(l) = l {
-                v["lags"] = lags_json(l);
+            // the object form, which alone says both
+            let mut spec = json!({"optimize": optimize_lags});
+            match l {
+                Some(Lags::Count(n)) => spec["count"] = json!(n),
+                Some(Lags::Roots(r)) => spec["roots"] = json!(r),
+                None => {}
             }
-            v["optimize_lags"] = json!(optimize_lags);
+            v["lags"] = spec;
         }
         FitMethod::Roger { lags: Some(l) } => v["lags"] = lags_json(l),
         _ => {}

@@ -32,7 +32,7 @@ use crate::service::schema;
         schema::ModelImport, schema::ContinuousModelImport, schema::DiscreteModelImport,
         schema::ContinuousTime, schema::DiscreteTime, schema::ModelSummary, schema::ModelPage, schema::ModelSource,
         schema::Quality, schema::PerMach, schema::ValidationError, schema::RefinementError, schema::RefinementChoice, schema::SelectionCandidate,
-        schema::ComparisonRow, schema::Weighting, schema::CompareOptions, schema::StateSpace, schema::ComplexVector,
+        schema::ComparisonRow, schema::Weighting, schema::CompareOptions, schema::LagsInput, schema::LagsSpec, schema::StateSpace, schema::ComplexVector,
         schema::EvaluateRequest, schema::EvaluateResponse,
         schema::JobRequest, schema::RealizeJobRequest, schema::ReduceJobRequest,
         schema::DiscretizeJobRequest, schema::RealizeKind, schema::ReduceKind, schema::DiscretizeKind,

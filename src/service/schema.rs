@@ -805,6 +805,33 @@ pub enum AutoOrder {
     Auto,
 }
 
+/// `lags`: a count, the roots, or both ways with the choice to optimize them.
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum LagsInput {
+    /// This many lags, at Karpel & Strul's roots 1.7·k_max·(j/(n+1))².
+    Count(u64),
+    /// These distinct positive roots.
+    Roots(Vec<f64>),
+    Spec(LagsSpec),
+}
+
+/// `count` or `roots` (neither: as many lags as `states`, or chosen by held-out error), and
+/// `optimize`.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LagsSpec {
+    /// Integer ≥ 1: this many lags, started at Karpel & Strul's roots.
+    pub count: Option<u64>,
+    /// Distinct positive roots (the start, when optimized).
+    pub roots: Option<Vec<f64>>,
+    /// `minimum_state` only, default false: move the roots to the lowest weighted least-squares
+    /// cost — variable projection on (ln bⱼ, E), the polynomial part and D eliminated by
+    /// linear least squares, Levenberg–Marquardt from Karpel & Strul's roots and from roots
+    /// geometric over the band (for `count`; from the roots given for `roots`), the best kept.
+    pub optimize: Option<bool>,
+}
+
 /// Options of a `realize` job; an unknown name is a 422.
 #[derive(Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -825,10 +852,11 @@ pub struct RealizeOptions {
     /// With `max_states`: the held-out error to reach.
     pub target_error: Option<f64>,
     /// `minimum_state` and `roger`: a number of lags (roots 1.7·k_max·(j/(n+1))², Karpel &
-    /// Strul's placement) or the lag roots themselves, in the data's frequency variable.
-    #[schema(value_type = Option<Object>)]
-    pub lags: Option<Value>,
-    /// `minimum_state` only, default false: move the lag roots to lower the fit cost.
+    /// Strul's placement), the lag roots themselves in the data's frequency variable, or
+    /// `{"count": n | "roots": [...], "optimize": bool}`.
+    pub lags: Option<LagsInput>,
+    /// `minimum_state` only, default false: shorthand of `lags.optimize` (both given must
+    /// agree).
     pub optimize_lags: Option<bool>,
     /// What the fits minimize at each frequency: `relative` (default, ‖Ĥ−H‖_F/‖H‖_F) or
     /// `absolute` (‖Ĥ−H‖_F).

@@ -403,8 +403,86 @@ fn ha145a_defaults_give_a_small_model_that_generalizes() {
     }
 }
 
-/// Theodorsen's function with 8 states, fitted for the absolute error: at most 3e-5 over the
-/// 100 points on [1e-3, 10] (paper 002's published 8-state model: 4.2e-4).
+// ---- Theodorsen's function, computed here -------------------------------------------
+
+const EULER_GAMMA: f64 = 0.577_215_664_901_532_9;
+
+/// J0, J1, Y0, Y1 at x > 0 by their ascending series (Abramowitz & Stegun 9.1.10, 9.1.11,
+/// 9.1.13): the terms peak near m = x/2, so for x ≤ 10 at most three digits cancel.
+fn bessel(x: f64) -> (f64, f64, f64, f64) {
+    let q = x * x / 4.0;
+    let (mut j0, mut j1, mut y0_sum, mut y1_sum) = (0.0, 0.0, 0.0, 0.0);
+    // t = (−q)^m / (m!)², harmonic = H_m
+    let (mut t, mut harmonic) = (1.0f64, 0.0f64);
+    for m in 0..80 {
+        let mf = m as f64;
+        if m > 0 {
+            t *= -q / (mf * mf);
+            harmonic += 1.0 / mf;
+        }
+        let t1 = t * (x / 2.0) / (mf + 1.0); // (−1)^m (x/2)^{2m+1} / (m!(m+1)!)
+        j0 += t;
+        j1 += t1;
+        y0_sum += t * harmonic; // Σ (−1)^m H_m q^m/(m!)²
+        let harmonic_next = harmonic + 1.0 / (mf + 1.0);
+        y1_sum += t1 * (harmonic + harmonic_next); // ψ(m+1) + ψ(m+2) + 2γ
+    }
+    let log = (x / 2.0).ln() + EULER_GAMMA;
+    let pi = std::f64::consts::PI;
+    let y0 = 2.0 / pi * (log * j0 - y0_sum);
+    // Y1 = −2/(πx) + (2/π) ln(x/2) J1 − (1/π) Σ (−1)^m (ψ(m+1) + ψ(m+2)) (x/2)^{2m+1}/(m!(m+1)!)
+    let y1 =
+        -2.0 / (pi * x) + 2.0 / pi * (x / 2.0).ln() * j1 - (y1_sum - 2.0 * EULER_GAMMA * j1) / pi;
+    (j0, j1, y0, y1)
+}
+
+/// C(k) − 1/2 with C(k) = H₁⁽²⁾(k) / (H₁⁽²⁾(k) + i H₀⁽²⁾(k)), H⁽²⁾ₙ = Jₙ − i Yₙ.
+fn theodorsen_minus_half(k: f64) -> C {
+    let (j0, j1, y0, y1) = bessel(k);
+    let h0 = C::new(j0, -y0);
+    let h1 = C::new(j1, -y1);
+    let c = h1 / (h1 + C::new(0.0, 1.0) * h0);
+    c - C::new(0.5, 0.0)
+}
+
+/// The series reproduce the reference data at its 100 samples, and known values.
+#[test]
+fn the_bessel_series_reproduce_theodorsens_function() {
+    // A&S table 9.1 at x = 1 and 10
+    let (j0, j1, y0, y1) = bessel(1.0);
+    for (got, want) in [
+        (j0, 0.765_197_686_557_966_6),
+        (j1, 0.440_050_585_744_933_5),
+        (y0, 0.088_256_964_215_676_96),
+        (y1, -0.781_212_821_300_288_7),
+    ] {
+        assert!((got - want).abs() < 1e-14, "{got} against {want}");
+    }
+    let (j0, j1, y0, y1) = bessel(10.0);
+    for (got, want) in [
+        (j0, -0.245_935_764_451_348_3),
+        (j1, 0.043_472_746_168_861_44),
+        (y0, 0.055_671_167_283_599_39),
+        (y1, 0.249_015_424_206_953_9),
+    ] {
+        assert!((got - want).abs() < 1e-12, "{got} against {want}");
+    }
+    let data = read_data("theodorsen.json");
+    let reference = samples(&data, 0);
+    for (k, h) in frequencies(&data).iter().zip(&reference) {
+        let c = theodorsen_minus_half(*k);
+        assert!(
+            (c - h[0][0]).abs() < 1e-10,
+            "k {k}: {c:?} against {:?}",
+            h[0][0]
+        );
+    }
+}
+
+/// Theodorsen's function with 8 states, fitted for the absolute error: at most 3e-5 (issue 8;
+/// paper 002's published 8-state model: 4.2e-4) on 3 000 points log-spaced on [1e-3, 10],
+/// between the 100 samples as well as at them (issue 21 item 4), against C(k) − 1/2 from the
+/// Bessel series above.
 #[test]
 fn theodorsen_with_8_states_is_within_3e_5() {
     let ss = realize(
@@ -415,7 +493,17 @@ fn theodorsen_with_8_states_is_within_3e_5() {
     assert_eq!(states_of(&ss), 8);
     assert!(is_stable(&ss));
     let data = read_data("theodorsen.json");
-    let error = max_abs_error(&samples(&data, 0), &response(&ss, &data));
-    println!("Theodorsen, 8 states: maximum absolute error {error:.3e}");
-    assert!(error <= 3e-5, "{error:e}");
+    let at_samples = max_abs_error(&samples(&data, 0), &response(&ss, &data));
+    let (worst, at) = (0..3000)
+        .map(|i| {
+            let k = 1e-3 * 1e4f64.powf(i as f64 / 2999.0);
+            let m = dense_response(&ss, C::new(0.0, k))[0][0];
+            ((m - theodorsen_minus_half(k)).abs(), k)
+        })
+        .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    println!(
+        "Theodorsen, 8 states: maximum absolute error {at_samples:.3e} at the samples, \
+         {worst:.3e} on 3 000 points (at k {at:.4})"
+    );
+    assert!(worst <= 3e-5, "{worst:e} at k {at}");
 }

@@ -6,6 +6,7 @@ use faer::{c64, Mat};
 use crate::numerics::linalg::solve::least_squares;
 use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
 use crate::numerics::monitor::checkpoint;
+use crate::numerics::realization::lag_optimization::{optimize_lags, LagFit};
 use crate::numerics::realization::lags::{
     check_degree, lag, polynomial_part, powers, resolve, Lags, Weighted,
 };
@@ -18,7 +19,8 @@ pub struct MinimumStateOptions {
     pub lags: Lags,
     /// 0, 1 or 2: the highest power of p in the polynomial part.
     pub polynomial_degree: usize,
-    /// Move the lag roots to lower the weighted cost (Levenberg–Marquardt on log bⱼ).
+    /// Move the lag roots to lower the weighted cost: variable projection on (ln bⱼ, E) from
+    /// several starts (`lag_optimization`).
     pub optimize_lags: bool,
 }
 
@@ -29,24 +31,10 @@ const ALS_TOLERANCE: f64 = 1e-10;
 /// ALS converges linearly and can crawl along a flat valley; past this many sweeps the fit is
 /// returned as it stands (the best so far, since no sweep raises the cost).
 const ALS_MAX_SWEEPS: usize = 200;
-/// Lag optimization stops when an accepted step lowers the cost by less than this fraction.
-const LAG_TOLERANCE: f64 = 1e-6;
-const LAG_MAX_STEPS: usize = 100;
-/// Levenberg–Marquardt damping: the start, the factors on success and failure, and the value
-/// past which no step along the gradient lowers the cost any more (a minimum to rounding).
-const DAMPING_START: f64 = 1e-2;
-const DAMPING_DOWN: f64 = 0.3;
-const DAMPING_UP: f64 = 10.0;
-const DAMPING_MAX: f64 = 1e8;
-/// Two roots closer than this in log b (1 %) give nearly equal lag functions: the fit becomes
-/// ill-conditioned without getting better, so steps that bring roots this close are refused.
-const MIN_LOG_SEPARATION: f64 = 1e-2;
 /// Roots are kept between the smallest positive frequency and this multiple of the largest:
 /// outside the sampled band p/(p+b) is indistinguishable from 1 or p/b, already in the
 /// polynomial part, and a state would be spent on nothing.
 const LAG_CEILING: f64 = 10.0;
-/// Share of the progress bar for the first ALS solve when the lags are optimized afterwards.
-const ALS_SHARE: f64 = 0.2;
 
 /// Karpel's minimum-state approximation of the data, as a pole–residue model with one state
 /// per lag.
@@ -59,30 +47,70 @@ pub fn minimum_state(
     check_degree(degree)?;
     let data = Weighted::new(fit)?;
     let roots = resolve(&options.lags, fit.omegas)?;
-    let start = roger::fit_coefficients(&data, &roots, degree)?;
-    let e = initial_e(&start)?;
-    let share = if options.optimize_lags {
-        ALS_SHARE
+    let model = if options.optimize_lags {
+        let starts = match options.lags {
+            Lags::Count(n) => lag_starts(roots, n, fit.omegas),
+            Lags::Roots(_) => vec![roots],
+        };
+        best_of_starts(&data, degree, starts, monitor)?
     } else {
-        1.0
+        let start = roger::fit_coefficients(&data, &roots, degree)?;
+        let e = initial_e(&start)?;
+        alternate(&data, roots, degree, e, monitor, (0.0, 1.0))?
     };
-    let mut model = alternate(&data, roots, degree, e, monitor, (0.0, share))?;
-    if options.optimize_lags {
-        model = optimize_lags(&data, model, monitor)?;
-    }
     Ok(to_pole_residue(&model))
 }
 
-/// A minimum-state fit: the lag roots, A0..A_degree, D (n_y × lags), E (lags × n_u), and its
-/// weighted cost Σₖ wₖ²‖Q̂(iωₖ) − Hₖ‖²_F.
-#[derive(Debug, Clone)]
-struct Fit {
-    roots: Vec<f64>,
-    poly: Vec<Mat<f64>>,
-    d: Mat<f64>,
-    e: Mat<f64>,
-    cost: f64,
+/// The starting lag sets of an optimization of `n` lags: Karpel & Strul's quadratic spacing
+/// (`default_roots`, dense at low frequency), and the geometric spacing over the band from
+/// the smallest positive frequency (at most a tenth of the largest) to the largest, which
+/// puts as many lags in each decade. Distinct starts reach distinct minima of the reduced
+/// cost on sparse data; each costs a few tens of small least-squares solves.
+fn lag_starts(default_roots: Vec<f64>, n: usize, omegas: &[f64]) -> Vec<Vec<f64>> {
+    let top = omegas.iter().copied().fold(0.0, f64::max);
+    let low = omegas
+        .iter()
+        .copied()
+        .filter(|w| *w > 0.0)
+        .fold(top, f64::min)
+        .min(top / 10.0);
+    let geometric: Vec<f64> = (1..=n)
+        .map(|j| low * (top / low).powf(j as f64 / n as f64))
+        .collect();
+    vec![default_roots, geometric]
 }
+
+/// The variable-projection optimum (`lag_optimization`) from each start, E started at the
+/// dominant directions of Roger's fit at the same roots; the lowest cost wins. A start whose
+/// Roger fit fails is skipped, unless it is the only one.
+fn best_of_starts(
+    data: &Weighted<'_>,
+    degree: usize,
+    starts: Vec<Vec<f64>>,
+    monitor: &dyn Monitor,
+) -> Result<LagFit, Error> {
+    let count = starts.len();
+    let mut best: Option<LagFit> = None;
+    let mut failure = None;
+    for (n, roots) in starts.into_iter().enumerate() {
+        checkpoint(monitor, n as f64 / count as f64)?;
+        let optimized = roger::fit_coefficients(data, &roots, degree)
+            .and_then(|start| initial_e(&start))
+            .and_then(|e| {
+                let bounds = root_bounds(data, &roots);
+                optimize_lags(data, degree, roots, e, bounds, monitor)
+            });
+        match optimized {
+            Ok(fit) if best.as_ref().is_none_or(|b| fit.cost < b.cost) => best = Some(fit),
+            Ok(_) => {}
+            Err(Error::Cancelled) => return Err(Error::Cancelled),
+            Err(e) => failure = Some(e),
+        }
+    }
+    best.ok_or(failure.unwrap_or(Error::NoConvergence("minimum-state lag optimization")))
+}
+
+type Fit = LagFit;
 
 /// E's row j: the dominant right singular vector of Roger's coefficient Aⱼ₊₂ for the same lag.
 /// Minimum-state constrains each lag's coefficient to rank one, dⱼeⱼᵀ; Roger's unconstrained
@@ -278,55 +306,6 @@ fn weighted_cost(
         .sum()
 }
 
-/// Levenberg–Marquardt on θⱼ = ln bⱼ (which keeps the roots positive) for the cost of the ALS
-/// solution at those roots. The Jacobian is that of the weighted residual with respect to θ at
-/// the ALS solution, with its part that A and D can absorb (E fixed) projected out — Kaufman's
-/// variable-projection approximation restricted to the (A, D) half, one shared least-squares
-/// solve. At an ALS fixed point Jᵀr is then the exact gradient of the reduced cost; each trial
-/// step is judged by the cost of a fresh ALS solve, warm-started from the current E, so the
-/// cost never rises. Steps that leave the sampled band or bring two roots within 1 % of each
-/// other are refused like steps that raise the cost.
-fn optimize_lags(data: &Weighted<'_>, start: Fit, monitor: &dyn Monitor) -> Result<Fit, Error> {
-    let bounds = root_bounds(data, &start.roots);
-    let degree = start.poly.len() - 1;
-    let mut current = start;
-    let mut damping = DAMPING_START;
-    for step in 0..LAG_MAX_STEPS {
-        let fraction = ALS_SHARE + (1.0 - ALS_SHARE) * step as f64 / LAG_MAX_STEPS as f64;
-        checkpoint(monitor, fraction)?;
-        let (jacobian, residual) = projected_jacobian(data, &current)?;
-        let accepted = loop {
-            if damping > DAMPING_MAX {
-                return Ok(current);
-            }
-            let delta = damped_step(&jacobian, &residual, damping)?;
-            let roots: Vec<f64> = current
-                .roots
-                .iter()
-                .zip(&delta)
-                .map(|(b, t)| b * t.exp())
-                .collect();
-            if !admissible(&roots, bounds) {
-                damping *= DAMPING_UP;
-                continue;
-            }
-            let span = (fraction, fraction);
-            let trial = alternate(data, roots, degree, current.e.clone(), monitor, span)?;
-            if trial.cost < current.cost {
-                damping *= DAMPING_DOWN;
-                break trial;
-            }
-            damping *= DAMPING_UP;
-        };
-        let improvement = (current.cost - accepted.cost) / current.cost;
-        current = accepted;
-        if improvement < LAG_TOLERANCE {
-            break;
-        }
-    }
-    Ok(current)
-}
-
 /// [smallest positive frequency, LAG_CEILING · largest], widened to hold the starting roots.
 fn root_bounds(data: &Weighted<'_>, roots: &[f64]) -> (f64, f64) {
     let positive = data.p.iter().map(|p| p.im).filter(|&w| w > 0.0);
@@ -336,79 +315,6 @@ fn root_bounds(data: &Weighted<'_>, roots: &[f64]) -> (f64, f64) {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
     (low.min(lo_root), high.max(hi_root))
-}
-
-fn admissible(roots: &[f64], (low, high): (f64, f64)) -> bool {
-    let mut logs: Vec<f64> = roots.iter().map(|b| b.ln()).collect();
-    logs.sort_by(f64::total_cmp);
-    roots
-        .iter()
-        .all(|&b| b.is_finite() && b >= low && b <= high)
-        && logs.windows(2).all(|w| w[1] - w[0] >= MIN_LOG_SEPARATION)
-}
-
-/// The weighted residual r (rows (output i, k, input l, re/im)) and ∂r/∂θ with the (A, D)
-/// directions projected out. ∂/∂θⱼ of p/(p + bⱼ) is −p bⱼ/(p + bⱼ)².
-fn projected_jacobian(data: &Weighted<'_>, fit: &Fit) -> Result<(Mat<f64>, Vec<f64>), Error> {
-    let (n_y, n_u, n_lag) = (data.n_y, data.n_u, fit.roots.len());
-    let degree = fit.poly.len() - 1;
-    let n_poly = n_u * (degree + 1);
-    let rows = data.real_equations() * n_u;
-    // the design of `solve_with_e`, and per (lag j, output i) the derivative of row i
-    let mut design = Mat::<f64>::zeros(rows, n_poly + n_lag);
-    let mut derivative = Mat::<f64>::zeros(rows, n_lag * n_y);
-    let mut residual = vec![0.0; rows * n_y];
-    for (k, (&p, &w)) in data.p.iter().zip(&data.weights).enumerate() {
-        let r = response(p, &fit.roots, &fit.poly, &fit.d, &fit.e) - &data.values[k];
-        for l in 0..n_u {
-            let row = 2 * (k * n_u + l);
-            for (c, x) in powers(p, degree).enumerate() {
-                set(&mut design, row, c * n_u + l, w * x);
-            }
-            for (j, &b) in fit.roots.iter().enumerate() {
-                set(&mut design, row, n_poly + j, w * lag(p, b) * fit.e[(j, l)]);
-                let slope = -p * b / ((p + b) * (p + b));
-                for i in 0..n_y {
-                    let z = w * slope * (fit.d[(i, j)] * fit.e[(j, l)]);
-                    set(&mut derivative, row, j * n_y + i, z);
-                }
-            }
-            for i in 0..n_y {
-                residual[i * rows + row] = w * r[(i, l)].re;
-                residual[i * rows + row + 1] = w * r[(i, l)].im;
-            }
-        }
-    }
-    let absorbed = least_squares(design.as_ref(), derivative.as_ref());
-    let projected = &derivative - &design * &absorbed;
-    if !all_finite(projected.as_ref()) {
-        return Err(Error::InvalidData(
-            "the data do not determine the minimum-state coefficients (singular design)".into(),
-        ));
-    }
-    let jacobian = Mat::from_fn(rows * n_y, n_lag, |row, j| {
-        projected[(row % rows, j * n_y + row / rows)]
-    });
-    Ok((jacobian, residual))
-}
-
-/// The Levenberg–Marquardt step: min ‖J δ + r‖² + damping·Σⱼ ‖J₍ⱼ₎‖² δⱼ² (Marquardt's scaling
-/// by the column norms), solved as one stacked least-squares problem.
-fn damped_step(jacobian: &Mat<f64>, residual: &[f64], damping: f64) -> Result<Vec<f64>, Error> {
-    let (rows, n) = (jacobian.nrows(), jacobian.ncols());
-    let mut a = Mat::<f64>::zeros(rows + n, n);
-    let mut b = Mat::<f64>::zeros(rows + n, 1);
-    a.submatrix_mut(0, 0, rows, n).copy_from(jacobian);
-    for (row, r) in residual.iter().enumerate() {
-        b[(row, 0)] = -r;
-    }
-    for j in 0..n {
-        // a column with no influence still gets a positive damping row, so δⱼ = 0 there
-        let norm = jacobian.col(j).norm_l2().max(f64::MIN_POSITIVE);
-        a[(rows + j, j)] = damping.sqrt() * norm;
-    }
-    let x = solve(a, b)?;
-    Ok((0..n).map(|j| x[(j, 0)]).collect())
 }
 
 /// D(pI − R)⁻¹E p = D E − Σⱼ bⱼ dⱼ eⱼᵀ/(p + bⱼ): D0 gains D E, each lag a real pole −bⱼ with

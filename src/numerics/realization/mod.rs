@@ -3,6 +3,7 @@
 //! function approximations of Roger and of Karpel (minimum-state).
 
 pub mod hinf_projection;
+pub mod lag_optimization;
 pub mod lags;
 pub mod loewner;
 pub mod minimal_state;
