@@ -118,7 +118,10 @@ pub fn op4_dataset(
             ),
         ));
     };
-    let records: Vec<&Op4Matrix> = matrices.iter().filter(|m| m.name == request.matrix).collect();
+    let records: Vec<&Op4Matrix> = matrices
+        .iter()
+        .filter(|m| m.name == request.matrix)
+        .collect();
     let blocks = match &request.layout {
         Op4Layout::Wide { .. } if records.len() > 1 => {
             return Err(Problem::invalid_field(
@@ -143,8 +146,8 @@ pub fn op4_dataset(
         Op4Layout::Wide { .. } => (f.k, f.mach),
         Op4Layout::Records { .. } => (f.mkaero, f.mkaero),
     };
-    let dataset = parse_dataset(text.as_bytes(), limits)
-        .map_err(|p| renamed(p, k_field, mach_field, f))?;
+    let dataset =
+        parse_dataset(text.as_bytes(), limits).map_err(|p| renamed(p, k_field, mach_field, f))?;
     Ok((dataset, text))
 }
 
@@ -166,7 +169,11 @@ fn wide_blocks<'a>(
     check_shape(q, k.len(), machs.len(), f)?;
     let n_h = q.nrows;
     let at = (0..machs.len().max(1))
-        .map(|b| (0..k.len()).map(|kk| (q, (b * k.len() + kk) * n_h)).collect())
+        .map(|b| {
+            (0..k.len())
+                .map(|kk| (q, (b * k.len() + kk) * n_h))
+                .collect()
+        })
         .collect();
     Ok(Blocks {
         k: k.to_vec(),
@@ -230,7 +237,10 @@ fn record_blocks<'a>(
         ));
     }
     let record_of = |m: f64, kk: f64| {
-        let r = pairs.iter().position(|p| p.0 == m && p.1 == kk).unwrap_or(0);
+        let r = pairs
+            .iter()
+            .position(|p| p.0 == m && p.1 == kk)
+            .unwrap_or(0);
         (records[r], 0)
     };
     let at = machs
@@ -343,7 +353,11 @@ fn dataset_json(q: &Op4Matrix, blocks: &Blocks, name: Option<&str>) -> Value {
             .collect()
     };
     let name = name.map_or_else(|| q.name.clone(), str::to_string);
-    let precision = if q.kind.is_single() { "single" } else { "double" };
+    let precision = if q.kind.is_single() {
+        "single"
+    } else {
+        "double"
+    };
     let mut description = if blocks.records > 1 {
         format!(
             "matrix {} of an OP4 file: {} records of {n_h} × {n_h} ({precision} precision)",
@@ -418,29 +432,28 @@ pub fn op4_request_from_query<'a>(
             ))
         }
     };
-    let layout = match (get(f.mkaero), get(f.k)) {
-        (Some(cards), None) if get(f.mach).is_none() => Op4Layout::Records {
-            mkaero: mkaero_cards(cards, f.mkaero)?,
-        },
-        (Some(_), _) => {
-            return Err(Problem::invalid_field(
-                f.mkaero,
-                "goes without k and mach: the cards give the (Mach, k) of every record",
-            ))
-        }
-        (None, Some(k)) => Op4Layout::Wide {
-            k: number_list(k, f.k)?,
-            mach: get(f.mach).map(|m| number_list(m, f.mach)).transpose()?,
-        },
-        (None, None) => {
-            return Err(Problem::invalid_field(
+    let layout =
+        match (get(f.mkaero), get(f.k)) {
+            (Some(cards), None) if get(f.mach).is_none() => Op4Layout::Records {
+                mkaero: mkaero_cards(cards, f.mkaero)?,
+            },
+            (Some(_), _) => {
+                return Err(Problem::invalid_field(
+                    f.mkaero,
+                    "goes without k and mach: the cards give the (Mach, k) of every record",
+                ))
+            }
+            (None, Some(k)) => Op4Layout::Wide {
+                k: number_list(k, f.k)?,
+                mach: get(f.mach).map(|m| number_list(m, f.mach)).transpose()?,
+            },
+            (None, None) => return Err(Problem::invalid_field(
                 f.k,
                 "is required with an OP4 body: the reduced frequencies of the matrix's blocks, \
                  comma-separated (OP4 carries none); or give mkaero for NASTRAN's layout of one \
                  record per (Mach, k)",
-            ))
-        }
-    };
+            )),
+        };
     let name = match get(f.name) {
         Some(n) if n.trim().is_empty() => {
             return Err(Problem::invalid_field(f.name, "must not be empty"))
@@ -461,7 +474,11 @@ pub fn mkaero_cards(text: &str, field: &str) -> Result<Vec<MkaeroCard>, Problem>
     let deserializer = &mut serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(deserializer).map_err(|e| {
         let path = e.path().to_string();
-        let at = if path == "." { field.to_string() } else { format!("{field}{}", path_suffix(&path)) };
+        let at = if path == "." {
+            field.to_string()
+        } else {
+            format!("{field}{}", path_suffix(&path))
+        };
         Problem::invalid_field(
             at,
             format!(

@@ -45,7 +45,8 @@ impl ComputePool {
     /// Threads running a computation: the permits taken, which a computation holds until it
     /// ends even when its request was given up.
     pub fn running(&self) -> usize {
-        self.threads.saturating_sub(self.permits.available_permits())
+        self.threads
+            .saturating_sub(self.permits.available_permits())
     }
 
     /// Runs `work` on a blocking thread once a permit is free. The permit moves into the

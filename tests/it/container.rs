@@ -17,15 +17,11 @@ struct Image {
 /// The `ENV` pairs and the `CMD` array of the runtime stage, as Docker reads them (one
 /// instruction may continue over lines ending in `\`).
 fn read_dockerfile() -> Image {
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("docker/Dockerfile"),
-    )
-    .unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docker/Dockerfile"))
+            .unwrap();
     let joined = text.replace("\\\n", " ");
-    let runtime = joined
-        .rsplit_once("\nFROM ")
-        .expect("a runtime stage")
-        .1;
+    let runtime = joined.rsplit_once("\nFROM ").expect("a runtime stage").1;
     let mut image = Image {
         env: Vec::new(),
         cmd: Vec::new(),
@@ -57,11 +53,7 @@ fn as_run_here(image: &Image, config: &Path, data: &Path) -> (Vec<(String, Strin
             // the published port: a free one, whatever the image's is
             .replace(":8080", ":0")
     };
-    let env = image
-        .env
-        .iter()
-        .map(|(k, v)| (k.clone(), map(v)))
-        .collect();
+    let env = image.env.iter().map(|(k, v)| (k.clone(), map(v))).collect();
     let cmd = image.cmd.iter().map(|a| map(a)).collect();
     (env, cmd)
 }
@@ -113,7 +105,10 @@ async fn the_image_with_the_documented_open_switch_serves() {
     let server = start_as_image(&env, &cmd);
     let r = server.get("/v1/datasets").await;
     assert_eq!(r.status(), 200);
-    assert!(data.path().join("aerorom.db").exists(), "the store is on the volume");
+    assert!(
+        data.path().join("aerorom.db").exists(),
+        "the store is on the volume"
+    );
 }
 
 /// `docker run -v "$PWD/aerorom.toml:/etc/aerorom/config.toml:ro" …` with a token file made by
@@ -123,7 +118,14 @@ async fn the_image_with_a_mounted_token_file_serves_with_tokens() {
     let image = read_dockerfile();
     let created = Command::new(env!("CARGO_BIN_EXE_aerorom"))
         .args([
-            "token", "create", "--name", "ci", "--tenant", "wing", "--scopes", "read,write",
+            "token",
+            "create",
+            "--name",
+            "ci",
+            "--tenant",
+            "wing",
+            "--scopes",
+            "read,write",
         ])
         .output()
         .unwrap();

@@ -593,7 +593,11 @@ fn relative_error_at_samples(ss: &Value, case: &Case) -> f64 {
     let model = model_at(ss, &case.frequencies);
     let data: Vec<Vec<Vec<C>>> = system_at(&case.system, &case.frequencies)
         .iter()
-        .map(|h| h.iter().map(|row| row.iter().map(|c| c.scale(case.scale)).collect()).collect())
+        .map(|h| {
+            h.iter()
+                .map(|row| row.iter().map(|c| c.scale(case.scale)).collect())
+                .collect()
+        })
         .collect();
     let norm = |h: &Vec<Vec<C>>| h.iter().flatten().map(|c| c.norm_sqr()).sum::<f64>().sqrt();
     let largest = data.iter().map(norm).fold(0.0, f64::max);
@@ -624,26 +628,45 @@ fn random_small_datasets_give_a_model_or_a_typed_error() {
     let result = runner.run(&case(), |case| {
         let data = case_data(&case);
         let outcome = catch_unwind(AssertUnwindSafe(|| realize(&data, &case.options)));
-        let outcome = outcome.map_err(|_| TestCaseError::fail(format!("panicked: {:?}", case.options)))?;
+        let outcome =
+            outcome.map_err(|_| TestCaseError::fail(format!("panicked: {:?}", case.options)))?;
         match outcome {
             Ok(ss) => {
                 models.fetch_add(1, Relaxed);
                 prop_assert!(all_finite(&ss), "non-finite model for {:?}", case.options);
                 // the model answers where the data are
                 let at = model_at(&ss, &case.frequencies);
-                prop_assert!(at.iter().flatten().flatten().all(|c| c.re.is_finite() && c.im.is_finite()));
+                prop_assert!(at
+                    .iter()
+                    .flatten()
+                    .flatten()
+                    .all(|c| c.re.is_finite() && c.im.is_finite()));
                 if must_be_exact(&case) {
                     exact_cases.fetch_add(1, Relaxed);
                     let error = relative_error_at_samples(&ss, &case);
-                    prop_assert!(error <= 1e-6, "error {error:e} on noise-free data for {:?}", case.options);
+                    prop_assert!(
+                        error <= 1e-6,
+                        "error {error:e} on noise-free data for {:?}",
+                        case.options
+                    );
                 }
             }
             Err(problem) => {
                 prop_assert!(!problem.title.is_empty());
-                prop_assert!(!problem.detail.contains("panicked") && !problem.detail.contains(".cargo"),
-                    "{problem:?}");
-                prop_assert!(problem.status == 422, "a valid dataset failed: {problem:?} for {:?}", case.options);
-                prop_assert!(!must_be_exact(&case), "a reproducible case was refused: {problem:?} for {:?}", case.options);
+                prop_assert!(
+                    !problem.detail.contains("panicked") && !problem.detail.contains(".cargo"),
+                    "{problem:?}"
+                );
+                prop_assert!(
+                    problem.status == 422,
+                    "a valid dataset failed: {problem:?} for {:?}",
+                    case.options
+                );
+                prop_assert!(
+                    !must_be_exact(&case),
+                    "a reproducible case was refused: {problem:?} for {:?}",
+                    case.options
+                );
             }
         }
         Ok(())
@@ -654,8 +677,14 @@ fn random_small_datasets_give_a_model_or_a_typed_error() {
     let (models, exact_cases) = (models.into_inner(), exact_cases.into_inner());
     let cases = property_config().cases as usize;
     println!("{models} models of {cases} cases, {exact_cases} checked against their data");
-    assert!(2 * models >= cases, "only {models} of {cases} cases gave a model");
-    assert!(10 * exact_cases >= cases, "only {exact_cases} cases were checked against their data");
+    assert!(
+        2 * models >= cases,
+        "only {models} of {cases} cases gave a model"
+    );
+    assert!(
+        10 * exact_cases >= cases,
+        "only {exact_cases} cases were checked against their data"
+    );
 }
 
 /// The command line on a sample of the same cases: exit 0 or 2, never a panic's 101.

@@ -10,16 +10,26 @@ use crate::support::server::{assert_problem, Server};
 async fn a_response_that_overflows_is_a_problem_naming_the_frequency() {
     let server = Server::start(&[]);
     let model = server
-        .import_model(&json!({"name": "nearly an integrator", "time": "continuous",
-            "frequency_unit": "rad/s", "A": [[-1e-310]], "B": [[1.0]], "C": [[1.0]], "D": [[0.0]]}))
+        .import_model(
+            &json!({"name": "nearly an integrator", "time": "continuous",
+            "frequency_unit": "rad/s", "A": [[-1e-310]], "B": [[1.0]], "C": [[1.0]], "D": [[0.0]]}),
+        )
         .await;
     let path = format!("/v1/models/{model}/evaluate");
     let r = server
-        .post(&path, &json!({"frequencies": [1.0, 0.0], "frequency_unit": "hz"}))
+        .post(
+            &path,
+            &json!({"frequencies": [1.0, 0.0], "frequency_unit": "hz"}),
+        )
         .await;
     assert_problem(r, 422, Some("frequencies[1]")).await;
     // a frequency away from the pole is answered: |H(2πi)| = 1/(2π)
-    let r = server.post(&path, &json!({"frequencies": [1.0], "frequency_unit": "hz"})).await;
+    let r = server
+        .post(
+            &path,
+            &json!({"frequencies": [1.0], "frequency_unit": "hz"}),
+        )
+        .await;
     assert_eq!(r.status(), 200);
     let body: serde_json::Value = r.json().await.unwrap();
     let (re, im) = (
@@ -27,7 +37,10 @@ async fn a_response_that_overflows_is_a_problem_naming_the_frequency() {
         body["im"][0][0][0].as_f64().unwrap(),
     );
     let magnitude = (re * re + im * im).sqrt();
-    assert!((magnitude - 1.0 / (2.0 * std::f64::consts::PI)).abs() < 1e-12, "{body}");
+    assert!(
+        (magnitude - 1.0 / (2.0 * std::f64::consts::PI)).abs() < 1e-12,
+        "{body}"
+    );
 }
 
 /// A client that writes its whole request before it reads (Python's urllib, many CI steps),
@@ -38,7 +51,9 @@ fn a_refused_large_body_is_read_before_the_answer() {
     use std::io::{Read, Write};
 
     let created = std::process::Command::new(env!("CARGO_BIN_EXE_aerorom"))
-        .args(["token", "create", "--name", "reader", "--tenant", "t", "--scopes", "read"])
+        .args([
+            "token", "create", "--name", "reader", "--tenant", "t", "--scopes", "read",
+        ])
         .output()
         .unwrap();
     let token: serde_json::Value = serde_json::from_slice(&created.stdout).unwrap();
@@ -53,8 +68,8 @@ fn a_refused_large_body_is_read_before_the_answer() {
         "{{\"name\": \"big\", \"description\": \"{}\"}}",
         "x".repeat(8 << 20)
     );
-    let mut stream = std::net::TcpStream::connect(server.base.trim_start_matches("http://"))
-        .unwrap();
+    let mut stream =
+        std::net::TcpStream::connect(server.base.trim_start_matches("http://")).unwrap();
     stream
         .set_read_timeout(Some(std::time::Duration::from_secs(60)))
         .unwrap();
@@ -78,9 +93,11 @@ fn a_refused_large_body_is_read_before_the_answer() {
         }
         let text = String::from_utf8_lossy(&answer);
         if let Some((headers, body)) = text.split_once("\r\n\r\n") {
-            let length = headers
-                .lines()
-                .find_map(|l| l.to_ascii_lowercase().strip_prefix("content-length:").map(|v| v.trim().parse::<usize>().unwrap()));
+            let length = headers.lines().find_map(|l| {
+                l.to_ascii_lowercase()
+                    .strip_prefix("content-length:")
+                    .map(|v| v.trim().parse::<usize>().unwrap())
+            });
             if length.is_some_and(|n| body.len() >= n) {
                 break;
             }

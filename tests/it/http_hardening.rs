@@ -345,7 +345,11 @@ async fn a_request_slower_than_the_timeout_is_a_503_and_nothing_is_half_written(
     assert_eq!(r.status(), 200);
     // the abandoned computation ends on its thread; the model it would have made is not stored
     server
-        .wait_metric("aerorom_compute_running", |n| n == 0.0, Duration::from_secs(30))
+        .wait_metric(
+            "aerorom_compute_running",
+            |n| n == 0.0,
+            Duration::from_secs(30),
+        )
         .await;
     let page = server.get_json("/v1/models").await;
     assert_eq!(page["items"], json!([]));

@@ -11,6 +11,7 @@ mod cli_realize;
 mod cli_reduce;
 mod container;
 mod engine_discretize;
+mod engine_lags;
 mod engine_minimal_states;
 mod engine_parametric;
 mod engine_reduction;

@@ -63,7 +63,10 @@ fn e23_16(x: f64) -> String {
 
 /// One complex double-precision square record, dense, 3 numbers a line.
 fn record(name: &str, mach: f64, k: f64) -> String {
-    let mut text = format!("{:>8}{:>8}{:>8}{:>8}{:<8}1P,3E23.16\n", N_H, N_H, 1, 4, name);
+    let mut text = format!(
+        "{:>8}{:>8}{:>8}{:>8}{:<8}1P,3E23.16\n",
+        N_H, N_H, 1, 4, name
+    );
     for j in 0..N_H {
         writeln!(text, "{:>8}{:>8}{:>8}", j + 1, 1, 2 * N_H).unwrap();
         let numbers: Vec<f64> = (0..N_H)
@@ -85,7 +88,10 @@ fn record(name: &str, mach: f64, k: f64) -> String {
 /// A SOL 145-like file: a real matrix before, the QHH records, another matrix after.
 fn nastran_file(cards: &Value) -> String {
     let mut text = String::new();
-    text.push_str(&format!("{:>8}{:>8}{:>8}{:>8}{:<8}1P,3E23.16\n", 1, 1, 1, 2, "KHH"));
+    text.push_str(&format!(
+        "{:>8}{:>8}{:>8}{:>8}{:<8}1P,3E23.16\n",
+        1, 1, 1, 2, "KHH"
+    ));
     text.push_str(&format!("{:>8}{:>8}{:>8}\n{}\n", 1, 1, 1, e23_16(4.0)));
     text.push_str(&format!("{:>8}{:>8}{:>8}\n{}\n", 2, 1, 1, e23_16(1.0)));
     for (mach, k) in file_order(cards) {
@@ -119,8 +125,16 @@ fn assert_samples(data: &Value) {
                     let (re, im) = entry(mach, k, i, j);
                     let got_re = sample["re"][kk][i][j].as_f64().unwrap();
                     let got_im = sample["im"][kk][i][j].as_f64().unwrap();
-                    assert_eq!(got_re.to_bits(), re.to_bits(), "Mach {mach} k {k} ({i},{j}) re");
-                    assert_eq!(got_im.to_bits(), im.to_bits(), "Mach {mach} k {k} ({i},{j}) im");
+                    assert_eq!(
+                        got_re.to_bits(),
+                        re.to_bits(),
+                        "Mach {mach} k {k} ({i},{j}) re"
+                    );
+                    assert_eq!(
+                        got_im.to_bits(),
+                        im.to_bits(),
+                        "Mach {mach} k {k} ({i},{j}) im"
+                    );
                 }
             }
         }
@@ -140,7 +154,11 @@ async fn nastran_records_become_the_right_samples_over_http() {
     let file = nastran_file(&cards());
     let query = format!("matrix=QHH&mkaero={}", encoded(&cards().to_string()));
     let r = server
-        .post_raw(&format!("/v1/datasets?{query}"), OP4, file.clone().into_bytes())
+        .post_raw(
+            &format!("/v1/datasets?{query}"),
+            OP4,
+            file.clone().into_bytes(),
+        )
         .await;
     assert_eq!(r.status(), 201, "{}", r.text().await.unwrap_or_default());
     let summary: Value = r.json().await.unwrap();
@@ -158,24 +176,46 @@ async fn nastran_records_become_the_right_samples_over_http() {
                 .await
         }
     };
-    let problem = assert_problem(post("matrix=QHH&k=0.1,0.3".into()).await, 422, Some("mkaero")).await;
+    let problem = assert_problem(
+        post("matrix=QHH&k=0.1,0.3".into()).await,
+        422,
+        Some("mkaero"),
+    )
+    .await;
     assert!(problem.to_string().contains("8 records"), "{problem}");
     let short = json!([{"mach": [0.5, 0.8], "k": [0.1, 0.3]}]).to_string();
-    let problem =
-        assert_problem(post(format!("matrix=QHH&mkaero={}", encoded(&short))).await, 422, Some("mkaero"))
-            .await;
-    assert!(problem.to_string().contains("4 (Mach, k) pairs"), "{problem}");
+    let problem = assert_problem(
+        post(format!("matrix=QHH&mkaero={}", encoded(&short))).await,
+        422,
+        Some("mkaero"),
+    )
+    .await;
+    assert!(
+        problem.to_string().contains("4 (Mach, k) pairs"),
+        "{problem}"
+    );
     let both = format!("matrix=QHH&k=0.1&mkaero={}", encoded(&short));
     assert_problem(post(both).await, 422, Some("mkaero")).await;
     let typo = json!([{"mach": [0.5], "k": [0.1]}, {"mach": [0.8], "kk": [0.1]}]).to_string();
-    assert_problem(post(format!("matrix=QHH&mkaero={}", encoded(&typo))).await, 422, Some("mkaero[1]"))
-        .await;
-    let uneven = json!([{"mach": [0.5, 0.8], "k": [0.1, 0.3]}, {"mach": [0.5], "k": [0.6, 0.05, 0.9, 1.2]}])
-        .to_string();
-    let problem =
-        assert_problem(post(format!("matrix=QHH&mkaero={}", encoded(&uneven))).await, 422, Some("mkaero"))
-            .await;
-    assert!(problem.to_string().contains("same reduced frequencies"), "{problem}");
+    assert_problem(
+        post(format!("matrix=QHH&mkaero={}", encoded(&typo))).await,
+        422,
+        Some("mkaero[1]"),
+    )
+    .await;
+    let uneven =
+        json!([{"mach": [0.5, 0.8], "k": [0.1, 0.3]}, {"mach": [0.5], "k": [0.6, 0.05, 0.9, 1.2]}])
+            .to_string();
+    let problem = assert_problem(
+        post(format!("matrix=QHH&mkaero={}", encoded(&uneven))).await,
+        422,
+        Some("mkaero"),
+    )
+    .await;
+    assert!(
+        problem.to_string().contains("same reduced frequencies"),
+        "{problem}"
+    );
 }
 
 #[test]
@@ -185,7 +225,13 @@ fn realize_reads_nastran_records_with_mkaero() {
     std::fs::write(&path, nastran_file(&cards())).unwrap();
     let run = |extra: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_aerorom"))
-            .args(["realize", "--op4", path.to_str().unwrap(), "--matrix", "QHH"])
+            .args([
+                "realize",
+                "--op4",
+                path.to_str().unwrap(),
+                "--matrix",
+                "QHH",
+            ])
             .args(extra)
             .output()
             .unwrap();
@@ -196,7 +242,14 @@ fn realize_reads_nastran_records_with_mkaero() {
         )
     };
     let cards = cards().to_string();
-    let (code, stdout, stderr) = run(&["--mkaero", &cards, "--mach", "0.5,0.8", "--options", r#"{"order": 4}"#]);
+    let (code, stdout, stderr) = run(&[
+        "--mkaero",
+        &cards,
+        "--mach",
+        "0.5,0.8",
+        "--options",
+        r#"{"order": 4}"#,
+    ]);
     assert_eq!(code, Some(0), "{stderr}");
     let models: Value = serde_json::from_str(&stdout).unwrap();
     let models = models.as_array().unwrap();
@@ -206,7 +259,12 @@ fn realize_reads_nastran_records_with_mkaero() {
         assert_eq!(model["C"].as_array().unwrap().len(), N_H, "{model}");
     }
     // cards that miscount name the option
-    let (code, _, stderr) = run(&["--mkaero", r#"[{"mach": [0.5], "k": [0.1]}]"#, "--mach", "0.5"]);
+    let (code, _, stderr) = run(&[
+        "--mkaero",
+        r#"[{"mach": [0.5], "k": [0.1]}]"#,
+        "--mach",
+        "0.5",
+    ]);
     assert_eq!(code, Some(2));
     assert!(stderr.contains("--mkaero"), "{stderr}");
 }

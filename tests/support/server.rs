@@ -127,7 +127,10 @@ impl Server {
             if done(value) {
                 return;
             }
-            assert!(started.elapsed() < timeout, "{name} is still {value} after {timeout:?}");
+            assert!(
+                started.elapsed() < timeout,
+                "{name} is still {value} after {timeout:?}"
+            );
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
     }

@@ -62,7 +62,12 @@ pub fn tap(request: Request) -> (Request, Slot) {
 
 /// Reads and drops what the handlers left of the body, at most `limit` bytes within `timeout`;
 /// when it could not read it all, the answer closes the connection.
-pub async fn drain_rest(slot: Slot, mut response: Response, limit: usize, timeout: Duration) -> Response {
+pub async fn drain_rest(
+    slot: Slot,
+    mut response: Response,
+    limit: usize,
+    timeout: Duration,
+) -> Response {
     let rest = slot.lock().unwrap_or_else(PoisonError::into_inner).take();
     let Some(mut body) = rest else {
         return response;

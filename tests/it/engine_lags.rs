@@ -2,15 +2,13 @@
 //! Nelder–Mead on log b computed here (its own alternating least squares), on a sparse 4 × 4
 //! wing (12 reduced frequencies, examples/common/wing.rs).
 
-#[path = "../examples/common/wing.rs"]
+#[path = "../../examples/common/wing.rs"]
 mod wing;
 
-mod support;
-
+use crate::support::*;
 use faer::linalg::solvers::SolveLstsq;
 use faer::{c64, Mat};
 use serde_json::{json, Value};
-use support::*;
 
 use aerorom::contract::dataset::{parse_dataset, DatasetLimits};
 use aerorom::contract::model::run_realize;
