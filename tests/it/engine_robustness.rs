@@ -779,6 +779,30 @@ fn sizing_and_method_options_are_checked_field_by_field() {
             json!({"method": "roger", "optimize_lags": true}),
             "options.optimize_lags",
         ),
+        (
+            json!({"method": "roger", "lags": {"count": 4, "optimize": true}}),
+            "options.lags.optimize",
+        ),
+        (
+            json!({"method": "minimum_state", "lags": {"count": 0}}),
+            "options.lags.count",
+        ),
+        (
+            json!({"method": "minimum_state", "lags": {"count": 2, "roots": [1.0, 2.0]}}),
+            "options.lags",
+        ),
+        (
+            json!({"method": "minimum_state", "lags": {"count": 2, "optimize": "yes"}}),
+            "options.lags.optimize",
+        ),
+        (
+            json!({"method": "minimum_state", "lags": {"count": 2, "spacing": 1}}),
+            "options.lags.spacing",
+        ),
+        (
+            json!({"method": "minimum_state", "lags": {"optimize": true}, "optimize_lags": false}),
+            "options.optimize_lags",
+        ),
         (json!({"method": "karpel"}), "options.method"),
         (json!({"weighting": "l1"}), "options.weighting"),
         (json!({"validation": "yes"}), "options.validation"),
