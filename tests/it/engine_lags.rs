@@ -2,8 +2,7 @@
 //! Nelder–Mead on log b computed here (its own alternating least squares), on a sparse 4 × 4
 //! wing (12 reduced frequencies, examples/common/wing.rs).
 
-#[path = "../../examples/common/wing.rs"]
-mod wing;
+use crate::engine_minimal_states::wing;
 
 use crate::support::*;
 use faer::linalg::solvers::SolveLstsq;
@@ -175,8 +174,8 @@ fn karpel(freqs: &[f64], values: &[Mat<c64>], lags: &[f64]) -> MinimumState {
             let f = basis(k);
             for l in 0..n_u {
                 let row = 2 * (k * n_u + l);
-                for c in 0..3 {
-                    put(&mut a, row, c * n_u + l, f[c]);
+                for (c, &fc) in f.iter().enumerate().take(3) {
+                    put(&mut a, row, c * n_u + l, fc);
                 }
                 for j in 0..n {
                     put(&mut a, row, 3 * n_u + j, f[3 + j] * fit.e[(j, l)]);
@@ -195,8 +194,8 @@ fn karpel(freqs: &[f64], values: &[Mat<c64>], lags: &[f64]) -> MinimumState {
             let f = basis(k);
             for i in 0..n_y {
                 let row = 2 * (k * n_y + i);
-                for c in 0..3 {
-                    put(&mut a, row, c * n_y + i, f[c]);
+                for (c, &fc) in f.iter().enumerate().take(3) {
+                    put(&mut a, row, c * n_y + i, fc);
                 }
                 for j in 0..n {
                     put(&mut a, row, 3 * n_y + j, f[3 + j] * fit.d[(i, j)]);

@@ -4,7 +4,7 @@
 //! figure is computed here from the returned matrices, with the test's own leave-one-out.
 
 #[path = "../../examples/common/wing.rs"]
-mod wing;
+pub(crate) mod wing;
 
 use crate::support::*;
 use faer::{c64, Mat};

@@ -494,7 +494,9 @@ fn between_samples(prepared: &Prepared, start: &RankOneModel) -> Checks {
     let mut checks = Checks::default();
     for i in 1..order.len().saturating_sub(2) {
         let (a, b) = (x[i], x[i + 1]);
-        if !(b > a) || !(x[i - 1] < a) || !(x[i + 2] > b) {
+        // false for repeated or NaN frequencies as well
+        let ordered = x[i - 1] < a && a < b && b < x[i + 2];
+        if !ordered {
             continue;
         }
         let t = 0.5 * (a + b);
@@ -503,7 +505,8 @@ fn between_samples(prepared: &Prepared, start: &RankOneModel) -> Checks {
         let right = quadratic(&x[i..i + 3], [value(i), value(i + 1), value(i + 2)], t);
         let (wa, wb) = (prepared.weights[order[i]], prepared.weights[order[i + 1]]);
         let weight = (wa * wb).sqrt();
-        if !((&left - &right).norm_l2() * weight < floor) {
+        let bound = (&left - &right).norm_l2() * weight;
+        if bound.is_nan() || bound >= floor {
             continue;
         }
         checks.omegas.push(if logarithmic { t.exp() } else { t });
