@@ -12,6 +12,7 @@ mod cli_reduce;
 mod container;
 mod engine_discretize;
 mod engine_hinf;
+mod engine_lags;
 mod engine_minimal_states;
 mod engine_parametric;
 mod engine_physical_beam;

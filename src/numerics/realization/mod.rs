@@ -4,6 +4,7 @@
 
 pub mod descriptor_ode;
 pub mod hinf_projection;
+pub mod lag_optimization;
 pub mod lags;
 pub mod loewner;
 pub mod minimal_state;
