@@ -2,6 +2,7 @@
 //! and `models` are shared building blocks, `realization` and `parametric` are method
 //! families, one file per method of the papers in `../shared/papers/`.
 
+pub mod aeroelastic;
 pub mod discretization;
 pub mod error;
 pub mod jobs;

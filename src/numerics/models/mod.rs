@@ -12,6 +12,7 @@ pub mod quality;
 pub mod rank_one;
 pub mod response;
 pub mod scaling;
+pub mod simulate;
 pub mod spectral_split;
 pub mod stability;
 pub mod state_space;

@@ -1,0 +1,166 @@
+//! NASTRAN's p-k method (Hassig 1971, paper 001 §II ref. 43): for each mode at each velocity,
+//! iterate on the reduced frequency k = Im(p)·b/V until the root p of
+//! [M p² + (C − q(b/V)·Im Q(ik)/k) p + (K − q·Re Q(ik))] u = 0 reproduces the k at which the
+//! generalized forces Q were taken. Q comes from the sampled data (spline in k, see
+//! k_interpolation.rs) or, for a model, from its exact response at s̄ = ik.
+
+use std::cell::Cell;
+
+use faer::linalg::solvers::Solve;
+use faer::{c64, Mat};
+
+use super::flutter_state_space::REAL_ROOT_LEVEL;
+use super::k_interpolation::SampledForces;
+use super::root_tracking::{mac, upper_roots, Root, RootSolver};
+use super::Structure;
+use crate::numerics::models::evaluate::Evaluator;
+use crate::numerics::Error;
+
+/// Largest number of k-iterations per mode and velocity; a mode that has not converged by
+/// then keeps its last root and is reported in the analysis' warnings.
+pub const MAX_ITERATIONS: usize = 200;
+
+/// Where Q(ik) (the first n_s × n_s block, output scale applied) comes from.
+pub enum Forces {
+    Sampled(SampledForces),
+    Model {
+        evaluator: Evaluator,
+        n_s: usize,
+        row_scale: Vec<f64>,
+    },
+}
+
+impl Forces {
+    fn at(&self, k: f64) -> Result<Mat<c64>, Error> {
+        match self {
+            Forces::Sampled(s) => Ok(s.at(k)),
+            Forces::Model {
+                evaluator,
+                n_s,
+                row_scale,
+            } => {
+                let h = evaluator.eval(c64::new(0.0, k))?;
+                Ok(Mat::from_fn(*n_s, *n_s, |i, j| h[(i, j)] * row_scale[i]))
+            }
+        }
+    }
+
+    /// The k below which Im Q(ik)/k is taken at this k instead (its limit, the aerodynamic
+    /// damping of a real root): the smallest positive sample, or 10⁻⁶ for a model.
+    fn k_floor(&self) -> f64 {
+        match self {
+            Forces::Sampled(s) => s.smallest_positive(),
+            Forces::Model { .. } => 1e-6,
+        }
+    }
+}
+
+pub struct PkFlutter<'a> {
+    pub structure: &'a Structure,
+    pub forces: Forces,
+    pub reference_length: f64,
+    /// convergence: |Δk| ≤ tolerance·max(k, k_floor)
+    pub tolerance: f64,
+    /// how many (mode, velocity) iterations stopped at MAX_ITERATIONS
+    pub unconverged: Cell<usize>,
+}
+
+impl PkFlutter<'_> {
+    /// The 2n_s roots of the first-order form of the flutter equation at fixed k.
+    fn roots_at(&self, velocity: f64, pressure: f64, k: f64) -> Result<Vec<Root>, Error> {
+        let s = self.structure;
+        let n = s.size();
+        let q = self.forces.at(k)?;
+        // below the floor, Im Q(ik)/k is its value at the floor (its limit for k → 0 is the
+        // aerodynamic damping of a real root; 0/0 at k = 0 itself)
+        let floor = self.forces.k_floor();
+        let q_damping = if k < floor {
+            self.forces.at(floor)?
+        } else {
+            q.clone()
+        };
+        let damping_k = k.max(floor);
+        let tau = self.reference_length / velocity;
+        let k_bar = Mat::from_fn(n, n, |i, j| s.stiffness[(i, j)] - pressure * q[(i, j)].re);
+        let c_bar = Mat::from_fn(n, n, |i, j| {
+            s.damping[(i, j)] - pressure * tau * q_damping[(i, j)].im / damping_k
+        });
+        let lu = s.mass.full_piv_lu();
+        let (mk, mc) = (lu.solve(&k_bar), lu.solve(&c_bar));
+        let a = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+            (true, true) => 0.0,
+            (true, false) => (j - n == i) as u8 as f64,
+            (false, true) => -mk[(i - n, j)],
+            (false, false) => -mc[(i - n, j - n)],
+        });
+        let eigen = a
+            .eigen()
+            .map_err(|_| Error::NoConvergence("eigenvalues of the p-k flutter matrix"))?;
+        let values: Vec<c64> = (0..2 * n).map(|m| eigen.S()[m]).collect();
+        if values
+            .iter()
+            .any(|p| !(p.re.is_finite() && p.im.is_finite()))
+        {
+            return Err(Error::NoConvergence(
+                "eigenvalues of the p-k flutter matrix",
+            ));
+        }
+        let level = REAL_ROOT_LEVEL * values.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        Ok(upper_roots(&values, eigen.U(), level))
+    }
+
+    fn converge_mode(&self, velocity: f64, pressure: f64, previous: &Root) -> Result<Root, Error> {
+        let b_over_v = self.reference_length / velocity;
+        let floor = self.forces.k_floor();
+        let mut k = previous.p.im.abs() * b_over_v;
+        let mut reference = previous.clone();
+        for _ in 0..MAX_ITERATIONS {
+            let candidates = self.roots_at(velocity, pressure, k)?;
+            let Some(best) = candidates.into_iter().max_by(|x, y| {
+                mac(&reference.vector, &x.vector).total_cmp(&mac(&reference.vector, &y.vector))
+            }) else {
+                return Err(Error::NoConvergence("p-k iteration"));
+            };
+            let k_new = best.p.im.abs() * b_over_v;
+            let done = (k_new - k).abs() <= self.tolerance * k_new.max(floor);
+            k = k_new;
+            reference = best;
+            if done {
+                return Ok(reference);
+            }
+        }
+        self.unconverged.set(self.unconverged.get() + 1);
+        Ok(reference)
+    }
+}
+
+impl RootSolver for PkFlutter<'_> {
+    fn n_modes(&self) -> usize {
+        self.structure.size()
+    }
+
+    fn vacuum_roots(&self, _velocity: f64) -> Result<Vec<Root>, Error> {
+        Ok(self
+            .structure
+            .vacuum_modes()?
+            .into_iter()
+            .map(|mode| {
+                let mut vector = mode.shape.clone();
+                vector.extend(mode.shape.iter().map(|z| mode.p * z));
+                Root { p: mode.p, vector }
+            })
+            .collect())
+    }
+
+    fn solve(&self, velocity: f64, pressure: f64, previous: &[Root]) -> Result<Vec<Root>, Error> {
+        previous
+            .iter()
+            .map(|root| self.converge_mode(velocity, pressure, root))
+            .collect()
+    }
+
+    fn static_forces(&self) -> Result<Mat<f64>, Error> {
+        let q = self.forces.at(0.0)?;
+        Ok(Mat::from_fn(q.nrows(), q.ncols(), |i, j| q[(i, j)].re))
+    }
+}

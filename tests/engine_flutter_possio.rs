@@ -1,0 +1,293 @@
+//! Paper 000's typical section with a trailing-edge flap (§2) on the Possio data: flutter at
+//! Mach 0.15 and 0.52 from a global-basis model of possio_train.json (state-space eigenvalues)
+//! and from p-k on possio_check.json, and at half the flutter speed the response to the
+//! paper's torque pulse (§5) by `simulate` against the frequency-domain solution of the
+//! equations of motion with the sampled forces, computed here (per-frequency solve, FFT).
+
+use faer::{c64, Mat};
+
+use crate::support::{load_dataset, read_data};
+
+use aerorom::contract::model::run_realize;
+use aerorom::contract::options::parse_realize_options;
+use aerorom::numerics::aeroelastic::crossings::CrossingKind;
+use aerorom::numerics::aeroelastic::{Flight, StructureInput};
+use aerorom::numerics::jobs::{self, AeroelasticJob, FlutterJob, FlutterMethod};
+use aerorom::numerics::models::simulate::simulate;
+use aerorom::numerics::models::state_space::TimeDomain;
+use aerorom::numerics::{Form, NoMonitor};
+
+const PI: f64 = std::f64::consts::PI;
+
+// Paper 000 §2: Theodorsen's (1935) standard values, structural matrices divided by m·b².
+const A_BAR: f64 = -0.2;
+const C_BAR: f64 = 0.6;
+const X_THETA: f64 = 0.2;
+const X_BETA: f64 = 0.002;
+const R_THETA2: f64 = 0.5;
+const R_BETA2: f64 = 0.02;
+const KAPPA: f64 = 0.083;
+const OMEGA_H: f64 = 60.7;
+const OMEGA_THETA: f64 = 100.0;
+const OMEGA_BETA: f64 = 90.0;
+const B: f64 = 0.5;
+/// Q_a = κU²/(πb²)·diag(−1, 2, 2)·[c_l, c_mθ, c_mβ] is q·diag(output_scale)·H with
+/// q = ρU²/2 when ρ = 2κ/(πb²) and output_scale = [−1, 2, 2] (the README says so too).
+const OUTPUT_SCALE: [f64; 3] = [-1.0, 2.0, 2.0];
+
+fn density() -> f64 {
+    2.0 * KAPPA / (PI * B * B)
+}
+
+fn mass() -> Mat<f64> {
+    let r_star = R_BETA2 + (C_BAR - A_BAR) * X_BETA;
+    let m = [
+        [1.0, X_THETA, X_BETA],
+        [X_THETA, R_THETA2, r_star],
+        [X_BETA, r_star, R_BETA2],
+    ];
+    Mat::from_fn(3, 3, |i, j| m[i][j])
+}
+
+fn stiffness() -> Mat<f64> {
+    let k = [
+        OMEGA_H * OMEGA_H,
+        R_THETA2 * OMEGA_THETA * OMEGA_THETA,
+        R_BETA2 * OMEGA_BETA * OMEGA_BETA,
+    ];
+    Mat::from_fn(3, 3, |i, j| if i == j { k[i] } else { 0.0 })
+}
+
+fn structure() -> StructureInput {
+    StructureInput {
+        mass: mass(),
+        stiffness: stiffness(),
+        damping: None,
+        damping_ratios: None,
+        output_scale: Some(OUTPUT_SCALE.to_vec()),
+    }
+}
+
+const MACHS: [f64; 2] = [0.15, 0.52];
+
+fn flutter_job(method: FlutterMethod) -> FlutterJob {
+    FlutterJob {
+        structure: structure(),
+        reference_length: B,
+        densities: vec![density()],
+        velocities: (0..80).map(|i| 5.0 + 5.0 * i as f64).collect(),
+        machs: MACHS.to_vec(),
+        method,
+        tolerance: 1e-8,
+    }
+}
+
+fn first_flutter(case: &aerorom::numerics::aeroelastic::analysis::FlutterCase) -> (f64, f64) {
+    let c = case
+        .crossings
+        .iter()
+        .find(|c| c.kind == CrossingKind::Flutter)
+        .expect("the section flutters in the range");
+    (c.velocity, c.frequency_hz)
+}
+
+/// 4-point Lagrange interpolation of the sampled H(ik) in k (clamped to the sampled range).
+fn interpolate(k_samples: &[f64], values: &[Mat<c64>], k: f64) -> Mat<c64> {
+    let n = k_samples.len();
+    let k = k.clamp(k_samples[0], k_samples[n - 1]);
+    let m = k_samples.partition_point(|&x| x <= k).clamp(2, n - 2);
+    let nodes = [m - 2, m - 1, m, m + 1];
+    let mut out = Mat::<c64>::zeros(values[0].nrows(), values[0].ncols());
+    for &a in &nodes {
+        let w: f64 = nodes
+            .iter()
+            .filter(|&&b| b != a)
+            .map(|&b| (k - k_samples[b]) / (k_samples[a] - k_samples[b]))
+            .product();
+        out += &values[a] * faer::Scale(c64::new(w, 0.0));
+    }
+    out
+}
+
+/// Radix-2 FFT, sign −1 forward (len a power of 2).
+fn fft(x: &mut [c64], inverse: bool) {
+    let n = x.len();
+    let mut j = 0;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            x.swap(i, j);
+        }
+    }
+    let sign = if inverse { 1.0 } else { -1.0 };
+    let mut len = 2;
+    while len <= n {
+        let w = c64::new(0.0, sign * 2.0 * PI / len as f64).exp();
+        for start in (0..n).step_by(len) {
+            let mut wk = c64::new(1.0, 0.0);
+            for t in 0..len / 2 {
+                let (a, b) = (x[start + t], x[start + t + len / 2] * wk);
+                x[start + t] = a + b;
+                x[start + t + len / 2] = a - b;
+                wk *= w;
+            }
+        }
+        len <<= 1;
+    }
+}
+
+/// 3 × 3 complex solve by Gaussian elimination with partial pivoting.
+fn solve3(mut a: [[c64; 3]; 3], mut b: [c64; 3]) -> [c64; 3] {
+    for col in 0..3 {
+        let p = (col..3)
+            .max_by(|&x, &y| a[x][col].norm().total_cmp(&a[y][col].norm()))
+            .unwrap();
+        a.swap(col, p);
+        b.swap(col, p);
+        for r in col + 1..3 {
+            let f = a[r][col] / a[col][col];
+            for c in col..3 {
+                let v = a[col][c];
+                a[r][c] -= f * v;
+            }
+            let v = b[col];
+            b[r] -= f * v;
+        }
+    }
+    let mut x = [c64::new(0.0, 0.0); 3];
+    for r in (0..3).rev() {
+        let mut s = b[r];
+        for c in r + 1..3 {
+            s -= a[r][c] * x[c];
+        }
+        x[r] = s / a[r][r];
+    }
+    x
+}
+
+/// Paper 000 §5: T̄(t) = 4(t/t₀)² e^{2 − 1/(1 − t/t₀)} on [0, t₀), 0 after.
+fn torque(t: f64) -> f64 {
+    const T0: f64 = 0.6;
+    let x = t / T0;
+    if x >= 1.0 {
+        0.0
+    } else {
+        4.0 * x * x * (2.0 - 1.0 / (1.0 - x)).exp()
+    }
+}
+
+#[test]
+fn possio_flap_section_flutter_and_torque_pulse_response() {
+    let dataset = load_dataset("possio_train.json");
+    let options = parse_realize_options(Some(
+        &serde_json::json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}),
+    ))
+    .expect("options");
+    let model = run_realize(&dataset, &options, &NoMonitor)
+        .expect("global-basis model")
+        .to_model()
+        .expect("engine model");
+    let check = load_dataset("possio_check.json");
+
+    let ss = jobs::flutter_model(&model, &flutter_job(FlutterMethod::StateSpace), &NoMonitor)
+        .expect("state-space flutter");
+    let pk = jobs::flutter_data(&check.data, &flutter_job(FlutterMethod::Pk), &NoMonitor)
+        .expect("p-k flutter");
+    let raw = read_data("possio_check.json");
+    let k_samples: Vec<f64> = raw["frequencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+
+    for (m, mach) in MACHS.iter().enumerate() {
+        let (v_ss, f_ss) = first_flutter(&ss.cases[m]);
+        let (v_pk, f_pk) = first_flutter(&pk.cases[m]);
+        println!(
+            "Mach {mach}: state space V_F = {v_ss:.4} m/s, f_F = {f_ss:.4} Hz; p-k V_F = \
+             {v_pk:.4} m/s, f_F = {f_pk:.4} Hz"
+        );
+        assert!((v_ss - v_pk).abs() < 0.01 * v_pk, "Mach {mach}: {v_ss} vs {v_pk}");
+        assert!((f_ss - f_pk).abs() < 0.01 * f_pk, "Mach {mach}: {f_ss} vs {f_pk}");
+
+        // the torque pulse at half the flutter speed
+        let velocity = 0.5 * v_pk;
+        let flight = Flight {
+            reference_length: B,
+            density: density(),
+            velocity,
+        };
+        let job = AeroelasticJob {
+            structure: structure(),
+            flight,
+            mach: Some(*mach),
+        };
+        let aeroelastic = jobs::aeroelastic(&model, &job, &NoMonitor).expect("aeroelastic model");
+        let system = aeroelastic
+            .instance(None, Some(Form::Ode))
+            .expect("ode form")
+            .state_space;
+        let h = 0.012;
+        let n = 4096;
+        // inputs: the generalized forces (no external input): the torque on the flap
+        let inputs: Vec<Vec<f64>> = (0..n)
+            .map(|i| vec![0.0, 0.0, torque(i as f64 * h)])
+            .collect();
+        let response = simulate(&system, TimeDomain::Continuous, h, &inputs, None)
+            .expect("time response");
+
+        // frequency domain: (−ω²M + K − q·diag(scale)·H(ik)) ξ(ω) = [0, 0, T(ω)], with the
+        // spectrum of the piecewise-linear input the simulation sees (DFT × sinc²(ωh/2))
+        let values: Vec<Mat<c64>> = check.data.samples[m].values.clone();
+        let q = 0.5 * density() * velocity * velocity;
+        let (mm, kk) = (mass(), stiffness());
+        let mut spectrum: Vec<c64> = inputs.iter().map(|u| c64::new(u[2], 0.0)).collect();
+        fft(&mut spectrum, false);
+        let mut outputs = vec![vec![c64::new(0.0, 0.0); n]; 3];
+        for j in 0..=n / 2 {
+            let omega = 2.0 * PI * j as f64 / (n as f64 * h);
+            let hk = interpolate(&k_samples, &values, omega * B / velocity);
+            let x = 0.5 * omega * h;
+            let sinc2 = if x == 0.0 { 1.0 } else { (x.sin() / x).powi(2) };
+            let a: [[c64; 3]; 3] = std::array::from_fn(|r| {
+                std::array::from_fn(|c| {
+                    c64::new(kk[(r, c)] - omega * omega * mm[(r, c)], 0.0)
+                        - hk[(r, c)] * (q * OUTPUT_SCALE[r])
+                })
+            });
+            let xi = solve3(
+                a,
+                [c64::new(0.0, 0.0), c64::new(0.0, 0.0), spectrum[j] * sinc2],
+            );
+            for r in 0..3 {
+                outputs[r][j] = xi[r];
+                if j > 0 && j < n / 2 {
+                    outputs[r][n - j] = xi[r].conj();
+                }
+            }
+        }
+        for (r, name) in ["h/b", "θ", "β"].iter().enumerate() {
+            fft(&mut outputs[r], true);
+            let reference: Vec<f64> = outputs[r].iter().map(|z| z.re / n as f64).collect();
+            let simulated: Vec<f64> = response.outputs.iter().map(|y| y[r]).collect();
+            let diff: f64 = reference
+                .iter()
+                .zip(&simulated)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let norm: f64 = reference.iter().map(|a| a * a).sum::<f64>().sqrt();
+            println!(
+                "Mach {mach}, V = {velocity:.3} m/s: {name} normalized L2 difference {:.3e}",
+                diff / norm
+            );
+            assert!(diff < 0.02 * norm, "Mach {mach}: {name}: {}", diff / norm);
+        }
+    }
+}
