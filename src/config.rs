@@ -92,6 +92,7 @@ pub struct ServerConfig {
     pub listen: String,
     pub body_limit_bytes: usize,
     pub evaluate_max_points: usize,
+    pub simulate_max_steps: usize,
     pub shutdown_grace_seconds: f64,
     pub drain_seconds: f64,
     pub request_timeout_seconds: f64,
@@ -271,6 +272,14 @@ impl Config {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(format!("invalid configuration: {name} must be >= 0"));
             }
+        }
+        if self.server.simulate_max_steps == 0
+            || self.server.simulate_max_steps > crate::contract::aeroelastic::MAX_STEPS
+        {
+            return Err(format!(
+                "invalid configuration: server.simulate_max_steps must be in [1, {}]",
+                crate::contract::aeroelastic::MAX_STEPS
+            ));
         }
         if self.server.evaluate_max_points < 100_000 {
             return Err(

@@ -101,6 +101,49 @@ enum Command {
         #[arg(long)]
         mach: Option<f64>,
     },
+    /// Assemble a structure with an aerodynamic model file (in reduced frequency) at one flight
+    /// condition and print the aeroelastic state space in seconds as JSON
+    Aeroelastic {
+        /// aerodynamic model in the format of POST /v1/models
+        model: PathBuf,
+        /// aeroelastic options as a JSON object: structure, reference_length, density,
+        /// velocity (all required), mach (parametric models)
+        #[arg(long)]
+        options: Option<String>,
+        /// Mach number of the aerodynamic instance (parametric models only; the same as
+        /// `"mach"` in the options)
+        #[arg(long)]
+        mach: Option<f64>,
+    },
+    /// Flutter analysis of a structure with a dataset (p-k) or a model (state space) file;
+    /// prints the flutter result document
+    Flutter {
+        /// a dataset (POST /v1/datasets format) or a model (POST /v1/models format)
+        input: PathBuf,
+        /// flutter options as a JSON object: structure, reference_length, density,
+        /// velocities (required), mach, method, tolerance
+        #[arg(long)]
+        options: Option<String>,
+        /// Mach number(s) for a parametric input (repeated or comma-separated; the same as
+        /// `"mach"` in the options)
+        #[arg(long, value_delimiter = ',')]
+        mach: Vec<f64>,
+    },
+    /// Time response of a model file to piecewise-linear inputs; prints {"time", "outputs"}
+    Simulate {
+        /// model in the format of POST /v1/models
+        model: PathBuf,
+        /// JSON file: an array of n_steps rows of n_u inputs, or an object with `inputs` (and
+        /// optionally `initial_state`)
+        #[arg(long)]
+        inputs: PathBuf,
+        /// time step h in seconds between the input rows
+        #[arg(long)]
+        time_step: f64,
+        /// Mach number of the instance (parametric models only)
+        #[arg(long)]
+        mach: Option<f64>,
+    },
     /// Fit several methods at several numbers of states and print fit and held-out errors
     Compare {
         /// dataset in the format of POST /v1/datasets (non-parametric)
@@ -205,6 +248,22 @@ fn main() -> ExitCode {
             options,
             mach,
         } => report(discretize(&model, options.as_deref(), mach)),
+        Command::Aeroelastic {
+            model,
+            options,
+            mach,
+        } => report(aeroelastic(&model, options.as_deref(), mach)),
+        Command::Flutter {
+            input,
+            options,
+            mach,
+        } => report(flutter(&input, options.as_deref(), &mach)),
+        Command::Simulate {
+            model,
+            inputs,
+            time_step,
+            mach,
+        } => report(simulate(&model, &inputs, time_step, mach)),
         Command::Compare {
             dataset,
             methods,
@@ -546,6 +605,116 @@ fn discretize(path: &PathBuf, options: Option<&str>, mach: Option<f64>) -> Resul
         .instantiate(None, None)?
         .state_space_with_quality_json(None);
     Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
+}
+
+/// `aerorom aeroelastic`: the aeroelastic job in-process; prints the aeroelastic state space.
+fn aeroelastic(
+    path: &PathBuf,
+    options: Option<&str>,
+    mach: Option<f64>,
+) -> Result<String, Problem> {
+    use aerorom::contract::aeroelastic::{parse_aeroelastic_options, run_aeroelastic};
+    let Some(mut options) = read_options(options)? else {
+        return Err(Problem::invalid_field(
+            "--options",
+            "is required: a JSON object with structure, reference_length, density and velocity",
+        ));
+    };
+    with_mach(&mut options, mach)?;
+    let model = read_model(path)?;
+    let named = |p| mach_named(p, mach);
+    let job = parse_aeroelastic_options(Some(&options)).map_err(named)?;
+    let monitor = TerminalProgress::new("assembling");
+    let made = run_aeroelastic(&model, &job, "model", &monitor).map_err(named)?;
+    let output = made
+        .instantiate(None, None)?
+        .state_space_with_quality_json(None);
+    Ok(serde_json::to_string_pretty(&output).unwrap_or_default())
+}
+
+/// `aerorom flutter`: a dataset file (it has `frequencies`) by p-k, a model file by the
+/// state-space eigenvalues (defaults; `method` chooses); prints the flutter result document.
+fn flutter(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
+    use aerorom::contract::aeroelastic::{
+        parse_flutter_options, run_flutter_dataset, run_flutter_model,
+    };
+    let Some(mut options) = read_options(options)? else {
+        return Err(Problem::invalid_field(
+            "--options",
+            "is required: a JSON object with structure, reference_length, density and velocities",
+        ));
+    };
+    if !mach.is_empty() {
+        let Some(map) = options.as_object_mut() else {
+            return Err(Problem::invalid_field("--options", "must be a JSON object"));
+        };
+        if map.get("mach").is_some_and(|v| !v.is_null()) {
+            return Err(Problem::invalid_field(
+                "--mach",
+                "the Mach number is given in --options already: give it once",
+            ));
+        }
+        map.insert("mach".into(), serde_json::json!(mach));
+    }
+    let bytes = std::fs::read(path).map_err(|e| {
+        Problem::new(
+            400,
+            "cannot read the input",
+            format!("{}: {e}", path.display()),
+        )
+    })?;
+    let value = parse_json_lenient(&bytes)?;
+    let named = |mut p: Problem| {
+        for e in p
+            .errors
+            .iter_mut()
+            .filter(|e| !mach.is_empty() && e.field.starts_with("options.mach"))
+        {
+            e.field = "--mach".into();
+        }
+        p
+    };
+    let monitor = TerminalProgress::new("flutter");
+    let result = if value.get("frequencies").is_some() {
+        let dataset = parse_dataset(&bytes, DatasetLimits::default())?;
+        let job = parse_flutter_options(Some(&options), false).map_err(named)?;
+        run_flutter_dataset(&dataset, &job, "input", &monitor).map_err(named)?
+    } else {
+        let model = StoredModel::import(&value)?;
+        let job = parse_flutter_options(Some(&options), true).map_err(named)?;
+        run_flutter_model(&model, &job, "input", &monitor).map_err(named)?
+    };
+    Ok(serde_json::to_string_pretty(&result).unwrap_or_default())
+}
+
+/// `aerorom simulate`: the time response of a model file; prints `{"time", "outputs"}`.
+fn simulate(
+    path: &PathBuf,
+    inputs: &PathBuf,
+    time_step: f64,
+    mach: Option<f64>,
+) -> Result<String, Problem> {
+    use aerorom::contract::aeroelastic::{parse_simulate_request, run_simulate};
+    let model = read_model(path)?;
+    let bytes = std::fs::read(inputs).map_err(|e| {
+        Problem::new(
+            400,
+            "cannot read the inputs",
+            format!("{}: {e}", inputs.display()),
+        )
+    })?;
+    let value = parse_json_lenient(&bytes)?;
+    let mut body = match value {
+        Value::Object(map) => Value::Object(map),
+        rows => serde_json::json!({"inputs": rows}),
+    };
+    body["time_step"] = serde_json::json!(time_step);
+    if let Some(m) = mach {
+        body["mach"] = serde_json::json!(m);
+    }
+    let request = parse_simulate_request(&body)?;
+    let response = run_simulate(&model, &request)?;
+    Ok(serde_json::to_string(&response).unwrap_or_default())
 }
 
 /// `--mach` of `reduce` and `discretize` goes into the job's options as `mach`, given once.

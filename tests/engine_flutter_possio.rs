@@ -213,8 +213,14 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
             "Mach {mach}: state space V_F = {v_ss:.4} m/s, f_F = {f_ss:.4} Hz; p-k V_F = \
              {v_pk:.4} m/s, f_F = {f_pk:.4} Hz"
         );
-        assert!((v_ss - v_pk).abs() < 0.01 * v_pk, "Mach {mach}: {v_ss} vs {v_pk}");
-        assert!((f_ss - f_pk).abs() < 0.01 * f_pk, "Mach {mach}: {f_ss} vs {f_pk}");
+        assert!(
+            (v_ss - v_pk).abs() < 0.01 * v_pk,
+            "Mach {mach}: {v_ss} vs {v_pk}"
+        );
+        assert!(
+            (f_ss - f_pk).abs() < 0.01 * f_pk,
+            "Mach {mach}: {f_ss} vs {f_pk}"
+        );
 
         // the torque pulse at half the flutter speed
         let velocity = 0.5 * v_pk;
@@ -239,8 +245,8 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
         let inputs: Vec<Vec<f64>> = (0..n)
             .map(|i| vec![0.0, 0.0, torque(i as f64 * h)])
             .collect();
-        let response = simulate(&system, TimeDomain::Continuous, h, &inputs, None)
-            .expect("time response");
+        let response =
+            simulate(&system, TimeDomain::Continuous, h, &inputs, None).expect("time response");
 
         // frequency domain: (−ω²M + K − q·diag(scale)·H(ik)) ξ(ω) = [0, 0, T(ω)], with the
         // spectrum of the piecewise-linear input the simulation sees (DFT × sinc²(ωh/2))

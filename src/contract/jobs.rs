@@ -4,6 +4,10 @@
 
 use serde_json::{json, Value};
 
+use crate::contract::aeroelastic::{
+    check_aeroelastic_against_model, parse_aeroelastic_options, resolved_aeroelastic_options_json,
+    run_aeroelastic,
+};
 use crate::contract::dataset::{parse_dataset, DatasetLimits};
 use crate::contract::discretize::{
     check_discretize_against_model, parse_discretize_options, resolved_discretize_options_json,
@@ -25,16 +29,23 @@ pub enum JobKind {
     Realize,
     Reduce,
     Discretize,
+    Aeroelastic,
 }
 
 impl JobKind {
-    pub const ALL: [JobKind; 3] = [JobKind::Realize, JobKind::Reduce, JobKind::Discretize];
+    pub const ALL: [JobKind; 4] = [
+        JobKind::Realize,
+        JobKind::Reduce,
+        JobKind::Discretize,
+        JobKind::Aeroelastic,
+    ];
 
     pub fn as_str(self) -> &'static str {
         match self {
             JobKind::Realize => "realize",
             JobKind::Reduce => "reduce",
             JobKind::Discretize => "discretize",
+            JobKind::Aeroelastic => "aeroelastic",
         }
     }
 
@@ -46,7 +57,7 @@ impl JobKind {
     pub fn input_field(self) -> &'static str {
         match self {
             JobKind::Realize => "dataset_id",
-            JobKind::Reduce | JobKind::Discretize => "model_id",
+            JobKind::Reduce | JobKind::Discretize | JobKind::Aeroelastic => "model_id",
         }
     }
 }
@@ -82,6 +93,11 @@ pub fn job_options(
             let parsed = parse_discretize_options(options)?;
             check_discretize_against_model(&parsed, model, "model_id")?;
             resolved_discretize_options_json(&parsed)
+        }
+        (JobKind::Aeroelastic, InputFacts::Model(model)) => {
+            let parsed = parse_aeroelastic_options(options)?;
+            check_aeroelastic_against_model(&parsed, model, "model_id")?;
+            resolved_aeroelastic_options_json(&parsed)
         }
         _ => {
             return Err(Problem::invalid_field(
@@ -133,6 +149,10 @@ pub fn run_job(
         (JobKind::Discretize, JobData::Model(body)) => {
             let options = parse_discretize_options(options)?;
             run_discretize(&stored_model(body)?, &options, "model_id", monitor)
+        }
+        (JobKind::Aeroelastic, JobData::Model(body)) => {
+            let options = parse_aeroelastic_options(options)?;
+            run_aeroelastic(&stored_model(body)?, &options, "model_id", monitor)
         }
         (kind, _) => Err(Problem::new(
             500,

@@ -2,6 +2,7 @@
 //! and the response shapes, shared by the command line and the service. It translates; the
 //! engine computes.
 
+pub mod aeroelastic;
 pub mod dataset;
 pub mod discretize;
 pub mod import;

@@ -93,6 +93,10 @@ pub fn router(state: AppState) -> Router {
             "/v1/models/{id}/evaluate",
             axum::routing::post(models::evaluate),
         )
+        .route(
+            "/v1/models/{id}/simulate",
+            axum::routing::post(models::simulate),
+        )
         .route("/v1/models/{id}/plots/{file}", get(plots::plot))
         .route("/v1/jobs", get(jobs::list).post(jobs::create))
         .route("/v1/jobs/{id}", get(jobs::get).delete(jobs::cancel))

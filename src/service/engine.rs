@@ -174,6 +174,15 @@ pub fn evaluate(instance: &Instance, request: &Value) -> ApiResult<Value> {
     Ok(instance.evaluate_json(request)?)
 }
 
+/// The time response of a stored model (`POST /v1/models/{id}/simulate`).
+pub fn simulate(model_body: &str, request: &Value) -> ApiResult<Value> {
+    use crate::contract::aeroelastic::{parse_simulate_request, run_simulate};
+    let model: StoredModel = serde_json::from_str(model_body)
+        .map_err(|e| ApiError::internal(format!("the stored model cannot be read: {e}")))?;
+    let request = parse_simulate_request(request)?;
+    Ok(run_simulate(&model, &request)?)
+}
+
 /// What a job needs on its thread.
 pub struct JobInput {
     pub job_id: String,

@@ -56,6 +56,7 @@ pub enum JobKind {
     Realize,
     Reduce,
     Discretize,
+    Aeroelastic,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -716,6 +717,34 @@ pub struct EvaluateResponse {
     pub im: Vec<Vec<Vec<f64>>>,
 }
 
+/// Body of `POST /v1/models/{id}/simulate`: inputs sampled every `time_step`, linear in
+/// between (exact first-order hold of a continuous model; a discrete model's recursion, with
+/// `time_step` its sampling time). A model with a D2 term (it needs the input's second
+/// derivative) is a 422 naming `model_id`: assemble it into an aeroelastic model first, or
+/// realize it with `polynomial_degree` ≤ 1.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"time_step": 0.012, "inputs": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.01]], "initial_state": null}))]
+pub struct SimulateRequest {
+    /// Seconds between input rows, > 0.
+    pub time_step: f64,
+    /// `[n_steps][n_inputs]`, u(t_k) at t_k = k·time_step; at most `server.simulate_max_steps`
+    /// rows.
+    pub inputs: Vec<Vec<f64>>,
+    /// x(0), one value per state of the model's ODE form (zero when absent).
+    pub initial_state: Option<Vec<f64>>,
+    /// Required for a parametric model, forbidden otherwise.
+    pub mach: Option<f64>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct SimulateResponse {
+    /// t_k = k·time_step
+    pub time: Vec<f64>,
+    /// `[n_steps][n_outputs]`
+    pub outputs: Vec<Vec<f64>>,
+}
+
 #[derive(Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RealizeMethod {
@@ -959,6 +988,7 @@ pub enum JobRequest {
     Realize(RealizeJobRequest),
     Reduce(ReduceJobRequest),
     Discretize(DiscretizeJobRequest),
+    Aeroelastic(AeroelasticJobRequest),
 }
 
 #[derive(Serialize, ToSchema)]
@@ -1010,6 +1040,65 @@ pub struct DiscretizeJobRequest {
     #[schema(min_length = 1)]
     pub model_id: String,
     pub options: Option<DiscretizeOptions>,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AeroelasticKind {
+    Aeroelastic,
+}
+
+/// The structure of an aeroelastic model: n_s × n_s real matrices in the generalized
+/// coordinates that are the aerodynamic model's (dataset's) first n_s inputs and outputs (n_s
+/// is the size of `mass`); further inputs are external inputs (control surfaces, gust),
+/// further outputs are loads. M ü + C u̇ + K u = q·diag(output_scale)·Q(ik)·u + f, with
+/// q = ρV²/2 and k = ωb/V (NASTRAN's MHH, BHH, KHH and QHH convention). A size that does not
+/// match the model, or a mass matrix that is not symmetric positive definite, is a 422
+/// naming the field.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Structure {
+    /// M, symmetric positive definite (array of rows).
+    pub mass: Vec<Vec<f64>>,
+    /// K (array of rows).
+    pub stiffness: Vec<Vec<f64>>,
+    /// C (array of rows); zero when absent.
+    pub damping: Option<Vec<Vec<f64>>>,
+    /// Modal damping ratios ζ_i, adding 2ζ_i√(k_ii m_ii) on the diagonal of C (modal
+    /// coordinates: M and K diagonal).
+    pub damping_ratios: Option<Vec<f64>>,
+    /// One factor per generalized force (n_s) or per aerodynamic output (the loads too);
+    /// default ones. Paper 000's typical section: [−1, 2, 2] with a density of 2κ/(πb²).
+    pub output_scale: Option<Vec<f64>>,
+}
+
+/// Options of an `aeroelastic` job: the continuous-time aeroelastic state space in seconds
+/// at one flight condition (paper 000 eq. 2), state x = [u, u̇, x_a], inputs [external
+/// inputs, generalized forces], outputs [u, u̇, loads].
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AeroelasticOptions {
+    pub structure: Structure,
+    /// b of k = ωb/V (NASTRAN's REFC/2), > 0.
+    pub reference_length: f64,
+    /// ρ, > 0.
+    pub density: f64,
+    /// V, > 0 (reference lengths per second).
+    pub velocity: f64,
+    /// Required for a parametric model (the instance at this Mach), forbidden otherwise.
+    pub mach: Option<f64>,
+}
+
+/// An aeroelastic job: the aeroelastic model of a stored aerodynamic model in reduced
+/// frequency with a structure, at one flight condition.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"kind": "aeroelastic", "model_id": "…", "options": {"structure": {"mass": [[1.0, 0.2], [0.2, 0.5]], "stiffness": [[3684.5, 0.0], [0.0, 5000.0]]}, "reference_length": 0.5, "density": 0.2114, "velocity": 60.0}}))]
+pub struct AeroelasticJobRequest {
+    pub kind: AeroelasticKind,
+    #[schema(min_length = 1)]
+    pub model_id: String,
+    pub options: AeroelasticOptions,
 }
 
 #[derive(Serialize, ToSchema)]

@@ -152,7 +152,7 @@ fn kind_and_input(fields: &Map<String, Value>) -> ApiResult<(JobKind, JobInput)>
     if let Some(name) = fields.keys().find(|k| !FIELDS.contains(&k.as_str())) {
         return Err(ApiError::invalid(name, "unknown field"));
     }
-    let kinds = "\"realize\", \"reduce\" or \"discretize\"";
+    let kinds = "\"realize\", \"reduce\", \"discretize\" or \"aeroelastic\"";
     let kind = match fields.get("kind") {
         None => return Err(ApiError::invalid("kind", format!("required: {kinds}"))),
         Some(v) => v
@@ -187,7 +187,7 @@ fn kind_and_input(fields: &Map<String, Value>) -> ApiResult<(JobKind, JobInput)>
     };
     let input = match kind {
         JobKind::Realize => JobInput::Dataset(id),
-        JobKind::Reduce | JobKind::Discretize => JobInput::Model(id),
+        JobKind::Reduce | JobKind::Discretize | JobKind::Aeroelastic => JobInput::Model(id),
     };
     Ok((kind, input))
 }

@@ -19,7 +19,7 @@ use crate::service::extract::{JsonBytes, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
 use crate::service::schema::{
     EvaluateRequest, EvaluateResponse, Form, ModelImport, ModelPage, ModelSummary, Problem,
-    StateSpace,
+    SimulateRequest, SimulateResponse, StateSpace,
 };
 use crate::service::store::{Cursor, DeleteOutcome};
 
@@ -351,4 +351,50 @@ async fn build_instance(
     let built = Arc::new(built);
     state.cache.insert(key.clone(), built.clone());
     Ok(built)
+}
+
+#[utoipa::path(
+    post, path = "/v1/models/{id}/simulate", operation_id = "simulate_model", tag = "models",
+    summary = "The time response to inputs sampled every time_step, linear in between (exact first-order hold of a continuous model; a discrete model's recursion)",
+    params(("id" = String, Path, description = "model id")),
+    request_body(content = SimulateRequest, content_type = "application/json"),
+    responses(
+        (status = 200, body = SimulateResponse),
+        (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "unknown id", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request (`time_step`, `inputs`, `initial_state`, `mach`), more steps than server.simulate_max_steps, a model with a D2 term or a singular descriptor E (`model_id`)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn simulate(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    PathId(id): PathId,
+    query: QueryPairs,
+    JsonBytes(body): JsonBytes,
+) -> ApiResult<Response> {
+    query.only(&[])?;
+    let request = crate::service::handlers::parse_body(&state, body).await?;
+    let steps = request
+        .get("inputs")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let limit = state.config.server.simulate_max_steps;
+    if steps > limit {
+        return Err(ApiError::invalid(
+            "inputs",
+            format!("{steps} steps; at most {limit} per request (server.simulate_max_steps)"),
+        ));
+    }
+    let model_body = state
+        .store
+        .get_model_body(&caller.tenant, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    // parsed, integrated and written out on the pool: 10⁶ steps are tens of megabytes
+    let body = state
+        .compute
+        .run(move || json_bytes(&engine::simulate(&model_body, &request)?))
+        .await?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
 }
