@@ -6,7 +6,8 @@
 
 use faer::{c64, Mat};
 
-use crate::support::{load_dataset, read_data};
+mod support;
+use support::{load_dataset, read_data};
 
 use aerorom::contract::model::run_realize;
 use aerorom::contract::options::parse_realize_options;
@@ -69,13 +70,19 @@ fn structure() -> StructureInput {
 }
 
 const MACHS: [f64; 2] = [0.15, 0.52];
+/// Steps of the record compared (6 s): the undamped flap mode is weakly unstable at half the
+/// bending–torsion flutter speed in this data (g ≈ +0.004 at Mach 0.15 by both methods), so
+/// over a long record its growth, from the pulse's tiny content at its frequency, would
+/// dominate the simulation, and the two-sided frequency-domain solution has no growing
+/// term. The heave and pitch modes have decayed by e^{-15} in 6 s.
+const COMPARED: usize = 500;
 
 fn flutter_job(method: FlutterMethod) -> FlutterJob {
     FlutterJob {
         structure: structure(),
         reference_length: B,
         densities: vec![density()],
-        velocities: (0..80).map(|i| 5.0 + 5.0 * i as f64).collect(),
+        velocities: (0..75).map(|i| 30.0 + 5.0 * i as f64).collect(),
         machs: MACHS.to_vec(),
         method,
         tolerance: 1e-8,
@@ -91,22 +98,36 @@ fn first_flutter(case: &aerorom::numerics::aeroelastic::analysis::FlutterCase) -
     (c.velocity, c.frequency_hz)
 }
 
-/// 4-point Lagrange interpolation of the sampled H(ik) in k (clamped to the sampled range).
-fn interpolate(k_samples: &[f64], values: &[Mat<c64>], k: f64) -> Mat<c64> {
+/// 4-point Lagrange interpolation of the sampled H(ik) in k and its k-derivative (clamped
+/// to the sampled range: below the first sample k = 1e-4, H is its value there).
+fn interpolate(k_samples: &[f64], values: &[Mat<c64>], k: f64) -> (Mat<c64>, Mat<c64>) {
     let n = k_samples.len();
+    let inside = k >= k_samples[0];
     let k = k.clamp(k_samples[0], k_samples[n - 1]);
     let m = k_samples.partition_point(|&x| x <= k).clamp(2, n - 2);
     let nodes = [m - 2, m - 1, m, m + 1];
-    let mut out = Mat::<c64>::zeros(values[0].nrows(), values[0].ncols());
+    let (rows, cols) = (values[0].nrows(), values[0].ncols());
+    let mut value = Mat::<c64>::zeros(rows, cols);
+    let mut slope = Mat::<c64>::zeros(rows, cols);
     for &a in &nodes {
-        let w: f64 = nodes
-            .iter()
-            .filter(|&&b| b != a)
-            .map(|&b| (k - k_samples[b]) / (k_samples[a] - k_samples[b]))
-            .product();
-        out += &values[a] * faer::Scale(c64::new(w, 0.0));
+        let others: Vec<usize> = nodes.iter().copied().filter(|&b| b != a).collect();
+        let denominator: f64 = others.iter().map(|&b| k_samples[a] - k_samples[b]).product();
+        let w: f64 = others.iter().map(|&b| k - k_samples[b]).product::<f64>() / denominator;
+        let dw: f64 = (0..3)
+            .map(|skip| {
+                others
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != skip)
+                    .map(|(_, &b)| k - k_samples[b])
+                    .product::<f64>()
+            })
+            .sum::<f64>()
+            / denominator;
+        value += &values[a] * faer::Scale(c64::new(w, 0.0));
+        slope += &values[a] * faer::Scale(c64::new(if inside { dw } else { 0.0 }, 0.0));
     }
-    out
+    (value, slope)
 }
 
 /// Radix-2 FFT, sign −1 forward (len a power of 2).
@@ -184,17 +205,26 @@ fn torque(t: f64) -> f64 {
 #[test]
 fn possio_flap_section_flutter_and_torque_pulse_response() {
     let dataset = load_dataset("possio_train.json");
-    let options = parse_realize_options(Some(
-        &serde_json::json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6}),
-    ))
-    .expect("options");
-    let model = run_realize(&dataset, &options, &NoMonitor)
-        .expect("global-basis model")
-        .to_model()
-        .expect("engine model");
+    let realize = |options: serde_json::Value| {
+        let options = parse_realize_options(Some(&options)).expect("options");
+        run_realize(&dataset, &options, &NoMonitor)
+            .expect("global-basis model")
+            .to_model()
+            .expect("engine model")
+    };
+    // paper 000 §4.2: global basis, σ cut-off 1e-6. The flutter roots from its descriptor
+    // form (the improper part in its infinite eigenvalues); the time response needs an ODE
+    // form, with the paper's infinite-pole tolerance 2 (poles beyond |s̄| = 2 go into the
+    // polynomial part: with the default cut-off the polynomial part of this model is
+    // O(1e6) and cancels against its poles, exact on the data but not beyond k = 2.2).
+    let descriptor = realize(serde_json::json!(
+        {"parametric": {"method": "global_basis"}, "tolerance": 1e-6, "form": "descriptor"}
+    ));
+    let model = realize(serde_json::json!(
+        {"parametric": {"method": "global_basis"}, "tolerance": 1e-6, "pole_cutoff": 2.0}
+    ));
     let check = load_dataset("possio_check.json");
-
-    let ss = jobs::flutter_model(&model, &flutter_job(FlutterMethod::StateSpace), &NoMonitor)
+    let ss = jobs::flutter_model(&descriptor, &flutter_job(FlutterMethod::StateSpace), &NoMonitor)
         .expect("state-space flutter");
     let pk = jobs::flutter_data(&check.data, &flutter_job(FlutterMethod::Pk), &NoMonitor)
         .expect("p-k flutter");
@@ -207,6 +237,20 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
         .collect();
 
     for (m, mach) in MACHS.iter().enumerate() {
+        if std::env::var("POSSIO_DEBUG").is_ok() {
+            for (label, case) in [("ss", &ss.cases[m]), ("pk", &pk.cases[m])] {
+                for (i, v) in case.velocities.iter().enumerate().step_by(2) {
+                    let row: Vec<String> = case
+                        .modes
+                        .iter()
+                        .map(|c| format!("{:8.3} Hz g {:8.4} k {:6.3}", c.frequency_hz[i], c.damping[i].unwrap_or(f64::NAN), c.reduced_frequency[i]))
+                        .collect();
+                    println!("{label} M{mach} V {v:6.1}: {}", row.join(" | "));
+                }
+                println!("{label} crossings {:?}", case.crossings);
+            }
+            println!("warnings {:?}", pk.warnings);
+        }
         let (v_ss, f_ss) = first_flutter(&ss.cases[m]);
         let (v_pk, f_pk) = first_flutter(&pk.cases[m]);
         println!(
@@ -248,28 +292,51 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
         let response =
             simulate(&system, TimeDomain::Continuous, h, &inputs, None).expect("time response");
 
-        // frequency domain: (−ω²M + K − q·diag(scale)·H(ik)) ξ(ω) = [0, 0, T(ω)], with the
-        // spectrum of the piecewise-linear input the simulation sees (DFT × sinc²(ωh/2))
+        // Frequency domain on the line Re s = σ (exponential window): the undamped flap mode
+        // is weakly unstable here (see COMPARED), so the plain inverse FFT would give the
+        // two-sided, not the causal, response. With σ above every growth rate,
+        // (M s² + K − q·diag(scale)·H(s̄)) ξ(s) = [0, 0, T(s)] at s = σ + iω_j, s̄ = s·b/V,
+        // H continued off the sampled axis to first order, H(ε + ik) ≈ H(ik) − iε·dH/dk
+        // (Cauchy–Riemann), ε = σb/V; T(s) the spectrum of the piecewise-linear input the
+        // simulation sees: DFT of e^{−σt_n}T(t_n) × h·(sinh(sh/2)/(sh/2))² / h; then
+        // ξ(t_n) = e^{σt_n}·IFFT.
+        let growth = system
+            .a
+            .eigen()
+            .expect("eigenvalues of the aeroelastic state matrix")
+            .S()
+            .column_vector()
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let sigma = (2.0 * growth).max(0.1);
+        println!("Mach {mach}: largest growth rate {growth:.4} 1/s, window σ = {sigma:.4} 1/s");
         let values: Vec<Mat<c64>> = check.data.samples[m].values.clone();
         let q = 0.5 * density() * velocity * velocity;
         let (mm, kk) = (mass(), stiffness());
-        let mut spectrum: Vec<c64> = inputs.iter().map(|u| c64::new(u[2], 0.0)).collect();
+        let mut spectrum: Vec<c64> = inputs
+            .iter()
+            .enumerate()
+            .map(|(i, u)| c64::new(u[2] * (-sigma * i as f64 * h).exp(), 0.0))
+            .collect();
         fft(&mut spectrum, false);
+        let epsilon = sigma * B / velocity;
         let mut outputs = vec![vec![c64::new(0.0, 0.0); n]; 3];
         for j in 0..=n / 2 {
             let omega = 2.0 * PI * j as f64 / (n as f64 * h);
-            let hk = interpolate(&k_samples, &values, omega * B / velocity);
-            let x = 0.5 * omega * h;
-            let sinc2 = if x == 0.0 { 1.0 } else { (x.sin() / x).powi(2) };
+            let s = c64::new(sigma, omega);
+            let (hk, slope) = interpolate(&k_samples, &values, omega * B / velocity);
+            let hs = &hk - &slope * faer::Scale(c64::new(0.0, epsilon));
+            let x = s * (0.5 * h);
+            let hold = (x.sinh() / x).powi(2);
             let a: [[c64; 3]; 3] = std::array::from_fn(|r| {
                 std::array::from_fn(|c| {
-                    c64::new(kk[(r, c)] - omega * omega * mm[(r, c)], 0.0)
-                        - hk[(r, c)] * (q * OUTPUT_SCALE[r])
+                    s * s * mm[(r, c)] + kk[(r, c)] - hs[(r, c)] * (q * OUTPUT_SCALE[r])
                 })
             });
             let xi = solve3(
                 a,
-                [c64::new(0.0, 0.0), c64::new(0.0, 0.0), spectrum[j] * sinc2],
+                [c64::new(0.0, 0.0), c64::new(0.0, 0.0), spectrum[j] * hold],
             );
             for r in 0..3 {
                 outputs[r][j] = xi[r];
@@ -278,10 +345,18 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
                 }
             }
         }
-        for (r, name) in ["h/b", "θ", "β"].iter().enumerate() {
+        for r in 0..3 {
             fft(&mut outputs[r], true);
-            let reference: Vec<f64> = outputs[r].iter().map(|z| z.re / n as f64).collect();
-            let simulated: Vec<f64> = response.outputs.iter().map(|y| y[r]).collect();
+            for (i, z) in outputs[r].iter_mut().enumerate() {
+                *z *= (sigma * i as f64 * h).exp() / n as f64;
+            }
+        }
+        for (r, name) in ["h/b", "θ", "β"].iter().enumerate() {
+            let reference: Vec<f64> = outputs[r][..COMPARED].iter().map(|z| z.re).collect();
+            let simulated: Vec<f64> = response.outputs[..COMPARED]
+                .iter()
+                .map(|y| y[r])
+                .collect();
             let diff: f64 = reference
                 .iter()
                 .zip(&simulated)
@@ -289,6 +364,12 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
                 .sum::<f64>()
                 .sqrt();
             let norm: f64 = reference.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if std::env::var("POSSIO_DEBUG").is_ok() {
+                for i in [0usize, 10, 25, 50, 75, 100, 150, 200, 300, 400, 499, 1000, 2000, 4000] {
+                    let fd = outputs[r][i].re;
+                    println!("{name} t {:.3}: sim {:.6e} fd {:.6e}", i as f64 * h, response.outputs[i][r], fd);
+                }
+            }
             println!(
                 "Mach {mach}, V = {velocity:.3} m/s: {name} normalized L2 difference {:.3e}",
                 diff / norm

@@ -20,8 +20,10 @@ pub struct AeroelasticJob {
     pub mach: Option<f64>,
 }
 
-/// The aerodynamic model's realization an aeroelastic assembly reads: its ODE form where it
-/// has one, else its descriptor form; it must be a continuous model in reduced frequency.
+/// The aerodynamic model's realization an aeroelastic assembly reads: the form the model was
+/// built in (realize's `form`: the ODE form with its polynomial part D0, D1, D2, or the
+/// descriptor form, whose improper part is in its infinite eigenvalues); it must be a
+/// continuous model in reduced frequency.
 pub fn aerodynamic_instance(model: &Model, mach: Option<f64>) -> Result<Instance, Error> {
     if model.unit() != FrequencyUnit::Reduced {
         return Err(Error::option(
@@ -37,9 +39,7 @@ pub fn aerodynamic_instance(model: &Model, mach: Option<f64>) -> Result<Instance
             "is a discrete-time model: aeroelastic analysis reads continuous-time models",
         ));
     }
-    model
-        .instance(mach, Some(Form::Ode))
-        .or_else(|_| model.instance(mach, Some(Form::Descriptor)))
+    model.instance(mach, None)
 }
 
 pub fn aeroelastic(
