@@ -11,6 +11,7 @@ use support::{load_dataset, read_data};
 
 use aerorom::contract::model::run_realize;
 use aerorom::contract::options::parse_realize_options;
+use aerorom::numerics::aeroelastic::analysis::FlutterCase;
 use aerorom::numerics::aeroelastic::crossings::CrossingKind;
 use aerorom::numerics::aeroelastic::{Flight, StructureInput};
 use aerorom::numerics::jobs::{self, AeroelasticJob, FlutterJob, FlutterMethod};
@@ -87,15 +88,6 @@ fn flutter_job(method: FlutterMethod) -> FlutterJob {
         method,
         tolerance: 1e-8,
     }
-}
-
-fn first_flutter(case: &aerorom::numerics::aeroelastic::analysis::FlutterCase) -> (f64, f64) {
-    let c = case
-        .crossings
-        .iter()
-        .find(|c| c.kind == CrossingKind::Flutter)
-        .expect("the section flutters in the range");
-    (c.velocity, c.frequency_hz)
 }
 
 /// 4-point Lagrange interpolation of the sampled H(ik) in k and its k-derivative (clamped
@@ -251,23 +243,38 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
             }
             println!("warnings {:?}", pk.warnings);
         }
-        let (v_ss, f_ss) = first_flutter(&ss.cases[m]);
-        let (v_pk, f_pk) = first_flutter(&pk.cases[m]);
-        println!(
-            "Mach {mach}: state space V_F = {v_ss:.4} m/s, f_F = {f_ss:.4} Hz; p-k V_F = \
-             {v_pk:.4} m/s, f_F = {f_pk:.4} Hz"
-        );
+        // every flutter crossing, by both methods, in the same order of velocity
+        let flutters = |case: &FlutterCase| -> Vec<(usize, f64, f64)> {
+            case.crossings
+                .iter()
+                .filter(|c| c.kind == CrossingKind::Flutter)
+                .map(|c| (c.mode, c.velocity, c.frequency_hz))
+                .collect()
+        };
+        let (by_ss, by_pk) = (flutters(&ss.cases[m]), flutters(&pk.cases[m]));
+        for ((mode, v_ss, f_ss), (_, v_pk, f_pk)) in by_ss.iter().zip(&by_pk) {
+            let what = if *mode == 2 { "flap" } else { "bending-torsion" };
+            println!(
+                "Mach {mach} {what} flutter: state space V_F = {v_ss:.4} m/s, f_F = {f_ss:.4} \
+                 Hz; p-k V_F = {v_pk:.4} m/s, f_F = {f_pk:.4} Hz"
+            );
+            assert!((v_ss - v_pk).abs() < 0.01 * v_pk, "Mach {mach}: {v_ss} vs {v_pk}");
+            assert!((f_ss - f_pk).abs() < 0.01 * f_pk, "Mach {mach}: {f_ss} vs {f_pk}");
+        }
         assert!(
-            (v_ss - v_pk).abs() < 0.01 * v_pk,
-            "Mach {mach}: {v_ss} vs {v_pk}"
-        );
-        assert!(
-            (f_ss - f_pk).abs() < 0.01 * f_pk,
-            "Mach {mach}: {f_ss} vs {f_pk}"
+            !by_pk.is_empty() && by_ss.len() == by_pk.len(),
+            "Mach {mach}: {by_ss:?} vs {by_pk:?}"
         );
 
-        // the torque pulse at half the flutter speed
-        let velocity = 0.5 * v_pk;
+        // The torque pulse at half the bending–torsion flutter speed (heave and pitch, modes
+        // 0 and 1 in vacuo; at Mach 0.52 the undamped flap mode 2 flutters first, at a speed
+        // whose half puts its reduced frequency beyond the sampled k = 2.2).
+        let v_f = by_pk
+            .iter()
+            .find(|(mode, _, _)| *mode < 2)
+            .map(|(_, v, _)| *v)
+            .expect("bending-torsion flutter in the range");
+        let velocity = 0.5 * v_f;
         let flight = Flight {
             reference_length: B,
             density: density(),
