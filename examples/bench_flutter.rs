@@ -69,13 +69,17 @@ fn main() {
         .collect();
     let structure = StructureInput {
         mass: Mat::identity(MODES, MODES),
-        stiffness: Mat::from_fn(MODES, MODES, |i, j| {
-            if i == j {
-                omega[i] * omega[i]
-            } else {
-                0.0
-            }
-        }),
+        stiffness: Mat::from_fn(
+            MODES,
+            MODES,
+            |i, j| {
+                if i == j {
+                    omega[i] * omega[i]
+                } else {
+                    0.0
+                }
+            },
+        ),
         damping: None,
         damping_ratios: Some(vec![0.01; MODES]),
         output_scale: None,
