@@ -20,6 +20,7 @@ mod engine_reference;
 mod engine_robustness;
 mod engine_simulate;
 mod fleet_postgres;
+mod http_aeroelastic;
 mod http_auth;
 mod http_bad_input;
 mod http_concurrency;
