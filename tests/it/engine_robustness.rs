@@ -581,7 +581,10 @@ fn must_be_exact(case: &Case) -> bool {
     let tolerance = case.options["tolerance"].as_f64();
     let degree = case.options["polynomial_degree"].as_u64().unwrap_or(0);
     let proper = case.system.d1.iter().flatten().all(|&x| x == 0.0);
+    // a grid so narrow that its points round to equal values is an invalid dataset
+    let distinct = case.frequencies.windows(2).all(|w| w[0] < w[1]);
     case.noise == 0.0
+        && distinct
         && tolerance.is_some_and(|t| t <= 1e-8)
         && case.options["tangential"] == "block"
         && case.frequencies.len() >= 2 * (case.system.poles.len() + 2)
