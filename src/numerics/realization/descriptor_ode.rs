@@ -60,6 +60,7 @@ fn with_polynomial_part(model: &StateSpace, e: &Mat<f64>) -> Result<StateSpace, 
         polynomial_degree: 2,
         pole_count: None,
         truncate_residues: true,
+        hinf_refit: false,
     };
     let fit = FitSet {
         omegas: &grid,
