@@ -4,6 +4,9 @@
 //! paper's torque pulse (§5) by `simulate` against the frequency-domain solution of the
 //! equations of motion with the sampled forces, computed here (per-frequency solve, FFT).
 
+// index loops read like the textbook elimination and recursion they check
+#![allow(clippy::needless_range_loop)]
+
 use faer::{c64, Mat};
 
 use crate::support::{load_dataset, read_data};

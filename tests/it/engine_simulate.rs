@@ -1,6 +1,9 @@
 //! Time responses (first-order hold for continuous models, the recursion for discrete ones)
 //! against closed-form solutions and an independent fine Runge–Kutta integration.
 
+// index loops read like the textbook elimination and recursion they check
+#![allow(clippy::needless_range_loop)]
+
 use faer::Mat;
 
 use aerorom::numerics::models::simulate::simulate;

@@ -4,6 +4,9 @@
 //! solved here, its simulated step response against the static solution, and bad input is a
 //! 422 naming the field at POST time.
 
+// index loops read like the textbook elimination and recursion they check
+#![allow(clippy::needless_range_loop)]
+
 use std::time::Duration;
 
 use crate::support::server::{assert_problem, Server};
