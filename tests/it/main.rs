@@ -9,6 +9,7 @@ mod cli_op4;
 mod cli_plots;
 mod cli_realize;
 mod cli_reduce;
+mod cli_simulate;
 mod container;
 mod engine_discretize;
 mod engine_flutter;
