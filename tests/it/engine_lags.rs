@@ -411,8 +411,8 @@ fn optimized_minimum_state_lags_match_or_beat_nelder_mead_at_8_lags() {
 }
 
 #[test]
-#[ignore = "issue 21 item 5 not met: the variable projection stops at a higher cost than \
-            Nelder–Mead at 16 lags (1.73e-4 against 9.45e-5 with the n/2 growth start tried)"]
+#[ignore = "issue 21 item 5 not met: at 16 lags the variable projection stops at cost \
+            1.73e-4, above Nelder–Mead's 9.45e-5 and Karpel–Strul's fixed roots' 1.18e-4"]
 fn optimized_minimum_state_lags_match_or_beat_nelder_mead_at_16_lags() {
     optimized_lags_against_nelder_mead(16);
 }
