@@ -102,8 +102,6 @@ pub fn fit_states_weighted(
             ));
         }
         prepared.weights[..prepared.n_data].copy_from_slice(given);
-        // the caller's weights are defined at the samples only
-        prepared.weights_between = false;
     }
     check_determined(&prepared, states, options.polynomial_degree)?;
     let mut singular_values = Vec::new();
@@ -354,54 +352,20 @@ const LAWSON_PATIENCE: usize = 3;
 /// The fit and held-out errors are worst cases over frequencies; least squares spreads
 /// the error instead. Lawson's iteration turns the weighted least-squares fit into a minimax
 /// one: the weight of each point grows with the error it keeps. The model with the smallest
-/// worst relative error is kept (the least-squares one if no round improves on it). On dense
-/// data the worst case is taken over the band, not only at the samples: the points between
-/// samples of `between_samples` are targets as well (a minimax fit at the samples alone lets
-/// its error peak between them).
+/// worst relative error is kept (the least-squares one if no round improves on it).
 fn lawson(
     start: RankOneModel,
     prepared: &Prepared,
     monitor: &dyn Monitor,
 ) -> Result<RankOneModel, Error> {
-    // the minimax targets: the samples, then the checks between them (dense data only)
-    let checks = if prepared.sparse || !prepared.weights_between {
-        Checks::default()
-    } else {
-        between_samples(prepared, &start)
-    };
-    let n_samples = prepared.n_data;
-    let n = n_samples + checks.omegas.len();
-    let target_omegas: Vec<f64> = prepared.omegas[..n_samples]
-        .iter()
-        .chain(&checks.omegas)
-        .copied()
-        .collect();
-    let target_values: Vec<&Mat<c64>> = prepared.values[..n_samples]
-        .iter()
-        .chain(&checks.values)
-        .collect();
-    let target_weights: Vec<f64> = prepared.weights[..n_samples]
-        .iter()
-        .chain(&checks.weights)
-        .copied()
-        .collect();
-    // every point of the fit: the targets, then the points between samples of sparse data
-    let all_omegas: Vec<f64> = target_omegas
-        .iter()
-        .chain(&prepared.omegas[n_samples..])
-        .copied()
-        .collect();
-    let all_values: Vec<Mat<c64>> = target_values
-        .iter()
-        .map(|h| (*h).clone())
-        .chain(prepared.values[n_samples..].iter().cloned())
-        .collect();
+    let n = prepared.n_data;
+    // the errors at the samples; the points between them keep their weights
     let worst = |m: &RankOneModel| -> Vec<f64> {
-        m.response(&target_omegas)
+        m.response(&prepared.omegas[..n])
             .iter()
-            .zip(&target_values)
-            .zip(&target_weights)
-            .map(|((h, d), w)| (h - *d).norm_l2() * w)
+            .zip(&prepared.values[..n])
+            .zip(&prepared.weights[..n])
+            .map(|((h, d), w)| (h - d).norm_l2() * w)
             .collect()
     };
     let mut errors = worst(&start);
@@ -420,15 +384,21 @@ fn lawson(
             *l *= e / total;
         }
         // normalized so that the samples keep their total weight against the points between
-        let weights: Vec<f64> = target_weights
+        let weights: Vec<f64> = prepared
+            .weights
             .iter()
-            .zip(&lawson)
-            .map(|(w, l)| w * (n as f64 * l).sqrt())
-            .chain(prepared.weights[n_samples..].iter().copied())
+            .enumerate()
+            .map(|(k, w)| {
+                if k < n {
+                    w * (n as f64 * lawson[k]).sqrt()
+                } else {
+                    *w
+                }
+            })
             .collect();
         let data = WeightedData {
-            omegas: &all_omegas,
-            values: &all_values,
+            omegas: &prepared.omegas,
+            values: &prepared.values,
             weights: &weights,
         };
         model = refine(model, &data, LAWSON_ITERATIONS, monitor)?;
@@ -447,90 +417,6 @@ fn lawson(
         }
     }
     Ok(best)
-}
-
-/// Points between samples with data and weights: the minimax targets Lawson's iteration adds
-/// to the samples.
-#[derive(Default)]
-struct Checks {
-    omegas: Vec<f64>,
-    values: Vec<Mat<c64>>,
-    weights: Vec<f64>,
-}
-
-/// The midpoint (in ln ω, or ω where the band starts at 0) of each interval between
-/// consecutive samples that has two samples on either side, with the cubic through those
-/// four as its data: a minimax fit at the samples has its error extrema between them, and
-/// one point per interval halves the distance from any of them to a target. The cubic's
-/// value is the mean of the two quadratics through three of the four; their difference, of
-/// the order of h³ against the cubic's h⁴, bounds its error (on Theodorsen's 100 samples the
-/// cubic's error is under 3 % of the bound), and a midpoint is kept only where that bound is
-/// below the worst weighted error of `start` at the samples: the level the minimax fit works
-/// at, so that the cubic's own error is far below what Lawson's weights respond to. Its
-/// weight is the geometric mean of the weights of the two samples beside it.
-fn between_samples(prepared: &Prepared, start: &RankOneModel) -> Checks {
-    let n = prepared.n_data;
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| prepared.omegas[a].total_cmp(&prepared.omegas[b]));
-    let logarithmic = order.first().is_some_and(|&k| prepared.omegas[k] > 0.0);
-    let x: Vec<f64> = order
-        .iter()
-        .map(|&k| {
-            let w = prepared.omegas[k];
-            if logarithmic {
-                w.ln()
-            } else {
-                w
-            }
-        })
-        .collect();
-    let floor = start
-        .response(&prepared.omegas[..n])
-        .iter()
-        .zip(&prepared.values[..n])
-        .zip(&prepared.weights[..n])
-        .map(|((h, d), w)| (h - d).norm_l2() * w)
-        .fold(0.0, f64::max);
-    let mut checks = Checks::default();
-    for i in 1..order.len().saturating_sub(2) {
-        let (a, b) = (x[i], x[i + 1]);
-        // false for repeated or NaN frequencies as well
-        let ordered = x[i - 1] < a && a < b && b < x[i + 2];
-        if !ordered {
-            continue;
-        }
-        let t = 0.5 * (a + b);
-        let value = |k: usize| &prepared.values[order[k]];
-        let left = quadratic(&x[i - 1..i + 2], [value(i - 1), value(i), value(i + 1)], t);
-        let right = quadratic(&x[i..i + 3], [value(i), value(i + 1), value(i + 2)], t);
-        let (wa, wb) = (prepared.weights[order[i]], prepared.weights[order[i + 1]]);
-        let weight = (wa * wb).sqrt();
-        let bound = (&left - &right).norm_l2() * weight;
-        if bound.is_nan() || bound >= floor {
-            continue;
-        }
-        checks.omegas.push(if logarithmic { t.exp() } else { t });
-        checks
-            .values
-            .push((&left + &right) * faer::Scale(c64::new(0.5, 0.0)));
-        checks.weights.push(weight);
-    }
-    checks
-}
-
-/// The quadratic through (x[m], values[m]) at t, by Lagrange's formula.
-fn quadratic(x: &[f64], values: [&Mat<c64>; 3], t: f64) -> Mat<c64> {
-    let mut sum = Mat::<c64>::zeros(values[0].nrows(), values[0].ncols());
-    for m in 0..3 {
-        let mut l = 1.0;
-        for q in 0..3 {
-            if q != m {
-                l *= (t - x[q]) / (x[m] - x[q]);
-            }
-        }
-        sum += values[m] * faer::Scale(c64::new(l, 0.0));
-    }
-    sum
 }
 
 /// The data in the variable x = s/scale and divided by their largest ‖H‖_F: the relative
@@ -552,9 +438,6 @@ struct Prepared {
     n_data: usize,
     /// fewer than EQUATIONS_PER_UNKNOWN real equations per unknown of the model
     sparse: bool,
-    /// the weights come from `weighting` (not given per sample), so a point between samples
-    /// has one too (`between_samples`)
-    weights_between: bool,
 }
 
 impl Prepared {
@@ -621,7 +504,6 @@ impl Prepared {
             },
             n_data: values.len(),
             sparse: false,
-            weights_between: true,
             values,
         }
     }
