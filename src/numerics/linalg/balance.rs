@@ -130,26 +130,17 @@ fn isolate(a: MatRef<'_, f64>) -> (Mat<f64>, Vec<usize>, usize, usize) {
         }
     };
     // rows with a zero off-diagonal part within low..high go to the bottom
-    'rows: while high > low {
-        for j in (low..high).rev() {
-            if (low..high).all(|i| i == j || m[(j, i)] == 0.0) {
-                swap(&mut m, &mut perm, j, high - 1);
-                high -= 1;
-                continue 'rows;
-            }
-        }
-        break;
+    while let Some(j) = (low..high)
+        .rev()
+        .find(|&j| (low..high).all(|i| i == j || m[(j, i)] == 0.0))
+    {
+        swap(&mut m, &mut perm, j, high - 1);
+        high -= 1;
     }
     // columns likewise to the top
-    'columns: while high > low {
-        for j in low..high {
-            if (low..high).all(|i| i == j || m[(i, j)] == 0.0) {
-                swap(&mut m, &mut perm, j, low);
-                low += 1;
-                continue 'columns;
-            }
-        }
-        break;
+    while let Some(j) = (low..high).find(|&j| (low..high).all(|i| i == j || m[(i, j)] == 0.0)) {
+        swap(&mut m, &mut perm, j, low);
+        low += 1;
     }
     (m, perm, low, high)
 }
