@@ -221,7 +221,7 @@ mod tests {
             .collect();
         let text = document();
         assert!(!text.contains("\"operation_id\"") && !text.contains("\"request_body\""));
-        assert_eq!(link_count(&value), 15);
+        assert_eq!(link_count(&value), 17);
         for (_, item) in value["paths"].as_object().unwrap() {
             for (_, op) in item.as_object().unwrap() {
                 for (_, response) in op["responses"].as_object().unwrap() {

@@ -1096,7 +1096,6 @@ pub struct DiscretizeJobRequest {
     pub options: Option<DiscretizeOptions>,
 }
 
-/// Why a job failed: the problem the job ended with, as a 422 at POST would have said it.
 #[derive(Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AeroelasticKind {
@@ -1156,6 +1155,7 @@ pub struct AeroelasticJobRequest {
     pub options: AeroelasticOptions,
 }
 
+/// Why a job failed: the problem the job ended with, as a 422 at POST would have said it.
 #[derive(Serialize, ToSchema)]
 pub struct JobErrorView {
     pub title: String,

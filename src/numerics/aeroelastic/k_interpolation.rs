@@ -151,10 +151,14 @@ mod tests {
             .map(|&x| Mat::from_fn(1, 1, |_, _| c64::new(2.0 * x + 1.0, (3.0 * x).sin())))
             .collect();
         let f = SampledForces::new(&k, &values, 1, 1, &[1.0]).unwrap();
-        for &x in &[0.013, 0.5, 1.234, 1.99] {
+        // Away from the ends the O(h⁴) accuracy of a cubic spline; within a few knots of an end
+        // the natural condition S'' = 0 (where sin'' is not 0) costs O(h²·|f''|), h = 0.05.
+        let h = 0.05;
+        for &(x, near_end) in &[(0.013, true), (0.5, false), (1.234, false), (1.99, true)] {
             let q = f.at(x)[(0, 0)];
             assert!((q.re - (2.0 * x + 1.0)).abs() < 1e-12, "{x}: {}", q.re);
-            assert!((q.im - (3.0 * x).sin()).abs() < 1e-4, "{x}: {}", q.im);
+            let bound = if near_end { h * h * 9.0 } else { 1e-4 };
+            assert!((q.im - (3.0 * x).sin()).abs() < bound, "{x}: {}", q.im);
         }
         let beyond = f.at(2.5)[(0, 0)];
         assert!((beyond.re - 6.0).abs() < 1e-9);
