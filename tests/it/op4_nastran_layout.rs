@@ -143,7 +143,7 @@ fn assert_samples(data: &Value) {
 
 #[test]
 fn the_test_writer_formats_as_fortran_does() {
-    assert_eq!(e23_16(-0.73565198788056863), "-7.3565198788056863E-01");
+    assert_eq!(e23_16(-0.7356519878805686), "-7.3565198788056863E-01");
     assert_eq!(e23_16(1.0), " 1.0000000000000000E+00");
     assert_eq!(e23_16(12345.0), " 1.2345000000000000E+04");
 }
