@@ -319,17 +319,13 @@ pub async fn evaluate(
 ) -> ApiResult<Response> {
     query.only(&[])?;
     let request = crate::service::handlers::parse_body(&state, body).await?;
-    let points = request
-        .get("frequencies")
-        .and_then(Value::as_array)
-        .map_or(0, Vec::len);
-    let limit = state.config.server.evaluate_max_points;
-    if points > limit {
-        return Err(ApiError::invalid(
-            "frequencies",
-            format!("{points} points; at most {limit} per request (server.evaluate_max_points)"),
-        ));
-    }
+    at_most(
+        &request,
+        "frequencies",
+        "points",
+        state.config.server.evaluate_max_points,
+        "server.evaluate_max_points",
+    )?;
     let mach = match request.get("mach") {
         None | Some(Value::Null) => None,
         Some(Value::Number(n)) => n.as_f64(),
@@ -433,17 +429,13 @@ pub async fn simulate(
 ) -> ApiResult<Response> {
     query.only(&[])?;
     let request = crate::service::handlers::parse_body(&state, body).await?;
-    let steps = request
-        .get("inputs")
-        .and_then(Value::as_array)
-        .map_or(0, Vec::len);
-    let limit = state.config.server.simulate_max_steps;
-    if steps > limit {
-        return Err(ApiError::invalid(
-            "inputs",
-            format!("{steps} steps; at most {limit} per request (server.simulate_max_steps)"),
-        ));
-    }
+    at_most(
+        &request,
+        "inputs",
+        "steps",
+        state.config.server.simulate_max_steps,
+        "server.simulate_max_steps",
+    )?;
     let model_body = state
         .store
         .get_model_body(&caller.tenant, &id)
@@ -455,4 +447,20 @@ pub async fn simulate(
         .run(move || json_bytes(&engine::simulate(&model_body, &request)?))
         .await?;
     Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+}
+
+/// A request whose list `field` has more than `limit` entries is refused before it is parsed
+/// further, naming the field and the setting that bounds it.
+fn at_most(request: &Value, field: &str, what: &str, limit: usize, setting: &str) -> ApiResult<()> {
+    let count = request
+        .get(field)
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    if count > limit {
+        return Err(ApiError::invalid(
+            field,
+            format!("{count} {what}; at most {limit} per request ({setting})"),
+        ));
+    }
+    Ok(())
 }
