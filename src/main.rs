@@ -132,6 +132,10 @@ enum Command {
         /// `"mach"` in the options)
         #[arg(long, value_delimiter = ',')]
         mach: Vec<f64>,
+        /// an ASCII OUTPUT4 file whose MHH, KHH (and BHH) are the structure (instead of
+        /// `"structure"` in the options), as POST /v1/structures reads it
+        #[arg(long)]
+        structure_op4: Option<PathBuf>,
     },
     /// Time response of a model file to piecewise-linear inputs; prints {"time", "outputs"}
     Simulate {
@@ -263,7 +267,13 @@ fn main() -> ExitCode {
             input,
             options,
             mach,
-        } => report(flutter(&input, options.as_deref(), &mach)),
+            structure_op4,
+        } => report(flutter(
+            &input,
+            options.as_deref(),
+            &mach,
+            structure_op4.as_ref(),
+        )),
         Command::Simulate {
             model,
             inputs,
@@ -655,7 +665,12 @@ fn aeroelastic(
 
 /// `aerorom flutter`: a dataset file (it has `frequencies`) by p-k, a model file by the
 /// state-space eigenvalues (defaults; `method` chooses); prints the flutter result document.
-fn flutter(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String, Problem> {
+fn flutter(
+    path: &PathBuf,
+    options: Option<&str>,
+    mach: &[f64],
+    structure_op4: Option<&PathBuf>,
+) -> Result<String, Problem> {
     use aerorom::contract::aeroelastic::{
         parse_flutter_options, run_flutter_dataset, run_flutter_model,
     };
@@ -665,6 +680,9 @@ fn flutter(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
             "is required: a JSON object with structure, reference_length, density and velocities",
         ));
     };
+    if let Some(file) = structure_op4 {
+        insert_op4_structure(&mut options, file)?;
+    }
     if !mach.is_empty() {
         let Some(map) = options.as_object_mut() else {
             return Err(Problem::invalid_field("--options", "must be a JSON object"));
@@ -706,6 +724,39 @@ fn flutter(path: &PathBuf, options: Option<&str>, mach: &[f64]) -> Result<String
         run_flutter_model(&model, &job, "input", &monitor).map_err(named)?
     };
     Ok(serde_json::to_string_pretty(&result).unwrap_or_default())
+}
+
+/// `--structure-op4`: the options' `structure` from MHH, KHH (and BHH) of an OUTPUT4 file.
+fn insert_op4_structure(options: &mut serde_json::Value, file: &PathBuf) -> Result<(), Problem> {
+    use aerorom::contract::op4_structure::{op4_structure, Op4StructureRequest};
+    let Some(map) = options.as_object_mut() else {
+        return Err(Problem::invalid_field("--options", "must be a JSON object"));
+    };
+    if map.contains_key("structure") {
+        return Err(Problem::invalid_field(
+            "--structure-op4",
+            "the options give a structure already: give it once",
+        ));
+    }
+    let bytes = std::fs::read(file).map_err(|e| {
+        Problem::new(
+            400,
+            "cannot read the input",
+            format!("{}: {e}", file.display()),
+        )
+    })?;
+    let structure =
+        op4_structure(&bytes, &Op4StructureRequest::from_query(|_| None)).map_err(|mut p| {
+            for e in &mut p.errors {
+                e.field = format!("--structure-op4 ({})", e.field);
+            }
+            p
+        })?;
+    map.insert(
+        "structure".into(),
+        serde_json::to_value(structure).unwrap_or_default(),
+    );
+    Ok(())
 }
 
 /// `aerorom simulate`: the time response of a model file; prints `{"time", "outputs"}`.

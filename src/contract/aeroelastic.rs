@@ -7,15 +7,15 @@ use faer::Mat;
 use serde_json::{json, Map, Value};
 
 use crate::contract::dataset::Dataset;
+use crate::contract::flutter_result::FlutterResult;
 use crate::contract::jobs::engine_problem;
 use crate::contract::matrix::{finite_number, matrix_json, number, read_matrix};
 use crate::contract::model::StoredModel;
 use crate::contract::problem::Errors;
 use crate::contract::reduce::ModelFacts;
 use crate::contract::Problem;
-use crate::numerics::aeroelastic::analysis::FlutterCase;
 use crate::numerics::aeroelastic::{Flight, Structure, StructureInput};
-use crate::numerics::jobs::{self, AeroelasticJob, FlutterAnalysis, FlutterJob, FlutterMethod};
+use crate::numerics::jobs::{self, AeroelasticJob, FlutterJob, FlutterMethod};
 use crate::numerics::models::simulate::{simulate, Response};
 use crate::numerics::{Error, Monitor};
 
@@ -620,12 +620,12 @@ pub fn run_flutter_model(
     job: &FlutterJob,
     input_field: &str,
     monitor: &dyn Monitor,
-) -> Result<Value, Problem> {
+) -> Result<FlutterResult, Problem> {
     check_flutter_against_model(job, &ModelFacts::of(model), input_field)?;
     let engine_model = model.to_model()?;
     let analysis =
         jobs::flutter_model(&engine_model, job, monitor).map_err(|e| problem(e, input_field))?;
-    Ok(flutter_result_json(&analysis))
+    Ok(FlutterResult::of(&analysis))
 }
 
 pub fn run_flutter_dataset(
@@ -633,55 +633,11 @@ pub fn run_flutter_dataset(
     job: &FlutterJob,
     input_field: &str,
     monitor: &dyn Monitor,
-) -> Result<Value, Problem> {
+) -> Result<FlutterResult, Problem> {
     check_flutter_against_dataset(job, &DatasetFacts::of(dataset), input_field)?;
     let analysis =
         jobs::flutter_data(&dataset.data, job, monitor).map_err(|e| problem(e, input_field))?;
-    Ok(flutter_result_json(&analysis))
-}
-
-fn numbers(values: &[f64]) -> Value {
-    Value::Array(values.iter().map(|x| number(*x)).collect())
-}
-
-fn case_json(case: &FlutterCase) -> Value {
-    json!({
-        "mach": case.mach,
-        "density": case.density,
-        "velocities": numbers(&case.velocities),
-        "modes": case.modes.iter().map(|m| json!({
-            "mode": m.mode,
-            "frequency_hz": numbers(&m.frequency_hz),
-            "damping": m.damping.iter().map(|g| g.map_or(Value::Null, number)).collect::<Vec<_>>(),
-            "damping_ratio": numbers(&m.damping_ratio),
-            "reduced_frequency": numbers(&m.reduced_frequency),
-        })).collect::<Vec<_>>(),
-        "crossings": case.crossings.iter().map(|c| json!({
-            "kind": c.kind.as_str(),
-            "mode": c.mode,
-            "velocity": number(c.velocity),
-            "frequency_hz": number(c.frequency_hz),
-            "reduced_frequency": number(c.reduced_frequency),
-            "density": number(c.density),
-            "mach": c.mach,
-            "dynamic_pressure": number(c.dynamic_pressure),
-        })).collect::<Vec<_>>(),
-    })
-}
-
-/// The flutter result document: for one (Mach, density) the case itself (`velocities`,
-/// `modes`, `crossings`, with its `mach` and `density`); for several, `cases` (Mach-major,
-/// then density), each of that shape. Both carry `method` and `warnings`; `damping` is
-/// NASTRAN's g = 2·Re p/|Im p| (positive: unstable), null for a real root.
-pub fn flutter_result_json(analysis: &FlutterAnalysis) -> Value {
-    let mut v = if analysis.cases.len() == 1 {
-        case_json(&analysis.cases[0])
-    } else {
-        json!({"cases": analysis.cases.iter().map(case_json).collect::<Vec<_>>()})
-    };
-    v["method"] = json!(analysis.method.as_str());
-    v["warnings"] = json!(analysis.warnings);
-    v
+    Ok(FlutterResult::of(&analysis))
 }
 
 /// A parsed `simulate` request.
@@ -749,6 +705,10 @@ pub fn parse_simulate_request(v: &Value) -> Result<SimulateRequest, Problem> {
         initial_state,
         mach,
     })
+}
+
+fn numbers(values: &[f64]) -> Value {
+    Value::Array(values.iter().map(|x| number(*x)).collect())
 }
 
 /// The response of a stored model (the instance at `mach` for a parametric one) in its ODE

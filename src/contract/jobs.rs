@@ -5,14 +5,17 @@
 use serde_json::{json, Value};
 
 use crate::contract::aeroelastic::{
-    check_aeroelastic_against_model, parse_aeroelastic_options, resolved_aeroelastic_options_json,
-    run_aeroelastic,
+    check_aeroelastic_against_model, check_flutter_against_dataset, check_flutter_against_model,
+    parse_aeroelastic_options, parse_flutter_options, resolved_aeroelastic_options_json,
+    resolved_flutter_options_json, run_aeroelastic, run_flutter_dataset, run_flutter_model,
+    DatasetFacts,
 };
 use crate::contract::dataset::{parse_dataset, DatasetLimits};
 use crate::contract::discretize::{
     check_discretize_against_model, parse_discretize_options, resolved_discretize_options_json,
     run_discretize,
 };
+use crate::contract::flutter_result::FlutterResult;
 use crate::contract::model::{run_realize, StoredModel};
 use crate::contract::options::{
     check_against_dataset, parse_realize_options, resolved_options_json,
@@ -30,14 +33,16 @@ pub enum JobKind {
     Reduce,
     Discretize,
     Aeroelastic,
+    Flutter,
 }
 
 impl JobKind {
-    pub const ALL: [JobKind; 4] = [
+    pub const ALL: [JobKind; 5] = [
         JobKind::Realize,
         JobKind::Reduce,
         JobKind::Discretize,
         JobKind::Aeroelastic,
+        JobKind::Flutter,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -46,6 +51,7 @@ impl JobKind {
             JobKind::Reduce => "reduce",
             JobKind::Discretize => "discretize",
             JobKind::Aeroelastic => "aeroelastic",
+            JobKind::Flutter => "flutter",
         }
     }
 
@@ -53,19 +59,30 @@ impl JobKind {
         JobKind::ALL.into_iter().find(|k| k.as_str() == text)
     }
 
-    /// The request field naming the job's input: a dataset for realize, a model otherwise.
-    pub fn input_field(self) -> &'static str {
+    /// The request fields that may name the job's input (exactly one is given): a dataset
+    /// for realize, a model or a dataset for flutter, a model otherwise.
+    pub fn input_fields(self) -> &'static [&'static str] {
         match self {
-            JobKind::Realize => "dataset_id",
-            JobKind::Reduce | JobKind::Discretize | JobKind::Aeroelastic => "model_id",
+            JobKind::Realize => &["dataset_id"],
+            JobKind::Flutter => &["model_id", "dataset_id"],
+            JobKind::Reduce | JobKind::Discretize | JobKind::Aeroelastic => &["model_id"],
         }
+    }
+
+    /// Whether the job's product is an analysis document kept with the job (flutter) rather
+    /// than a stored model.
+    pub fn makes_analysis(self) -> bool {
+        self == JobKind::Flutter
     }
 }
 
 /// What a job's options are checked against before the job is queued.
 #[derive(Debug, Clone)]
 pub enum InputFacts {
-    Dataset { shape: DataShape },
+    Dataset {
+        shape: DataShape,
+        facts: DatasetFacts,
+    },
     Model(ModelFacts),
 }
 
@@ -78,7 +95,7 @@ pub fn job_options(
     memory_limit: u64,
 ) -> Result<(Value, Value), Problem> {
     let resolved = match (kind, input) {
-        (JobKind::Realize, InputFacts::Dataset { shape }) => {
+        (JobKind::Realize, InputFacts::Dataset { shape, .. }) => {
             let parsed = parse_realize_options(options)?;
             check_against_dataset(&parsed, shape.n_mach > 1)?;
             check_memory(*shape, &parsed, memory_limit).map_err(engine_problem)?;
@@ -99,11 +116,22 @@ pub fn job_options(
             check_aeroelastic_against_model(&parsed, model, "model_id")?;
             resolved_aeroelastic_options_json(&parsed)
         }
+        (JobKind::Flutter, InputFacts::Model(model)) => {
+            let parsed = parse_flutter_options(options, true)?;
+            check_flutter_against_model(&parsed, model, "model_id")?;
+            resolved_flutter_options_json(&parsed)
+        }
+        (JobKind::Flutter, InputFacts::Dataset { facts, .. }) => {
+            let parsed = parse_flutter_options(options, false)?;
+            check_flutter_against_dataset(&parsed, facts, "dataset_id")?;
+            resolved_flutter_options_json(&parsed)
+        }
         _ => {
+            let field = kind.input_fields()[0];
             return Err(Problem::invalid_field(
-                kind.input_field(),
-                format!("a {} job reads a {}", kind.as_str(), kind.input_field()),
-            ))
+                field,
+                format!("a {} job reads a {field}", kind.as_str()),
+            ));
         }
     };
     let sent = options.cloned().unwrap_or_else(|| json!({}));
@@ -116,6 +144,14 @@ pub enum JobData<'a> {
     Model(&'a str),
 }
 
+/// What a job makes: a model to store, or (flutter) an analysis kept with the job.
+// One value per job: boxing the model would buy nothing.
+#[allow(clippy::large_enum_variant)]
+pub enum JobProduct {
+    Model(StoredModel),
+    Analysis(FlutterResult),
+}
+
 /// Validates the stored input again (the contract may have grown stricter since it was
 /// posted), parses the options and runs the engine's entry point for the kind.
 pub fn run_job(
@@ -124,8 +160,33 @@ pub fn run_job(
     request_options: &Value,
     memory_limit: u64,
     monitor: &dyn Monitor,
-) -> Result<StoredModel, Problem> {
+) -> Result<JobProduct, Problem> {
     let options = Some(request_options).filter(|v| !v.is_null());
+    match (kind, data) {
+        (JobKind::Flutter, JobData::Model(body)) => {
+            let options = parse_flutter_options(options, true)?;
+            run_flutter_model(&stored_model(body)?, &options, "model_id", monitor)
+                .map(JobProduct::Analysis)
+        }
+        (JobKind::Flutter, JobData::Dataset(body)) => {
+            let options = parse_flutter_options(options, false)?;
+            // checked against the point limit when it was posted
+            let dataset = parse_dataset(body.as_bytes(), DatasetLimits::default())?;
+            run_flutter_dataset(&dataset, &options, "dataset_id", monitor).map(JobProduct::Analysis)
+        }
+        (kind, data) => {
+            run_model_job(kind, data, options, memory_limit, monitor).map(JobProduct::Model)
+        }
+    }
+}
+
+fn run_model_job(
+    kind: JobKind,
+    data: JobData<'_>,
+    options: Option<&Value>,
+    memory_limit: u64,
+    monitor: &dyn Monitor,
+) -> Result<StoredModel, Problem> {
     match (kind, data) {
         (JobKind::Realize, JobData::Dataset(body)) => {
             let options = parse_realize_options(options)?;

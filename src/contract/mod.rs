@@ -5,6 +5,7 @@
 pub mod aeroelastic;
 pub mod dataset;
 pub mod discretize;
+pub mod flutter_result;
 pub mod import;
 pub mod instance;
 pub mod jobs;
@@ -12,6 +13,7 @@ pub mod json;
 pub mod matrix;
 pub mod model;
 pub mod op4_dataset;
+pub mod op4_structure;
 pub mod options;
 pub mod problem;
 pub mod quality;

@@ -14,6 +14,7 @@
 mod bode;
 mod chart;
 mod error;
+pub mod flutter;
 mod mach_sweep;
 mod options;
 mod poles;

@@ -22,7 +22,7 @@ use crate::service::engine::Instance;
 use crate::service::error::ApiError;
 use crate::service::guards::host::AllowedHosts;
 use crate::service::guards::{self, NOSNIFF};
-use crate::service::handlers::{datasets, health, jobs, models, plots};
+use crate::service::handlers::{datasets, health, job_result, jobs, models, plots, structures};
 use crate::service::jobs::JobSystem;
 use crate::service::metrics::{self, Metrics};
 use crate::service::single_flight::SingleFlight;
@@ -108,6 +108,9 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/models/{id}/plots/{file}", get(plots::plot))
         .route("/v1/jobs", get(jobs::list).post(jobs::create))
         .route("/v1/jobs/{id}", get(jobs::get).delete(jobs::cancel))
+        .route("/v1/structures", axum::routing::post(structures::from_op4))
+        .route("/v1/jobs/{id}/result", get(job_result::result))
+        .route("/v1/jobs/{id}/result/plots/{file}", get(job_result::plot))
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         // innermost: 401/403/429 are traced, counted and carry the request id like the rest

@@ -6,14 +6,16 @@ use chrono::{DateTime, Utc};
 use serde_json::{json, Value};
 
 use crate::contract::dataset::{parse_dataset, Dataset, DatasetLimits};
-use crate::contract::jobs::{self, InputFacts, JobData, JobKind};
+use crate::contract::jobs::{self, InputFacts, JobData, JobKind, JobProduct};
 use crate::contract::model::StoredModel;
 use crate::contract::op4_dataset::{op4_dataset, Op4Request};
 use crate::contract::{parse_json_lenient, Problem};
 use crate::numerics::Monitor;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::jobs::JobMonitor;
-use crate::service::store::{DatasetRecord, JobError, JobInput as StoreInput, ModelRecord};
+use crate::service::store::{
+    DatasetRecord, JobError, JobInput as StoreInput, JobOutcome, ModelRecord,
+};
 
 /// Whose a new record is: the tenant and the name of the token that made it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -216,14 +218,15 @@ fn job_problem(problem: Problem) -> JobError {
 }
 
 /// The body of a job's thread: the contract validates the stored input again and runs the
-/// engine's entry point for the kind; the result becomes the model's row.
-pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, String), JobError> {
+/// engine's entry point for the kind; a model becomes the model's row, an analysis the job's
+/// result document.
+pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<JobOutcome, JobError> {
     monitor.hooks.before_job(&input.input_body);
     let data = match &input.input {
         StoreInput::Dataset(_) => JobData::Dataset(&input.input_body),
         StoreInput::Model(_) => JobData::Model(&input.input_body),
     };
-    let model = jobs::run_job(
+    let product = jobs::run_job(
         input.kind,
         data,
         &input.request_options,
@@ -231,6 +234,15 @@ pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, S
         monitor,
     )
     .map_err(job_problem)?;
+    let model = match product {
+        JobProduct::Model(model) => model,
+        JobProduct::Analysis(result) => {
+            let result = serde_json::to_string(&result).map_err(|e| {
+                job_error("internal error", format!("cannot write the result: {e}"))
+            })?;
+            return Ok(JobOutcome::Analysed { result });
+        }
+    };
     let mut source = json!({
         "job_id": input.job_id,
         "options": input.resolved_options,
@@ -240,8 +252,9 @@ pub fn run_job(input: &JobInput, monitor: &JobMonitor) -> Result<(ModelRecord, S
         StoreInput::Model(id) => source["model_id"] = json!(id),
     }
     let id = uuid::Uuid::new_v4().to_string();
-    model_record(&id, &model, Some(source), Utc::now(), &input.owner)
-        .map_err(|e| job_error("internal error", e))
+    let (model, body) = model_record(&id, &model, Some(source), Utc::now(), &input.owner)
+        .map_err(|e| job_error("internal error", e))?;
+    Ok(JobOutcome::Succeeded { model, body })
 }
 
 /// A plot of a stored model (`crate::plots`), with the dataset it was realized from when

@@ -22,8 +22,8 @@ use crate::config::JobsConfig;
 use crate::contract::jobs::JobKind;
 use crate::service::engine::{self, JobInput, Owner};
 use crate::service::store::{
-    Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, ModelRecord, RetryPolicy,
-    Store, StoreResult,
+    Heartbeat, JobError, JobInput as StoreInput, JobOutcome, JobRecord, RetryPolicy, Store,
+    StoreResult,
 };
 use crate::service::test_hooks::TestHooks;
 
@@ -112,7 +112,7 @@ impl JobMonitor {
     }
 }
 
-type ThreadResult = Result<Result<(ModelRecord, String), JobError>, ()>;
+type ThreadResult = Result<Result<JobOutcome, JobError>, ()>;
 
 // One value per job: boxing the large variant would buy nothing.
 #[allow(clippy::large_enum_variant)]
@@ -351,10 +351,11 @@ impl JobSystem {
         };
         let kind = JobKind::parse(&job.kind)
             .ok_or_else(|| internal(format!("unknown job kind {:?}", job.kind)))?;
+        let reads = kind.input_fields();
         let input = match (&job.dataset_id, &job.input_model_id) {
-            (Some(id), _) if kind == JobKind::Realize => StoreInput::Dataset(id.clone()),
-            (_, Some(id)) if kind != JobKind::Realize => StoreInput::Model(id.clone()),
-            _ => return Err(internal("the job names no input".into())),
+            (Some(id), None) if reads.contains(&"dataset_id") => StoreInput::Dataset(id.clone()),
+            (None, Some(id)) if reads.contains(&"model_id") => StoreInput::Model(id.clone()),
+            _ => return Err(internal("the job names no input of its kind".into())),
         };
         let body = match &input {
             StoreInput::Dataset(id) => self.store.get_dataset_body(&job.tenant, id).await,
@@ -492,6 +493,9 @@ impl Drop for AliveGuard<'_> {
 fn log_outcome(outcome: &JobOutcome) {
     match outcome {
         JobOutcome::Succeeded { model, .. } => tracing::info!(model_id = %model.id, "succeeded"),
+        JobOutcome::Analysed { result } => {
+            tracing::info!(result_bytes = result.len(), "succeeded")
+        }
         JobOutcome::Failed(e) => tracing::warn!(title = %e.title, detail = %e.detail, "failed"),
         JobOutcome::Cancelled => tracing::info!("cancelled"),
     }
@@ -548,7 +552,7 @@ fn decide(result: Option<ThreadResult>, reason: StopReason, limit: Duration) -> 
         (StopReason::TimeLimit, Some(Ok(Err(_)))) => time_limit(),
         (StopReason::Shutdown, Some(Ok(Err(_)))) => Decision::Release,
         (_, Some(Ok(Err(e)))) => Decision::Finish(JobOutcome::Failed(e)),
-        (_, Some(Ok(Ok((model, body))))) => Decision::Finish(JobOutcome::Succeeded { model, body }),
+        (_, Some(Ok(Ok(outcome)))) => Decision::Finish(outcome),
     }
 }
 

@@ -5,7 +5,7 @@ use utoipa::openapi::RefOr;
 use utoipa::OpenApi;
 
 use crate::service::auth::openapi::Security;
-use crate::service::handlers::{datasets, health, jobs, models, plots};
+use crate::service::handlers::{datasets, health, job_result, jobs, models, plots, structures};
 use crate::service::schema;
 
 #[derive(OpenApi)]
@@ -24,6 +24,7 @@ use crate::service::schema;
         models::evaluate, models::simulate,
         plots::plot,
         jobs::create, jobs::list, jobs::get, jobs::cancel,
+        job_result::result, job_result::plot, structures::from_op4,
     ),
     components(schemas(
         schema::Problem, schema::FieldError, schema::Health,
@@ -38,6 +39,14 @@ use crate::service::schema;
         schema::JobRequest, schema::RealizeJobRequest, schema::ReduceJobRequest,
         schema::DiscretizeJobRequest, schema::RealizeKind, schema::ReduceKind, schema::DiscretizeKind,
         schema::AeroelasticJobRequest, schema::AeroelasticKind, schema::AeroelasticOptions, schema::Structure,
+        schema::FlutterModelJobRequest, schema::FlutterDatasetJobRequest, schema::FlutterKind,
+        schema::FlutterOptions, schema::FlutterMethod, schema::Velocities, schema::VelocityRange,
+        schema::NumberOrList,
+        crate::contract::flutter_result::FlutterResult, crate::contract::flutter_result::FlutterCases,
+        crate::contract::flutter_result::FlutterSingleCase, crate::contract::flutter_result::FlutterCaseView,
+        crate::contract::flutter_result::FlutterModeView, crate::contract::flutter_result::CrossingView,
+        crate::contract::flutter_result::CrossingKindView, crate::contract::flutter_result::FlutterMethodView,
+        crate::plots::flutter::FlutterPlotKind, crate::contract::op4_structure::Op4Structure,
         schema::Job, schema::JobErrorView, schema::JobPage,
         schema::RealizeOptions, schema::OrderOption, schema::AutoOrder, schema::ParametricOptions,
         schema::ReduceOptions, schema::ReduceMethod, schema::ReductionQuality,
@@ -105,6 +114,7 @@ fn add_links(doc: &mut utoipa::openapi::OpenApi) {
                 ("GetDatasetData", by_id("get_dataset_data", id)),
                 ("DeleteDataset", by_id("delete_dataset", id)),
                 ("RealizeDataset", job_on("realize", "dataset_id")),
+                ("FlutterOfDataset", job_on("flutter", "dataset_id")),
             ],
         ),
         (
@@ -120,6 +130,7 @@ fn add_links(doc: &mut utoipa::openapi::OpenApi) {
                 ("ReduceModel", job_on("reduce", "model_id")),
                 ("DiscretizeModel", job_on("discretize", "model_id")),
                 ("AeroelasticModel", job_on("aeroelastic", "model_id")),
+                ("FlutterOfModel", job_on("flutter", "model_id")),
             ],
         ),
         (
@@ -128,6 +139,7 @@ fn add_links(doc: &mut utoipa::openapi::OpenApi) {
             vec![
                 ("GetJob", by_id("get_job", id)),
                 ("CancelJob", by_id("cancel_job", id)),
+                ("GetJobResult", by_id("get_job_result", id)),
             ],
         ),
         (
@@ -221,7 +233,7 @@ mod tests {
             .collect();
         let text = document();
         assert!(!text.contains("\"operation_id\"") && !text.contains("\"request_body\""));
-        assert_eq!(link_count(&value), 17);
+        assert_eq!(link_count(&value), 20);
         for (_, item) in value["paths"].as_object().unwrap() {
             for (_, op) in item.as_object().unwrap() {
                 for (_, response) in op["responses"].as_object().unwrap() {

@@ -57,6 +57,7 @@ pub enum JobKind {
     Reduce,
     Discretize,
     Aeroelastic,
+    Flutter,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -1043,6 +1044,8 @@ pub enum JobRequest {
     Reduce(ReduceJobRequest),
     Discretize(DiscretizeJobRequest),
     Aeroelastic(AeroelasticJobRequest),
+    FlutterOfModel(FlutterModelJobRequest),
+    FlutterOfDataset(FlutterDatasetJobRequest),
 }
 
 #[derive(Serialize, ToSchema)]
@@ -1155,6 +1158,90 @@ pub struct AeroelasticJobRequest {
     pub options: AeroelasticOptions,
 }
 
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FlutterKind {
+    Flutter,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FlutterMethod {
+    /// eigenvalues of the aeroelastic A(V) of a model (the default for a model)
+    StateSpace,
+    /// NASTRAN's PK iteration (the default for a dataset; on a model, its exact response)
+    Pk,
+}
+
+/// `count` velocities evenly spaced from `from` to `to`.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VelocityRange {
+    #[schema(exclusive_minimum = 0.0)]
+    pub from: f64,
+    #[schema(exclusive_minimum = 0.0)]
+    pub to: f64,
+    #[schema(minimum = 2, maximum = 10000)]
+    pub count: u32,
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum Velocities {
+    /// positive, strictly increasing
+    List(Vec<f64>),
+    Range(VelocityRange),
+}
+
+#[derive(Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum NumberOrList {
+    One(f64),
+    List(Vec<f64>),
+}
+
+/// Options of a `flutter` job: the roots of the aeroelastic system over velocities, tracked
+/// by eigenvector correlation, with every flutter and divergence crossing; one analysis per
+/// (Mach, density).
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FlutterOptions {
+    pub structure: Structure,
+    /// b of k = ωb/V (NASTRAN's REFC/2), > 0.
+    pub reference_length: f64,
+    /// ρ > 0, or a list of densities.
+    pub density: NumberOrList,
+    pub velocities: Velocities,
+    /// Parametric inputs: a Mach number or a list (for a dataset, some of its Mach numbers);
+    /// forbidden otherwise.
+    pub mach: Option<NumberOrList>,
+    /// Default: `state_space` for a model, `pk` for a dataset (which only `pk` reads).
+    pub method: Option<FlutterMethod>,
+    /// `pk`: the relative convergence of k in the iteration, in (0, 1); default 1e-8.
+    pub tolerance: Option<f64>,
+}
+
+/// A flutter job on a stored aerodynamic model in reduced frequency.
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"kind": "flutter", "model_id": "…", "options": {"structure": {"mass": [[1.0, 0.2], [0.2, 0.5]], "stiffness": [[3684.5, 0.0], [0.0, 5000.0]]}, "reference_length": 0.5, "density": 1.225, "velocities": {"from": 10.0, "to": 200.0, "count": 100}}}))]
+pub struct FlutterModelJobRequest {
+    pub kind: FlutterKind,
+    #[schema(min_length = 1)]
+    pub model_id: String,
+    pub options: FlutterOptions,
+}
+
+/// A flutter job (p-k) on a stored dataset of generalized aerodynamic forces Q(ik).
+#[derive(Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FlutterDatasetJobRequest {
+    pub kind: FlutterKind,
+    #[schema(min_length = 1)]
+    pub dataset_id: String,
+    pub options: FlutterOptions,
+}
+
 /// Why a job failed: the problem the job ended with, as a 422 at POST would have said it.
 #[derive(Serialize, ToSchema)]
 pub struct JobErrorView {
@@ -1182,15 +1269,19 @@ pub struct Job {
     pub started_at: Option<String>,
     #[schema(format = DateTime)]
     pub finished_at: Option<String>,
-    /// The model the job built, once it succeeded.
+    /// The model the job built, once it succeeded (null for a flutter job: its product is
+    /// an analysis, at `result_url`).
     pub model_id: Option<String>,
+    /// Where a succeeded flutter job's result document is (`/v1/jobs/{id}/result`); null
+    /// for other jobs and until it succeeded.
+    pub result_url: Option<String>,
     pub error: Option<JobErrorView>,
     /// The resolved options, defaults filled in.
     #[schema(value_type = Object)]
     pub options: Value,
-    /// The dataset a realize job reads.
+    /// The dataset a realize (or flutter) job reads.
     pub dataset_id: Option<String>,
-    /// The model a reduce or discretize job reads.
+    /// The model a reduce, discretize, aeroelastic (or flutter) job reads.
     pub input_model_id: Option<String>,
     /// Claims so far (a job whose worker died is claimed again).
     pub attempts: u32,
@@ -1210,6 +1301,7 @@ impl From<&JobRecord> for Job {
             started_at: j.started_at.map(timestamp),
             finished_at: j.finished_at.map(timestamp),
             model_id: j.model_id.clone(),
+            result_url: j.has_result.then(|| format!("/v1/jobs/{}/result", j.id)),
             error: j.error.as_ref().map(|e| JobErrorView {
                 title: e.title.clone(),
                 detail: e.detail.clone(),

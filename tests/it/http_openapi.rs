@@ -136,12 +136,40 @@ fn every_path_and_field_of_api_md_is_documented() {
 
     let paths = api_md_paths(&api);
     assert!(paths.len() >= 19, "API.md paths parsed: {paths:?}");
+    let awaited_paths: BTreeSet<&str> = PATHS_AWAITING_AN_OPEN_ISSUE
+        .iter()
+        .map(|(path, _)| *path)
+        .collect();
     for (method, path) in &paths {
+        let (path, alternatives) = path_parameter_of_alternatives(path);
+        let operation = &doc["paths"][&path][method];
+        if awaited_paths.contains(path.as_str()) {
+            assert!(
+                !operation.is_object(),
+                "{path} is documented now: remove it from PATHS_AWAITING_AN_OPEN_ISSUE"
+            );
+            continue;
+        }
         assert!(
-            doc["paths"][path][method].is_object(),
+            operation.is_object(),
             "{} {path} of API.md is not in the document",
             method.to_uppercase()
         );
+        // `{a,b,c}` in API.md: each of a, b, c is a value of the path parameter
+        let values = operation["parameters"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter(|p| p["in"] == "path" && p["name"] == "kind")
+            .map(|p| resolve(&doc, &p["schema"])["enum"].clone())
+            .next()
+            .unwrap_or(Value::Null);
+        for a in &alternatives {
+            assert!(
+                values.as_array().is_some_and(|v| v.iter().any(|x| x == a)),
+                "{path}: {a} of API.md is not a value of its kind parameter ({values})"
+            );
+        }
     }
 
     let mut documented = BTreeSet::new();
@@ -165,7 +193,53 @@ fn every_path_and_field_of_api_md_is_documented() {
     );
 }
 
+/// A path segment `{a,b,c}.svg` of API.md is the document's `{kind}.svg` with values a, b, c.
+fn path_parameter_of_alternatives(path: &str) -> (String, Vec<String>) {
+    let mut alternatives = Vec::new();
+    let segments: Vec<String> = path
+        .split('/')
+        .map(
+            |segment| match segment.split_once('{').zip(segment.split_once('}')) {
+                Some(((before, inner), (_, after))) if inner.contains(',') => {
+                    let inner = inner.split('}').next().unwrap_or("");
+                    alternatives.extend(inner.split(',').map(str::to_string));
+                    format!("{before}{{kind}}{after}")
+                }
+                _ => segment.to_string(),
+            },
+        )
+        .collect();
+    (segments.join("/"), alternatives)
+}
+
+/// A schema, with a `$ref` to the document's components followed.
+fn resolve<'a>(doc: &'a Value, schema: &'a Value) -> &'a Value {
+    match schema["$ref"].as_str() {
+        Some(r) => {
+            let name = r.rsplit('/').next().unwrap_or("");
+            &doc["components"]["schemas"][name]
+        }
+        None => schema,
+    }
+}
+
+/// Paths API.md already gives for work that has not landed, with the issue that builds it;
+/// like the names below, each goes when its issue lands.
+const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("/v1/models/{id}/lpv", 26)];
+
 /// Names API.md already gives for work that has not landed, with the issue that builds it.
 /// The service must not advertise what it does not do; each entry goes when its issue lands
 /// (the test fails until it is removed).
-const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[];
+const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
+    // the identification methods of paper 001 with stable and imposed poles
+    ("subspace", 25),
+    ("stable_subspace", 25),
+    ("sidort", 25),
+    ("sidpev", 25),
+    ("imposed_poles", 25),
+    ("flutter_job_id", 25),
+    // constant-size models over the Mach range (paper 003)
+    ("common_poles", 26),
+    ("lpv", 26),
+    ("degree", 26),
+];

@@ -32,6 +32,7 @@ mod http_contract;
 mod http_discretize;
 mod http_export;
 mod http_faults;
+mod http_flutter;
 mod http_hardening;
 mod http_isolation;
 mod http_job_stage;

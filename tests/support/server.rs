@@ -50,6 +50,10 @@ impl Server {
             _temp: Some(temp),
             client: reqwest::Client::builder()
                 .timeout(Duration::from_secs(120))
+                // the server closes a keep-alive connection idle for header_timeout_seconds
+                // (10 by default); a pooled connection kept longer may be closed as a request
+                // goes out on it (IncompleteMessage after a pause such as a venv install)
+                .pool_idle_timeout(Duration::from_secs(5))
                 .build()
                 .expect("client"),
         };

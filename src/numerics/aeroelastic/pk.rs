@@ -11,7 +11,7 @@ use faer::{c64, Mat};
 
 use super::flutter_state_space::REAL_ROOT_LEVEL;
 use super::k_interpolation::SampledForces;
-use super::root_tracking::{mac, upper_roots, Root, RootSolver};
+use super::root_tracking::{assign, mac, upper_roots, Root, RootSolver};
 use super::Structure;
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::Error;
@@ -109,29 +109,58 @@ impl PkFlutter<'_> {
         Ok(upper_roots(&values, eigen.U(), level))
     }
 
-    fn converge_mode(&self, velocity: f64, pressure: f64, previous: &Root) -> Result<Root, Error> {
+    /// Mode `mode`'s p-k root at this velocity. At each k the candidates are assigned to all
+    /// modes at once, one candidate per mode (the other modes by their previous roots), and
+    /// the mode takes its own: the roots of the fixed-k problem are the branches of all the
+    /// modes, and a mode choosing alone may take another's, as both modes of a coalescence
+    /// do when the two roots after it differ only in damping.
+    fn converge_mode(
+        &self,
+        velocity: f64,
+        pressure: f64,
+        previous: &[Root],
+        mode: usize,
+    ) -> Result<Root, Error> {
         let b_over_v = self.reference_length / velocity;
         let floor = self.forces.k_floor();
-        let mut k = previous.p.im.abs() * b_over_v;
-        let mut reference = previous.clone();
+        let mut k = previous[mode].p.im.abs() * b_over_v;
+        let mut references = previous.to_vec();
         for _ in 0..MAX_ITERATIONS {
             let candidates = self.roots_at(velocity, pressure, k)?;
-            let Some(best) = candidates.into_iter().max_by(|x, y| {
-                mac(&reference.vector, &x.vector).total_cmp(&mac(&reference.vector, &y.vector))
-            }) else {
+            if candidates.is_empty() {
                 return Err(Error::NoConvergence("p-k iteration"));
-            };
+            }
+            let best = own_candidate(&references, &candidates, mode);
             let k_new = best.p.im.abs() * b_over_v;
             let done = (k_new - k).abs() <= self.tolerance * k_new.max(floor);
             k = k_new;
-            reference = best;
+            references[mode] = best;
             if done {
-                return Ok(reference);
+                return Ok(references.swap_remove(mode));
             }
         }
         self.unconverged.set(self.unconverged.get() + 1);
-        Ok(reference)
+        Ok(references.swap_remove(mode))
     }
+}
+
+/// The candidate the one-to-one assignment by correlation gives `mode`; the best correlated
+/// candidate when there are fewer candidates than modes.
+fn own_candidate(references: &[Root], candidates: &[Root], mode: usize) -> Root {
+    let (assigned, _) = assign(references, candidates);
+    let own = &assigned[mode];
+    let is_candidate = candidates
+        .iter()
+        .any(|c| c.p == own.p && c.vector == own.vector);
+    if is_candidate {
+        return own.clone();
+    }
+    let reference = &references[mode].vector;
+    candidates
+        .iter()
+        .max_by(|x, y| mac(reference, &x.vector).total_cmp(&mac(reference, &y.vector)))
+        .cloned()
+        .unwrap_or_else(|| own.clone())
 }
 
 impl RootSolver for PkFlutter<'_> {
@@ -153,9 +182,8 @@ impl RootSolver for PkFlutter<'_> {
     }
 
     fn solve(&self, velocity: f64, pressure: f64, previous: &[Root]) -> Result<Vec<Root>, Error> {
-        previous
-            .iter()
-            .map(|root| self.converge_mode(velocity, pressure, root))
+        (0..previous.len())
+            .map(|mode| self.converge_mode(velocity, pressure, previous, mode))
             .collect()
     }
 

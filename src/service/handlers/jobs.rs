@@ -6,6 +6,7 @@ use axum::response::Response;
 use axum::Json;
 use serde_json::{Map, Value};
 
+use crate::contract::aeroelastic::DatasetFacts;
 use crate::contract::jobs::{self, InputFacts, JobKind};
 use crate::contract::reduce::ModelFacts;
 use crate::numerics::jobs::realize::DataShape;
@@ -148,6 +149,12 @@ async fn input_facts(state: &AppState, tenant: &str, input: &JobInput) -> ApiRes
                     n_inputs: dataset.n_inputs as usize,
                     n_mach: dataset.mach.as_ref().map_or(1, Vec::len),
                 },
+                facts: DatasetFacts {
+                    frequency_unit: dataset.frequency_unit,
+                    n_outputs: dataset.n_outputs as usize,
+                    n_inputs: dataset.n_inputs as usize,
+                    mach: dataset.mach,
+                },
             })
         }
         JobInput::Model(id) => {
@@ -184,7 +191,7 @@ fn kind_and_input(fields: &Map<String, Value>) -> ApiResult<(JobKind, JobInput)>
     if let Some(name) = fields.keys().find(|k| !FIELDS.contains(&k.as_str())) {
         return Err(ApiError::invalid(name, "unknown field"));
     }
-    let kinds = "\"realize\", \"reduce\", \"discretize\" or \"aeroelastic\"";
+    let kinds = "\"realize\", \"reduce\", \"discretize\", \"aeroelastic\" or \"flutter\"";
     let kind = match fields.get("kind") {
         None => return Err(ApiError::invalid("kind", format!("required: {kinds}"))),
         Some(v) => v
@@ -192,34 +199,53 @@ fn kind_and_input(fields: &Map<String, Value>) -> ApiResult<(JobKind, JobInput)>
             .and_then(JobKind::parse)
             .ok_or_else(|| ApiError::invalid("kind", format!("must be {kinds}")))?,
     };
-    let wanted = kind.input_field();
-    let other = if wanted == "dataset_id" {
-        "model_id"
-    } else {
-        "dataset_id"
-    };
-    if fields.contains_key(other) {
-        return Err(ApiError::invalid(
-            other,
-            format!(
-                "not a field of a {} job (it reads `{wanted}`)",
-                kind.as_str()
-            ),
-        ));
-    }
-    let id = match fields.get(wanted) {
-        Some(Value::String(id)) => id.clone(),
-        Some(_) => return Err(ApiError::invalid(wanted, "must be a string")),
-        None => {
+    let reads = kind.input_fields();
+    let reads_text = reads
+        .iter()
+        .map(|f| format!("`{f}`"))
+        .collect::<Vec<_>>()
+        .join(" or ");
+    for other in ["dataset_id", "model_id"] {
+        if fields.contains_key(other) && !reads.contains(&other) {
             return Err(ApiError::invalid(
-                wanted,
-                format!("required for a {} job", kind.as_str()),
+                other,
+                format!(
+                    "not a field of a {} job (it reads {reads_text})",
+                    kind.as_str()
+                ),
+            ));
+        }
+    }
+    let given: Vec<&str> = reads
+        .iter()
+        .copied()
+        .filter(|f| fields.contains_key(*f))
+        .collect();
+    let field = match given.as_slice() {
+        [one] => *one,
+        [] => {
+            return Err(ApiError::invalid(
+                reads[0],
+                format!("required for a {} job: {reads_text}", kind.as_str()),
+            ))
+        }
+        [_, second, ..] => {
+            return Err(ApiError::invalid(
+                second,
+                format!(
+                    "a {} job reads one input: {reads_text}, not both",
+                    kind.as_str()
+                ),
             ))
         }
     };
-    let input = match kind {
-        JobKind::Realize => JobInput::Dataset(id),
-        JobKind::Reduce | JobKind::Discretize | JobKind::Aeroelastic => JobInput::Model(id),
+    let id = match fields.get(field) {
+        Some(Value::String(id)) => id.clone(),
+        _ => return Err(ApiError::invalid(field, "must be a string")),
+    };
+    let input = match field {
+        "dataset_id" => JobInput::Dataset(id),
+        _ => JobInput::Model(id),
     };
     Ok((kind, input))
 }
@@ -237,6 +263,7 @@ fn queued(job: NewJob) -> JobRecord {
         resolved_options: job.resolved_options,
         error: None,
         model_id: None,
+        has_result: false,
         attempts: 0,
         cancel_requested: false,
         created_at: job.created_at,

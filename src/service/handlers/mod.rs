@@ -2,9 +2,11 @@
 
 pub mod datasets;
 pub mod health;
+pub mod job_result;
 pub mod jobs;
 pub mod models;
 pub mod plots;
+pub mod structures;
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};

@@ -383,6 +383,63 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
         let done = store.get_job(T, id).await.unwrap().unwrap();
         assert_eq!((done.status, done.error), (JobStatus::Failed, Some(error)));
     }
+
+    // An analysis is kept with the job, not as a model; only the holder writes it, and only
+    // the job's tenant reads it back.
+    store
+        .enqueue_job(&job("analysis", "d", 17), lim(9))
+        .await
+        .unwrap();
+    let claimed = store
+        .claim_next_job("w4", at(17), at(27))
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(!claimed.has_result);
+    let document = r#"{"velocities":[1.0,2.5],"modes":[],"crossings":[],"note":"é"}"#;
+    let analysed = JobOutcome::Analysed {
+        result: document.into(),
+    };
+    assert!(!store
+        .finish_job("analysis", "w3", &analysed, at(18))
+        .await
+        .unwrap());
+    assert_eq!(store.get_job_result(T, "analysis").await.unwrap(), None);
+    assert!(store
+        .finish_job("analysis", "w4", &analysed, at(18))
+        .await
+        .unwrap());
+    let done = store.get_job(T, "analysis").await.unwrap().unwrap();
+    assert_eq!(
+        (done.status, done.model_id, done.has_result, done.progress),
+        (JobStatus::Succeeded, None, true, 1.0)
+    );
+    assert_eq!(
+        store
+            .get_job_result(T, "analysis")
+            .await
+            .unwrap()
+            .as_deref(),
+        Some(document)
+    );
+    assert_eq!(
+        store.get_job_result("other", "analysis").await.unwrap(),
+        None
+    );
+    let listed = store
+        .list_jobs(
+            T,
+            None,
+            Some(JobStatus::Succeeded),
+            &PageRequest {
+                limit: 50,
+                after: None,
+            },
+        )
+        .await
+        .unwrap();
+    assert!(listed.iter().any(|j| j.id == "analysis" && j.has_result));
+    assert!(!store.get_job(T, "old").await.unwrap().unwrap().has_result);
     assert_eq!(
         store.delete_model(T, "m1", None).await.unwrap(),
         DeleteOutcome::Deleted

@@ -40,6 +40,11 @@ const SQLITE: &[Embedded] = &[
         "job error fields",
         include_str!("../../../migrations/sqlite/20261222000001_job_error_fields.sql"),
     ),
+    (
+        20261223000001,
+        "job result",
+        include_str!("../../../migrations/sqlite/20261223000001_job_result.sql"),
+    ),
 ];
 
 const POSTGRES: &[Embedded] = &[
@@ -62,6 +67,11 @@ const POSTGRES: &[Embedded] = &[
         20261222000001,
         "job error fields",
         include_str!("../../../migrations/postgres/20261222000001_job_error_fields.sql"),
+    ),
+    (
+        20261223000001,
+        "job result",
+        include_str!("../../../migrations/postgres/20261223000001_job_result.sql"),
     ),
 ];
 

@@ -259,6 +259,8 @@ pub struct JobRecord {
     pub error: Option<JobError>,
     /// the model the job built, once it succeeded
     pub model_id: Option<String>,
+    /// the job keeps a result document (a flutter job that succeeded): `get_job_result`
+    pub has_result: bool,
     pub attempts: u32,
     pub cancel_requested: bool,
     pub created_at: DateTime<Utc>,
@@ -369,7 +371,14 @@ pub enum Heartbeat {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum JobOutcome {
-    Succeeded { model: ModelRecord, body: String },
+    Succeeded {
+        model: ModelRecord,
+        body: String,
+    },
+    /// an analysis (a flutter job): its result document, JSON text, kept with the job
+    Analysed {
+        result: String,
+    },
     Failed(JobError),
     Cancelled,
 }
@@ -483,6 +492,9 @@ pub trait Store: Send + Sync {
         limits: EnqueueLimits,
     ) -> BoxFuture<'a, EnqueueOutcome>;
     fn get_job<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<JobRecord>>;
+    /// The result document of a job that produced an analysis (None: no such job in the
+    /// tenant, or no result).
+    fn get_job_result<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<String>>;
     fn list_jobs<'a>(
         &'a self,
         tenant: &'a str,

@@ -58,7 +58,7 @@ const MODEL_COLUMNS: &str = "id, name, kind, time_domain, sampling_time, frequen
 const JOB_COLUMNS: &str = "id, kind, dataset_id, model_id, status, progress, \
      request_options::text AS request_options, resolved_options::text AS resolved_options, \
      error_title, error_detail, error_fields, result_model_id, attempts, cancel_requested, created_at, \
-     started_at, finished_at, tenant, owner, stage";
+     started_at, finished_at, tenant, owner, stage, result_json IS NOT NULL AS has_result";
 
 impl PgStore {
     pub async fn open(
@@ -250,6 +250,7 @@ fn job_from_row(row: &PgRow) -> StoreResult<JobRecord> {
             fields: JobError::fields_from_json(fields.as_deref()),
         }),
         model_id: row.try_get("result_model_id").map_err(db)?,
+        has_result: row.try_get("has_result").map_err(db)?,
         attempts: u32::try_from(attempts).unwrap_or(0),
         cancel_requested: row.try_get("cancel_requested").map_err(db)?,
         created_at: row.try_get("created_at").map_err(db)?,
@@ -386,12 +387,13 @@ impl PgStore {
         outcome: &JobOutcome,
         now: DateTime<Utc>,
     ) -> StoreResult<bool> {
-        let (status, error, model) = match outcome {
+        let (status, error, model, result) = match outcome {
             JobOutcome::Succeeded { model, body } => {
-                (JobStatus::Succeeded, None, Some((model, body)))
+                (JobStatus::Succeeded, None, Some((model, body)), None)
             }
-            JobOutcome::Failed(e) => (JobStatus::Failed, Some(e), None),
-            JobOutcome::Cancelled => (JobStatus::Cancelled, None, None),
+            JobOutcome::Analysed { result } => (JobStatus::Succeeded, None, None, Some(result)),
+            JobOutcome::Failed(e) => (JobStatus::Failed, Some(e), None, None),
+            JobOutcome::Cancelled => (JobStatus::Cancelled, None, None, None),
         };
         let mut tx = self.pool.begin().await.map_err(db)?;
         // The fence: the UPDATE locks the row and only matches while this worker holds the
@@ -401,7 +403,7 @@ impl PgStore {
             "UPDATE jobs SET status = $3, \
              progress = CASE WHEN $3 = 'succeeded' THEN 1.0 ELSE progress END, stage = NULL, \
              error_title = $4, error_detail = $5, result_model_id = $6, finished_at = $7, \
-             error_fields = $8, \
+             error_fields = $8, result_json = $9, \
              lease_owner = NULL, lease_expires_at = NULL \
              WHERE id = $1 AND lease_owner = $2 AND status = 'running'",
         )
@@ -413,6 +415,7 @@ impl PgStore {
         .bind(model.map(|(m, _)| m.id.clone()))
         .bind(now)
         .bind(error.and_then(JobError::fields_json))
+        .bind(result)
         .execute(&mut *tx)
         .await
         .map_err(db)?
@@ -829,6 +832,19 @@ impl Store for PgStore {
 
     fn get_job<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<JobRecord>> {
         Box::pin(self.fetch_job(tenant, id))
+    }
+
+    fn get_job_result<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<String>> {
+        Box::pin(async move {
+            let result: Option<Option<String>> =
+                sqlx::query_scalar("SELECT result_json FROM jobs WHERE id = $1 AND tenant = $2")
+                    .bind(id)
+                    .bind(tenant)
+                    .fetch_optional(&self.pool)
+                    .await
+                    .map_err(db)?;
+            Ok(result.flatten())
+        })
     }
 
     fn list_jobs<'a>(
