@@ -9,6 +9,24 @@ use crate::contract::Problem;
 use crate::formats::op4::{read_op4, Op4Matrix};
 use crate::numerics::aeroelastic::{Structure, StructureInput};
 
+/// A complete file of a one-mode structure (M = 2, K = 400), for the API document's example.
+pub const EXAMPLE_OP4: &str = "       1       1       6       2MHH     1P,3E23.16
+       1       1       1
+ 2.0000000000000000E+00
+       2       1       1
+ 1.0000000000000000E+00
+       1       1       6       2KHH     1P,3E23.16
+       1       1       1
+ 4.0000000000000000E+02
+       2       1       1
+ 1.0000000000000000E+00
+";
+
+/// `EXAMPLE_OP4` as the API document's example value.
+pub fn example_op4() -> serde_json::Value {
+    serde_json::Value::String(EXAMPLE_OP4.to_string())
+}
+
 /// Which matrices of the file are M, C and K; `damping` None: BHH when the file has it.
 #[derive(Debug, Clone)]
 pub struct Op4StructureRequest {
@@ -142,4 +160,22 @@ fn check(s: &Op4Structure) -> Result<(), Problem> {
             }
             other => Problem::invalid_field("mass", other.to_string()),
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_reads_as_its_comment_says() {
+        let request = Op4StructureRequest::from_query(|_| None);
+        let s = op4_structure(EXAMPLE_OP4.as_bytes(), &request).unwrap();
+        assert_eq!(
+            (s.mass, s.stiffness, s.damping),
+            (vec![vec![2.0]], vec![vec![400.0]], None)
+        );
+        let named = Op4StructureRequest::from_query(|k| (k == "damping").then_some("BHH"));
+        let p = op4_structure(EXAMPLE_OP4.as_bytes(), &named).unwrap_err();
+        assert_eq!(p.errors[0].field, "damping");
+    }
 }

@@ -58,15 +58,13 @@ pub struct CaseSelection {
 }
 
 /// The query of a flutter plot: `mach` and `density` choose the case of a V-g or V-f
-/// diagram; the boundary takes no option.
+/// diagram, and the cases of the boundary (at one density over Mach, or at one Mach over
+/// density).
 pub fn parse_selection(
     kind: FlutterPlotKind,
     pairs: &[(String, String)],
 ) -> Result<CaseSelection, Problem> {
-    let known: &[&str] = match kind {
-        FlutterPlotKind::FlutterBoundary => &[],
-        _ => &["mach", "density"],
-    };
+    let known: &[&str] = &["mach", "density"];
     let mut selection = CaseSelection::default();
     for (i, (name, value)) in pairs.iter().enumerate() {
         if !known.contains(&name.as_str()) {
@@ -108,7 +106,7 @@ pub fn render_flutter(
     match kind {
         FlutterPlotKind::VG => mode_diagram(result, pick(result, selection)?, Quantity::Damping),
         FlutterPlotKind::VF => mode_diagram(result, pick(result, selection)?, Quantity::Frequency),
-        FlutterPlotKind::FlutterBoundary => boundary(result),
+        FlutterPlotKind::FlutterBoundary => boundary(result, selection),
     }
 }
 
@@ -116,10 +114,19 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= MATCH * a.abs().max(b.abs()).max(1.0)
 }
 
+/// The first case the selection matches.
 fn pick<'a>(
     result: &'a FlutterResult,
     selection: &CaseSelection,
 ) -> Result<&'a FlutterCaseView, Problem> {
+    Ok(selected(result, selection)?[0])
+}
+
+/// Every case the selection matches (at least one), in the result's order.
+fn selected<'a>(
+    result: &'a FlutterResult,
+    selection: &CaseSelection,
+) -> Result<Vec<&'a FlutterCaseView>, Problem> {
     let cases = result.cases();
     let matching = |c: &&FlutterCaseView| {
         selection
@@ -127,29 +134,36 @@ fn pick<'a>(
             .is_none_or(|m| c.mach.is_some_and(|x| close(x, m)))
             && selection.density.is_none_or(|d| close(c.density, d))
     };
-    cases.iter().copied().find(matching).ok_or_else(|| {
-        let listed = |f: &dyn Fn(&FlutterCaseView) -> Option<f64>| {
-            let mut v: Vec<String> = cases.iter().filter_map(|c| f(c)).map(chart::tick).collect();
-            v.dedup();
-            v.join(", ")
-        };
-        let (field, values) = match selection.mach {
-            Some(_) if !cases.iter().any(|c| c.mach.is_some()) => {
-                return Problem::invalid_field(
-                    "mach",
-                    "the analysis is not over Mach numbers: omit `mach`",
-                )
-            }
-            Some(m) if !cases.iter().any(|c| c.mach.is_some_and(|x| close(x, m))) => {
-                ("mach", listed(&|c| c.mach))
-            }
-            _ => ("density", listed(&|c| Some(c.density))),
-        };
-        Problem::invalid_field(
-            field,
-            format!("is not one of the analysis' cases (its values: {values})"),
-        )
-    })
+    let chosen: Vec<&FlutterCaseView> = cases.iter().copied().filter(matching).collect();
+    if !chosen.is_empty() {
+        return Ok(chosen);
+    }
+    Err(no_such_case(&cases, selection))
+}
+
+/// Why no case matches: the parameter, with the values the analysis has.
+fn no_such_case(cases: &[&FlutterCaseView], selection: &CaseSelection) -> Problem {
+    let listed = |f: &dyn Fn(&FlutterCaseView) -> Option<f64>| {
+        let mut v: Vec<String> = cases.iter().filter_map(|c| f(c)).map(chart::tick).collect();
+        v.dedup();
+        v.join(", ")
+    };
+    let (field, values) = match selection.mach {
+        Some(_) if !cases.iter().any(|c| c.mach.is_some()) => {
+            return Problem::invalid_field(
+                "mach",
+                "the analysis is not over Mach numbers: omit `mach`",
+            )
+        }
+        Some(m) if !cases.iter().any(|c| c.mach.is_some_and(|x| close(x, m))) => {
+            ("mach", listed(&|c| c.mach))
+        }
+        _ => ("density", listed(&|c| Some(c.density))),
+    };
+    Problem::invalid_field(
+        field,
+        format!("is not one of the analysis' cases (its values: {values})"),
+    )
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -279,8 +293,8 @@ fn mode_diagram(
 
 /// The lowest flutter (and divergence) speed of each case, over Mach when the cases have
 /// several Mach numbers, else over density.
-fn boundary(result: &FlutterResult) -> Result<String, Problem> {
-    let cases = result.cases();
+fn boundary(result: &FlutterResult, selection: &CaseSelection) -> Result<String, Problem> {
+    let cases = selected(result, selection)?;
     let mut machs: Vec<f64> = cases.iter().filter_map(|c| c.mach).collect();
     machs.dedup_by(|a, b| close(*a, *b));
     let over_mach = machs.len() > 1;
@@ -329,10 +343,18 @@ fn boundary(result: &FlutterResult) -> Result<String, Problem> {
             .iter()
             .filter_map(|c| Some((x_of(c)?, lowest(c, CrossingKindView::Divergence)?)))
             .collect();
-        if !flutter.is_empty() {
-            series.push(Series::new(flutter.clone(), color, Style::Curve));
-            series.push(Series::new(flutter, color, Style::Dots));
-            entries.push(Entry::line(label, color));
+        // a curve through two or more cases; a single case is its point
+        match flutter.len() {
+            0 => {}
+            1 => {
+                series.push(Series::new(flutter, color, Style::Dots));
+                entries.push(Entry::dot(label, color));
+            }
+            _ => {
+                series.push(Series::new(flutter.clone(), color, Style::Curve));
+                series.push(Series::new(flutter, color, Style::Dots));
+                entries.push(Entry::line(label, color));
+            }
         }
         if !divergence.is_empty() {
             let gray = RGBColor(120, 120, 120);
@@ -451,11 +473,19 @@ mod tests {
         let p = render_flutter(FlutterPlotKind::VF, &result, &bad).unwrap_err();
         assert_eq!(p.errors[0].field, "mach");
         assert!(p.errors[0].message.contains("0.5, 0.8"), "{:?}", p.errors);
-        let none = parse_selection(FlutterPlotKind::FlutterBoundary, &pairs).unwrap_err();
-        assert_eq!(none.errors[0].field, "mach");
+        let unknown = vec![("case".to_string(), "1".to_string())];
+        let none = parse_selection(FlutterPlotKind::FlutterBoundary, &unknown).unwrap_err();
+        assert_eq!(none.errors[0].field, "case");
         // the boundary: one curve over Mach through both flutter speeds
-        let svg = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &bad).unwrap();
+        let all = CaseSelection::default();
+        let svg = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &all).unwrap();
         assert_eq!(count(&svg).0, 1);
         assert!(svg.contains("Mach number"));
+        // at one Mach number: one case, over density, a point and no curve
+        let one = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &selection).unwrap();
+        assert_eq!(count(&one), (0, 2));
+        assert!(one.contains("density"));
+        let p = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &bad).unwrap_err();
+        assert_eq!(p.errors[0].field, "mach");
     }
 }

@@ -189,6 +189,10 @@ async fn flutter_of_a_dataset_and_of_a_model_match_the_closed_form() {
         .await;
     assert_problem(r, 422, Some("mach")).await;
     let r = server
+        .get(&format!("/v1/jobs/{id}/result/plots/v-f.svg?case=2"))
+        .await;
+    assert_problem(r, 422, Some("case")).await;
+    let r = server
         .get(&format!("/v1/jobs/{id}/result/plots/bode.svg"))
         .await;
     assert_eq!(r.status(), 404);

@@ -125,23 +125,39 @@ impl PkFlutter<'_> {
         let floor = self.forces.k_floor();
         let mut k = previous[mode].p.im.abs() * b_over_v;
         let mut references = previous.to_vec();
+        // (k, g(k) − k) of the last step: the fixed point k = g(k) = Im p(k)·b/V is found by
+        // secant steps on g(k) − k, which converge where the plain iteration k ← g(k)
+        // oscillates (|g'| ≥ 1, as for lightly damped modes at high dynamic pressure)
+        let mut last: Option<(f64, f64)> = None;
         for _ in 0..MAX_ITERATIONS {
             let candidates = self.roots_at(velocity, pressure, k)?;
             if candidates.is_empty() {
                 return Err(Error::NoConvergence("p-k iteration"));
             }
             let best = own_candidate(&references, &candidates, mode);
-            let k_new = best.p.im.abs() * b_over_v;
-            let done = (k_new - k).abs() <= self.tolerance * k_new.max(floor);
-            k = k_new;
+            let g = best.p.im.abs() * b_over_v;
+            let residual = g - k;
+            let done = residual.abs() <= self.tolerance * g.max(floor);
             references[mode] = best;
             if done {
                 return Ok(references.swap_remove(mode));
             }
+            let next = secant_step(k, residual, last).unwrap_or(g);
+            last = Some((k, residual));
+            k = next;
         }
         self.unconverged.set(self.unconverged.get() + 1);
         Ok(references.swap_remove(mode))
     }
+}
+
+/// The secant step on r(k) = g(k) − k from the last two iterates, when it is a reduced
+/// frequency (finite, ≥ 0); None: take the plain step k ← g(k).
+fn secant_step(k: f64, residual: f64, last: Option<(f64, f64)>) -> Option<f64> {
+    let (k0, r0) = last?;
+    let slope = (residual - r0) / (k - k0);
+    let next = k - residual / slope;
+    (next.is_finite() && next >= 0.0).then_some(next)
 }
 
 /// The candidate the one-to-one assignment by correlation gives `mode`; the best correlated

@@ -78,17 +78,18 @@ pub async fn result(
         (black) and divergence (gray) points on g = 0; |g| above 2 (roots near the real axis) \
         is left out. `v-f`: frequency over velocity, same curves and points. \
         `flutter-boundary`: the lowest flutter speed of each case over Mach (one curve per \
-        density), or over density when the analysis has one Mach number.",
+        density), or over density when the cases have one Mach number; `mach` and `density` \
+        narrow its cases.",
     params(
         ("id" = String, Path, description = "job id"),
         ("kind" = FlutterPlotKind, Path, description = "the picture (the path ends in .svg)"),
-        ("mach" = Option<f64>, Query, description = "v-g, v-f: the case's Mach number (default: the first case)"),
-        ("density" = Option<f64>, Query, description = "v-g, v-f: the case's density (default: the first case)"),
+        ("mach" = Option<f64>, Query, description = "the case's Mach number (v-g, v-f: default the first case; flutter-boundary: only the cases at this Mach number)"),
+        ("density" = Option<f64>, Query, description = "the case's density (v-g, v-f: default the first case; flutter-boundary: only the cases at this density)"),
     ),
     responses(
         (status = 200, description = "the picture", body = BinaryFile, content_type = "image/svg+xml"),
         (status = 404, description = "unknown job or plot kind, or no result (see GET /v1/jobs/{id}/result)", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "an option the kind does not take, or a Mach number or density that is not one of the cases (named in `errors`)", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "an unknown option, or a Mach number or density that is not one of the cases (named in `errors`)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plot(

@@ -25,7 +25,7 @@ use crate::service::schema::Problem;
         ("damping" = Option<String>, Query, description = "the damping matrix's name (default BHH, when the file has it; when given, required in the file)"),
     ),
     request_body(content(
-        (String = "application/x-nastran-op4", example = "       2       2       6       2MHH     1P,3E23.16\n ..."),
+        (String = "application/x-nastran-op4", example = crate::contract::op4_structure::example_op4),
     )),
     responses(
         (status = 200, description = "the structure", body = Op4Structure),
