@@ -71,8 +71,7 @@ pub fn refine_path(
     for done in 1..=max_iterations {
         check_cancelled(monitor)?;
         let j = jacobian(&model, &layout, data);
-        let normal = sequential_product(&j, &j);
-        let gradient = sequential_product(&j, &Mat::from_fn(r.len(), 1, |i, _| r[i]));
+        let (normal, gradient) = normal_equations(&j, &r, &layout);
         for (k, s) in scales.iter_mut().enumerate() {
             *s = f64::max(*s, normal[(k, k)]);
         }
@@ -136,6 +135,51 @@ fn sequential_product(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
         faer::Par::Seq,
     );
     out
+}
+
+/// JᵀJ and Jᵀr from the entry blocks of J: the rows of entry (i, l) of H depend only on the
+/// poles, on c_i and b_l of each state and on that entry of each D_q (`Layout::entry_columns`),
+/// so each block's product is taken over those columns alone and added in place. For 3 × 3
+/// data with 8 pairs that is 51 of 139 columns per block, 7× fewer flops than the dense product
+/// (which a 1 × 1 model, with every column in its one block, still takes).
+fn normal_equations(j: &Mat<f64>, r: &[f64], layout: &Layout) -> (Mat<f64>, Mat<f64>) {
+    let n_entries = layout.n_y * layout.n_u;
+    let residual = Mat::from_fn(r.len(), 1, |i, _| r[i]);
+    if n_entries == 1 {
+        return (sequential_product(j, j), sequential_product(j, &residual));
+    }
+    let p = j.ncols();
+    let n_frequencies = j.nrows() / (2 * n_entries);
+    let mut normal = Mat::<f64>::zeros(p, p);
+    let mut gradient = Mat::<f64>::zeros(p, 1);
+    for i in 0..layout.n_y {
+        for l in 0..layout.n_u {
+            let columns = layout.entry_columns(i, l);
+            let rows: Vec<usize> = (0..n_frequencies)
+                .flat_map(|k| {
+                    let row = ((k * layout.n_y + i) * layout.n_u + l) * 2;
+                    [row, row + 1]
+                })
+                .collect();
+            let mut block = Mat::<f64>::zeros(rows.len(), columns.len());
+            for (b, &c) in columns.iter().enumerate() {
+                let (from, mut to) = (j.col(c), block.col_mut(b));
+                for (a, &row) in rows.iter().enumerate() {
+                    to[a] = from[row];
+                }
+            }
+            let block_r = Mat::from_fn(rows.len(), 1, |a, _| r[rows[a]]);
+            let gram = sequential_product(&block, &block);
+            let g = sequential_product(&block, &block_r);
+            for (a, &ca) in columns.iter().enumerate() {
+                gradient[(ca, 0)] += g[(a, 0)];
+                for (b, &cb) in columns.iter().enumerate() {
+                    normal[(ca, cb)] += gram[(a, b)];
+                }
+            }
+        }
+    }
+    (normal, gradient)
 }
 
 /// Solves (JᵀJ + μ diag(scales)) δ = −Jᵀr; None when the damped matrix is not positive
@@ -205,6 +249,33 @@ impl Layout {
 
     fn len(&self) -> usize {
         self.poly_start() + (self.degree + 1) * self.n_y * self.n_u
+    }
+
+    /// The parameters entry (i, l) of H depends on, increasing: each state's pole, c_i and
+    /// b_l, and entry (i, l) of each D_q.
+    fn entry_columns(&self, i: usize, l: usize) -> Vec<usize> {
+        let (n_y, n_u) = (self.n_y, self.n_u);
+        let mut columns = Vec::new();
+        for m in 0..self.n_real {
+            let base = m * self.real_size();
+            columns.extend([base, base + 1 + i, base + 1 + n_y + l]);
+        }
+        for k in 0..self.n_pair {
+            let base = self.pair_start(k);
+            let cb = base + 2 + 2 * n_y;
+            columns.extend([
+                base,
+                base + 1,
+                base + 2 + i,
+                base + 2 + n_y + i,
+                cb + l,
+                cb + n_u + l,
+            ]);
+        }
+        for q in 0..=self.degree {
+            columns.push(self.poly_start() + q * n_y * n_u + i * n_u + l);
+        }
+        columns
     }
 
     fn pack(&self, m: &RankOneModel) -> Vec<f64> {
@@ -382,6 +453,44 @@ mod tests {
                 Mat::from_fn(2, 2, |i, l| 1.0 + (i * 2 + l) as f64),
                 Mat::from_fn(2, 2, |i, l| 0.1 * (i as f64 - l as f64)),
             ],
+        }
+    }
+
+    /// The normal equations from the entry blocks equal the dense products JᵀJ and Jᵀr, and
+    /// the columns outside an entry's list are zero on its rows.
+    #[test]
+    fn blockwise_normal_equations_equal_the_dense_products() {
+        let model = example();
+        let omegas: Vec<f64> = (0..7).map(|k| 0.3 * k as f64 + 0.1).collect();
+        let values: Vec<Mat<c64>> = omegas
+            .iter()
+            .map(|w| Mat::from_fn(2, 2, |i, l| c64::new(w * (i + 1) as f64, l as f64 - w)))
+            .collect();
+        let weights: Vec<f64> = (0..omegas.len()).map(|k| 1.0 + 0.2 * k as f64).collect();
+        let data = WeightedData {
+            omegas: &omegas,
+            values: &values,
+            weights: &weights,
+        };
+        let layout = Layout::of(&model);
+        let j = jacobian(&model, &layout, &data);
+        let r = residual(&model, &data);
+        let (normal, gradient) = normal_equations(&j, &r, &layout);
+        let dense = sequential_product(&j, &j);
+        let dense_g = sequential_product(&j, &Mat::from_fn(r.len(), 1, |i, _| r[i]));
+        let scale = dense.norm_max();
+        assert!((&normal - &dense).norm_max() <= 1e-13 * scale);
+        assert!((&gradient - &dense_g).norm_max() <= 1e-13 * dense_g.norm_max().max(scale));
+        for i in 0..2 {
+            for l in 0..2 {
+                let columns = layout.entry_columns(i, l);
+                for k in 0..omegas.len() {
+                    let row = ((k * 2 + i) * 2 + l) * 2;
+                    for col in (0..j.ncols()).filter(|c| !columns.contains(c)) {
+                        assert_eq!((j[(row, col)], j[(row + 1, col)]), (0.0, 0.0));
+                    }
+                }
+            }
         }
     }
 
