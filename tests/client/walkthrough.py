@@ -24,7 +24,13 @@ from aerorom_client.api.datasets import (
     get_dataset_data,
     list_datasets,
 )
-from aerorom_client.api.jobs import create_job, get_job, list_jobs
+from aerorom_client.api.jobs import (
+    create_job,
+    get_job,
+    get_job_result,
+    get_job_result_plot,
+    list_jobs,
+)
 from aerorom_client.api.models import (
     delete_model,
     evaluate_model,
@@ -42,6 +48,9 @@ from aerorom_client.models import (
     DiscretizeJobRequest,
     EvaluateRequest,
     EvaluateResponse,
+    FlutterCases,
+    FlutterModelJobRequest,
+    FlutterPlotKind,
     Health,
     Job,
     JobPage,
@@ -236,6 +245,37 @@ def main(base_url, data_dir):
         get_state_space.sync_detailed(job.model_id, client=client, mach=0.52), StateSpace, 200
     )
     assert at.mach == 0.52, at.to_dict()
+
+    # flutter of paper 000's flap section with that model (the README's structure): the result
+    # document and its V-g plot; two Mach numbers make the listed form
+    structure = {
+        "mass": [[1, 0.2, 0.002], [0.2, 0.5, 0.0216], [0.002, 0.0216, 0.02]],
+        "stiffness": [[3684.49, 0, 0], [0, 5000, 0], [0, 0, 162]],
+        "output_scale": [-1, 2, 2],
+    }
+    flutter = FlutterModelJobRequest.from_dict(
+        {
+            "kind": "flutter",
+            "model_id": job.model_id,
+            "options": {
+                "structure": structure,
+                "reference_length": 0.5,
+                "density": 0.21136,
+                "velocities": {"from": 30.0, "to": 120.0, "count": 19},
+                "mach": [0.15, 0.52],
+            },
+        }
+    )
+    done = wait(client, lossless(create_job.sync_detailed(client=client, body=flutter), Job, 202).id)
+    assert done.model_id is None and done.result_url == f"/v1/jobs/{done.id}/result", done.to_dict()
+    result = lossless(get_job_result.sync_detailed(done.id, client=client), FlutterCases, 200)
+    assert len(result.cases) == 2 and result.cases[1].mach == 0.52, result.to_dict()
+    assert any(c.kind.value == "flutter" for c in result.cases[0].crossings), result.to_dict()
+    svg = file_of(
+        get_job_result_plot.sync_detailed(done.id, FlutterPlotKind.V_G, client=client, mach=0.52),
+        "image/svg+xml",
+    )
+    assert b"<svg" in svg[:400], svg[:200]
 
     # delete: models first (a dataset with running jobs is kept), then the datasets
     for page in list_models.sync(client=client).items:
