@@ -620,3 +620,85 @@ fn a_parametric_model_is_discretized_at_the_mach_asked() {
         .expect_err("no mach for a parametric model");
     assert!(format!("{refused:?}").contains("mach"), "{refused:?}");
 }
+
+/// The lower bound of eq. (36) that every discrete model meets (paper 004 §5): at ω_N,
+/// K_d(−1) is real and R(iω_N) = −2i/π, so K(iω_N) − R·K_d(−1) keeps Re K(iω_N) whatever
+/// K_d is, and σ_max of a complex matrix is at least that of its real part.
+fn nyquist_bound(continuous: &Value, h: f64) -> f64 {
+    let points = 8000;
+    let nyquist = PI / h;
+    let peak = (0..points)
+        .map(|k| {
+            let w = (k as f64 + 0.5) * nyquist / points as f64;
+            sigma_max(&to_mat(&dense_response(continuous, C::new(0.0, w))))
+        })
+        .fold(0.0f64, f64::max);
+    let at_nyquist = dense_response(continuous, C::new(0.0, nyquist));
+    let real: Vec<Vec<C>> = at_nyquist
+        .iter()
+        .map(|row| row.iter().map(|x| c(x.re)).collect())
+        .collect();
+    sigma_max(&to_mat(&real)) / peak
+}
+
+/// A lightly damped 2 × 2 controller of `modes` modes (ζ = 0.02–0.05) with random B, C and a
+/// small D, from a fixed seed.
+fn lightly_damped_controller(seed: u64, frequencies: &[f64]) -> Value {
+    let mut rng = seed;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let n = 2 * frequencies.len();
+    let mut a = vec![vec![0.0; n]; n];
+    for (k, w) in frequencies.iter().enumerate() {
+        let (i, j) = (2 * k, 2 * k + 1);
+        let zeta = 0.035 + 0.015 * next();
+        a[i][i] = -zeta * w;
+        a[j][j] = -zeta * w;
+        a[i][j] = w * (1.0f64 - zeta * zeta).sqrt();
+        a[j][i] = -a[i][j];
+    }
+    let b: Vec<Vec<f64>> = (0..n).map(|_| vec![next(), next()]).collect();
+    let cm: Vec<Vec<f64>> = (0..2).map(|_| (0..n).map(|_| next()).collect()).collect();
+    let d = vec![
+        vec![0.1 * next(), 0.1 * next()],
+        vec![0.1 * next(), 0.1 * next()],
+    ];
+    json!({"name": "controller10", "time": "continuous", "frequency_unit": "rad/s",
+           "A": a, "B": b, "C": cm, "D": d})
+}
+
+/// Issue 21 item 3: 10-state lightly damped 2 × 2 controllers (modes at 2.5, 7, 13, 24 and
+/// 41 rad/s) at h = 0.04 s (ω_N = 78.5 rad/s). The Loewner-driven model with 10 states must
+/// come within 20 % of the Nyquist bound, as on controller8 (measured: 1.68e-2 against a bound
+/// of 1.63e-2 and 1.52e-2 against 1.32e-2; before the fit was seeded with the holds' poles the
+/// first was 0.144, worse than the first-order hold's 0.105).
+#[test]
+fn loewner_driven_reaches_the_nyquist_bound_on_a_10_state_controller() {
+    let h = 0.04;
+    for seed in [0x9E37_79B9_7F4A_7C15u64, 0xD1B5_4A32_D192_ED03] {
+        let model = lightly_damped_controller(seed, &[2.5, 7.0, 13.0, 24.0, 41.0]);
+        let bound = nyquist_bound(&model, h);
+        let ss = discretized(&model, json!({"sampling_time": h}));
+        let n = matrix(&ss["A"]).len();
+        let e = eq36(&model, &ss, h);
+        let exact: Vec<f64> = ["zoh", "foh", "tustin"]
+            .iter()
+            .map(|m| {
+                eq36(
+                    &model,
+                    &discretized(&model, json!({"sampling_time": h, "method": m})),
+                    h,
+                )
+            })
+            .collect();
+        println!("seed {seed:x}: {n} states, eq. 36 = {e:.3e}, bound {bound:.3e}, exact {exact:?}");
+        assert!(n <= 10, "{n} states");
+        assert!(largest_modulus(&ss) < 1.0);
+        assert!(e <= 1.2 * bound, "eq. 36 = {e:.3e}, bound {bound:.3e}");
+        assert!(exact.iter().all(|&x| e < x), "{e} against {exact:?}");
+    }
+}

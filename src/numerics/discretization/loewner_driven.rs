@@ -25,7 +25,7 @@ use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::stability::Stabilize;
 use crate::numerics::monitor::begin_stage;
-use crate::numerics::realization::minimal_state::{fit_states_weighted, unknowns, Search};
+use crate::numerics::realization::minimal_state::{fit_states_seeded, unknowns, Search};
 use crate::numerics::realization::model_selection::realize_selected;
 use crate::numerics::realization::realize::{Plan, Selection, Weighting};
 use crate::numerics::{Error, Form, Monitor, RealizeOptions};
@@ -228,6 +228,7 @@ fn without_infinite_poles(mut g: PoleResidue, h: f64) -> PoleResidue {
 /// Algorithm 1 through the bilinear map: the discrete model and the continuous G it maps.
 pub fn loewner_driven(
     continuous: &Evaluator,
+    continuous_poles: &[c64],
     n_outputs: usize,
     n_inputs: usize,
     h: f64,
@@ -240,9 +241,10 @@ pub fn loewner_driven(
     let nyquist = std::f64::consts::PI / h;
     let mut omegas = sample_frequencies(h, method.points);
     let check = sample_frequencies(h, MIN_GRID_POINTS);
+    let seed = discrete_poles_in_w(continuous_poles, h);
     let mut best: Option<(f64, ProperModel)> = None;
     for _ in 0..=REFINEMENT_ROUNDS {
-        let model = fit_once(continuous, h, &omegas, method, size, monitor)?;
+        let model = fit_once(continuous, h, &omegas, method, size, &seed, monitor)?;
         let discrete = Evaluator::from_state_space(&model.clone().into_state_space());
         let curve = error_curve(continuous, &discrete, h, &check)?;
         let between = curve.iter().copied().fold(0.0, f64::max);
@@ -307,6 +309,28 @@ fn error_curve(
         .collect()
 }
 
+/// The poles e^{λh} of the exact holds, in the `states` fit's variable w = (2/h)(z + 1)/(z − 1)
+/// = (2/h)·coth(λh/2): the fit's seed. On lightly damped controllers the data-driven starts
+/// can settle in a minimum that places a pole between two resonances (eq. 36 of 0.14 where the
+/// bound is 0.016, issue 21 item 3); from the holds' poles the refinement only has to move
+/// them by the warping of the band.
+fn discrete_poles_in_w(continuous_poles: &[c64], h: f64) -> Vec<c64> {
+    continuous_poles
+        .iter()
+        .filter(|p| p.re.is_finite() && p.im.is_finite())
+        .map(|&p| {
+            let z = (p * h).exp();
+            let w = (z + 1.0) / (z - 1.0) * (2.0 / h);
+            // a real pole stays real (rounding gives it a tiny imaginary part otherwise)
+            if p.im == 0.0 {
+                c64::new(w.re, 0.0)
+            } else {
+                w
+            }
+        })
+        .collect()
+}
+
 /// One fit on the samples `omegas`.
 fn fit_once(
     continuous: &Evaluator,
@@ -314,6 +338,7 @@ fn fit_once(
     omegas: &[f64],
     method: &LoewnerDriven,
     size: LoewnerSize,
+    seed: &[c64],
     monitor: &dyn Monitor,
 ) -> Result<ProperModel, Error> {
     let flipped = nyquist_at_zero(size);
@@ -323,12 +348,13 @@ fn fit_once(
         LoewnerSize::States(n) => {
             // |R(iω_k)|·‖K_d − R⁻¹K‖ = ‖R·K_d − K‖: the minimax fit of these weighted
             // residuals is the minimum of eq. (36) over the samples
-            let fit = fit_states_weighted(
+            let fit = fit_states_seeded(
                 &data,
                 Some(&weights),
                 n,
                 &options,
                 Search::Thorough,
+                seed,
                 monitor,
             )?;
             without_infinite_poles(fit.model, h).to_state_space()

@@ -181,6 +181,7 @@ pub fn discretize(
         )?,
         DiscretizeMethod::Loewner(method) => loewner_driven::loewner_driven(
             &continuous,
+            &input_poles,
             model.n_outputs(),
             model.n_inputs(),
             h,

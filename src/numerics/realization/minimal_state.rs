@@ -91,6 +91,23 @@ pub fn fit_states_weighted(
     search: Search,
     monitor: &dyn Monitor,
 ) -> Result<StatesFit, Error> {
+    fit_states_seeded(response, weights, states, options, search, &[], monitor)
+}
+
+/// `fit_states_weighted` with one more start: the poles `seed` (in the data's variable; a
+/// pair by its upper pole, the conjugate ignored), cut or filled up to `states`. A caller that
+/// knows where the poles should be (a discretization knows the continuous model's, mapped)
+/// gives the refinement a start in the right basin, which the data-driven starts can miss on
+/// lightly damped models.
+pub fn fit_states_seeded(
+    response: &Response,
+    weights: Option<&[f64]>,
+    states: usize,
+    options: &RealizeOptions,
+    search: Search,
+    seed: &[c64],
+    monitor: &dyn Monitor,
+) -> Result<StatesFit, Error> {
     if states == 0 {
         return Err(Error::option("states", "must be at least 1"));
     }
@@ -106,6 +123,7 @@ pub fn fit_states_weighted(
     check_determined(&prepared, states, options.polynomial_degree)?;
     let mut singular_values = Vec::new();
     let optimize_lags = search == Search::Thorough && prepared.sparse;
+    let seed = seeded_poles(seed, prepared.scale, states, &prepared.omegas);
     let grown = grown_fit(
         &prepared,
         states,
@@ -113,7 +131,7 @@ pub fn fit_states_weighted(
         &mut singular_values,
         monitor,
         optimize_lags,
-        true,
+        Some(&seed),
     )?;
     let model = lawson(grown.least_squares.clone(), &prepared, monitor)?;
     let cost = prepared.weighted().cost(&model);
@@ -175,10 +193,17 @@ fn grown_fit(
     singular_values: &mut Vec<f64>,
     monitor: &dyn Monitor,
     optimize_lags: bool,
-    top: bool,
+    seed: Option<&PoleSet>,
 ) -> Result<GrownFit, Error> {
+    // the fit that is returned (the smaller ones only seed its grown start)
+    let top = seed.is_some();
     let data = prepared.weighted();
     let (mut starts, loewner_values) = starts(prepared, states, options)?;
+    if let Some(poles) = seed.filter(|p| !p.is_empty()) {
+        let (n_y, n_u) = shape(&prepared.values);
+        let degree = options.polynomial_degree;
+        starts.push(with_residues(poles.clone(), prepared, n_y, n_u, degree));
+    }
     if singular_values.is_empty() {
         *singular_values = loewner_values;
     }
@@ -190,7 +215,7 @@ fn grown_fit(
             singular_values,
             monitor,
             false,
-            false,
+            None,
         )?;
         starts.push(grow(smaller.least_squares, states, &prepared.omegas));
     }
@@ -647,6 +672,32 @@ fn important_poles(model: &PoleResidue, states: usize) -> PoleSet {
     for extra in spread_poles(states - used, &[top]) {
         chosen.push(extra);
     }
+    chosen
+}
+
+/// A seed's poles in the scaled variable, filling exactly `states` states in the order given
+/// (a pair takes two, a pair with one state left its modulus as a real pole), the rest spread
+/// over the band; empty without a seed. Unstable or non-finite poles are no start.
+fn seeded_poles(seed: &[c64], scale: f64, states: usize, omegas: &[f64]) -> PoleSet {
+    let mut chosen = PoleSet::new();
+    let mut used = 0;
+    for p in seed {
+        if !(p.re < 0.0 && p.re.is_finite() && p.im.is_finite()) || p.im < 0.0 || used == states {
+            continue;
+        }
+        let p = *p / scale;
+        if p.im > 0.0 && used + 2 <= states {
+            chosen.push(p);
+            used += 2;
+        } else {
+            chosen.push(c64::new(if p.im > 0.0 { -p.norm() } else { p.re }, 0.0));
+            used += 1;
+        }
+    }
+    if chosen.is_empty() {
+        return chosen;
+    }
+    chosen.extend(spread_poles(states - used, omegas));
     chosen
 }
 
