@@ -197,6 +197,7 @@ enum TokenAction {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    aerorom::numerics::threads::sequential_kernels();
     match cli.command {
         Command::Serve { config } => match aerorom::service::serve(config) {
             Ok(()) => ExitCode::SUCCESS,

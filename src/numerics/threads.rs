@@ -16,6 +16,16 @@ pub fn budget() -> usize {
         .max(1)
 }
 
+/// faer's products and factorizations run on the calling thread. The engine's parallel parts
+/// are its own (the held-out refits, the service's workers), and on the small matrices of a fit
+/// faer's thread pool costs more than it gives: the default realize of a 12-frequency 4 × 4
+/// wing set took 40 s with it and 20 s without on 2 cores, the same model (most of the
+/// difference was threads yielding and waking). Every engine entry point (`numerics::jobs`)
+/// and the service call this; it is a store to one atomic.
+pub fn sequential_kernels() {
+    faer::set_global_parallelism(faer::Par::Seq);
+}
+
 /// Runs `work` with at most `threads` threads for its parallel parts, then restores the
 /// previous budget.
 pub fn with_budget<R>(threads: usize, work: impl FnOnce() -> R) -> R {
@@ -30,6 +40,44 @@ pub fn with_budget<R>(threads: usize, work: impl FnOnce() -> R) -> R {
     work()
 }
 
+/// `f` of every item, in order, the items shared out in contiguous chunks over at most
+/// `budget()` scoped threads, each of which gets an equal share of the budget for its own
+/// parallel parts (a thread spawned here would otherwise see every core again). A panic in `f`
+/// is the `panicked` value for the items of its chunk.
+pub fn map_parallel<T: Sync, R: Send>(
+    items: &[T],
+    f: impl Fn(&T) -> R + Sync,
+    panicked: impl Fn() -> R + Sync,
+) -> Vec<R> {
+    let total = budget();
+    let threads = total.min(items.len()).max(1);
+    if threads == 1 {
+        return items.iter().map(f).collect();
+    }
+    let share = (total / threads).max(1);
+    let chunk = items.len().div_ceil(threads);
+    let (f, panicked) = (&f, &panicked);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items
+            .chunks(chunk)
+            .map(|part| {
+                let len = part.len();
+                (
+                    len,
+                    scope.spawn(move || with_budget(share, || part.iter().map(f).collect())),
+                )
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|(len, h)| {
+                h.join()
+                    .unwrap_or_else(|_| (0..len).map(|_| panicked()).collect::<Vec<R>>())
+            })
+            .collect()
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -41,5 +89,30 @@ mod tests {
         assert_eq!(with_budget(1, budget), 1);
         assert_eq!(with_budget(3, || with_budget(0, budget)), 1);
         assert_eq!(budget(), outside);
+    }
+
+    /// In order, every item once, on at most the budget's threads, each with its share; a
+    /// panicking item gives the fallback for its chunk.
+    #[test]
+    fn map_parallel_keeps_the_order_and_shares_the_budget() {
+        let items: Vec<usize> = (0..7).collect();
+        let squares = with_budget(2, || {
+            map_parallel(&items, |&k| (k * k, budget()), || (0, 0))
+        });
+        assert_eq!(
+            squares.iter().map(|s| s.0).collect::<Vec<_>>(),
+            vec![0, 1, 4, 9, 16, 25, 36]
+        );
+        assert!(squares.iter().all(|s| s.1 == 1));
+        let alone = with_budget(1, || map_parallel(&items, |_| budget(), || 0));
+        assert_eq!(alone, vec![1; 7]);
+        let broken = with_budget(2, || {
+            map_parallel(
+                &items,
+                |&k| if k == 6 { panic!("item 6") } else { k as i64 },
+                || -1,
+            )
+        });
+        assert_eq!(broken, vec![0, 1, 2, 3, -1, -1, -1]);
     }
 }

@@ -46,7 +46,7 @@ pub fn serve(config: Option<PathBuf>) -> Result<(), String> {
     auth::startup::check(&config, &tokens)?;
     // Cores are shared out by the service's own bounds (jobs.workers × jobs.threads_per_job,
     // compute.threads), not by faer spreading each factorization over every core.
-    faer::set_global_parallelism(faer::Par::Seq);
+    crate::numerics::threads::sequential_kernels();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("aerorom-rt")

@@ -225,12 +225,12 @@ fn without_infinite_poles(mut g: PoleResidue, h: f64) -> PoleResidue {
     g
 }
 
-/// Algorithm 1 through the bilinear map: the discrete model and the continuous G it maps.
+/// Algorithm 1 through the bilinear map: the discrete model and the continuous G it maps, for
+/// a continuous model of `(n_outputs, n_inputs)` with the finite poles `continuous_poles`.
 pub fn loewner_driven(
     continuous: &Evaluator,
     continuous_poles: &[c64],
-    n_outputs: usize,
-    n_inputs: usize,
+    (n_outputs, n_inputs): (usize, usize),
     h: f64,
     method: &LoewnerDriven,
     size: LoewnerSize,

@@ -182,8 +182,7 @@ pub fn discretize(
         DiscretizeMethod::Loewner(method) => loewner_driven::loewner_driven(
             &continuous,
             &input_poles,
-            model.n_outputs(),
-            model.n_inputs(),
+            (model.n_outputs(), model.n_inputs()),
             h,
             &method,
             resolved_size(&method, &input_poles),

@@ -47,6 +47,7 @@ pub fn aeroelastic(
     job: &AeroelasticJob,
     monitor: &dyn Monitor,
 ) -> Result<Model, Error> {
+    crate::numerics::threads::sequential_kernels();
     crate::numerics::monitor::begin_stage(monitor, "aeroelastic assembly", 0.0)?;
     let aero = aerodynamic_instance(model, job.mach)?;
     let ss = &aero.state_space;

@@ -101,6 +101,7 @@ pub fn discretize(
     job: &DiscretizeJob,
     monitor: &dyn Monitor,
 ) -> Result<Model, Error> {
+    crate::numerics::threads::sequential_kernels();
     if let TimeDomain::Discrete { sampling_time } = model.time() {
         return Err(Error::InvalidModel(format!(
             "is already a discrete-time model (sampling time {sampling_time} s): discretize \

@@ -63,6 +63,7 @@ pub fn flutter_model(
     job: &FlutterJob,
     monitor: &dyn Monitor,
 ) -> Result<FlutterAnalysis, Error> {
+    crate::numerics::threads::sequential_kernels();
     let machs = mach_list(&job.machs);
     let mut cases = Vec::new();
     let mut warnings = Vec::new();
@@ -115,6 +116,7 @@ pub fn flutter_data(
     job: &FlutterJob,
     monitor: &dyn Monitor,
 ) -> Result<FlutterAnalysis, Error> {
+    crate::numerics::threads::sequential_kernels();
     if job.method == FlutterMethod::StateSpace {
         return Err(Error::option(
             "method",

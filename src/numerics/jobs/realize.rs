@@ -36,6 +36,7 @@ pub fn compare_methods(
     comparison: &Comparison,
     monitor: &dyn Monitor,
 ) -> Result<Vec<crate::numerics::models::quality::ComparisonRow>, Error> {
+    crate::numerics::threads::sequential_kernels();
     compare(
         response,
         options,
@@ -50,6 +51,7 @@ pub fn realize(
     job: &RealizeJob,
     monitor: &dyn Monitor,
 ) -> Result<Model, Error> {
+    crate::numerics::threads::sequential_kernels();
     match (job.parametric, data.is_parametric()) {
         (Some(_), false) => Err(Error::option("parametric", "only for a parametric dataset")),
         (None, true) => Err(Error::option(

@@ -18,6 +18,7 @@ pub struct ReduceJob {
 }
 
 pub fn reduce(model: &Model, job: &ReduceJob, monitor: &dyn Monitor) -> Result<Model, Error> {
+    crate::numerics::threads::sequential_kernels();
     if let TimeDomain::Discrete { .. } = model.time() {
         return Err(Error::option(
             "model_id",

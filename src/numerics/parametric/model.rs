@@ -246,11 +246,12 @@ fn choose_states(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(
 /// Errors and stability of the instance at each training Mach against that Mach's data.
 fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
     let form = model.options.form;
-    model
-        .mach
-        .iter()
-        .zip(&model.samples)
-        .map(|(&mach, data)| {
+    let training: Vec<(f64, &Vec<Mat<c64>>)> =
+        model.mach.iter().copied().zip(&model.samples).collect();
+    // each instance of a `states` model is a fit of its own: the Mach numbers share the cores
+    crate::numerics::threads::map_parallel(
+        &training,
+        |&(mach, data)| {
             let instance = model.instantiate(mach)?;
             let values = instance_response(&instance, form, &model.omegas)?;
             let poles = match form {
@@ -263,8 +264,15 @@ fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
                 max_abs_error: max_abs_error(data, &values)?,
                 stable: is_stable(&poles),
             })
-        })
-        .collect()
+        },
+        || {
+            Err(Error::NoConvergence(
+                "an instance at a training Mach (it panicked)",
+            ))
+        },
+    )
+    .into_iter()
+    .collect()
 }
 
 pub fn instance_response(
