@@ -30,6 +30,10 @@ pub fn eigenvalues(a: MatRef<'_, f64>) -> Result<Vec<c64>, Error> {
             "a matrix with non-finite entries has no eigenvalues".into(),
         ));
     }
+    if is_upper_triangular(a) {
+        // exact, and O(n²) instead of the QR iteration's O(n³) on a large diagonal model
+        return Ok((0..a.nrows()).map(|k| c64::new(a[(k, k)], 0.0)).collect());
+    }
     let values = a
         .eigenvalues()
         .map_err(|_| Error::NoConvergence("eigenvalue (QR) iteration"))?;
@@ -227,6 +231,16 @@ fn pair_conjugates(mut values: Vec<c64>) -> Vec<c64> {
     out
 }
 
+/// Every entry below the diagonal is zero: the eigenvalues are the diagonal.
+pub fn is_upper_triangular(m: MatRef<'_, f64>) -> bool {
+    m.nrows() == m.ncols() && (0..m.ncols()).all(|j| (j + 1..m.nrows()).all(|i| m[(i, j)] == 0.0))
+}
+
+/// Every entry off the diagonal is zero.
+pub fn is_diagonal(m: MatRef<'_, f64>) -> bool {
+    is_upper_triangular(m) && is_upper_triangular(m.transpose())
+}
+
 fn is_finite(m: MatRef<'_, f64>) -> bool {
     (0..m.ncols()).all(|j| m.col(j).iter().all(|x| x.is_finite()))
 }
@@ -238,6 +252,34 @@ mod tests {
     fn sorted(mut v: Vec<c64>) -> Vec<c64> {
         v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
         v
+    }
+
+    /// A triangular matrix's eigenvalues are its diagonal, as the QR iteration finds them on
+    /// the same matrix with one rounding-level entry below the diagonal (which takes the
+    /// general path).
+    #[test]
+    fn triangular_matrices_give_their_diagonal() {
+        let n = 7;
+        let a = Mat::from_fn(n, n, |i, j| {
+            if i > j {
+                0.0
+            } else if i == j {
+                -1.0 - i as f64 * 0.5
+            } else {
+                ((i * 3 + j) % 4) as f64 - 1.5
+            }
+        });
+        assert!(is_upper_triangular(a.as_ref()) && !is_diagonal(a.as_ref()));
+        let fast = sorted(eigenvalues(a.as_ref()).unwrap());
+        let mut nudged = a.clone();
+        nudged[(n - 1, 0)] = 1e-300;
+        assert!(!is_upper_triangular(nudged.as_ref()));
+        let general = sorted(eigenvalues(nudged.as_ref()).unwrap());
+        for (f, g) in fast.iter().zip(&general) {
+            assert!((f - g).norm() < 1e-12, "{f} vs {g}");
+        }
+        let d = Mat::from_fn(3, 3, |i, j| if i == j { i as f64 } else { 0.0 });
+        assert!(is_diagonal(d.as_ref()));
     }
 
     /// diag(A) / diag(E) with a zero on E's diagonal: two finite eigenvalues and one infinite.

@@ -4,6 +4,7 @@
 use crate::numerics::models::state_space::matrix_bytes;
 use faer::{c64, Mat};
 
+use crate::numerics::linalg::eigen::is_diagonal;
 use crate::numerics::linalg::solve::{solve_complex, to_complex};
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::state_space::{add_polynomial, StateSpace};
@@ -132,19 +133,31 @@ impl Evaluator {
 impl Modal {
     fn diagonalize(model: &StateSpace) -> Option<Modal> {
         let n = model.order();
-        let eigen = model.a.eigen().ok()?;
-        let v = eigen.U().to_owned();
-        let identity = Mat::<c64>::from_fn(n, n, |i, j| c64::new((i == j) as u8 as f64, 0.0));
-        let v_inv = solve_complex(v.as_ref(), identity.as_ref())?;
-        let condition = v.norm_l2() * v_inv.norm_l2();
-        if condition.is_nan() || condition >= MODAL_CONDITION_LIMIT {
-            return None;
-        }
-        let poles = (0..n).map(|k| eigen.S()[k]).collect();
-        let (left, right, row_factors, column_factors) = balanced(
-            to_complex(model.c.as_ref()) * &v,
-            v_inv * to_complex(model.b.as_ref()),
-        );
+        let (poles, c_v, v_inv_b) = if is_diagonal(model.a.as_ref()) {
+            // already modal: no O(n³) eigen-decomposition for a large diagonal model
+            let poles = (0..n).map(|k| c64::new(model.a[(k, k)], 0.0)).collect();
+            (
+                poles,
+                to_complex(model.c.as_ref()),
+                to_complex(model.b.as_ref()),
+            )
+        } else {
+            let eigen = model.a.eigen().ok()?;
+            let v = eigen.U().to_owned();
+            let identity = Mat::<c64>::from_fn(n, n, |i, j| c64::new((i == j) as u8 as f64, 0.0));
+            let v_inv = solve_complex(v.as_ref(), identity.as_ref())?;
+            let condition = v.norm_l2() * v_inv.norm_l2();
+            if condition.is_nan() || condition >= MODAL_CONDITION_LIMIT {
+                return None;
+            }
+            let poles: Vec<c64> = (0..n).map(|k| eigen.S()[k]).collect();
+            (
+                poles,
+                to_complex(model.c.as_ref()) * &v,
+                v_inv * to_complex(model.b.as_ref()),
+            )
+        };
+        let (left, right, row_factors, column_factors) = balanced(c_v, v_inv_b);
         Some(Modal {
             poles,
             left,
@@ -252,12 +265,26 @@ mod tests {
     use crate::numerics::linalg::rng::Rng;
 
     /// The modal form of a diagonalizable A and one LU solve per point are two routes to the
-    /// same H(s); they must agree to rounding.
+    /// same H(s); they must agree to rounding, for a diagonal A (read off, no decomposition)
+    /// as for a full one.
     #[test]
     fn modal_and_direct_evaluation_agree() {
+        for diagonal in [false, true] {
+            modal_and_direct_agree(diagonal);
+        }
+    }
+
+    fn modal_and_direct_agree(diagonal: bool) {
         let mut rng = Rng::new(11);
         let n = 12;
-        let mut a = Mat::from_fn(n, n, |_, _| 0.3 * rng.normal());
+        let mut a = Mat::from_fn(n, n, |i, j| {
+            let x = 0.3 * rng.normal();
+            if diagonal && i != j {
+                0.0
+            } else {
+                x
+            }
+        });
         for i in 0..n {
             a[(i, i)] -= 2.0;
         }
