@@ -404,15 +404,11 @@ fn optimized_lags_against_nelder_mead(n: usize) {
 }
 
 #[test]
-#[ignore = "issue 21 item 5 not met: the variable projection reaches cost 3.52e-4 (held-out \
-            2.62e-2) against Nelder–Mead's 3.11e-4 (2.24e-2) at 8 lags"]
 fn optimized_minimum_state_lags_match_or_beat_nelder_mead_at_8_lags() {
     optimized_lags_against_nelder_mead(8);
 }
 
 #[test]
-#[ignore = "issue 21 item 5 not met: at 16 lags the variable projection stops at cost \
-            1.73e-4, above Nelder–Mead's 9.45e-5 and Karpel–Strul's fixed roots' 1.18e-4"]
 fn optimized_minimum_state_lags_match_or_beat_nelder_mead_at_16_lags() {
     optimized_lags_against_nelder_mead(16);
 }

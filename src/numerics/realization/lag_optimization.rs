@@ -11,10 +11,6 @@ use crate::numerics::realization::lags::{lag, powers, Weighted};
 use crate::numerics::realization::roger::all_finite;
 use crate::numerics::{Error, Monitor};
 
-/// Iterations at most per start. From a reasonable start the reduced problem converges in a
-/// few tens (Gauss–Newton on a problem whose residual is small); the bound only stops a start
-/// crawling along a flat valley, whose last digits the data do not carry anyway.
-const MAX_ITERATIONS: usize = 150;
 /// Converged when two accepted steps running lower the cost by less than this fraction: the
 /// fit then changes below the digits of a relative error that the figures report.
 const RELATIVE_DECREASE: f64 = 1e-9;
@@ -23,10 +19,6 @@ const RELATIVE_DECREASE: f64 = 1e-9;
 /// the cost and the point is a minimum to working precision.
 const MIN_DAMPING: f64 = 1e-12;
 const MAX_DAMPING: f64 = 1e12;
-/// Two roots closer than this in ln b (1 %) give nearly equal lag functions: the design becomes
-/// ill-conditioned without fitting better, so steps that bring roots this close are refused.
-pub const MIN_LOG_SEPARATION: f64 = 1e-2;
-
 /// A minimum-state fit: the lag roots, A0..A_degree, D (n_y × lags), E (lags × n_u), and its
 /// weighted cost Σₖ wₖ²‖Q̂(iωₖ) − Hₖ‖²_F.
 #[derive(Debug, Clone)]
@@ -38,45 +30,17 @@ pub(crate) struct LagFit {
     pub cost: f64,
 }
 
-/// The admissible lag roots: inside `bounds` = (low, high), pairwise at least
-/// MIN_LOG_SEPARATION apart in ln b.
-pub(crate) fn admissible(roots: &[f64], (low, high): (f64, f64)) -> bool {
-    let mut logs: Vec<f64> = roots.iter().map(|b| b.ln()).collect();
-    logs.sort_by(f64::total_cmp);
-    roots
-        .iter()
-        .all(|&b| b.is_finite() && b >= low && b <= high)
-        && logs.windows(2).all(|w| w[1] - w[0] >= MIN_LOG_SEPARATION)
-}
-
-/// ln b moved into the admissible set: clamped to the bounds, then, in increasing order, each
-/// at least MIN_LOG_SEPARATION above the one below it, and if that pushes the top past the
-/// upper bound, each at least as far below the one above it. A step that would bring two roots
-/// together stops them at the separation instead of being refused: otherwise the iteration
-/// stalls as soon as two roots touch, with every other parameter still free to improve.
-fn into_admissible(mut logs: Vec<f64>, (low, high): (f64, f64)) -> Vec<f64> {
+/// ln b clamped to `bounds`. Roots may meet: two lags at one root are a residue of rank two
+/// there (dⱼeⱼᵀ + dₖeₖᵀ), which the design resolves as long as eⱼ and eₖ differ, and the
+/// sparse wing sets' best fits have such pairs (measured: a 1 % separation floor kept the
+/// 16-lag fit of the 12-frequency 4 × 4 strip wing at a cost of 1.35e-4 instead of 1.1e-5).
+fn clamped(logs: Vec<f64>, (low, high): (f64, f64)) -> Vec<f64> {
     let (low, high) = (low.ln(), high.ln());
-    let mut order: Vec<usize> = (0..logs.len()).collect();
-    order.sort_by(|&a, &b| logs[a].total_cmp(&logs[b]));
-    for x in logs.iter_mut() {
-        *x = x.clamp(low, high);
-    }
-    for k in 1..order.len() {
-        let floor = logs[order[k - 1]] + MIN_LOG_SEPARATION;
-        logs[order[k]] = logs[order[k]].max(floor);
-    }
-    if let Some(&top) = order.last() {
-        logs[top] = logs[top].min(high);
-    }
-    for k in (0..order.len().saturating_sub(1)).rev() {
-        let ceiling = logs[order[k + 1]] - MIN_LOG_SEPARATION;
-        logs[order[k]] = logs[order[k]].min(ceiling);
-    }
-    logs
+    logs.into_iter().map(|x| x.clamp(low, high)).collect()
 }
 
 /// The minimum-state fit with the lowest cost that Levenberg–Marquardt on the reduced problem
-/// reaches from (`roots`, `e`), roots kept `admissible` within `bounds`. For fixed θ = ln b and
+/// reaches from (`roots`, `e`) in at most `iterations` steps, roots kept within `bounds`. For fixed θ = ln b and
 /// E the model is linear in (A, D): they are the least-squares solution, and the cost is a
 /// function of (θ, E) alone. Its Jacobian is Kaufman's, −P⊥ (∂Φ/∂α) x with Φ the design of
 /// (A, D) and P⊥ the projection onto the complement of its range. Only steps that lower that
@@ -87,14 +51,27 @@ pub(crate) fn optimize_lags(
     roots: Vec<f64>,
     e: Mat<f64>,
     bounds: (f64, f64),
+    iterations: usize,
     monitor: &dyn Monitor,
 ) -> Result<LagFit, Error> {
-    let n_lag = roots.len();
-    let mut current = project(data, degree, roots, e)?;
+    let start = project(data, degree, roots, e)?;
+    continue_optimization(data, start, bounds, iterations, monitor)
+}
+
+/// `optimize_lags` from a fit it returned: at most `iterations` further steps.
+pub(crate) fn continue_optimization(
+    data: &Weighted<'_>,
+    mut current: LagFit,
+    bounds: (f64, f64),
+    iterations: usize,
+    monitor: &dyn Monitor,
+) -> Result<LagFit, Error> {
+    let n_lag = current.roots.len();
+    let degree = current.poly.len() - 1;
     let mut damping = 1e-3;
     let mut scales = vec![0.0; n_lag * (1 + data.n_u)];
     let mut small_steps = 0;
-    for _ in 0..MAX_ITERATIONS {
+    for _ in 0..iterations {
         check_cancelled(monitor)?;
         if current.cost == 0.0 {
             break;
@@ -135,8 +112,8 @@ pub(crate) fn optimize_lags(
 }
 
 /// The fit at (θ + δ_θ, E + δ_E), E's rows rescaled to unit norm (D E is unchanged by D S,
-/// S⁻¹ E: the reduced cost does not see the scale); None when the roots leave the admissible
-/// set or the least squares break down.
+/// S⁻¹ E: the reduced cost does not see the scale), the roots clamped to `bounds`; None when
+/// the least squares break down.
 fn trial_fit(
     data: &Weighted<'_>,
     degree: usize,
@@ -151,11 +128,8 @@ fn trial_fit(
         .zip(step)
         .map(|(b, t)| b.ln() + t)
         .collect();
-    let roots: Vec<f64> = into_admissible(logs, bounds)
-        .into_iter()
-        .map(f64::exp)
-        .collect();
-    if !admissible(&roots, bounds) {
+    let roots: Vec<f64> = clamped(logs, bounds).into_iter().map(f64::exp).collect();
+    if !roots.iter().all(|b| b.is_finite() && *b > 0.0) {
         return None;
     }
     let mut e = Mat::from_fn(n_lag, data.n_u, |j, l| {

@@ -290,6 +290,7 @@ fn minimum_state_start(
         lags: Lags::Count(states),
         polynomial_degree: degree,
         optimize_lags,
+        polish_lags: false,
     };
     // a fit that fails is one start fewer; a cancellation stops the whole fit
     match minimum_state(&fit, &options, &CancelOnly(monitor)) {

@@ -6,7 +6,9 @@ use faer::{c64, Mat};
 use crate::numerics::linalg::solve::least_squares;
 use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
 use crate::numerics::monitor::checkpoint;
-use crate::numerics::realization::lag_optimization::{optimize_lags, LagFit};
+use crate::numerics::realization::lag_optimization::{
+    continue_optimization, optimize_lags, LagFit,
+};
 use crate::numerics::realization::lags::{
     check_degree, lag, polynomial_part, powers, resolve, Lags, Weighted,
 };
@@ -22,6 +24,10 @@ pub struct MinimumStateOptions {
     /// Move the lag roots to lower the weighted cost: variable projection on (ln bⱼ, E) from
     /// several starts (`lag_optimization`).
     pub optimize_lags: bool,
+    /// With `optimize_lags`: the best start continued to convergence (at most
+    /// POLISH_ITERATIONS steps). The `states` stages leave that to the joint pole refinement
+    /// that follows their minimum-state start.
+    pub polish_lags: bool,
 }
 
 /// Alternating least squares stops once a sweep lowers the weighted cost by less than this
@@ -35,6 +41,15 @@ const ALS_MAX_SWEEPS: usize = 200;
 /// outside the sampled band p/(p+b) is indistinguishable from 1 or p/b, already in the
 /// polynomial part, and a state would be spent on nothing.
 const LAG_CEILING: f64 = 10.0;
+/// Steps of the lag optimization from each start: enough to tell the starts' basins apart
+/// (on the sparse wing sets the ranking after 150 steps is the ranking at convergence, to the
+/// third digit of the cost), few enough that every start stays cheap.
+const RACE_ITERATIONS: usize = 150;
+/// Steps at most for the best start afterwards. Where roots coalesce (a residue of rank two
+/// or three at one pole, which sparse wing data ask for) the reduced cost has curved valleys
+/// that Levenberg–Marquardt follows slowly: measured on the 12-frequency 4 × 4 strip wing,
+/// 16 lags converge in 600–2 000 steps, the cost falling from 1.7e-5 to 1.1e-5 after the race.
+const POLISH_ITERATIONS: usize = 2_000;
 
 /// Karpel's minimum-state approximation of the data, as a pole–residue model with one state
 /// per lag.
@@ -52,7 +67,12 @@ pub fn minimum_state(
             Lags::Count(n) => lag_starts(roots, n, fit.omegas),
             Lags::Roots(_) => vec![roots],
         };
-        best_of_starts(&data, degree, starts, monitor)?
+        let (best, bounds) = best_of_starts(&data, degree, starts, monitor)?;
+        if options.polish_lags {
+            continue_optimization(&data, best, bounds, POLISH_ITERATIONS, monitor)?
+        } else {
+            best
+        }
     } else {
         let start = roger::fit_coefficients(&data, &roots, degree)?;
         let e = initial_e(&start)?;
@@ -62,35 +82,51 @@ pub fn minimum_state(
 }
 
 /// The starting lag sets of an optimization of `n` lags: Karpel & Strul's quadratic spacing
-/// (`default_roots`, dense at low frequency), and the geometric spacing over the band from
-/// the smallest positive frequency (at most a tenth of the largest) to the largest, which
-/// puts as many lags in each decade. Distinct starts reach distinct minima of the reduced
-/// cost on sparse data; each costs a few tens of small least-squares solves.
+/// (`default_roots`, dense at low frequency), and two geometric spacings, which put as many
+/// lags in each decade: from the lowest informative frequency (`lowest_root`) to the largest
+/// sampled one, and to twice it (Karpel & Strul's highest root is near 1.7 times the largest
+/// frequency: a lag above the band still shapes its upper end). Distinct starts reach distinct
+/// minima of the reduced cost on sparse data; each costs RACE_ITERATIONS small solves at most.
 fn lag_starts(default_roots: Vec<f64>, n: usize, omegas: &[f64]) -> Vec<Vec<f64>> {
     let top = omegas.iter().copied().fold(0.0, f64::max);
-    let low = omegas
+    let low = lowest_root(omegas, top);
+    let geometric = |high: f64| -> Vec<f64> {
+        if n == 1 {
+            return vec![(low * high).sqrt()];
+        }
+        (0..n)
+            .map(|j| low * (high / low).powf(j as f64 / (n - 1) as f64))
+            .collect()
+    };
+    vec![default_roots, geometric(top), geometric(2.0 * top)]
+}
+
+/// The lowest root of a geometric start: the smallest positive sampled frequency, kept within
+/// [top/100, top/10]. Below a hundredth of the band's top a root's lag function is within 1 %
+/// of one at every sample but the lowest few (a quasi-static point such as k = 1e-4 would
+/// otherwise put half the lags where the data have one sample); above a tenth the start
+/// would leave the lower decade without a lag.
+fn lowest_root(omegas: &[f64], top: f64) -> f64 {
+    omegas
         .iter()
         .copied()
         .filter(|w| *w > 0.0)
         .fold(top, f64::min)
-        .min(top / 10.0);
-    let geometric: Vec<f64> = (1..=n)
-        .map(|j| low * (top / low).powf(j as f64 / n as f64))
-        .collect();
-    vec![default_roots, geometric]
+        .clamp(top / 100.0, top / 10.0)
 }
 
-/// The variable-projection optimum (`lag_optimization`) from each start, E started at the
-/// dominant directions of Roger's fit at the same roots; the lowest cost wins. A start whose
-/// Roger fit fails is skipped, unless it is the only one.
+/// The variable-projection optimum (`lag_optimization`, RACE_ITERATIONS steps) from each
+/// start, E started at the dominant directions of Roger's fit at the same roots; the lowest
+/// cost wins, returned with the root bounds it was optimized within. A start whose Roger fit
+/// fails is skipped, unless it is the only one.
 fn best_of_starts(
     data: &Weighted<'_>,
     degree: usize,
     starts: Vec<Vec<f64>>,
     monitor: &dyn Monitor,
-) -> Result<LagFit, Error> {
+) -> Result<(LagFit, (f64, f64)), Error> {
     let count = starts.len();
-    let mut best: Option<LagFit> = None;
+    let mut best: Option<(LagFit, (f64, f64))> = None;
     let mut failure = None;
     for (n, roots) in starts.into_iter().enumerate() {
         checkpoint(monitor, n as f64 / count as f64)?;
@@ -98,10 +134,11 @@ fn best_of_starts(
             .and_then(|start| initial_e(&start))
             .and_then(|e| {
                 let bounds = root_bounds(data, &roots);
-                optimize_lags(data, degree, roots, e, bounds, monitor)
+                optimize_lags(data, degree, roots, e, bounds, RACE_ITERATIONS, monitor)
+                    .map(|fit| (fit, bounds))
             });
         match optimized {
-            Ok(fit) if best.as_ref().is_none_or(|b| fit.cost < b.cost) => best = Some(fit),
+            Ok(fit) if best.as_ref().is_none_or(|b| fit.0.cost < b.0.cost) => best = Some(fit),
             Ok(_) => {}
             Err(Error::Cancelled) => return Err(Error::Cancelled),
             Err(e) => failure = Some(e),
@@ -396,6 +433,7 @@ mod tests {
             lags: Lags::Roots(roots.to_vec()),
             polynomial_degree: 2,
             optimize_lags: false,
+            polish_lags: true,
         };
         let model = minimum_state(&fit, &options, &NoMonitor).unwrap();
         assert_eq!(model.order(), 4);
@@ -417,6 +455,7 @@ mod tests {
             lags: Lags::Roots(vec![0.3, 0.45, 2.5]),
             polynomial_degree: 2,
             optimize_lags,
+            polish_lags: true,
         };
         let fixed = minimum_state(&fit, &options(false), &NoMonitor).unwrap();
         let moved = minimum_state(&fit, &options(true), &NoMonitor).unwrap();
@@ -446,6 +485,7 @@ mod tests {
             lags,
             polynomial_degree: 2,
             optimize_lags: false,
+            polish_lags: true,
         };
         for lags in [
             Lags::Count(0),
@@ -476,6 +516,7 @@ mod tests {
                     lags: Lags::Count(n),
                     polynomial_degree: 2,
                     optimize_lags,
+                    polish_lags: true,
                 };
                 let method = |f: &FitSet<'_>| minimum_state(f, &options, &NoMonitor);
                 let clock = std::time::Instant::now();

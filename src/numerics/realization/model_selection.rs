@@ -147,7 +147,10 @@ fn select(
     }
     let largest = largest_determined(equations, n_y, n_u, options.polynomial_degree);
     let largest = bound.map_or(largest, |(max, _)| max.min(largest.max(1)));
-    let counts = sweep_counts(largest, step_of(&options.method, n_y, n_u));
+    let counts = match fixed_size(&options.method, n_y, n_u) {
+        Some(states) => vec![states],
+        None => sweep_counts(largest, step_of(&options.method, n_y, n_u)),
+    };
     if counts.is_empty() {
         return Err(Error::option(
             "max_states",
@@ -288,6 +291,24 @@ fn check_states(
 }
 
 /// States per step of a sweep: Roger's lags come with min(n_y, n_u) states each.
+/// The number of states of an incumbent whose lags are given: every swept size would fit
+/// the same model (measured: the 16-lag minimum-state fit of the 12-frequency wing repeated
+/// 12 times), so there is one size to validate.
+fn fixed_size(method: &FitMethod, n_y: usize, n_u: usize) -> Option<usize> {
+    let (lags, per_lag) = match method {
+        FitMethod::MinimumState {
+            lags: Some(lags), ..
+        } => (lags, 1),
+        FitMethod::Roger { lags: Some(lags) } => (lags, n_y.min(n_u).max(1)),
+        _ => return None,
+    };
+    let count = match lags {
+        Lags::Count(n) => *n,
+        Lags::Roots(roots) => roots.len(),
+    };
+    Some(count * per_lag)
+}
+
 fn step_of(method: &FitMethod, n_y: usize, n_u: usize) -> usize {
     match method {
         FitMethod::Roger { .. } => n_y.min(n_u).max(1),
@@ -400,6 +421,7 @@ fn fit_normalized(
                 lags: lags.clone().unwrap_or(Lags::Count(states)),
                 polynomial_degree: degree,
                 optimize_lags: *optimize_lags,
+                polish_lags: true,
             },
             monitor,
         )?,
