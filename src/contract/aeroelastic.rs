@@ -733,9 +733,32 @@ pub fn run_simulate(model: &StoredModel, request: &SimulateRequest) -> Result<Va
     )
     .map_err(|e| match e {
         Error::InvalidOption { option, message } => Problem::invalid_field(option, message),
+        Error::NonFinite(what) => overflow_problem(what),
         other => problem(other, "model_id"),
     })?;
     Ok(response_json(&response))
+}
+
+/// An overflow is the request's: h·A (or e^{Ah}) beyond the largest double names
+/// `time_step`; a response that grows past it over the record names `inputs`.
+fn overflow_problem(what: &str) -> Problem {
+    if what.starts_with("the matrix exponential") {
+        Problem::invalid_field(
+            "time_step",
+            format!(
+                "{what} is not finite: e^(A·time_step) overflows at this time step (a pole p \
+                 gives e^(p·time_step)); use a shorter time step"
+            ),
+        )
+    } else {
+        Problem::invalid_field(
+            "inputs",
+            format!(
+                "{what} is not finite: the response overflows over this record (an unstable \
+                 pole p grows as e^(p·t)); use a shorter record or smaller inputs"
+            ),
+        )
+    }
 }
 
 pub fn response_json(r: &Response) -> Value {

@@ -274,6 +274,28 @@ async fn bad_aeroelastic_jobs_and_simulations_name_the_field() {
     assert_problem(r, 422, Some("model_id")).await;
     let r = simulate(aero.clone(), json!({"time_step": 0.0, "inputs": ok_inputs})).await;
     assert_problem(r, 422, Some("time_step")).await;
+    // overflows are the request's (schemathesis found a 500 here): with an unstable pole at
+    // +10, h·A at the largest double as the time step; a record whose last time passes the
+    // largest double; e^(10 t) passing it after t ≈ 71 inside a 100-step record with h = 1
+    let mut unstable = aero_model();
+    unstable["A"] = json!([[10.0]]);
+    let unstable = server.import_model(&unstable).await;
+    let r = simulate(
+        unstable.clone(),
+        json!({"time_step": f64::MAX, "inputs": []}),
+    )
+    .await;
+    assert_problem(r, 422, Some("time_step")).await;
+    let three = json!([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]);
+    let r = simulate(
+        aero.clone(),
+        json!({"time_step": f64::MAX, "inputs": three}),
+    )
+    .await;
+    assert_problem(r, 422, Some("time_step")).await;
+    let long: Vec<Value> = (0..100).map(|_| json!([1.0, 0.0, 0.0])).collect();
+    let r = simulate(unstable, json!({"time_step": 1.0, "inputs": long})).await;
+    assert_problem(r, 422, Some("inputs")).await;
     let r = simulate(
         aero.clone(),
         json!({"time_step": 0.1, "inputs": [[0.0, 0.0, 0.0], [1.0]]}),

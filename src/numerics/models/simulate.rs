@@ -39,6 +39,12 @@ pub fn simulate(
     if !(time_step.is_finite() && time_step > 0.0) {
         return Err(Error::option("time_step", "must be a positive number"));
     }
+    if !(inputs.len().saturating_sub(1) as f64 * time_step).is_finite() {
+        return Err(Error::option(
+            "time_step",
+            "times the record's length exceeds the largest double",
+        ));
+    }
     if let TimeDomain::Discrete { sampling_time } = time {
         if (time_step - sampling_time).abs() > 1e-9 * sampling_time {
             return Err(Error::option(
