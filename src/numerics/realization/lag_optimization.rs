@@ -32,19 +32,20 @@ pub(crate) struct LagFit {
 
 /// ln b clamped to `bounds`. Roots may meet: two lags at one root are a residue of rank two
 /// there (dⱼeⱼᵀ + dₖeₖᵀ), which the design resolves as long as eⱼ and eₖ differ, and the
-/// sparse wing sets' best fits have such pairs (measured: a 1 % separation floor kept the
-/// 16-lag fit of the 12-frequency 4 × 4 strip wing at a cost of 1.35e-4 instead of 1.1e-5).
+/// sparse wing sets' best fits have such pairs (measured on the 12-frequency 4 × 4 strip
+/// wing with 16 lags, 150 steps from Karpel & Strul's roots: a cost of 1.35e-4 with a 1 %
+/// separation floor, 1.05e-4 without; 1.6e-5 with `minimum_state`'s starts and polish).
 fn clamped(logs: Vec<f64>, (low, high): (f64, f64)) -> Vec<f64> {
     let (low, high) = (low.ln(), high.ln());
     logs.into_iter().map(|x| x.clamp(low, high)).collect()
 }
 
 /// The minimum-state fit with the lowest cost that Levenberg–Marquardt on the reduced problem
-/// reaches from (`roots`, `e`) in at most `iterations` steps, roots kept within `bounds`. For fixed θ = ln b and
-/// E the model is linear in (A, D): they are the least-squares solution, and the cost is a
-/// function of (θ, E) alone. Its Jacobian is Kaufman's, −P⊥ (∂Φ/∂α) x with Φ the design of
-/// (A, D) and P⊥ the projection onto the complement of its range. Only steps that lower that
-/// cost are taken, so the result fits at least as well as the start.
+/// reaches from (`roots`, `e`) in at most `iterations` steps, roots kept within `bounds`. For
+/// fixed θ = ln b and E the model is linear in (A, D): they are the least-squares solution,
+/// and the cost is a function of (θ, E) alone. Its Jacobian is Kaufman's, −P⊥ (∂Φ/∂α) x
+/// with Φ the design of (A, D) and P⊥ the projection onto the complement of its range. Only
+/// steps that lower that cost are taken, so the result fits at least as well as the start.
 pub(crate) fn optimize_lags(
     data: &Weighted<'_>,
     degree: usize,

@@ -41,9 +41,11 @@ const ALS_MAX_SWEEPS: usize = 200;
 /// outside the sampled band p/(p+b) is indistinguishable from 1 or p/b, already in the
 /// polynomial part, and a state would be spent on nothing.
 const LAG_CEILING: f64 = 10.0;
-/// Steps of the lag optimization from each start: enough to tell the starts' basins apart
-/// (on the sparse wing sets the ranking after 150 steps is the ranking at convergence, to the
-/// third digit of the cost), few enough that every start stays cheap.
+/// Steps of the lag optimization from each start: enough to tell the starts' basins apart,
+/// few enough that every start stays cheap. Measured on the 12-frequency 4 × 4 strip wing,
+/// each start run to 2 000 steps: at 16 lags the three starts keep their order (costs after
+/// 150 steps 1.7e-5, 3.6e-5, 1.05e-4; after 2 000, 1.1e-5, 2.8e-5, 5.9e-5); at 8 lags all
+/// three end within 0.2 % of each other (2.324e-4 to 2.328e-4).
 const RACE_ITERATIONS: usize = 150;
 /// Steps at most for the best start afterwards. Where roots coalesce (a residue of rank two
 /// or three at one pole, which sparse wing data ask for) the reduced cost has curved valleys
