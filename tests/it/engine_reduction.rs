@@ -1,6 +1,6 @@
 //! Model reduction on the reference model and on constructed cases (issue 9): balanced
 //! truncation of flexible300 against SLICOT AB09AD's H2 errors (through python-control, as
-//! ../shared/data/README.md states), with the H2 error computed twice — by the engine's
+//! tests/data/README.md states), with the H2 error computed twice — by the engine's
 //! Lyapunov solver and here by quadrature of ‖G(iω) − G_r(iω)‖²_F —, kept unstable and
 //! polynomial parts, and the inputs that must be refused. IRKA (ISTIA) and frequency-limited
 //! FL-ISTIA against balanced truncation at the same order, by the same quadrature (over the
