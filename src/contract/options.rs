@@ -522,8 +522,9 @@ const PARTITION: [(&str, Partition); 2] = [
     ("halves", Partition::Halves),
 ];
 const FORM: [(&str, Form); 2] = [("ode", Form::Ode), ("descriptor", Form::Descriptor)];
-const STABILIZE: [(&str, Stabilize); 4] = [
+const STABILIZE: [(&str, Stabilize); 5] = [
     ("mirror", Stabilize::Mirror),
+    ("relocate", Stabilize::Relocate),
     ("drop", Stabilize::Drop),
     ("hinf", Stabilize::Hinf),
     ("none", Stabilize::None),

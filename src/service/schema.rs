@@ -778,6 +778,7 @@ pub enum Partition {
 #[serde(rename_all = "snake_case")]
 pub enum Stabilize {
     Mirror,
+    Relocate,
     Drop,
     Hinf,
     None,

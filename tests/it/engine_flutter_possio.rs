@@ -282,12 +282,16 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
     // form (the improper part in its infinite eigenvalues); the time response needs an ODE
     // form, with the paper's infinite-pole tolerance 2 (poles beyond |s̄| = 2 go into the
     // polynomial part: with the default cut-off the polynomial part of this model is
-    // O(1e6) and cancels against its poles, exact on the data but not beyond k = 2.2).
+    // O(1e6) and cancels against its poles, exact on the data but not beyond k = 2.2). The
+    // interpolated realization at Mach 0.52 has unstable poles inside the band (a real one at
+    // s̄ = 0.21): reflected and left there (`mirror`) the ODE form is 1.6 % off the check data
+    // and θ 4.3 % off its solution; `relocate` lets the reflected poles move (0.6 %, θ 1.7 %).
     let descriptor = realize(serde_json::json!(
         {"parametric": {"method": "global_basis"}, "tolerance": 1e-6, "form": "descriptor"}
     ));
     let model = realize(serde_json::json!(
-        {"parametric": {"method": "global_basis"}, "tolerance": 1e-6, "pole_cutoff": 2.0}
+        {"parametric": {"method": "global_basis"}, "tolerance": 1e-6, "pole_cutoff": 2.0,
+         "stabilize": "relocate"}
     ));
     let check = load_dataset("possio_check.json");
     let ss = jobs::flutter_model(
@@ -419,12 +423,7 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
                  data's solution {data:.3e}, from the model's {exact:.3e}"
             );
             assert!(exact < 1e-3, "Mach {mach}: {name}: {exact}");
-            // θ at Mach 0.52: the ODE form's H is 1.6 % off the check data there (worst over
-            // k ≥ 0.05), and the pitch response to a flap torque is a small, sensitive one
-            // (4.3 %): reported, not asserted
-            if !(m == 1 && r == 1) {
-                assert!(data < 0.02, "Mach {mach}: {name}: {data}");
-            }
+            assert!(data < 0.02, "Mach {mach}: {name}: {data}");
         }
     }
 }

@@ -7,6 +7,8 @@ use faer::c64;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stabilize {
     Mirror,
+    /// mirror, then let the poles move (vector fitting), as many and all stable
+    Relocate,
     Drop,
     Hinf,
     None,
@@ -16,6 +18,7 @@ impl Stabilize {
     pub fn as_str(self) -> &'static str {
         match self {
             Stabilize::Mirror => "mirror",
+            Stabilize::Relocate => "relocate",
             Stabilize::Drop => "drop",
             Stabilize::Hinf => "hinf",
             Stabilize::None => "none",
@@ -26,7 +29,7 @@ impl Stabilize {
 /// Applies the pole rule; `poles` holds real poles and one representative (Im > 0) per pair.
 pub fn stabilize_poles(poles: Vec<c64>, rule: Stabilize) -> Vec<c64> {
     match rule {
-        Stabilize::Mirror => poles
+        Stabilize::Mirror | Stabilize::Relocate => poles
             .into_iter()
             .map(|p| if p.re > 0.0 { c64::new(-p.re, p.im) } else { p })
             .collect(),

@@ -16,6 +16,7 @@ pub mod realize;
 pub mod roger;
 pub mod tangential;
 pub mod validation;
+pub mod vector_fitting;
 
 pub use crate::numerics::models::stability::Stabilize;
 pub use crate::numerics::models::state_space::Form;

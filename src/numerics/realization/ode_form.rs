@@ -10,6 +10,7 @@ use crate::numerics::models::poles::{finite_poles, smallest_poles};
 use crate::numerics::models::stability::{stabilize_poles, Stabilize};
 use crate::numerics::models::state_space::Descriptor;
 use crate::numerics::realization::hinf_projection::{projected_ode_form, refit_input_directions};
+use crate::numerics::realization::vector_fitting::relocated_poles;
 use crate::numerics::Error;
 
 /// A residue direction is dropped when its singular value is below this fraction of the
@@ -71,7 +72,19 @@ pub fn ode_form(
         None => finite_poles(descriptor, settings.cutoff)?,
         Some(count) => smallest_poles(descriptor, count)?,
     };
-    let poles = stabilize_poles(poles, settings.stabilize);
+    let poles = match settings.stabilize {
+        Stabilize::Relocate => {
+            // within the disc the poles were taken from (a fixed count may reach beyond the
+            // cut-off)
+            let disc = poles
+                .iter()
+                .map(|p| p.norm())
+                .fold(settings.cutoff, f64::max);
+            let start = merge_duplicates(stabilize_poles(poles, Stabilize::Mirror));
+            relocated_poles(start, fit, settings.polynomial_degree, disc)
+        }
+        rule => stabilize_poles(poles, rule),
+    };
     let poles = merge_duplicates(poles);
     fit_residues(
         &poles,
@@ -105,7 +118,7 @@ pub(crate) fn polynomial_fit(
 
 /// Basis functions at s: one per real pole, two per pair (for Re and Im of its residue), then
 /// 1, s, s² up to the degree. Their coefficients are real, so the fitted model is real.
-fn basis_row(s: c64, poles: &[c64], degree: usize) -> Vec<c64> {
+pub(crate) fn basis_row(s: c64, poles: &[c64], degree: usize) -> Vec<c64> {
     let mut row = Vec::with_capacity(2 * poles.len() + degree + 1);
     let i = c64::new(0.0, 1.0);
     for &p in poles {
@@ -125,12 +138,13 @@ fn basis_row(s: c64, poles: &[c64], degree: usize) -> Vec<c64> {
     row
 }
 
-fn fit_residues(
+/// The real least-squares problem of the residues and the polynomial part: rows Re and Im of
+/// the basis at each point, one right-hand side per entry of H.
+fn linear_problem(
     poles: &[c64],
     fit: &FitSet<'_>,
     degree: usize,
-    truncate: bool,
-) -> Result<PoleResidue, Error> {
+) -> Result<(Mat<f64>, Mat<f64>), Error> {
     let n_y = fit.values[0].nrows();
     let n_u = fit.values[0].ncols();
     let n_points = fit.omegas.len();
@@ -162,6 +176,34 @@ fn fit_residues(
             z.im
         }
     });
+    Ok((design, rhs))
+}
+
+/// Σ‖Ĥ(iω) − H‖²_F of the least-squares residues and polynomial part for these poles
+/// (infinite when the points cannot determine them).
+pub(crate) fn residual_cost(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> f64 {
+    let Ok((design, rhs)) = linear_problem(poles, fit, degree) else {
+        return f64::INFINITY;
+    };
+    let coefficients = least_squares(design.as_ref(), rhs.as_ref());
+    let residual = &design * &coefficients - &rhs;
+    let cost = residual.squared_norm_l2();
+    if cost.is_finite() {
+        cost
+    } else {
+        f64::INFINITY
+    }
+}
+
+fn fit_residues(
+    poles: &[c64],
+    fit: &FitSet<'_>,
+    degree: usize,
+    truncate: bool,
+) -> Result<PoleResidue, Error> {
+    let n_y = fit.values[0].nrows();
+    let n_u = fit.values[0].ncols();
+    let (design, rhs) = linear_problem(poles, fit, degree)?;
     let coefficients = least_squares(design.as_ref(), rhs.as_ref());
     let truncation = truncate.then(|| Truncation {
         relative: GILBERT_RELATIVE_TOLERANCE,
