@@ -5,6 +5,7 @@ use utoipa::openapi::RefOr;
 use utoipa::OpenApi;
 
 use crate::service::auth::openapi::Security;
+use crate::service::guards::openapi::Guards;
 use crate::service::handlers::{datasets, health, job_result, jobs, models, plots, structures};
 use crate::service::schema;
 
@@ -54,7 +55,7 @@ use crate::service::schema;
         schema::DiscretizationGrid, schema::LoewnerDiscretization, schema::DiscretizationStageSeconds,
         models::BinaryFile, crate::plots::PlotKind,
     )),
-    modifiers(&Security),
+    modifiers(&Security, &Guards),
     tags(
         (name = "service", description = "health, readiness, metrics, this document"),
         (name = "datasets", description = "sampled frequency responses"),

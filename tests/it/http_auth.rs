@@ -66,6 +66,7 @@ fn as_token<'a>(server: &'a Server, name: &str) -> As<'a> {
 
 impl As<'_> {
     async fn send(&self, method: &str, path: &str, body: Option<&Value>) -> reqwest::Response {
+        let method_name = method;
         let method = reqwest::Method::from_bytes(method.as_bytes()).unwrap();
         let mut rb = self.server.client.request(method, self.server.url(path));
         if let Some(s) = &self.secret {
@@ -74,7 +75,8 @@ impl As<'_> {
         if let Some(b) = body {
             rb = rb.json(b);
         }
-        rb.send().await.expect("request")
+        let r = rb.send().await.expect("request");
+        crate::support::conformance::checked(method_name, path, r).await
     }
 
     async fn get(&self, path: &str) -> reqwest::Response {

@@ -1,4 +1,5 @@
-//! `GET /v1/models/{id}/state-space?format=mat|npz` (issue 13 item 2): the files read back by
+//! `GET /v1/models/{id}/state-space.mat|.npz` (issue 13 item 2; `state-space?format=mat|npz`
+//! for older scripts answers the same bytes, outside the document): the files read back by
 //! scipy (`scipy.io.loadmat`) and numpy (`numpy.load`) in the test venv hold the JSON body's
 //! matrices bit for bit, the sampling time, and the channel names — for a model realized from
 //! data (ODE and descriptor form), an instance of a parametric model, and a discrete model.
@@ -61,8 +62,21 @@ async fn check_exports(server: &Server, model_id: &str, query: &str) {
         ("mat", "application/x-matlab-data"),
         ("npz", "application/octet-stream"),
     ] {
-        let r = server.get(&format!("{path}&format={format}")).await;
+        let r = server
+            .get(&format!(
+                "/v1/models/{model_id}/state-space.{format}?{query}"
+            ))
+            .await;
         assert_eq!(r.status(), 200, "{format}");
+        // the query form older scripts use, which the document leaves out so that the JSON
+        // operation stays JSON for generated clients: the same file
+        let legacy = server
+            .client
+            .get(server.url(&format!("{path}&format={format}")))
+            .send()
+            .await
+            .expect("GET");
+        assert_eq!(legacy.status(), 200, "{format}");
         let header = |name: &str| {
             r.headers()
                 .get(name)
@@ -78,7 +92,9 @@ async fn check_exports(server: &Server, model_id: &str, query: &str) {
             "{disposition}"
         );
         let file = dir.path().join(format!("model.{format}"));
-        std::fs::write(&file, r.bytes().await.expect("body")).expect("write");
+        let bytes = r.bytes().await.expect("body");
+        assert_eq!(legacy.bytes().await.expect("body"), bytes, "{format}");
+        std::fs::write(&file, bytes).expect("write");
         files.push(file.to_str().expect("path").to_string());
     }
     let out = run_python(READ_BACK, &[&files[0], &files[1]]);

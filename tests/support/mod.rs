@@ -4,6 +4,7 @@
 
 #![allow(dead_code, clippy::needless_range_loop)]
 
+pub mod conformance;
 pub mod norms;
 pub mod python;
 pub mod server;

@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
+use super::conformance::checked;
+
 pub struct Server {
     child: Option<Child>,
     pub base: String,
@@ -179,25 +181,31 @@ impl Server {
         format!("{}{}", self.base, path)
     }
 
+    // every answer is checked against the committed OpenAPI document (support::conformance)
     pub async fn get(&self, path: &str) -> reqwest::Response {
-        self.client.get(self.url(path)).send().await.expect("GET")
+        let r = self.client.get(self.url(path)).send().await.expect("GET");
+        checked("GET", path, r).await
     }
 
     pub async fn delete(&self, path: &str) -> reqwest::Response {
-        self.client
+        let r = self
+            .client
             .delete(self.url(path))
             .send()
             .await
-            .expect("DELETE")
+            .expect("DELETE");
+        checked("DELETE", path, r).await
     }
 
     pub async fn post(&self, path: &str, body: &Value) -> reqwest::Response {
-        self.client
+        let r = self
+            .client
             .post(self.url(path))
             .json(body)
             .send()
             .await
-            .expect("POST")
+            .expect("POST");
+        checked("POST", path, r).await
     }
 
     pub async fn post_raw(
@@ -206,13 +214,15 @@ impl Server {
         content_type: &str,
         body: Vec<u8>,
     ) -> reqwest::Response {
-        self.client
+        let r = self
+            .client
             .post(self.url(path))
             .header("content-type", content_type)
             .body(body)
             .send()
             .await
-            .expect("POST")
+            .expect("POST");
+        checked("POST", path, r).await
     }
 
     pub async fn get_json(&self, path: &str) -> Value {
@@ -273,12 +283,21 @@ impl Server {
         }
     }
 
-    /// Every dataset, model and job id in the store, to show a request stored nothing.
-    pub async fn stored(&self) -> (Value, Value, Value) {
+    /// Every dataset, model and job id in the store, to show a request stored nothing (ids
+    /// only: a running job's progress and stage move on between two looks).
+    pub async fn stored(&self) -> (Vec<String>, Vec<String>, Vec<String>) {
+        let ids = |page: Value| -> Vec<String> {
+            page["items"]
+                .as_array()
+                .expect("a page's items")
+                .iter()
+                .map(|item| item["id"].as_str().expect("an id").to_string())
+                .collect()
+        };
         (
-            self.get_json("/v1/datasets?limit=500").await,
-            self.get_json("/v1/models?limit=500").await,
-            self.get_json("/v1/jobs?limit=500").await,
+            ids(self.get_json("/v1/datasets?limit=500").await),
+            ids(self.get_json("/v1/models?limit=500").await),
+            ids(self.get_json("/v1/jobs?limit=500").await),
         )
     }
 

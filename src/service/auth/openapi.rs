@@ -15,7 +15,7 @@ use utoipa::Modify;
 
 pub struct Security;
 
-fn problem(description: &str) -> ResponseBuilder {
+pub(crate) fn problem(description: &str) -> ResponseBuilder {
     ResponseBuilder::new().description(description).content(
         "application/problem+json",
         ContentBuilder::new()
@@ -24,7 +24,7 @@ fn problem(description: &str) -> ResponseBuilder {
     )
 }
 
-fn header(description: &str, ty: Type) -> utoipa::openapi::header::Header {
+pub(crate) fn header(description: &str, ty: Type) -> utoipa::openapi::header::Header {
     HeaderBuilder::new()
         .schema(Object::with_type(ty))
         .description(Some(description))
@@ -60,7 +60,7 @@ fn over_quota() -> Response {
         .build()
 }
 
-fn add(op: &mut Operation, status: &str, response: Response) {
+pub(crate) fn add(op: &mut Operation, status: &str, response: Response) {
     // a handler's own description of the status wins (e.g. 429 queue full, 413 body limit)
     op.responses
         .responses
@@ -68,7 +68,9 @@ fn add(op: &mut Operation, status: &str, response: Response) {
         .or_insert(RefOr::T(response));
 }
 
-fn operations(item: &mut utoipa::openapi::PathItem) -> Vec<(&'static str, &mut Operation)> {
+pub(crate) fn operations(
+    item: &mut utoipa::openapi::PathItem,
+) -> Vec<(&'static str, &mut Operation)> {
     let mut out = Vec::new();
     if let Some(op) = item.get.as_mut() {
         out.push(("GET", op));

@@ -6,6 +6,7 @@
 
 pub mod drain;
 pub mod host;
+pub mod openapi;
 pub mod request_id;
 pub mod sizes;
 pub mod timeout;
