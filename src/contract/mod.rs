@@ -12,6 +12,7 @@ pub mod jobs;
 pub mod json;
 pub mod matrix;
 pub mod model;
+pub mod names;
 pub mod op4_dataset;
 pub mod op4_structure;
 pub mod options;

@@ -11,6 +11,8 @@ use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
+use crate::contract::names::{DiscretizeMethod, ReduceMethod, Stabilize};
+use crate::contract::quality::Quality;
 use crate::service::store::{timestamp, DatasetRecord, JobRecord, ModelRecord};
 
 #[derive(Serialize, ToSchema)]
@@ -359,196 +361,6 @@ pub struct DiscreteModelImport {
     pub d2: Option<Vec<Vec<f64>>>,
 }
 
-#[derive(Serialize, ToSchema)]
-pub struct PerMach {
-    pub mach: f64,
-    pub normalized_error: f64,
-}
-
-/// How good a model is. A model built from data (realize) has its fit (paper 001 eq. 53):
-/// `normalized_error`, `max_abs_error`, `singular_values`, and from issue 8 on `states`,
-/// `fit_error`, `validation_error`. A model made by a reduce job has `stable`, `states` and the
-/// `reduction` block instead. Imported models have no quality (null).
-#[derive(Serialize, ToSchema)]
-pub struct Quality {
-    /// Models built from data: paper 001 eq. (53) over all frequencies (for a parametric
-    /// model the largest over the training Mach values).
-    pub normalized_error: Option<f64>,
-    /// Models built from data: the largest absolute error over the data.
-    pub max_abs_error: Option<f64>,
-    /// Models built from data: σᵢ/σ₁ of the Loewner pencil, decreasing (at most 200).
-    pub singular_values: Option<Vec<f64>>,
-    pub stable: bool,
-    /// For a parametric model: the error at every training Mach.
-    pub per_mach: Option<Vec<PerMach>>,
-    /// What was changed in the data to make them usable (e.g. imaginary parts at s = 0 of
-    /// rounding size set to zero), in words; absent when nothing was.
-    pub warnings: Option<Vec<String>>,
-    /// States of the returned model (non-parametric models).
-    pub states: Option<usize>,
-    /// The worst relative error ‖Ĥ − H‖_F/‖H‖_F over the data's frequencies.
-    pub fit_error: Option<f64>,
-    /// The held-out error of the same method and options; null when it could not be computed.
-    pub validation_error: Option<ValidationError>,
-    /// The numbers of states an automatic choice (`order: "auto"`, `max_states`) tried.
-    pub candidates: Option<Vec<SelectionCandidate>>,
-    /// The table asked for by the `compare` option.
-    pub comparison: Option<Vec<ComparisonRow>>,
-    /// Models made by a reduce job: how the reduction went.
-    pub reduction: Option<ReductionQuality>,
-    /// Models made by a discretize job: the discretization error (paper 004 eq. 36).
-    pub discretization: Option<DiscretizationQuality>,
-}
-
-/// The uniform grid of (0, ω_N) eq. (36) is taken on: midpoints (k − ½)·spacing, k = 1 …
-/// points, plus `refinement_points` around the largest error and the largest gain (spacing /
-/// 32 apart, one grid spacing either side). The count resolves the narrowest resonance below
-/// ω_N (8 points per half-power half-width |Re p|), between 4 096 and 65 536.
-#[derive(Serialize, ToSchema)]
-pub struct DiscretizationGrid {
-    pub points: u64,
-    /// rad/s
-    pub spacing: f64,
-    /// rad/s
-    pub first: f64,
-    /// rad/s
-    pub last: f64,
-    pub refinement_points: u64,
-}
-
-/// `loewner`: what the fit used.
-#[derive(Serialize, ToSchema)]
-pub struct LoewnerDiscretization {
-    /// Frequencies sampled on (0, ω_N): midpoints (k − ½)·ω_N/points.
-    pub points: u64,
-    /// ω_N/points, rad/s.
-    pub sample_spacing: f64,
-    /// The Loewner order, when `order` was asked for.
-    pub order: Option<u64>,
-    /// The states of the fit, when `states` was asked for or by default.
-    pub states: Option<u64>,
-    pub stabilize: Stabilize,
-}
-
-#[derive(Serialize, ToSchema)]
-pub struct DiscretizationStageSeconds {
-    /// The discretization itself.
-    pub method: f64,
-    /// Measuring eq. (36).
-    pub error: f64,
-}
-
-/// What a discretize job reports beside the discrete model. Every field is present; null
-/// where it does not apply.
-#[derive(Serialize, ToSchema)]
-pub struct DiscretizationQuality {
-    pub method: DiscretizeMethod,
-    /// h, seconds.
-    pub sampling_time: f64,
-    /// ω_N = π/h, rad/s.
-    pub nyquist_frequency: f64,
-    /// Paper 004 eq. (36), relative: max over the grid of ‖K(iω) − R(iω)·K_d(e^{iωh})‖₂ /
-    /// max over the grid of ‖K(iω)‖₂, R(s) = (1 − e^{−sh})/(sh) the zero-order hold, K the
-    /// continuous model (in physical time), K_d the result.
-    pub error: f64,
-    /// The definition of `error`, in words.
-    pub measure: String,
-    /// The numerator of `error`.
-    pub absolute_error: f64,
-    /// Where the numerator peaks, rad/s.
-    pub error_frequency: f64,
-    /// The denominator of `error`: max ‖K(iω)‖₂ over the grid.
-    pub peak_gain: f64,
-    pub grid: DiscretizationGrid,
-    /// States of the discrete model.
-    pub states: u64,
-    /// States of the continuous model (of the instance at `mach` for a parametric one).
-    pub input_states: u64,
-    /// max |z| over the discrete model's poles (stable: below 1).
-    pub largest_pole_modulus: f64,
-    /// Whether the continuous model's poles are all in the open left half plane.
-    pub input_stable: bool,
-    /// max |p| over the continuous model's poles, rad/s; beyond ω_N the quality warns.
-    pub input_fastest_pole: f64,
-    /// `tustin`: the prewarp frequency, rad/s.
-    pub prewarp: Option<f64>,
-    /// `loewner`: the resolved size and samples.
-    pub loewner: Option<LoewnerDiscretization>,
-    pub stage_seconds: DiscretizationStageSeconds,
-}
-
-/// What a reduce job reports beside the model. The relative errors are those of the error
-/// system G − G_r, measured, divided by the norm of the part of G that was reduced: its
-/// stable strictly proper part G_s (the unstable and polynomial parts are kept exactly and
-/// cancel in G − G_r). Every field is present; null where it does not apply.
-#[derive(Serialize, ToSchema)]
-pub struct ReductionQuality {
-    pub method: ReduceMethod,
-    /// States of the reduced model, kept unstable ones included.
-    pub states: u64,
-    /// States of the input model (of the instance at `mach` for a parametric one).
-    pub input_states: u64,
-    /// Hankel singular values of the stable part of the input model, decreasing, absolute
-    /// (every method reports them).
-    pub hankel_singular_values: Vec<f64>,
-    /// Balanced truncation: 2·Σ of the discarded Hankel singular values, the a-priori bound on
-    /// the absolute ‖G − G_r‖_H∞ (same units as H); null for the other methods.
-    pub hinf_bound: Option<f64>,
-    /// ‖G − G_r‖_H2 / ‖G_s‖_H2, from the Gramians of the error system.
-    pub h2_error: f64,
-    /// max σ_max(G − G_r)(iω) / max σ_max(G_s)(iω) over a frequency grid dense around every
-    /// pole of G and G_r.
-    pub hinf_error: f64,
-    /// `frequency_limited`: the H2 error over the band, relative to G_s's H2 norm over the
-    /// band; null for the other methods.
-    pub band_h2_error: Option<f64>,
-    /// Frequencies of the H∞ grid.
-    pub hinf_grid_points: u64,
-    /// States kept exactly: poles on or right of the imaginary axis.
-    pub unstable_states_kept: u64,
-    /// `irka`, `frequency_limited`: iterations run; null for balanced truncation.
-    pub iterations: Option<u64>,
-    /// `irka`, `frequency_limited`: whether the interpolation points moved less than
-    /// `convergence_tolerance` before `max_iterations`; null for balanced truncation.
-    pub converged: Option<bool>,
-    /// Wall time of each stage in seconds (Schur, Lyapunov, SVD, projection, errors), by stage
-    /// name.
-    pub stage_seconds: std::collections::BTreeMap<String, f64>,
-}
-
-/// Leave interior frequencies out, refit with the same options, measure at them.
-#[derive(Serialize, ToSchema)]
-pub struct ValidationError {
-    /// The worst relative error ‖Ĥ − H‖_F/‖H‖_F at a left-out frequency.
-    pub value: f64,
-    /// The mean of the same ratio over the left-out frequencies.
-    pub mean: f64,
-    /// The standard error of that mean.
-    pub standard_error: f64,
-    /// `leave_one_out` (each interior frequency once, up to 40 of them) or
-    /// `interleaved_folds` (every tenth interior frequency together, 10 refits).
-    pub method: String,
-    pub refits: usize,
-    /// Frequencies left out in all.
-    pub points: usize,
-    /// The definition, in words.
-    pub measure: String,
-    /// A model with a number of states: the stage of its fit that is returned, the one with
-    /// the smallest `value` — `minimax` (least squares made minimax by Lawson's iteration),
-    /// `least_squares` (the joint refinement alone), `minimum_state_start` or `roger_start`
-    /// (Karpel's or Roger's fit, a start of the refinement, after `refinement_iterations`
-    /// iterations of the refinement from it: early stopping).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub refinement: Option<String>,
-    /// With `minimum_state_start` and `roger_start`: iterations of the joint refinement from
-    /// the incumbent's fit (0, 1, 2, 4, 8 or 16 are tried).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub refinement_iterations: Option<usize>,
-    /// Each stage's worst held-out error, from the same refits.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub alternatives: Vec<RefinementError>,
-}
-
 /// The stage of a minimal-state fit an option pins.
 #[derive(Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -558,37 +370,6 @@ pub enum RefinementChoice {
     LeastSquares,
     MinimumStateStart,
     RogerStart,
-}
-
-/// One stage of a fit and its worst held-out error.
-#[derive(Serialize, ToSchema)]
-pub struct RefinementError {
-    pub refinement: String,
-    /// With `minimum_state_start` and `roger_start`: iterations of the refinement from it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub iterations: Option<usize>,
-    pub value: f64,
-}
-
-#[derive(Serialize, ToSchema)]
-pub struct SelectionCandidate {
-    pub states: usize,
-    pub fit_error: f64,
-    pub validation_error: Option<f64>,
-}
-
-/// One cell of a comparison: a method at a number of states.
-#[derive(Serialize, ToSchema)]
-pub struct ComparisonRow {
-    /// `loewner`, `minimum_state` or `roger`.
-    pub method: String,
-    pub states: usize,
-    /// Null when the method cannot make this many states from these data (see `note`).
-    pub fit_error: Option<f64>,
-    pub validation_error: Option<f64>,
-    /// Wall time of the fit and its held-out refits.
-    pub seconds: f64,
-    pub note: Option<String>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -776,16 +557,6 @@ pub enum Partition {
 
 #[derive(Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
-pub enum Stabilize {
-    Mirror,
-    Relocate,
-    Drop,
-    Hinf,
-    None,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
 pub enum ParametricMethod {
     GlobalBasis,
     TmInterpolation,
@@ -939,14 +710,6 @@ pub struct RealizeOptions {
     pub parametric: Option<ParametricOptions>,
 }
 
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ReduceMethod {
-    BalancedTruncation,
-    Irka,
-    FrequencyLimited,
-}
-
 /// Options of a `reduce` job; an unknown name is a 422, a null is the same as an absent
 /// option (so the resolved options of a job can be sent again). `order` or `tolerance`,
 /// exactly one.
@@ -978,15 +741,6 @@ pub struct ReduceOptions {
     /// `irka`, `frequency_limited`: stop when the interpolation points move less than this,
     /// relatively; in (0, 1), default 1e-6.
     pub convergence_tolerance: Option<f64>,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum DiscretizeMethod {
-    Loewner,
-    Zoh,
-    Foh,
-    Tustin,
 }
 
 /// Options of a `discretize` job; an unknown name is a 422, a null is the same as an absent

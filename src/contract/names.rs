@@ -1,0 +1,114 @@
+//! Closed sets of names the API uses in options and in quality blocks, serialized as they
+//! are written (`snake_case`) and listed as enums in the OpenAPI document.
+
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use crate::numerics::models::stability::Stabilize as EngineStabilize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Stabilize {
+    Mirror,
+    Relocate,
+    Drop,
+    Hinf,
+    None,
+}
+
+impl From<EngineStabilize> for Stabilize {
+    fn from(rule: EngineStabilize) -> Stabilize {
+        match rule {
+            EngineStabilize::Mirror => Stabilize::Mirror,
+            EngineStabilize::Relocate => Stabilize::Relocate,
+            EngineStabilize::Drop => Stabilize::Drop,
+            EngineStabilize::Hinf => Stabilize::Hinf,
+            EngineStabilize::None => Stabilize::None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ReduceMethod {
+    BalancedTruncation,
+    Irka,
+    FrequencyLimited,
+}
+
+impl ReduceMethod {
+    /// The method of the engine's name for it (`reduction::ReduceMethod::as_str`).
+    pub fn named(name: &str) -> ReduceMethod {
+        match name {
+            "irka" => ReduceMethod::Irka,
+            "frequency_limited" => ReduceMethod::FrequencyLimited,
+            _ => ReduceMethod::BalancedTruncation,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscretizeMethod {
+    Loewner,
+    Zoh,
+    Foh,
+    Tustin,
+}
+
+impl DiscretizeMethod {
+    /// The method of the engine's name for it (`discretization::DiscretizeMethod::as_str`).
+    pub fn named(name: &str) -> DiscretizeMethod {
+        match name {
+            "zoh" => DiscretizeMethod::Zoh,
+            "foh" => DiscretizeMethod::Foh,
+            "tustin" => DiscretizeMethod::Tustin,
+            _ => DiscretizeMethod::Loewner,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::discretization::{DiscretizeMethod as Discretize, LoewnerDriven};
+    use crate::numerics::reduction::ReduceMethod as Reduce;
+
+    /// Every engine method's name comes back as itself, so `named` misses none.
+    #[test]
+    fn every_engine_method_keeps_its_name() {
+        let reduce = [
+            Reduce::BalancedTruncation,
+            Reduce::Irka,
+            Reduce::FrequencyLimited { band: (1.0, 2.0) },
+        ];
+        for m in reduce {
+            let json = serde_json::to_value(ReduceMethod::named(m.as_str())).unwrap();
+            assert_eq!(json, m.as_str());
+        }
+        let discretize = [
+            Discretize::Zoh,
+            Discretize::Foh,
+            Discretize::Tustin { prewarp: None },
+            Discretize::Loewner(LoewnerDriven {
+                points: 8,
+                size: None,
+                stabilize: EngineStabilize::Mirror,
+            }),
+        ];
+        for m in discretize {
+            let json = serde_json::to_value(DiscretizeMethod::named(m.as_str())).unwrap();
+            assert_eq!(json, m.as_str());
+        }
+        for rule in [
+            EngineStabilize::Mirror,
+            EngineStabilize::Relocate,
+            EngineStabilize::Drop,
+            EngineStabilize::Hinf,
+            EngineStabilize::None,
+        ] {
+            let json = serde_json::to_value(Stabilize::from(rule)).unwrap();
+            assert_eq!(json, rule.as_str());
+        }
+    }
+}
