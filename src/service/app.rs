@@ -109,7 +109,10 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs", get(jobs::list).post(jobs::create))
         .route("/v1/jobs/{id}", get(jobs::get).delete(jobs::cancel))
         .route("/v1/structures", axum::routing::post(structures::from_op4))
-        .route("/v1/jobs/{id}/result", get(job_result::result))
+        .route(
+            "/v1/jobs/{id}/result",
+            get(job_result::result).delete(job_result::delete_result),
+        )
         .route("/v1/jobs/{id}/result/plots/{file}", get(job_result::plot))
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)

@@ -25,7 +25,7 @@ use crate::service::schema;
         models::evaluate, models::simulate,
         plots::plot,
         jobs::create, jobs::list, jobs::get, jobs::cancel,
-        job_result::result, job_result::plot, structures::from_op4,
+        job_result::result, job_result::delete_result, job_result::plot, structures::from_op4,
     ),
     components(schemas(
         schema::Problem, schema::FieldError, schema::Health,

@@ -548,6 +548,46 @@ async fn a_tenant_over_its_storage_quota_gets_413_with_quota_and_usage() {
     alice.created("/v1/datasets", &second).await;
 }
 
+/// A flutter job's result document is stored in the tenant too: once it is there, a tenant
+/// that had room for one more job has none, its usage counts the document to the byte, and
+/// deleting the result (`DELETE /v1/jobs/{id}/result`) frees it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_flutter_result_counts_toward_the_storage_quota_until_deleted() {
+    let dataset = crate::http_flutter::dataset();
+    let size = serde_json::to_vec(&dataset).unwrap().len() as u64;
+    let auth = format!("storage_quota_bytes = {}", size + 1);
+    let (_dir, server) = start(&auth, WING, &[]);
+    let alice = as_token(&server, "alice");
+    let dataset_id = alice.created("/v1/datasets", &dataset).await;
+    let job = json!({"kind": "flutter", "dataset_id": dataset_id,
+                     "options": crate::http_flutter::options()});
+    let job_id = alice.created("/v1/jobs", &job).await;
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    loop {
+        let status = alice.json(&format!("/v1/jobs/{job_id}")).await["status"].clone();
+        if status == "succeeded" {
+            break;
+        }
+        assert!(status == "queued" || status == "running", "{status}");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the flutter job did not finish"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+    let result = alice.get(&format!("/v1/jobs/{job_id}/result")).await;
+    assert_eq!(result.status(), 200);
+    let result_size = result.bytes().await.unwrap().len() as u64;
+    let p = assert_problem(alice.post("/v1/jobs", &job).await, 413, None).await;
+    assert_eq!(p["used_bytes"], json!(size + result_size), "{p}");
+    // deleting frees the space, once
+    let path = format!("/v1/jobs/{job_id}/result");
+    assert_eq!(alice.delete(&path).await.status(), 204);
+    assert_problem(alice.delete(&path).await, 404, None).await;
+    assert_problem(alice.get(&path).await, 404, None).await;
+    alice.created("/v1/jobs", &job).await;
+}
+
 /// The ids in a page and, decoded, the id its cursor continues after.
 fn page_ids(page: &Value) -> Vec<String> {
     let mut ids: Vec<String> = page["items"]

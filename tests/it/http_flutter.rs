@@ -33,7 +33,7 @@ fn q_matrix() -> Value {
     json!([[0.0, A], [B, 0.0]])
 }
 
-fn dataset() -> Value {
+pub(crate) fn dataset() -> Value {
     let k: Vec<f64> = (0..17).map(|i| 0.01 + 0.4 * i as f64).collect();
     let re: Vec<Value> = k.iter().map(|_| q_matrix()).collect();
     let im: Vec<Value> = k.iter().map(|_| json!([[0.0, 0.0], [0.0, 0.0]])).collect();
@@ -53,7 +53,7 @@ fn model() -> Value {
     })
 }
 
-fn options() -> Value {
+pub(crate) fn options() -> Value {
     json!({
         "structure": {
             "mass": [[1.0, 0.0], [0.0, 1.0]],

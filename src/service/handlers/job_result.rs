@@ -15,7 +15,7 @@ use crate::service::extract::{PathId, QueryPairs};
 use crate::service::handlers::models::BinaryFile;
 use crate::service::handlers::plots::SVG;
 use crate::service::schema::Problem;
-use crate::service::store::JobStatus;
+use crate::service::store::{DeleteOutcome, JobStatus};
 
 /// The stored document of a job's result, or why there is none (404 in every case: the
 /// resource does not exist, yet or at all).
@@ -35,7 +35,11 @@ async fn stored_result(state: &AppState, tenant: &str, id: &str) -> ApiResult<St
             "a {} job makes a model, not an analysis: GET /v1/models/{model}",
             job.kind
         ),
-        (JobStatus::Succeeded, None) => format!("the {} job has no result document", job.kind),
+        (JobStatus::Succeeded, None) => format!(
+            "the {} job has no result document (a result deleted with DELETE \
+             /v1/jobs/{id}/result is not kept)",
+            job.kind
+        ),
         (JobStatus::Queued | JobStatus::Running, _) => format!(
             "job {id} is {}: its result is here once it succeeded",
             job.status.as_str()
@@ -69,6 +73,40 @@ pub async fn result(
     let text = stored_result(&state, &caller.tenant, &id).await?;
     // served as stored: the document was written by this contract's own type
     Ok(([(header::CONTENT_TYPE, "application/json")], text).into_response())
+}
+
+#[utoipa::path(
+    delete, path = "/v1/jobs/{id}/result", operation_id = "delete_job_result", tag = "jobs",
+    summary = "Drop a flutter job's result document",
+    description = "The result counts toward the tenant's storage quota \
+        (auth.storage_quota_bytes) until it is deleted; the job's record stays, its result and \
+        plots answer 404 afterwards.",
+    params(("id" = String, Path, description = "job id")),
+    responses(
+        (status = 204, description = "deleted"),
+        (status = 404, description = "unknown job, one without a result (yet, or any more), or one that makes a model", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete_result(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<StatusCode> {
+    query.only(&[])?;
+    // the same 404s, with their reasons, as reading a result that is not there
+    stored_result(&state, &caller.tenant, &id).await?;
+    match state
+        .store
+        .delete_job_result(&caller.tenant, &id, caller.only_owner())
+        .await?
+    {
+        DeleteOutcome::Deleted => Ok(StatusCode::NO_CONTENT),
+        DeleteOutcome::NotOwner => Err(ApiError::not_owner("job", &id)),
+        DeleteOutcome::NotFound | DeleteOutcome::InUse => {
+            Err(ApiError::not_found("job result", &id))
+        }
+    }
 }
 
 #[utoipa::path(

@@ -440,6 +440,35 @@ pub async fn claims_leases_and_finishing(store: Arc<dyn Store>) {
         .unwrap();
     assert!(listed.iter().any(|j| j.id == "analysis" && j.has_result));
     assert!(!store.get_job(T, "old").await.unwrap().unwrap().has_result);
+
+    // the document counts toward the tenant's storage, in bytes of its UTF-8 text (é is two),
+    // until it is deleted: by the tenant only, and with `only_owner` by the job's owner only
+    let before = store.storage_used(T).await.unwrap();
+    let drop = |tenant: &'static str, owner: Option<&'static str>| {
+        let store = store.clone();
+        async move {
+            store
+                .delete_job_result(tenant, "analysis", owner)
+                .await
+                .unwrap()
+        }
+    };
+    assert_eq!(drop("other", None).await, DeleteOutcome::NotFound);
+    assert_eq!(drop(T, Some("someone else")).await, DeleteOutcome::NotOwner);
+    assert_eq!(drop(T, None).await, DeleteOutcome::Deleted);
+    assert_eq!(
+        store.storage_used(T).await.unwrap(),
+        before - document.len() as u64
+    );
+    assert_eq!(drop(T, None).await, DeleteOutcome::NotFound);
+    assert!(
+        !store
+            .get_job(T, "analysis")
+            .await
+            .unwrap()
+            .unwrap()
+            .has_result
+    );
     assert_eq!(
         store.delete_model(T, "m1", None).await.unwrap(),
         DeleteOutcome::Deleted

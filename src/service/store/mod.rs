@@ -495,6 +495,14 @@ pub trait Store: Send + Sync {
     /// The result document of a job that produced an analysis (None: no such job in the
     /// tenant, or no result).
     fn get_job_result<'a>(&'a self, tenant: &'a str, id: &'a str) -> BoxFuture<'a, Option<String>>;
+    /// Drops a finished job's result document (the job's record stays); NotFound when the job
+    /// is unknown or has none.
+    fn delete_job_result<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome>;
     fn list_jobs<'a>(
         &'a self,
         tenant: &'a str,
@@ -509,7 +517,8 @@ pub trait Store: Send + Sync {
         only_owner: Option<&'a str>,
         now: DateTime<Utc>,
     ) -> BoxFuture<'a, CancelOutcome>;
-    /// Bytes the tenant stores: its datasets as posted and its models' serialized bodies.
+    /// Bytes the tenant stores: its datasets as posted, its models' serialized bodies and its
+    /// jobs' result documents.
     fn storage_used<'a>(&'a self, tenant: &'a str) -> BoxFuture<'a, u64>;
 
     /// Takes the oldest queued job for `worker`, marks it running and leases it until

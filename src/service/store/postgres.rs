@@ -335,7 +335,9 @@ impl PgStore {
     async fn used(&self, tenant: &str) -> StoreResult<u64> {
         let bytes: i64 = sqlx::query_scalar(
             "SELECT ((SELECT COALESCE(SUM(size_bytes), 0) FROM datasets WHERE tenant = $1) \
-             + (SELECT COALESCE(SUM(size_bytes), 0) FROM models WHERE tenant = $1))::bigint",
+             + (SELECT COALESCE(SUM(size_bytes), 0) FROM models WHERE tenant = $1) \
+             + (SELECT COALESCE(SUM(OCTET_LENGTH(result_json)), 0) FROM jobs \
+                WHERE tenant = $1))::bigint",
         )
         .bind(tenant)
         .fetch_one(&self.pool)
@@ -844,6 +846,41 @@ impl Store for PgStore {
                     .await
                     .map_err(db)?;
             Ok(result.flatten())
+        })
+    }
+
+    fn delete_job_result<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome> {
+        Box::pin(async move {
+            let dropped = sqlx::query(
+                "UPDATE jobs SET result_json = NULL WHERE id = $1 AND tenant = $2 \
+                 AND ($3 = '' OR owner = $3) AND result_json IS NOT NULL",
+            )
+            .bind(id)
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
+            .execute(&self.pool)
+            .await
+            .map_err(db)?
+            .rows_affected();
+            if dropped == 1 {
+                return Ok(DeleteOutcome::Deleted);
+            }
+            let owner: Option<String> =
+                sqlx::query_scalar("SELECT owner FROM jobs WHERE id = $1 AND tenant = $2")
+                    .bind(id)
+                    .bind(tenant)
+                    .fetch_optional(&self.pool)
+                    .await
+                    .map_err(db)?;
+            Ok(match owner {
+                Some(owner) if only_owner.is_some_and(|o| o != owner) => DeleteOutcome::NotOwner,
+                _ => DeleteOutcome::NotFound,
+            })
         })
     }
 

@@ -553,7 +553,9 @@ impl SqliteStore {
     async fn used(&self, tenant: &str) -> StoreResult<u64> {
         let bytes: i64 = sqlx::query_scalar(
             "SELECT (SELECT COALESCE(SUM(size_bytes), 0) FROM datasets WHERE tenant = ?1) \
-             + (SELECT COALESCE(SUM(size_bytes), 0) FROM models WHERE tenant = ?1)",
+             + (SELECT COALESCE(SUM(size_bytes), 0) FROM models WHERE tenant = ?1) \
+             + (SELECT COALESCE(SUM(LENGTH(CAST(result_json AS BLOB))), 0) FROM jobs \
+                WHERE tenant = ?1)",
         )
         .bind(tenant)
         .fetch_one(&self.pool)
@@ -728,6 +730,34 @@ impl Store for SqliteStore {
                     .await
                     .map_err(db)?;
             Ok(result.flatten())
+        })
+    }
+
+    fn delete_job_result<'a>(
+        &'a self,
+        tenant: &'a str,
+        id: &'a str,
+        only_owner: Option<&'a str>,
+    ) -> BoxFuture<'a, DeleteOutcome> {
+        Box::pin(async move {
+            let dropped = sqlx::query(
+                "UPDATE jobs SET result_json = NULL WHERE id = ?1 AND tenant = ?2 \
+                 AND (?3 = '' OR owner = ?3) AND result_json IS NOT NULL",
+            )
+            .bind(id)
+            .bind(tenant)
+            .bind(only_owner.unwrap_or_default())
+            .execute(&self.pool)
+            .await
+            .map_err(db)?
+            .rows_affected();
+            if dropped == 1 {
+                return Ok(DeleteOutcome::Deleted);
+            }
+            Ok(match self.owner_of("jobs", tenant, id).await? {
+                Some(owner) if only_owner.is_some_and(|o| o != owner) => DeleteOutcome::NotOwner,
+                _ => DeleteOutcome::NotFound,
+            })
         })
     }
 
