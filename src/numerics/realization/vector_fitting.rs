@@ -12,7 +12,8 @@ use faer::{c64, Mat};
 use super::ode_form::{basis_row, residual_cost, FitSet};
 use crate::numerics::linalg::qr::HouseholderQr;
 use crate::numerics::linalg::solve::least_squares;
-use crate::numerics::models::poles::snap_to_real;
+use crate::numerics::models::poles::{pole_multiplicity, snap_to_real};
+use crate::numerics::models::stability::{stabilize_poles, Stabilize};
 
 /// Relocations at most. From poles near a good fit (the reflected Loewner poles) vector fitting
 /// settles in a few steps (Gustavsen and Semlyen report two to five); its cost is not monotone,
@@ -53,22 +54,12 @@ pub fn relocated_poles(start: Vec<c64>, fit: &FitSet<'_>, degree: usize, disc: f
     best
 }
 
-/// Real basis columns of the poles: one per real pole, two per pair.
-fn basis_width(poles: &[c64]) -> usize {
-    poles.iter().map(|p| if p.im == 0.0 { 1 } else { 2 }).sum()
-}
-
 /// One vector-fitting step: the zeros of σ, flipped into the left half plane; None when the
 /// data cannot determine the step (too few points) or it is not finite.
 fn relocate_once(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Option<Vec<c64>> {
     let weights = sigma_residues(poles, fit, degree)?;
     let zeros = sigma_zeros(poles, &weights)?;
-    Some(
-        zeros
-            .into_iter()
-            .map(|z| if z.re > 0.0 { c64::new(-z.re, z.im) } else { z })
-            .collect(),
-    )
+    Some(stabilize_poles(zeros, Stabilize::Mirror))
 }
 
 /// σ's real residue coefficients c. Per entry e of H, the columns [Φ, D-powers, −H_e·Φ, H_e]
@@ -76,7 +67,8 @@ fn relocate_once(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Option<Vec<c
 /// of every entry, stacked, are the least-squares problem for c (Deschrijver et al., eq. 12).
 fn sigma_residues(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Option<Mat<f64>> {
     let (n_y, n_u) = (fit.values[0].nrows(), fit.values[0].ncols());
-    let m = basis_width(poles);
+    // one real basis column per real pole, two per pair: the poles' multiplicity
+    let m = pole_multiplicity(poles);
     let own = m + degree + 1;
     let n_cols = own + m + 1;
     let n_rows = 2 * fit.omegas.len();
@@ -124,7 +116,7 @@ fn sigma_residues(poles: &[c64], fit: &FitSet<'_>, degree: usize) -> Option<Mat<
 /// of the poles ([[a, β], [−β, a]] per pair a + iβ, b = [2, 0] there, so that the pair's two
 /// coefficients are its residue's real and imaginary parts, as in `basis_row`).
 fn sigma_zeros(poles: &[c64], c: &Mat<f64>) -> Option<Vec<c64>> {
-    let m = basis_width(poles);
+    let m = pole_multiplicity(poles);
     let mut lambda = Mat::<f64>::zeros(m, m);
     let mut b = vec![0.0; m];
     let mut k = 0;
@@ -152,7 +144,7 @@ fn sigma_zeros(poles: &[c64], c: &Mat<f64>) -> Option<Vec<c64>> {
         .filter(|z| z.im >= 0.0)
         .collect();
     let finite = zeros.iter().all(|z| z.re.is_finite() && z.im.is_finite());
-    (finite && basis_width(&zeros) == m).then_some(zeros)
+    (finite && pole_multiplicity(&zeros) == m).then_some(zeros)
 }
 
 #[cfg(test)]
@@ -223,7 +215,7 @@ mod tests {
             c64::new(-2.5, 0.0),
         ];
         let relocated = relocated_poles(start.clone(), &fit, 0, 3.0);
-        assert_eq!(basis_width(&relocated), basis_width(&start));
+        assert_eq!(pole_multiplicity(&relocated), pole_multiplicity(&start));
         assert!(relocated.iter().all(|z| z.re <= 0.0), "{relocated:?}");
         assert!(relocated.iter().all(|z| z.norm() <= 3.0 * (1.0 + 1e-15)));
         assert!(residual_cost(&relocated, &fit, 0) <= residual_cost(&start, &fit, 0));
