@@ -171,6 +171,9 @@ enum Command {
     },
     /// Print the OpenAPI document
     Openapi,
+    /// Write the option reference pages (realize.md, reduce.md, …) from the OpenAPI document
+    /// into DIR (the repository's are in docs/)
+    Docs { dir: PathBuf },
     /// Manage bearer tokens of the service
     Token {
         #[command(subcommand)]
@@ -195,6 +198,17 @@ enum TokenAction {
     },
 }
 
+/// The option pages of the document this binary serves, written into `dir`.
+fn write_option_docs(dir: &std::path::Path) -> Result<(), String> {
+    let document: serde_json::Value = serde_json::from_str(&aerorom::service::openapi_json())
+        .map_err(|e| format!("the OpenAPI document: {e}"))?;
+    for (file, text) in aerorom::service::option_docs::pages(&document)? {
+        let path = dir.join(file);
+        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     aerorom::numerics::threads::sequential_kernels();
@@ -210,6 +224,13 @@ fn main() -> ExitCode {
             println!("{}", aerorom::service::openapi_json());
             ExitCode::SUCCESS
         }
+        Command::Docs { dir } => match write_option_docs(&dir) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(message) => {
+                eprintln!("aerorom docs: {message}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Token {
             action:
                 TokenAction::Create {
@@ -344,9 +365,10 @@ fn compare(
     }
     let options = parse_realize_options(Some(&options_value)).map_err(|mut p| {
         for e in &mut p.errors {
+            // the list's own entries (options.compare.methods[2]) are the flag's
             e.field = match e.field.as_str() {
-                "options.compare.methods" => "--methods".into(),
-                "options.compare.states" => "--states".into(),
+                f if f.starts_with("options.compare.methods") => "--methods".into(),
+                f if f.starts_with("options.compare.states") => "--states".into(),
                 other => other.replacen("options.", "--options.", 1),
             };
         }

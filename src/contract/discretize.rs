@@ -2,35 +2,91 @@
 //! resolved form recorded on jobs, the checks against the model to discretize, and the job run
 //! on a stored model through the engine's entry point.
 
-use serde_json::{json, Map, Value};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use utoipa::ToSchema;
 
 use crate::contract::jobs::engine_problem;
-use crate::contract::matrix::finite_number;
 use crate::contract::model::StoredModel;
+use crate::contract::names::{DiscretizeMethod as DiscretizeMethodName, Stabilize};
 use crate::contract::problem::Errors;
 use crate::contract::reduce::ModelFacts;
+use crate::contract::typed::{nullable, parse_object};
 use crate::contract::Problem;
 use crate::numerics::discretization::{
     DiscretizeMethod, DiscretizeOptions, LoewnerDriven, LoewnerSize,
 };
 use crate::numerics::jobs::{self, DiscretizeJob};
-use crate::numerics::{Monitor, Stabilize};
+use crate::numerics::{Monitor, Stabilize as EngineStabilize};
 
-const NAMES: [&str; 10] = [
-    "sampling_time",
-    "method",
-    "prewarp",
-    "points",
-    "order",
-    "states",
-    "stabilize",
-    "velocity",
-    "reference_length",
-    "mach",
-];
-
-const METHODS: [&str; 4] = ["loewner", "zoh", "foh", "tustin"];
-const STABILIZE: [&str; 4] = ["mirror", "drop", "hinf", "none"];
+/// Options of a `discretize` job; an unknown name is a 422, a null is the same as an absent
+/// option. The result is a discrete-time ODE-form model (`"time": "discrete"`,
+/// `sampling_time` h) whose `quality.discretization` reports paper 004 eq. (36). The input
+/// must be continuous-time (a discrete one is a 422 naming `model_id`).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = DiscretizeOptions)]
+#[schema(example = json!({"sampling_time": 0.05, "method": "loewner"}))]
+pub struct DiscretizeOptionsBody {
+    /// Required, > 0: h in seconds (for a model in reduced frequency also `velocity` and
+    /// `reference_length`). A model whose fastest pole is beyond π/h is discretized, with a
+    /// warning in the quality.
+    #[schema(required = true, value_type = f64)]
+    pub sampling_time: Option<f64>,
+    /// Default `loewner` (paper 004 Algorithm 1: a stable discrete model fitted to
+    /// R(iω)⁻¹K(iω) on (0, ω_N), through the bilinear map, by the realization engine);
+    /// `zoh` / `foh`: exact zero-order / first-order (triangle, scipy's `foh`) hold from the
+    /// matrix exponential; `tustin`: the bilinear map. The exact methods need a proper state
+    /// space (no D1, D2; an invertible E): otherwise a 422 naming `model_id`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<DiscretizeMethodName>,
+    /// `tustin` only: the prewarp frequency ω_p in rad/s, 0 < ω_p < π/h (the discrete
+    /// response equals the continuous one there).
+    #[serde(
+        default,
+        deserialize_with = "nullable",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<f64>)]
+    pub prewarp: Option<Option<f64>>,
+    /// `loewner` only: frequencies sampled on (0, ω_N), default 200 (midpoints, so the
+    /// spacing is ω_N/200). Too few for the size asked for is a 422 naming `options.points`.
+    #[schema(minimum = 2)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub points: Option<u64>,
+    /// `loewner` only: the Loewner step's order (Algorithm 1 step 4 with r = order), then
+    /// the stable ODE form by `stabilize`. Excludes `states`.
+    #[schema(minimum = 1, value_type = Option<u64>)]
+    #[serde(
+        default,
+        deserialize_with = "nullable",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub order: Option<Option<u64>>,
+    /// `loewner` only: exactly this many states (minimal-state fit with stable pole
+    /// refinement and minimax weights). Default, when neither `order` nor `states` is
+    /// given: as many states as the continuous model has finite poles.
+    #[schema(minimum = 1, value_type = Option<u64>)]
+    #[serde(
+        default,
+        deserialize_with = "nullable",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub states: Option<Option<u64>>,
+    /// `loewner` with `order` only, default `mirror`: unstable poles of the fit (outside the
+    /// unit circle) mirrored to 1/z̄, dropped, replaced by the optimal L∞ (Nehari) stable
+    /// projection (`hinf`, eq. 40), or kept (`none`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stabilize: Option<Stabilize>,
+    /// For, and only for, a model in reduced frequency k = ωb/V: the velocity V.
+    pub velocity: Option<f64>,
+    /// For, and only for, a model in reduced frequency: the reference length b (same length
+    /// unit as `velocity`; b/V is the model's time unit in seconds).
+    pub reference_length: Option<f64>,
+    /// Required for a parametric model (the instance at this Mach is discretized), forbidden
+    /// otherwise.
+    pub mach: Option<f64>,
+}
 
 /// Frequencies sampled on (0, ω_N) by the Loewner-driven method when `points` is not given:
 /// midpoints (k − ½)ω_N/200, a spacing of ω_N/200 (0.31 rad/s at h = 0.05 s). A 2 × 2 model
@@ -49,79 +105,131 @@ pub fn parse_discretize_options(v: Option<&Value>) -> Result<DiscretizeJob, Prob
         Some(_) => return Err(Problem::invalid_field("options", "must be a JSON object")),
     };
     let mut errors = Errors::default();
-    for key in body.keys().filter(|k| !NAMES.contains(&k.as_str())) {
-        errors.push(
-            format!("options.{key}"),
-            format!("unknown option; the options are: {}", NAMES.join(", ")),
-        );
+    let typed = parse_object::<DiscretizeOptionsBody>(body, "options", &mut errors);
+    let job = typed.map(|input| resolve(&input, &mut errors));
+    errors.into_result("the options")?;
+    job.ok_or_else(|| Problem::invalid_field("options", "must be a JSON object"))
+}
+
+/// `value` if it is a positive finite number, else None and the error at `field`.
+fn positive(value: Option<f64>, field: &str, what: &str, errors: &mut Errors) -> Option<f64> {
+    let v = value?;
+    if v.is_finite() && v > 0.0 {
+        Some(v)
+    } else {
+        errors.push(field, format!("must be {what}"));
+        None
     }
-    let given = |key: &str| body.get(key).filter(|v| !v.is_null());
-    let positive = |key: &str, what: &str, errors: &mut Errors| {
-        given(key).and_then(|v| match finite_number(v) {
-            Ok(x) if x > 0.0 => Some(x),
-            _ => {
-                errors.push(format!("options.{key}"), format!("must be {what}"));
-                None
-            }
-        })
-    };
-    let sampling_time = match given("sampling_time") {
+}
+
+/// A count at `field`: an integer ≥ 1.
+fn count(value: Option<u64>, field: &str, errors: &mut Errors) -> Option<usize> {
+    match value? {
+        0 => {
+            errors.push(field, "must be an integer ≥ 1");
+            None
+        }
+        n => Some(n as usize),
+    }
+}
+
+/// The engine's job from the typed options, and every rule between them.
+fn resolve(input: &DiscretizeOptionsBody, errors: &mut Errors) -> DiscretizeJob {
+    let sampling_time = match input.sampling_time {
         None => {
             errors.push(
                 "options.sampling_time",
                 "is required: the sampling time h in seconds (> 0)",
             );
-            1.0
+            None
         }
-        Some(_) => positive(
-            "sampling_time",
+        h => positive(
+            h,
+            "options.sampling_time",
             "a positive number of seconds (h > 0)",
-            &mut errors,
-        )
-        .unwrap_or(1.0),
+            errors,
+        ),
     };
-    let name = match given("method") {
-        None => "loewner",
-        Some(v) => match v.as_str().filter(|n| METHODS.contains(n)) {
-            Some(n) => n,
-            None => {
-                errors.push(
-                    "options.method",
-                    "must be \"loewner\", \"zoh\", \"foh\" or \"tustin\"",
-                );
-                "loewner"
-            }
+    let name = input.method.unwrap_or(DiscretizeMethodName::Loewner);
+    let prewarp = prewarp(input, name, sampling_time, errors);
+    let method = match name {
+        DiscretizeMethodName::Zoh => DiscretizeMethod::Zoh,
+        DiscretizeMethodName::Foh => DiscretizeMethod::Foh,
+        DiscretizeMethodName::Tustin => DiscretizeMethod::Tustin { prewarp },
+        DiscretizeMethodName::Loewner => DiscretizeMethod::Loewner(loewner_driven(input, errors)),
+    };
+    if name != DiscretizeMethodName::Loewner {
+        let given = [
+            ("points", input.points.is_some()),
+            ("order", input.order.flatten().is_some()),
+            ("states", input.states.flatten().is_some()),
+            ("stabilize", input.stabilize.is_some()),
+        ];
+        for (key, _) in given.iter().filter(|(_, g)| *g) {
+            errors.push(format!("options.{key}"), "only for \"method\": \"loewner\"");
+        }
+    }
+    DiscretizeJob {
+        options: DiscretizeOptions {
+            sampling_time: sampling_time.unwrap_or(1.0),
+            method,
         },
-    };
-    let prewarp = positive(
-        "prewarp",
+        velocity: positive(
+            input.velocity,
+            "options.velocity",
+            "a positive velocity V (reference lengths per second)",
+            errors,
+        ),
+        reference_length: positive(
+            input.reference_length,
+            "options.reference_length",
+            "a positive reference length b (same length unit as the velocity)",
+            errors,
+        ),
+        mach: input.mach.and_then(|m| {
+            let ok = (0.0..1.0).contains(&m);
+            if !ok {
+                errors.push("options.mach", "must be a Mach number in [0, 1)");
+            }
+            ok.then_some(m)
+        }),
+    }
+}
+
+/// `prewarp`: tustin only, positive and below the Nyquist frequency.
+fn prewarp(
+    input: &DiscretizeOptionsBody,
+    name: DiscretizeMethodName,
+    sampling_time: Option<f64>,
+    errors: &mut Errors,
+) -> Option<f64> {
+    let given = input.prewarp.flatten();
+    let w = positive(
+        given,
+        "options.prewarp",
         "a positive frequency in rad/s, below the Nyquist frequency π/h",
-        &mut errors,
+        errors,
     );
-    if let Some(w) = prewarp {
-        let nyquist = std::f64::consts::PI / sampling_time;
-        if w >= nyquist && given("sampling_time").is_some() {
+    if let (Some(w), Some(h)) = (w, sampling_time) {
+        let nyquist = std::f64::consts::PI / h;
+        if w >= nyquist {
             errors.push(
                 "options.prewarp",
                 format!("must be below the Nyquist frequency π/h = {nyquist} rad/s"),
             );
         }
     }
-    if given("prewarp").is_some() && name != "tustin" {
+    if given.is_some() && name != DiscretizeMethodName::Tustin {
         errors.push("options.prewarp", "only for \"method\": \"tustin\"");
     }
-    let count = |key: &str, errors: &mut Errors| {
-        given(key).and_then(|v| match v.as_u64().filter(|n| *n >= 1) {
-            Some(n) => Some(n as usize),
-            None => {
-                errors.push(format!("options.{key}"), "must be an integer ≥ 1");
-                None
-            }
-        })
-    };
-    let points = count("points", &mut errors);
-    let order = count("order", &mut errors);
-    let states = count("states", &mut errors);
+    w
+}
+
+/// The Loewner-driven method's settings: points, the size asked for, the stabilization.
+fn loewner_driven(input: &DiscretizeOptionsBody, errors: &mut Errors) -> LoewnerDriven {
+    let points = count(input.points, "options.points", errors);
+    let order = count(input.order.flatten(), "options.order", errors);
+    let states = count(input.states.flatten(), "options.states", errors);
     if order.is_some() && states.is_some() {
         errors.push(
             "options.order",
@@ -129,109 +237,76 @@ pub fn parse_discretize_options(v: Option<&Value>) -> Result<DiscretizeJob, Prob
              the model has poles)",
         );
     }
-    let stabilize = match given("stabilize") {
-        None => Stabilize::Mirror,
-        Some(v) => match v.as_str().filter(|s| STABILIZE.contains(s)) {
-            Some("drop") => Stabilize::Drop,
-            Some("hinf") => Stabilize::Hinf,
-            Some("none") => Stabilize::None,
-            Some(_) => Stabilize::Mirror,
-            None => {
-                errors.push(
-                    "options.stabilize",
-                    "must be \"mirror\", \"drop\", \"hinf\" or \"none\"",
-                );
-                Stabilize::Mirror
-            }
-        },
-    };
-    if name != "loewner" {
-        for key in ["points", "order", "states", "stabilize"] {
-            if given(key).is_some() {
-                errors.push(format!("options.{key}"), "only for \"method\": \"loewner\"");
-            }
+    let stabilize = match input.stabilize {
+        None => EngineStabilize::Mirror,
+        Some(Stabilize::Relocate) => {
+            errors.push(
+                "options.stabilize",
+                "must be \"mirror\", \"drop\", \"hinf\" or \"none\" (\"relocate\" is for \
+                 realize's ODE form)",
+            );
+            EngineStabilize::Mirror
         }
-    }
-    if given("stabilize").is_some() && given("states").is_some() {
+        Some(rule) => rule.into(),
+    };
+    if input.stabilize.is_some() && input.states.flatten().is_some() {
         errors.push(
             "options.stabilize",
             "a `states` fit is stable by construction (its poles are kept inside the unit \
              circle); `stabilize` applies to an `order`",
         );
     }
-    let velocity = positive(
-        "velocity",
-        "a positive velocity V (reference lengths per second)",
-        &mut errors,
-    );
-    let reference_length = positive(
-        "reference_length",
-        "a positive reference length b (same length unit as the velocity)",
-        &mut errors,
-    );
-    let mach = given("mach").and_then(|v| match finite_number(v) {
-        Ok(m) if (0.0..1.0).contains(&m) => Some(m),
-        _ => {
-            errors.push("options.mach", "must be a Mach number in [0, 1)");
-            None
-        }
-    });
-    errors.into_result("the options")?;
-    let method = match name {
-        "zoh" => DiscretizeMethod::Zoh,
-        "foh" => DiscretizeMethod::Foh,
-        "tustin" => DiscretizeMethod::Tustin { prewarp },
-        _ => DiscretizeMethod::Loewner(LoewnerDriven {
-            points: points.unwrap_or(DEFAULT_POINTS),
-            size: match (order, states) {
-                (Some(r), _) => Some(LoewnerSize::Order(r)),
-                (None, Some(n)) => Some(LoewnerSize::States(n)),
-                (None, None) => None,
-            },
-            stabilize,
-        }),
-    };
-    Ok(DiscretizeJob {
-        options: DiscretizeOptions {
-            sampling_time,
-            method,
+    LoewnerDriven {
+        points: points.unwrap_or(DEFAULT_POINTS),
+        size: match (order, states) {
+            (Some(r), _) => Some(LoewnerSize::Order(r)),
+            (None, Some(n)) => Some(LoewnerSize::States(n)),
+            (None, None) => None,
         },
-        velocity,
-        reference_length,
-        mach,
-    })
+        stabilize,
+    }
 }
 
 /// The options as recorded on a job: every default filled in (`states` null: as many as the
 /// model's poles, resolved when the job runs and reported in the quality). Sent back as they
 /// are, they parse to the same job.
 pub fn resolved_discretize_options_json(job: &DiscretizeJob) -> Value {
+    serde_json::to_value(resolved_discretize_options(job)).unwrap_or(Value::Null)
+}
+
+/// The typed form of the resolved options.
+pub fn resolved_discretize_options(job: &DiscretizeJob) -> DiscretizeOptionsBody {
     let o = &job.options;
-    let mut v = json!({
-        "sampling_time": o.sampling_time,
-        "method": o.method.as_str(),
-        "velocity": job.velocity,
-        "reference_length": job.reference_length,
-        "mach": job.mach,
-    });
+    let mut body = DiscretizeOptionsBody {
+        sampling_time: Some(o.sampling_time),
+        method: Some(DiscretizeMethodName::named(o.method.as_str())),
+        velocity: job.velocity,
+        reference_length: job.reference_length,
+        mach: job.mach,
+        ..Default::default()
+    };
     match o.method {
-        DiscretizeMethod::Tustin { prewarp } => v["prewarp"] = json!(prewarp),
+        DiscretizeMethod::Tustin { prewarp } => body.prewarp = Some(prewarp),
         DiscretizeMethod::Loewner(l) => {
-            let (order, states) = match l.size {
-                Some(LoewnerSize::Order(r)) => (json!(r), Value::Null),
-                Some(LoewnerSize::States(n)) => (Value::Null, json!(n)),
-                None => (Value::Null, Value::Null),
+            let size = |want: fn(LoewnerSize) -> Option<usize>| {
+                Some(l.size.and_then(want).map(|n| n as u64))
             };
-            v["points"] = json!(l.points);
-            v["order"] = order;
-            v["states"] = states;
+            body.points = Some(l.points as u64);
+            body.order = size(|s| match s {
+                LoewnerSize::Order(r) => Some(r),
+                LoewnerSize::States(_) => None,
+            });
+            body.states = size(|s| match s {
+                LoewnerSize::States(n) => Some(n),
+                LoewnerSize::Order(_) => None,
+            });
             if !matches!(l.size, Some(LoewnerSize::States(_))) {
-                v["stabilize"] = json!(l.stabilize.as_str());
+                body.stabilize = Some(l.stabilize.into());
             }
         }
         _ => {}
     }
-    v
+    body
 }
 
 /// The options must fit the model: continuous time, `mach` exactly for a parametric model and
@@ -342,6 +417,7 @@ pub fn run_discretize(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     fn fields(v: Value) -> Vec<String> {
         match parse_discretize_options(Some(&v)) {
@@ -370,7 +446,7 @@ mod tests {
             DiscretizeMethod::Loewner(LoewnerDriven {
                 points: DEFAULT_POINTS,
                 size: None,
-                stabilize: Stabilize::Mirror
+                stabilize: EngineStabilize::Mirror
             })
         );
         for options in [

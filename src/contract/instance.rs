@@ -2,13 +2,81 @@
 //! the request and response of `POST /v1/models/{id}/evaluate`.
 
 use faer::{c64, Mat};
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use utoipa::ToSchema;
 
-use crate::contract::matrix::{finite_number, matrix_json, number};
+use crate::contract::names::{self, TimeDomain};
 use crate::contract::problem::Errors;
+use crate::contract::typed::parse_object;
 use crate::contract::Problem;
 use crate::numerics::models::instance::Instance as EngineInstance;
 use crate::numerics::{Form, FrequencyUnit};
+
+#[derive(Serialize, ToSchema)]
+pub struct ComplexVector {
+    pub re: Vec<f64>,
+    pub im: Vec<f64>,
+}
+
+/// Body of `GET /v1/models/{id}/state-space`. For `form=ode` E is null and the polynomial
+/// part sits in D, D1, D2; for `form=descriptor` D1 and D2 are null.
+#[derive(Serialize, ToSchema)]
+pub struct StateSpace {
+    pub model_id: String,
+    pub mach: Option<f64>,
+    pub time: TimeDomain,
+    pub sampling_time: Option<f64>,
+    pub frequency_unit: names::FrequencyUnit,
+    pub form: names::Form,
+    pub order: u64,
+    /// The model's input names; null when it has none.
+    pub inputs: Option<Vec<String>>,
+    /// The model's output names; null when it has none.
+    pub outputs: Option<Vec<String>>,
+    #[serde(rename = "E")]
+    pub e: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    #[serde(rename = "C")]
+    pub c: Vec<Vec<f64>>,
+    #[serde(rename = "D")]
+    pub d: Vec<Vec<f64>>,
+    #[serde(rename = "D1")]
+    pub d1: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "D2")]
+    pub d2: Option<Vec<Vec<f64>>>,
+    pub poles: ComplexVector,
+    pub stable: bool,
+}
+
+/// Body of `POST /v1/models/{id}/evaluate`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"mach": 0.45, "frequencies": [0.01, 0.1, 1.0], "frequency_unit": "reduced"}))]
+pub struct EvaluateRequest {
+    /// Required for a parametric model (within mach_range), forbidden otherwise.
+    pub mach: Option<f64>,
+    /// At most `server.evaluate_max_points` values. A discrete-time model (sampling time h) is
+    /// evaluated at z = e^{iωh}; a frequency above its Nyquist frequency π/h (|ω| > π/h, or
+    /// |f| > 1/(2h) in Hz) is a 422 naming `frequencies`.
+    pub frequencies: Vec<f64>,
+    /// Defaults to the model's; rad/s ↔ hz converts, reduced ↔ physical is a 422.
+    pub frequency_unit: Option<names::FrequencyUnit>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct EvaluateResponse {
+    pub mach: Option<f64>,
+    pub frequency_unit: names::FrequencyUnit,
+    pub frequencies: Vec<f64>,
+    /// `[n_frequencies][n_outputs][n_inputs]`
+    pub re: Vec<Vec<Vec<f64>>>,
+    /// Same shape as `re`.
+    pub im: Vec<Vec<Vec<f64>>>,
+}
 
 /// An engine instance with what the contract shows beside it: names and the model's quality.
 pub struct Instance {
@@ -36,37 +104,42 @@ impl Instance {
     }
 
     /// The body of `GET /v1/models/{id}/state-space`.
-    pub fn state_space_json(&self, model_id: &str) -> Value {
+    pub fn state_space(&self, model_id: &str) -> StateSpace {
         let e = &self.engine;
         let ss = &e.state_space;
-        let optional = |m: &Option<Mat<f64>>| m.as_ref().map_or(Value::Null, matrix_json);
+        let optional = |m: &Option<Mat<f64>>| m.as_ref().map(rows);
         let (d1, d2) = match e.form {
             Form::Ode => (optional(&ss.d1), optional(&ss.d2)),
-            Form::Descriptor => (Value::Null, Value::Null),
+            Form::Descriptor => (None, None),
         };
-        json!({
-            "model_id": model_id,
-            "mach": e.mach,
-            "time": e.time.as_str(),
-            "sampling_time": e.time.sampling_time(),
-            "frequency_unit": e.unit.as_str(),
-            "form": e.form.as_str(),
-            "order": ss.order(),
-            "inputs": self.inputs,
-            "outputs": self.outputs,
-            "E": optional(&ss.e),
-            "A": matrix_json(&ss.a),
-            "B": matrix_json(&ss.b),
-            "C": matrix_json(&ss.c),
-            "D": matrix_json(&ss.d),
-            "D1": d1,
-            "D2": d2,
-            "poles": {
-                "re": e.poles.iter().map(|p| number(p.re)).collect::<Vec<_>>(),
-                "im": e.poles.iter().map(|p| number(p.im)).collect::<Vec<_>>(),
+        StateSpace {
+            model_id: model_id.to_string(),
+            mach: e.mach,
+            time: e.time.into(),
+            sampling_time: e.time.sampling_time(),
+            frequency_unit: e.unit.into(),
+            form: e.form.into(),
+            order: ss.order() as u64,
+            inputs: self.inputs.clone(),
+            outputs: self.outputs.clone(),
+            e: optional(&ss.e),
+            a: rows(&ss.a),
+            b: rows(&ss.b),
+            c: rows(&ss.c),
+            d: rows(&ss.d),
+            d1,
+            d2,
+            poles: ComplexVector {
+                re: e.poles.iter().map(|p| p.re).collect(),
+                im: e.poles.iter().map(|p| p.im).collect(),
             },
-            "stable": e.stable(),
-        })
+            stable: e.stable(),
+        }
+    }
+
+    /// The body of `GET /v1/models/{id}/state-space` as JSON.
+    pub fn state_space_json(&self, model_id: &str) -> Value {
+        serde_json::to_value(self.state_space(model_id)).unwrap_or(Value::Null)
     }
 
     /// The state-space body with the model's quality block (the command line's output).
@@ -79,6 +152,11 @@ impl Instance {
 
     /// Body and response of `POST /v1/models/{id}/evaluate`.
     pub fn evaluate_json(&self, request: &Value) -> Result<Value, Problem> {
+        let response = self.evaluate(request)?;
+        Ok(serde_json::to_value(response).unwrap_or(Value::Null))
+    }
+
+    fn evaluate(&self, request: &Value) -> Result<EvaluateResponse, Problem> {
         let (frequencies, unit) = self.evaluation_request(request)?;
         let model_unit = self.engine.unit;
         let factor = model_unit.conversion_to(unit).map_or(1.0, |f| 1.0 / f);
@@ -101,16 +179,16 @@ impl Instance {
             if !(0..h.nrows()).all(|i| (0..h.ncols()).all(|j| h[(i, j)].is_finite())) {
                 return Err(singular());
             }
-            re.push(complex_json(&h, |z| z.re));
-            im.push(complex_json(&h, |z| z.im));
+            re.push(complex_rows(&h, |z| z.re));
+            im.push(complex_rows(&h, |z| z.im));
         }
-        Ok(json!({
-            "mach": self.engine.mach,
-            "frequency_unit": unit.as_str(),
-            "frequencies": frequencies,
-            "re": re,
-            "im": im,
-        }))
+        Ok(EvaluateResponse {
+            mach: self.engine.mach,
+            frequency_unit: unit.into(),
+            frequencies,
+            re,
+            im,
+        })
     }
 
     fn evaluation_request(&self, request: &Value) -> Result<(Vec<f64>, FrequencyUnit), Problem> {
@@ -122,17 +200,12 @@ impl Instance {
                 "the request must be a JSON object",
             ));
         };
-        for key in body
-            .keys()
-            .filter(|k| !["mach", "frequencies", "frequency_unit"].contains(&k.as_str()))
-        {
-            errors.push(key.clone(), "unknown field");
-        }
-        let unit = match body.get("frequency_unit") {
-            None | Some(Value::Null) => model_unit,
-            Some(v) => match v.as_str().and_then(FrequencyUnit::parse) {
-                Some(u) if model_unit.conversion_to(u).is_some() => u,
-                Some(u) => {
+        let typed = parse_object::<EvaluateRequest>(body, "", &mut errors);
+        let unit = match typed.as_ref().and_then(|t| t.frequency_unit) {
+            None => model_unit,
+            Some(u) => {
+                let u = FrequencyUnit::from(u);
+                if model_unit.conversion_to(u).is_none() {
                     errors.push(
                         "frequency_unit",
                         format!(
@@ -141,27 +214,12 @@ impl Instance {
                             u.as_str()
                         ),
                     );
-                    model_unit
                 }
-                None => {
-                    errors.push("frequency_unit", "must be \"hz\", \"rad/s\" or \"reduced\"");
-                    model_unit
-                }
-            },
-        };
-        let mut frequencies = Vec::new();
-        match body.get("frequencies").and_then(Value::as_array) {
-            None => errors.push("frequencies", "is required: an array of numbers"),
-            Some(list) => {
-                for (k, x) in list.iter().enumerate() {
-                    match finite_number(x) {
-                        Ok(f) => frequencies.push(f),
-                        Err(message) => errors.push(format!("frequencies[{k}]"), message),
-                    }
-                }
+                u
             }
-        }
+        };
         errors.into_result("the evaluation request")?;
+        let frequencies = typed.map(|t| t.frequencies).unwrap_or_default();
         Ok((frequencies, unit))
     }
 }
@@ -200,10 +258,16 @@ fn check_nyquist(
     ))
 }
 
-fn complex_json(h: &Mat<c64>, part: impl Fn(c64) -> f64) -> Value {
-    Value::Array(
-        (0..h.nrows())
-            .map(|i| Value::Array((0..h.ncols()).map(|j| number(part(h[(i, j)]))).collect()))
-            .collect(),
-    )
+/// A real matrix as its rows (JSON has no NaN: a non-finite entry, which a valid model never
+/// has, is written as null).
+fn rows(m: &Mat<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+fn complex_rows(h: &Mat<c64>, part: impl Fn(c64) -> f64) -> Vec<Vec<f64>> {
+    (0..h.nrows())
+        .map(|i| (0..h.ncols()).map(|j| part(h[(i, j)])).collect())
+        .collect()
 }

@@ -3,6 +3,7 @@
 //! engine computes.
 
 pub mod aeroelastic;
+pub mod aeroelastic_options;
 pub mod dataset;
 pub mod discretize;
 pub mod flutter_result;
@@ -21,6 +22,7 @@ pub mod quality;
 pub mod reduce;
 pub mod state_space_export;
 pub mod stream;
+pub mod typed;
 
 pub use json::parse_json_lenient;
 pub use problem::{FieldError, Problem};

@@ -1,12 +1,86 @@
 //! Closed sets of names the API uses in options and in quality blocks, serialized as they
 //! are written (`snake_case`) and listed as enums in the OpenAPI document.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::numerics::models::data::FrequencyUnit as EngineUnit;
 use crate::numerics::models::stability::Stabilize as EngineStabilize;
+use crate::numerics::models::state_space::{Form as EngineForm, TimeDomain as EngineTime};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+/// What the numbers in `frequencies` are: Hz, rad/s, or reduced frequency k = ωb/V.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+pub enum FrequencyUnit {
+    #[serde(rename = "reduced")]
+    Reduced,
+    #[serde(rename = "rad/s")]
+    RadPerS,
+    #[serde(rename = "hz")]
+    Hz,
+}
+
+impl From<EngineUnit> for FrequencyUnit {
+    fn from(unit: EngineUnit) -> FrequencyUnit {
+        match unit {
+            EngineUnit::Reduced => FrequencyUnit::Reduced,
+            EngineUnit::RadPerS => FrequencyUnit::RadPerS,
+            EngineUnit::Hz => FrequencyUnit::Hz,
+        }
+    }
+}
+
+impl From<FrequencyUnit> for EngineUnit {
+    fn from(unit: FrequencyUnit) -> EngineUnit {
+        match unit {
+            FrequencyUnit::Reduced => EngineUnit::Reduced,
+            FrequencyUnit::RadPerS => EngineUnit::RadPerS,
+            FrequencyUnit::Hz => EngineUnit::Hz,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeDomain {
+    Continuous,
+    Discrete,
+}
+
+impl From<EngineTime> for TimeDomain {
+    fn from(time: EngineTime) -> TimeDomain {
+        match time {
+            EngineTime::Continuous => TimeDomain::Continuous,
+            EngineTime::Discrete { .. } => TimeDomain::Discrete,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Form {
+    Descriptor,
+    Ode,
+}
+
+impl From<EngineForm> for Form {
+    fn from(form: EngineForm) -> Form {
+        match form {
+            EngineForm::Descriptor => Form::Descriptor,
+            EngineForm::Ode => Form::Ode,
+        }
+    }
+}
+
+impl From<Form> for EngineForm {
+    fn from(form: Form) -> EngineForm {
+        match form {
+            Form::Descriptor => EngineForm::Descriptor,
+            Form::Ode => EngineForm::Ode,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Stabilize {
     Mirror,
@@ -28,7 +102,19 @@ impl From<EngineStabilize> for Stabilize {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+impl From<Stabilize> for EngineStabilize {
+    fn from(rule: Stabilize) -> EngineStabilize {
+        match rule {
+            Stabilize::Mirror => EngineStabilize::Mirror,
+            Stabilize::Relocate => EngineStabilize::Relocate,
+            Stabilize::Drop => EngineStabilize::Drop,
+            Stabilize::Hinf => EngineStabilize::Hinf,
+            Stabilize::None => EngineStabilize::None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ReduceMethod {
     BalancedTruncation,
@@ -47,7 +133,7 @@ impl ReduceMethod {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DiscretizeMethod {
     Loewner,

@@ -1,52 +1,304 @@
-//! The `realize` options of API.md: strict parsing (an unknown name is an error, so a typo never
-//! falls back to a default), defaults resolved, and the resolved form recorded on jobs.
+//! The `realize` options of API.md: one type for the JSON shape (strict: an unknown name is an
+//! error, so a typo never falls back to a default), the rules between options checked on the
+//! typed value, and the resolved form recorded on jobs — the same type, every default filled.
 
-use serde_json::{json, Map, Value};
+use std::fmt;
 
-use crate::contract::matrix::finite_number;
+use serde::de::{self, Deserializer};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use utoipa::ToSchema;
+
+use crate::contract::names::{Form, Stabilize};
 use crate::contract::problem::Errors;
+use crate::contract::typed::{nullable, parse_object};
 use crate::contract::Problem;
 use crate::numerics::jobs::{Comparison, RealizeJob};
 use crate::numerics::models::quality::Refinement;
 use crate::numerics::parametric::Method;
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::minimal_state::START_ITERATIONS;
-use crate::numerics::realization::realize::{FitMethod, Selection, Weighting};
-use crate::numerics::{self, Form, Partition, Stabilize, Tangential};
-
-const NAMES: [&str; 23] = [
-    "method",
-    "refinement",
-    "refinement_iterations",
-    "smoothing",
-    "max_validation_ratio",
-    "order",
-    "states",
-    "max_states",
-    "target_error",
-    "lags",
-    "optimize_lags",
-    "weighting",
-    "validation",
-    "compare",
-    "tolerance",
-    "tangential",
-    "partition",
-    "form",
-    "polynomial_degree",
-    "pole_cutoff",
-    "stabilize",
-    "hinf_refit",
-    "parametric",
-];
+use crate::numerics::realization::realize::{self as engine_realize, FitMethod, Selection};
+use crate::numerics::{self, Partition as EnginePartition, Tangential as EngineTangential};
 
 /// Resolved `realize` options: the engine's, plus the parametric choice.
 pub type RealizeOptions = RealizeJob;
 
-const PARAMETRIC: [(&str, Method); 2] = [
-    ("global_basis", Method::GlobalBasis),
-    ("tm_interpolation", Method::TmInterpolation),
-];
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RealizeMethod {
+    Loewner,
+    MinimumState,
+    Roger,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Tangential {
+    Auto,
+    Block,
+    Random,
+    Svd,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Partition {
+    Alternate,
+    Halves,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ParametricMethod {
+    GlobalBasis,
+    TmInterpolation,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    Lagrange,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ParametricOptions {
+    pub method: ParametricMethod,
+    pub interpolation: Option<Interpolation>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    Relative,
+    Absolute,
+}
+
+/// Every method at every number of states (up to 16 numbers).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CompareOptions {
+    pub methods: Vec<RealizeMethod>,
+    pub states: Vec<u64>,
+}
+
+/// `order` of `realize`: a number of states, or `"auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum OrderOption {
+    /// ≥ 1: the Loewner step's order
+    Count(u64),
+    /// chosen by held-out error
+    Auto(AutoOrder),
+}
+
+/// The automatic choice of an order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum AutoOrder {
+    Auto,
+}
+
+/// An untagged enum would only say that no variant matched; this says what would.
+impl<'de> Deserialize<'de> for OrderOption {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Expecting;
+        impl de::Visitor<'_> for Expecting {
+            type Value = OrderOption;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an integer ≥ 1, \"auto\" or null")
+            }
+            fn visit_u64<E: de::Error>(self, n: u64) -> Result<OrderOption, E> {
+                Ok(OrderOption::Count(n))
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<OrderOption, E> {
+                match s {
+                    "auto" => Ok(OrderOption::Auto(AutoOrder::Auto)),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(s), &self)),
+                }
+            }
+        }
+        deserializer.deserialize_any(Expecting)
+    }
+}
+
+/// `lags`: a count, the roots, or both ways with the choice to optimize them.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum LagsInput {
+    /// This many lags, at Karpel & Strul's roots 1.7·k_max·(j/(n+1))².
+    Count(u64),
+    /// These distinct positive roots.
+    Roots(Vec<f64>),
+    Spec(LagsSpec),
+}
+
+const LAGS_EXPECTED: &str = "a number of lags (integer ≥ 1), a list of positive lag roots, or \
+                             {\"count\" | \"roots\", \"optimize\"}";
+
+/// Dispatched on the JSON shape by a visitor, so that errors inside keep their path
+/// (`options.lags.optimize`, `options.lags[1]`).
+impl<'de> Deserialize<'de> for LagsInput {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Shapes;
+        impl<'de> de::Visitor<'de> for Shapes {
+            type Value = LagsInput;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(LAGS_EXPECTED)
+            }
+            fn visit_u64<E: de::Error>(self, n: u64) -> Result<LagsInput, E> {
+                Ok(LagsInput::Count(n))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, seq: A) -> Result<LagsInput, A::Error> {
+                Vec::deserialize(de::value::SeqAccessDeserializer::new(seq)).map(LagsInput::Roots)
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<LagsInput, A::Error> {
+                LagsSpec::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(LagsInput::Spec)
+            }
+        }
+        deserializer.deserialize_any(Shapes)
+    }
+}
+
+/// `count` or `roots` (neither: as many lags as `states`, or chosen by held-out error), and
+/// `optimize`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LagsSpec {
+    /// Integer ≥ 1: this many lags, started at Karpel & Strul's roots.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub count: Option<u64>,
+    /// Distinct positive roots (the start, when optimized).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roots: Option<Vec<f64>>,
+    /// `minimum_state` only, default false: move the roots to the lowest weighted least-squares
+    /// cost — variable projection on (ln bⱼ, E), the polynomial part and D eliminated by
+    /// linear least squares, Levenberg–Marquardt from Karpel & Strul's roots and from roots
+    /// geometric over the band (for `count`; from the roots given for `roots`), the best kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimize: Option<bool>,
+}
+
+/// The stage of a minimal-state fit an option pins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RefinementChoice {
+    Auto,
+    Minimax,
+    LeastSquares,
+    MinimumStateStart,
+    RogerStart,
+}
+
+/// Options of a `realize` job; an unknown name is a 422.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = RealizeOptions)]
+pub struct RealizeOptionsBody {
+    /// Default `loewner`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<RealizeMethod>,
+    /// Integer ≥ 1: the Loewner step's order (full residues); null: chosen by `tolerance`;
+    /// `"auto"` (the default unless `tolerance` is given): chosen by held-out error — the
+    /// tolerance model when the data determine it (two real equations per unknown or more),
+    /// else the fewest states within one standard error of the smallest mean held-out error.
+    #[serde(
+        default,
+        deserialize_with = "nullable",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<OrderOption>)]
+    pub order: Option<Option<OrderOption>>,
+    /// Exactly this many states in the returned ODE-form model (rank-one residues, explicit
+    /// polynomial part, poles and residues refined together). Excludes an integer `order`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub states: Option<u64>,
+    /// At most this many states: the fewest whose held-out error is at most `target_error`,
+    /// else the choice of `"auto"` (one-standard-error rule) among at most this many.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_states: Option<u64>,
+    /// With `max_states`: the held-out error to reach.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_error: Option<f64>,
+    /// `minimum_state` and `roger`: a number of lags (roots 1.7·k_max·(j/(n+1))², Karpel &
+    /// Strul's placement), the lag roots themselves in the data's frequency variable, or
+    /// `{"count": n | "roots": [...], "optimize": bool}`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lags: Option<LagsInput>,
+    /// `minimum_state` only, default false: shorthand of `lags.optimize` (both given must
+    /// agree).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimize_lags: Option<bool>,
+    /// What the fits minimize at each frequency: `relative` (default, ‖Ĥ−H‖_F/‖H‖_F) or
+    /// `absolute` (‖Ĥ−H‖_F).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weighting: Option<Weighting>,
+    /// Default true: compute `quality.validation_error` (one refit per left-out frequency).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation: Option<bool>,
+    /// ≥ 0, default 0: for a fit with a given number of states on sparse data (fewer than 4
+    /// real equations per unknown), the weight, per interval between two samples and relative
+    /// to one sample, of the data's shape-preserving cubic interpolant: it keeps large models
+    /// from oscillating between samples, at the price of a bias where the data are resolved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smoothing: Option<f64>,
+    /// ≥ 1 or null, default 2: an automatic choice (`order: "auto"`, `max_states`) considers
+    /// only models whose held-out error is at most this multiple of their fit error, when any
+    /// is — a model that predicts much worse between the samples than at them has begun to
+    /// interpolate, and its fit error would mislead. Null: no bound.
+    #[serde(
+        default,
+        deserialize_with = "nullable",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<f64>)]
+    pub max_validation_ratio: Option<Option<f64>>,
+    /// Default `auto`: the stage of a Loewner fit with a number of states (`states`,
+    /// `max_states`, `order: "auto"`) to return — by default the one with the smallest
+    /// held-out error (`quality.validation_error.refinement`), the minimax one without
+    /// validation. Pinning it refits exactly one procedure, e.g. to reproduce a held-out error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<RefinementChoice>,
+    /// 0 to 30, default 0; only with `minimum_state_start` or `roger_start`: iterations of the
+    /// joint refinement from that incumbent's fit.
+    #[schema(minimum = 0, maximum = 30)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement_iterations: Option<u64>,
+    /// Other methods at other numbers of states, reported in `quality.comparison`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compare: Option<CompareOptions>,
+    /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// Default `auto`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tangential: Option<Tangential>,
+    /// Default `alternate`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub partition: Option<Partition>,
+    /// Default `ode`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub form: Option<Form>,
+    /// 0, 1 or 2 (default 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub polynomial_degree: Option<u8>,
+    /// > 0; default (null) derived from the data's highest frequency.
+    pub pole_cutoff: Option<f64>,
+    /// Default `mirror`. `hinf` returns Köhler's optimal RH∞ projection (paper 002 eq. 8) in
+    /// either form: at H∞ distance σ₁ (the largest Hankel singular value of the anti-stable
+    /// part) from the unstabilized model, with at most its number of states.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stabilize: Option<Stabilize>,
+    /// Default false; only with `stabilize: "hinf"` and the ODE form: refit the projection's
+    /// input directions and constant term D0 to the data, its poles, output directions, D1 and
+    /// D2 kept (no state added, a fit error that cannot grow; the distance σ₁ is given up).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hinf_refit: Option<bool>,
+    /// Only for a parametric dataset.
+    pub parametric: Option<ParametricOptions>,
+}
 
 /// Parses `options` (absent or null: all defaults). Field paths are `options.<name>`.
 pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Problem> {
@@ -57,142 +309,185 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
         Some(_) => return Err(Problem::invalid_field("options", "must be a JSON object")),
     };
     let mut errors = Errors::default();
-    for key in body.keys().filter(|k| !NAMES.contains(&k.as_str())) {
-        errors.push(
-            format!("options.{key}"),
-            format!("unknown option; the options are: {}", NAMES.join(", ")),
-        );
-    }
-    let (order, selection) = size_rule(body, &mut errors);
+    let typed = parse_object::<RealizeOptionsBody>(body, "options", &mut errors);
+    let job = typed.map(|input| resolve(&input, &mut errors));
+    errors.into_result("the options")?;
+    job.ok_or_else(|| Problem::invalid_field("options", "must be a JSON object"))
+}
+
+/// The engine's options from the typed ones, and every rule between them.
+fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
+    let (order, selection) = size_rule(input, errors);
+    let defaults = numerics::RealizeOptions::default();
     let mut engine = numerics::RealizeOptions {
-        method: method(body, &mut errors),
+        method: method(input, errors),
         order,
         selection,
-        ..Default::default()
+        ..defaults.clone()
     };
-    engine.tolerance = tolerance(body.get("tolerance"), &mut errors);
-    engine.weighting = choice(body, "weighting", engine.weighting, &WEIGHTING, &mut errors);
-    engine.validate = flag(body, "validation", true, &mut errors);
-    engine.smoothing = match body.get("smoothing").map(finite_number) {
-        None => 0.0,
-        Some(Ok(w)) if w >= 0.0 => w,
+    engine.tolerance = in_range(
+        input.tolerance,
+        "options.tolerance",
+        |t| t > 0.0 && t < 1.0,
+        "must be a number in (0, 1)",
+        errors,
+    )
+    .unwrap_or(defaults.tolerance);
+    engine.weighting = match input.weighting {
+        Some(Weighting::Absolute) => engine_realize::Weighting::Absolute,
+        Some(Weighting::Relative) => engine_realize::Weighting::Relative,
+        None => defaults.weighting,
+    };
+    engine.validate = input.validation.unwrap_or(true);
+    engine.smoothing = in_range(
+        input.smoothing,
+        "options.smoothing",
+        |w| w >= 0.0,
+        "must be a number ≥ 0",
+        errors,
+    )
+    .unwrap_or(0.0);
+    engine.max_validation_ratio = match input.max_validation_ratio {
+        None => defaults.max_validation_ratio,
+        Some(bound) => in_range(
+            bound,
+            "options.max_validation_ratio",
+            |r| r >= 1.0,
+            "must be a number ≥ 1 (held-out error over fit error), or null for no bound",
+            errors,
+        ),
+    };
+    engine.refinement = refinement(input, &engine, errors);
+    engine.tangential = input.tangential.map_or(defaults.tangential, tangential);
+    engine.partition = match input.partition {
+        Some(Partition::Halves) => EnginePartition::Halves,
+        Some(Partition::Alternate) => EnginePartition::Alternate,
+        None => defaults.partition,
+    };
+    engine.form = input.form.map_or(defaults.form, Form::into);
+    engine.stabilize = input.stabilize.map_or(defaults.stabilize, Stabilize::into);
+    engine.hinf_refit = input.hinf_refit.unwrap_or(false);
+    engine.polynomial_degree = match input.polynomial_degree {
+        None => 2,
+        Some(d) if d <= 2 => usize::from(d),
         Some(_) => {
-            errors.push("options.smoothing", "must be a number ≥ 0");
-            0.0
+            errors.push("options.polynomial_degree", "must be 0, 1 or 2");
+            2
         }
     };
-    engine.max_validation_ratio = match body.get("max_validation_ratio") {
-        None => engine.max_validation_ratio,
-        Some(Value::Null) => None,
-        Some(v) => match finite_number(v) {
-            Ok(r) if r >= 1.0 => Some(r),
-            _ => {
-                errors.push(
-                    "options.max_validation_ratio",
-                    "must be a number ≥ 1 (held-out error over fit error), or null for no bound",
-                );
-                engine.max_validation_ratio
-            }
-        },
-    };
-    engine.refinement = refinement(body, &engine, &mut errors);
-    let compare = compare(body.get("compare"), &mut errors);
-    engine.tangential = choice(
-        body,
-        "tangential",
-        engine.tangential,
-        &TANGENTIAL,
-        &mut errors,
+    engine.pole_cutoff = in_range(
+        input.pole_cutoff,
+        "options.pole_cutoff",
+        |c| c > 0.0,
+        "must be a positive number",
+        errors,
     );
-    engine.partition = choice(body, "partition", engine.partition, &PARTITION, &mut errors);
-    engine.form = choice(body, "form", engine.form, &FORM, &mut errors);
-    engine.stabilize = choice(body, "stabilize", engine.stabilize, &STABILIZE, &mut errors);
-    engine.hinf_refit = flag(body, "hinf_refit", false, &mut errors);
-    if engine.hinf_refit && engine.stabilize != Stabilize::Hinf {
+    let job = RealizeJob {
+        options: engine,
+        parametric: input
+            .parametric
+            .as_ref()
+            .map(|p| parametric_method(p.method)),
+        compare: compare(input.compare.as_ref(), errors),
+    };
+    combination_rules(&job, errors);
+    job
+}
+
+/// `value` if `ok` holds for it, else None and the error at `field`.
+fn in_range(
+    value: Option<f64>,
+    field: &str,
+    ok: impl Fn(f64) -> bool,
+    message: &str,
+    errors: &mut Errors,
+) -> Option<f64> {
+    let v = value?;
+    if v.is_finite() && ok(v) {
+        Some(v)
+    } else {
+        errors.push(field, message);
+        None
+    }
+}
+
+/// Rules between the stabilization, the form and the parametric choice.
+fn combination_rules(job: &RealizeJob, errors: &mut Errors) {
+    let e = &job.options;
+    if e.hinf_refit && e.stabilize != numerics::Stabilize::Hinf {
         errors.push("options.hinf_refit", "goes with \"stabilize\": \"hinf\"");
     }
-    if engine.hinf_refit && engine.form == Form::Descriptor {
+    if e.hinf_refit && e.form == numerics::Form::Descriptor {
         errors.push(
             "options.hinf_refit",
             "refits the ODE form; the descriptor form is the projection itself",
         );
     }
-    engine.polynomial_degree = degree(body.get("polynomial_degree"), &mut errors);
-    engine.pole_cutoff = cutoff(body.get("pole_cutoff"), &mut errors);
-    let parametric = parametric(body.get("parametric"), &mut errors);
-    if parametric.is_some() && engine.stabilize == Stabilize::Hinf {
+    if job.parametric.is_some() && e.stabilize == numerics::Stabilize::Hinf {
         errors.push(
             "options.stabilize",
             "\"hinf\" is for non-parametric datasets: the optimal RH∞ projection changes the \
              number of poles from one Mach value to the next; use \"mirror\" or \"drop\"",
         );
     }
-    if parametric.is_some() && engine.method != FitMethod::Loewner {
+    if job.parametric.is_some() && e.method != FitMethod::Loewner {
         errors.push(
             "options.method",
             "parametric models are built with the Loewner framework (\"loewner\")",
         );
     }
-    if parametric.is_some() && compare.is_some() {
+    if job.parametric.is_some() && job.compare.is_some() {
         errors.push("options.compare", "only for a non-parametric dataset");
     }
-    errors.into_result("the options")?;
-    Ok(RealizeJob {
-        options: engine,
-        parametric,
-        compare,
-    })
 }
 
-const REFINEMENTS: [&str; 5] = [
-    "auto",
-    "minimax",
-    "least_squares",
-    "minimum_state_start",
-    "roger_start",
-];
+fn tangential(t: Tangential) -> EngineTangential {
+    match t {
+        Tangential::Auto => EngineTangential::Auto,
+        Tangential::Block => EngineTangential::Block,
+        Tangential::Random => EngineTangential::Random,
+        Tangential::Svd => EngineTangential::Svd,
+    }
+}
+
+fn parametric_method(m: ParametricMethod) -> Method {
+    match m {
+        ParametricMethod::GlobalBasis => Method::GlobalBasis,
+        ParametricMethod::TmInterpolation => Method::TmInterpolation,
+    }
+}
 
 /// `refinement` and `refinement_iterations`: the stage of a minimal-state fit to return, for
 /// a Loewner fit with a number of states (`states`, `max_states`, `order: "auto"`).
 fn refinement(
-    body: &Map<String, Value>,
+    input: &RealizeOptionsBody,
     engine: &numerics::RealizeOptions,
     errors: &mut Errors,
 ) -> Option<Refinement> {
-    let name = match body.get("refinement") {
-        None => "auto",
-        Some(v) => match v.as_str().filter(|n| REFINEMENTS.contains(n)) {
-            Some(n) => n,
-            None => {
-                errors.push(
-                    "options.refinement",
-                    format!("must be one of {}", REFINEMENTS.join(", ")),
-                );
-                "auto"
-            }
-        },
-    };
-    let iterations = match body.get("refinement_iterations") {
+    let choice = input.refinement.unwrap_or(RefinementChoice::Auto);
+    let from_incumbent = matches!(
+        choice,
+        RefinementChoice::MinimumStateStart | RefinementChoice::RogerStart
+    );
+    let iterations = match input.refinement_iterations {
         None => 0,
-        Some(v) => match v.as_u64().filter(|n| *n as usize <= START_ITERATIONS) {
-            Some(n) if name.ends_with("_start") => n as usize,
-            Some(_) => {
-                errors.push(
-                    "options.refinement_iterations",
-                    "only with \"refinement\": \"minimum_state_start\" or \"roger_start\"",
-                );
-                0
-            }
-            None => {
-                errors.push(
-                    "options.refinement_iterations",
-                    format!("must be an integer from 0 to {START_ITERATIONS}"),
-                );
-                0
-            }
-        },
+        Some(n) if n as usize > START_ITERATIONS => {
+            errors.push(
+                "options.refinement_iterations",
+                format!("must be an integer from 0 to {START_ITERATIONS}"),
+            );
+            0
+        }
+        Some(n) if from_incumbent => n as usize,
+        Some(_) => {
+            errors.push(
+                "options.refinement_iterations",
+                "only with \"refinement\": \"minimum_state_start\" or \"roger_start\"",
+            );
+            0
+        }
     };
-    let explicit = name != "auto";
+    let explicit = choice != RefinementChoice::Auto;
     if explicit && engine.method != FitMethod::Loewner {
         errors.push(
             "options.refinement",
@@ -206,40 +501,25 @@ fn refinement(
              not to the Loewner step's `order` or `tolerance`",
         );
     }
-    match name {
-        "minimax" => Some(Refinement::Minimax),
-        "least_squares" => Some(Refinement::LeastSquares),
-        "minimum_state_start" => Some(Refinement::MinimumStateStart { iterations }),
-        "roger_start" => Some(Refinement::RogerStart { iterations }),
-        _ => None,
+    match choice {
+        RefinementChoice::Auto => None,
+        RefinementChoice::Minimax => Some(Refinement::Minimax),
+        RefinementChoice::LeastSquares => Some(Refinement::LeastSquares),
+        RefinementChoice::MinimumStateStart => Some(Refinement::MinimumStateStart { iterations }),
+        RefinementChoice::RogerStart => Some(Refinement::RogerStart { iterations }),
     }
 }
 
-const WEIGHTING: [(&str, Weighting); 2] = [
-    ("relative", Weighting::Relative),
-    ("absolute", Weighting::Absolute),
-];
-const METHODS: [&str; 3] = ["loewner", "minimum_state", "roger"];
-
-fn method(body: &Map<String, Value>, errors: &mut Errors) -> FitMethod {
-    let spec = body
-        .get("lags")
-        .map_or_else(LagsOption::default, |v| lags(v, errors));
-    let name = match body.get("method") {
-        None => "loewner",
-        Some(v) => match v.as_str().filter(|n| METHODS.contains(n)) {
-            Some(n) => n,
-            None => {
-                errors.push(
-                    "options.method",
-                    "must be \"loewner\", \"minimum_state\" or \"roger\"",
-                );
-                "loewner"
-            }
-        },
-    };
-    if name != "minimum_state" {
-        if body.contains_key("optimize_lags") {
+/// The fit method, with the lags of the incumbents and the rules on who may have them.
+fn method(input: &RealizeOptionsBody, errors: &mut Errors) -> FitMethod {
+    let name = input.method.unwrap_or(RealizeMethod::Loewner);
+    let spec = input
+        .lags
+        .as_ref()
+        .map(|l| lags(l, errors))
+        .unwrap_or_default();
+    if name != RealizeMethod::MinimumState {
+        if input.optimize_lags.is_some() {
             errors.push(
                 "options.optimize_lags",
                 "only for \"method\": \"minimum_state\"",
@@ -253,13 +533,13 @@ fn method(body: &Map<String, Value>, errors: &mut Errors) -> FitMethod {
         }
     }
     match name {
-        "minimum_state" => FitMethod::MinimumState {
-            optimize_lags: optimize_lags(body, spec.optimize, errors),
+        RealizeMethod::MinimumState => FitMethod::MinimumState {
+            optimize_lags: optimize_lags(input.optimize_lags, spec.optimize, errors),
             lags: spec.lags,
         },
-        "roger" => FitMethod::Roger { lags: spec.lags },
-        _ => {
-            if body.contains_key("lags") {
+        RealizeMethod::Roger => FitMethod::Roger { lags: spec.lags },
+        RealizeMethod::Loewner => {
+            if input.lags.is_some() {
                 errors.push(
                     "options.lags",
                     "only for \"method\": \"minimum_state\" or \"roger\"",
@@ -278,84 +558,58 @@ struct LagsOption {
     optimize: Option<bool>,
 }
 
-/// `lags`: a count ≥ 1, a list of distinct positive roots, or an object
-/// `{"count": n | "roots": [...], "optimize": bool}` (either of count and roots, or neither).
-fn lags(v: &Value, errors: &mut Errors) -> LagsOption {
-    let Some(object) = v.as_object() else {
-        return LagsOption {
-            lags: lag_roots(v, "options.lags", errors),
+fn lags(input: &LagsInput, errors: &mut Errors) -> LagsOption {
+    match input {
+        LagsInput::Count(n) => LagsOption {
+            lags: lag_count(*n, "options.lags", errors),
             optimize: None,
-        };
-    };
-    for key in object
-        .keys()
-        .filter(|k| !["count", "roots", "optimize"].contains(&k.as_str()))
-    {
-        errors.push(
-            format!("options.lags.{key}"),
-            "unknown: `lags` takes `count` or `roots`, and `optimize`",
-        );
-    }
-    let count = object.get("count").and_then(|c| match c.as_u64() {
-        Some(n) if n >= 1 => Some(Lags::Count(n as usize)),
-        _ => {
-            errors.push("options.lags.count", "must be an integer ≥ 1");
-            None
+        },
+        LagsInput::Roots(r) => LagsOption {
+            lags: lag_roots(r, "options.lags", errors),
+            optimize: None,
+        },
+        LagsInput::Spec(spec) => {
+            if spec.count.is_some() && spec.roots.is_some() {
+                errors.push(
+                    "options.lags",
+                    "give `count` or `roots`, not both (the roots fix the count)",
+                );
+            }
+            let count = spec
+                .count
+                .and_then(|n| lag_count(n, "options.lags.count", errors));
+            let roots = spec
+                .roots
+                .as_ref()
+                .and_then(|r| lag_roots(r, "options.lags.roots", errors));
+            LagsOption {
+                lags: count.or(roots),
+                optimize: spec.optimize,
+            }
         }
-    });
-    let roots = object.get("roots").and_then(|r| match r.as_array() {
-        Some(_) => lag_roots(r, "options.lags.roots", errors),
-        None => {
-            errors.push("options.lags.roots", "must be a list of positive lag roots");
-            None
-        }
-    });
-    if object.contains_key("count") && object.contains_key("roots") {
-        errors.push(
-            "options.lags",
-            "give `count` or `roots`, not both (the roots fix the count)",
-        );
-    }
-    let optimize = object.get("optimize").and_then(|o| match o {
-        Value::Bool(b) => Some(*b),
-        _ => {
-            errors.push("options.lags.optimize", "must be true or false");
-            None
-        }
-    });
-    LagsOption {
-        lags: count.or(roots),
-        optimize,
     }
 }
 
-/// A lag count ≥ 1 or a non-empty list of positive roots at `field`.
-fn lag_roots(v: &Value, field: &str, errors: &mut Errors) -> Option<Lags> {
-    if let Some(n) = v.as_u64().filter(|n| *n >= 1) {
-        return Some(Lags::Count(n as usize));
+fn lag_count(n: u64, field: &str, errors: &mut Errors) -> Option<Lags> {
+    if n >= 1 {
+        Some(Lags::Count(n as usize))
+    } else {
+        errors.push(field, "must be an integer ≥ 1");
+        None
     }
-    let roots: Option<Vec<f64>> = v.as_array().and_then(|a| {
-        a.iter()
-            .map(|x| finite_number(x).ok().filter(|r| *r > 0.0))
-            .collect()
-    });
-    match roots {
-        Some(r) if !r.is_empty() => Some(Lags::Roots(r)),
-        _ => {
-            errors.push(
-                field,
-                "must be a number of lags (integer ≥ 1) or a list of positive lag roots",
-            );
-            None
-        }
+}
+
+fn lag_roots(roots: &[f64], field: &str, errors: &mut Errors) -> Option<Lags> {
+    if !roots.is_empty() && roots.iter().all(|r| r.is_finite() && *r > 0.0) {
+        Some(Lags::Roots(roots.to_vec()))
+    } else {
+        errors.push(field, "must be a non-empty list of positive lag roots");
+        None
     }
 }
 
 /// `lags.optimize`, or its shorthand `optimize_lags`; both given must agree.
-fn optimize_lags(body: &Map<String, Value>, in_lags: Option<bool>, errors: &mut Errors) -> bool {
-    let shorthand = body
-        .contains_key("optimize_lags")
-        .then(|| flag(body, "optimize_lags", false, errors));
+fn optimize_lags(shorthand: Option<bool>, in_lags: Option<bool>, errors: &mut Errors) -> bool {
     match (in_lags, shorthand) {
         (Some(a), Some(b)) if a != b => {
             errors.push(
@@ -368,72 +622,59 @@ fn optimize_lags(body: &Map<String, Value>, in_lags: Option<bool>, errors: &mut 
     }
 }
 
-fn flag(body: &Map<String, Value>, key: &str, default: bool, errors: &mut Errors) -> bool {
-    match body.get(key) {
-        None => default,
-        Some(Value::Bool(b)) => *b,
-        Some(_) => {
-            errors.push(format!("options.{key}"), "must be true or false");
-            default
-        }
-    }
-}
-
-fn count(body: &Map<String, Value>, key: &str, errors: &mut Errors) -> Option<usize> {
-    let v = body.get(key)?;
-    match v.as_u64().filter(|n| *n >= 1) {
-        Some(n) => Some(n as usize),
-        None => {
-            errors.push(format!("options.{key}"), "must be an integer ≥ 1");
+/// A number of states at `field`: an integer ≥ 1.
+fn count(value: Option<u64>, field: &str, errors: &mut Errors) -> Option<usize> {
+    match value? {
+        0 => {
+            errors.push(field, "must be an integer ≥ 1");
             None
         }
+        n => Some(n as usize),
     }
 }
 
 /// `order`, `states`, `max_states`, `target_error`, `tolerance`: at most one way to size the
 /// model. Without any, "auto"; with only `tolerance`, the tolerance rule as before.
-fn size_rule(body: &Map<String, Value>, errors: &mut Errors) -> (Option<usize>, Selection) {
-    let states = count(body, "states", errors);
-    let max_states = count(body, "max_states", errors);
-    let target = body
-        .get("target_error")
-        .and_then(|v| match finite_number(v) {
-            Ok(t) if t > 0.0 => Some(t),
-            _ => {
-                errors.push("options.target_error", "must be a positive number");
-                None
-            }
-        });
-    if target.is_some() && !body.contains_key("max_states") {
+fn size_rule(input: &RealizeOptionsBody, errors: &mut Errors) -> (Option<usize>, Selection) {
+    let states = count(input.states, "options.states", errors);
+    let max_states = count(input.max_states, "options.max_states", errors);
+    let target = in_range(
+        input.target_error,
+        "options.target_error",
+        |t| t > 0.0,
+        "must be a positive number",
+        errors,
+    );
+    if input.target_error.is_some() && input.max_states.is_none() {
         errors.push("options.target_error", "goes with `max_states`");
     }
-    if states.is_some() && body.contains_key("max_states") {
+    if input.states.is_some() && input.max_states.is_some() {
         errors.push(
             "options.max_states",
             "give `states` or `max_states`, not both",
         );
     }
-    let sized = states.is_some() || max_states.is_some();
-    let order = match body.get("order") {
-        Some(Value::String(s)) if s == "auto" => return (None, auto(states, max_states, target)),
-        Some(v @ Value::Number(_)) if sized => {
-            let _ = order(Some(v), errors);
-            errors.push(
-                "options.order",
-                "the Loewner order and a number of states exclude each other: give one",
-            );
-            return (None, auto(states, max_states, target));
+    let sized = input.states.is_some() || input.max_states.is_some();
+    let automatic = (None, auto(states, max_states, target));
+    match input.order {
+        Some(Some(OrderOption::Auto(_))) => automatic,
+        Some(Some(OrderOption::Count(n))) => {
+            let order = count(Some(n), "options.order", errors);
+            if sized {
+                errors.push(
+                    "options.order",
+                    "the Loewner order and a number of states exclude each other: give one",
+                );
+                return automatic;
+            }
+            (order, Selection::Loewner)
         }
         // the descriptor form is the Loewner realization: without a size, its tolerance rule
-        None if sized
-            || !(body.contains_key("tolerance")
-                || body.get("form").and_then(Value::as_str) == Some("descriptor")) =>
-        {
-            return (None, auto(states, max_states, target))
+        None if sized || !(input.tolerance.is_some() || input.form == Some(Form::Descriptor)) => {
+            automatic
         }
-        other => order(other, errors),
-    };
-    (order, Selection::Loewner)
+        _ => (None, Selection::Loewner),
+    }
 }
 
 fn auto(states: Option<usize>, max_states: Option<usize>, target: Option<f64>) -> Selection {
@@ -444,277 +685,153 @@ fn auto(states: Option<usize>, max_states: Option<usize>, target: Option<f64>) -
     }
 }
 
-/// `compare`: `{"methods": [...], "states": [...]}`, every method at every number of states.
-fn compare(v: Option<&Value>, errors: &mut Errors) -> Option<Comparison> {
-    let v = v?;
-    let Some(map) = v.as_object() else {
-        errors.push(
-            "options.compare",
-            "must be an object {\"methods\", \"states\"}",
-        );
-        return None;
-    };
-    for key in map
-        .keys()
-        .filter(|k| !["methods", "states"].contains(&k.as_str()))
-    {
-        errors.push(format!("options.compare.{key}"), "unknown option");
-    }
-    let methods: Option<Vec<FitMethod>> = map
-        .get("methods")
-        .and_then(Value::as_array)
-        .filter(|a| !a.is_empty())
-        .and_then(|a| {
-            a.iter()
-                .map(|m| m.as_str().and_then(method_named))
-                .collect()
-        });
-    if methods.is_none() {
+/// A comparison refits every cell once per held-out fold: a bound keeps a job finite.
+pub const MAX_COMPARED_SIZES: usize = 16;
+
+/// `compare`: every method at every number of states.
+fn compare(input: Option<&CompareOptions>, errors: &mut Errors) -> Option<Comparison> {
+    let input = input?;
+    if input.methods.is_empty() {
         errors.push(
             "options.compare.methods",
             "must be a non-empty list of \"loewner\", \"minimum_state\", \"roger\"",
         );
     }
-    let states: Option<Vec<usize>> = map
-        .get("states")
-        .and_then(Value::as_array)
-        .filter(|a| !a.is_empty() && a.len() <= MAX_COMPARED_SIZES)
-        .and_then(|a| {
-            a.iter()
-                .map(|s| s.as_u64().filter(|n| *n >= 1).map(|n| n as usize))
-                .collect()
-        });
-    if states.is_none() {
+    let sizes_ok = (1..=MAX_COMPARED_SIZES).contains(&input.states.len())
+        && input.states.iter().all(|s| *s >= 1);
+    if !sizes_ok {
         errors.push(
             "options.compare.states",
             format!("must be a list of 1 to {MAX_COMPARED_SIZES} integers ≥ 1"),
         );
     }
-    Some(Comparison {
-        methods: methods?,
-        states: states?,
+    (!input.methods.is_empty() && sizes_ok).then(|| Comparison {
+        methods: input.methods.iter().map(|m| method_of(*m)).collect(),
+        states: input.states.iter().map(|s| *s as usize).collect(),
     })
 }
 
-/// A comparison refits every cell once per held-out fold: a bound keeps a job finite.
-pub const MAX_COMPARED_SIZES: usize = 16;
-
-pub fn method_named(name: &str) -> Option<FitMethod> {
-    match name {
-        "loewner" => Some(FitMethod::Loewner),
-        "minimum_state" => Some(FitMethod::MinimumState {
+/// A method by itself, with default lags.
+fn method_of(m: RealizeMethod) -> FitMethod {
+    match m {
+        RealizeMethod::Loewner => FitMethod::Loewner,
+        RealizeMethod::MinimumState => FitMethod::MinimumState {
             lags: None,
             optimize_lags: false,
-        }),
-        "roger" => Some(FitMethod::Roger { lags: None }),
-        _ => None,
-    }
-}
-
-const TANGENTIAL: [(&str, Tangential); 4] = [
-    ("auto", Tangential::Auto),
-    ("block", Tangential::Block),
-    ("random", Tangential::Random),
-    ("svd", Tangential::Svd),
-];
-const PARTITION: [(&str, Partition); 2] = [
-    ("alternate", Partition::Alternate),
-    ("halves", Partition::Halves),
-];
-const FORM: [(&str, Form); 2] = [("ode", Form::Ode), ("descriptor", Form::Descriptor)];
-const STABILIZE: [(&str, Stabilize); 5] = [
-    ("mirror", Stabilize::Mirror),
-    ("relocate", Stabilize::Relocate),
-    ("drop", Stabilize::Drop),
-    ("hinf", Stabilize::Hinf),
-    ("none", Stabilize::None),
-];
-
-fn choice<T: Copy>(
-    body: &Map<String, Value>,
-    key: &str,
-    default: T,
-    table: &[(&str, T)],
-    errors: &mut Errors,
-) -> T {
-    let Some(v) = body.get(key) else {
-        return default;
-    };
-    match table.iter().find(|(name, _)| Some(*name) == v.as_str()) {
-        Some((_, value)) => *value,
-        None => {
-            let names: Vec<String> = table.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-            errors.push(
-                format!("options.{key}"),
-                format!("must be one of {}", names.join(", ")),
-            );
-            default
-        }
-    }
-}
-
-fn order(v: Option<&Value>, errors: &mut Errors) -> Option<usize> {
-    match v {
-        None | Some(Value::Null) => None,
-        Some(v) => match v.as_u64() {
-            Some(n) if n >= 1 => Some(n as usize),
-            _ => {
-                errors.push("options.order", "must be an integer ≥ 1, \"auto\" or null");
-                None
-            }
         },
+        RealizeMethod::Roger => FitMethod::Roger { lags: None },
     }
 }
 
-fn tolerance(v: Option<&Value>, errors: &mut Errors) -> f64 {
-    let default = numerics::RealizeOptions::default().tolerance;
-    match v.map(finite_number) {
-        None => default,
-        Some(Ok(t)) if t > 0.0 && t < 1.0 => t,
-        Some(_) => {
-            errors.push("options.tolerance", "must be a number in (0, 1)");
-            default
-        }
-    }
-}
-
-fn degree(v: Option<&Value>, errors: &mut Errors) -> usize {
-    match v {
-        None => 2,
-        Some(v) => match v.as_u64() {
-            Some(d) if d <= 2 => d as usize,
-            _ => {
-                errors.push("options.polynomial_degree", "must be 0, 1 or 2");
-                2
-            }
-        },
-    }
-}
-
-fn cutoff(v: Option<&Value>, errors: &mut Errors) -> Option<f64> {
-    match v {
-        None | Some(Value::Null) => None,
-        Some(v) => match finite_number(v) {
-            Ok(c) if c > 0.0 => Some(c),
-            _ => {
-                errors.push("options.pole_cutoff", "must be a positive number");
-                None
-            }
-        },
-    }
-}
-
-fn parametric(v: Option<&Value>, errors: &mut Errors) -> Option<Method> {
-    let v = match v {
-        None | Some(Value::Null) => return None,
-        Some(v) => v,
-    };
-    let Some(map) = v.as_object() else {
-        errors.push(
-            "options.parametric",
-            "must be an object {\"method\", \"interpolation\"}",
-        );
-        return None;
-    };
-    for key in map
-        .keys()
-        .filter(|k| !["method", "interpolation"].contains(&k.as_str()))
-    {
-        errors.push(format!("options.parametric.{key}"), "unknown option");
-    }
-    if let Some(i) = map.get("interpolation") {
-        if i.as_str() != Some("lagrange") {
-            errors.push("options.parametric.interpolation", "must be \"lagrange\"");
-        }
-    }
-    let method = map.get("method").and_then(Value::as_str);
-    match PARAMETRIC.iter().find(|(name, _)| Some(*name) == method) {
-        Some((_, m)) => Some(*m),
-        None => {
-            errors.push(
-                "options.parametric.method",
-                "must be \"global_basis\" or \"tm_interpolation\"",
-            );
-            None
-        }
+fn method_name(m: &FitMethod) -> RealizeMethod {
+    match m {
+        FitMethod::Loewner => RealizeMethod::Loewner,
+        FitMethod::MinimumState { .. } => RealizeMethod::MinimumState,
+        FitMethod::Roger { .. } => RealizeMethod::Roger,
     }
 }
 
 /// The options as recorded on a job: every default filled in.
 pub fn resolved_options_json(options: &RealizeOptions) -> Value {
+    serde_json::to_value(resolved_options(options)).unwrap_or(Value::Null)
+}
+
+/// The typed form of the resolved options, which parses back to the same job.
+pub fn resolved_options(options: &RealizeOptions) -> RealizeOptionsBody {
     let e = &options.options;
-    let mut v = json!({
-        "method": e.method.as_str(),
-        "order": match e.selection {
-            Selection::Loewner => json!(e.order),
-            _ => json!("auto"),
-        },
-        "tolerance": e.tolerance,
-        "tangential": name_of(&TANGENTIAL, e.tangential),
-        "partition": name_of(&PARTITION, e.partition),
-        "form": e.form.as_str(),
-        "polynomial_degree": e.polynomial_degree,
-        "pole_cutoff": e.pole_cutoff,
-        "stabilize": e.stabilize.as_str(),
-        "hinf_refit": e.hinf_refit,
-        "parametric": options.parametric.map(|m| json!({"method": name_of(&PARAMETRIC, m), "interpolation": "lagrange"})),
-        "weighting": e.weighting.as_str(),
-        "validation": e.validate,
-        "smoothing": e.smoothing,
-        "max_validation_ratio": e.max_validation_ratio,
-        "refinement": e.refinement.map_or("auto", Refinement::as_str),
-    });
-    if let Some(n) = e.refinement.and_then(Refinement::iterations) {
-        v["refinement_iterations"] = json!(n);
+    let (states, max_states, target_error) = match e.selection {
+        Selection::States(s) => (Some(s as u64), None, None),
+        Selection::MaxStates { max, target } => (None, Some(max as u64), target),
+        _ => (None, None, None),
+    };
+    RealizeOptionsBody {
+        method: Some(method_name(&e.method)),
+        order: Some(match e.selection {
+            Selection::Loewner => e.order.map(|n| OrderOption::Count(n as u64)),
+            _ => Some(OrderOption::Auto(AutoOrder::Auto)),
+        }),
+        states,
+        max_states,
+        target_error,
+        lags: resolved_lags(&e.method),
+        optimize_lags: None,
+        weighting: Some(match e.weighting {
+            engine_realize::Weighting::Relative => Weighting::Relative,
+            engine_realize::Weighting::Absolute => Weighting::Absolute,
+        }),
+        validation: Some(e.validate),
+        smoothing: Some(e.smoothing),
+        max_validation_ratio: Some(e.max_validation_ratio),
+        refinement: Some(
+            e.refinement
+                .map_or(RefinementChoice::Auto, refinement_choice),
+        ),
+        refinement_iterations: e
+            .refinement
+            .and_then(Refinement::iterations)
+            .map(|n| n as u64),
+        compare: options.compare.as_ref().map(|c| CompareOptions {
+            methods: c.methods.iter().map(method_name).collect(),
+            states: c.states.iter().map(|s| *s as u64).collect(),
+        }),
+        tolerance: Some(e.tolerance),
+        tangential: Some(match e.tangential {
+            EngineTangential::Auto => Tangential::Auto,
+            EngineTangential::Block => Tangential::Block,
+            EngineTangential::Random => Tangential::Random,
+            EngineTangential::Svd => Tangential::Svd,
+        }),
+        partition: Some(match e.partition {
+            EnginePartition::Alternate => Partition::Alternate,
+            EnginePartition::Halves => Partition::Halves,
+        }),
+        form: Some(e.form.into()),
+        polynomial_degree: u8::try_from(e.polynomial_degree).ok(),
+        pole_cutoff: e.pole_cutoff,
+        stabilize: Some(e.stabilize.into()),
+        hinf_refit: Some(e.hinf_refit),
+        parametric: options.parametric.map(|m| ParametricOptions {
+            method: match m {
+                Method::GlobalBasis => ParametricMethod::GlobalBasis,
+                Method::TmInterpolation => ParametricMethod::TmInterpolation,
+            },
+            interpolation: Some(Interpolation::Lagrange),
+        }),
     }
-    match e.selection {
-        Selection::States(s) => v["states"] = json!(s),
-        Selection::MaxStates { max, target } => {
-            v["max_states"] = json!(max);
-            if let Some(t) = target {
-                v["target_error"] = json!(t);
-            }
-        }
-        _ => {}
+}
+
+fn refinement_choice(r: Refinement) -> RefinementChoice {
+    match r {
+        Refinement::Minimax => RefinementChoice::Minimax,
+        Refinement::LeastSquares => RefinementChoice::LeastSquares,
+        Refinement::MinimumStateStart { .. } => RefinementChoice::MinimumStateStart,
+        Refinement::RogerStart { .. } => RefinementChoice::RogerStart,
     }
-    match &e.method {
+}
+
+/// The incumbents' lags; minimum-state's in the object form, which alone says both.
+fn resolved_lags(method: &FitMethod) -> Option<LagsInput> {
+    match method {
         FitMethod::MinimumState {
-            lags: l,
+            lags,
             optimize_lags,
-        } => {
-            // the object form, which alone says both
-            let mut spec = json!({"optimize": optimize_lags});
-            match l {
-                Some(Lags::Count(n)) => spec["count"] = json!(n),
-                Some(Lags::Roots(r)) => spec["roots"] = json!(r),
-                None => {}
-            }
-            v["lags"] = spec;
-        }
-        FitMethod::Roger { lags: Some(l) } => v["lags"] = lags_json(l),
-        _ => {}
+        } => Some(LagsInput::Spec(LagsSpec {
+            count: match lags {
+                Some(Lags::Count(n)) => Some(*n as u64),
+                _ => None,
+            },
+            roots: match lags {
+                Some(Lags::Roots(r)) => Some(r.clone()),
+                _ => None,
+            },
+            optimize: Some(*optimize_lags),
+        })),
+        FitMethod::Roger { lags: Some(l) } => Some(match l {
+            Lags::Count(n) => LagsInput::Count(*n as u64),
+            Lags::Roots(r) => LagsInput::Roots(r.clone()),
+        }),
+        _ => None,
     }
-    if let Some(c) = &options.compare {
-        v["compare"] = json!({
-            "methods": c.methods.iter().map(FitMethod::as_str).collect::<Vec<_>>(),
-            "states": c.states,
-        });
-    }
-    v
-}
-
-fn lags_json(lags: &Lags) -> Value {
-    match lags {
-        Lags::Count(n) => json!(n),
-        Lags::Roots(r) => json!(r),
-    }
-}
-
-fn name_of<T: PartialEq + Copy>(table: &[(&'static str, T)], value: T) -> &'static str {
-    table
-        .iter()
-        .find(|(_, v)| *v == value)
-        .map_or("", |(n, _)| *n)
 }
 
 /// The options must fit the dataset: `parametric` exactly for parametric data.

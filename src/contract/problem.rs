@@ -1,26 +1,46 @@
 //! RFC 9457 problem documents: the one error shape of the contract.
 
 use serde::Serialize;
+use utoipa::ToSchema;
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// A field-level validation error.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct FieldError {
+    /// Path of the offending field, e.g. `samples[3].re[2][0][1]`.
     pub field: String,
     pub message: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// An RFC 9457 problem document (`application/problem+json`).
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct Problem {
     #[serde(rename = "type")]
     pub kind: String,
     pub title: String,
     pub status: u16,
     pub detail: String,
+    /// Present for validation errors (422): every error found, with its field path.
     #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Option<Vec<FieldError>>)]
     pub errors: Vec<FieldError>,
-    /// Extension members (RFC 9457 §3.2), e.g. a quota and its usage; none by default.
-    /// Boxed: every `Result<_, Problem>` carries it, and most never use it.
+    /// Extension members of a storage-quota refusal (RFC 9457 §3.2); none by default.
+    /// Boxed: every `Result<_, Problem>` carries it, and most never use it. Its members are
+    /// added to this schema as optional properties (`service::openapi::QuotaMembers`): utoipa
+    /// would describe an optional flattened struct as an `allOf` with `null`.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
-    pub extensions: Option<Box<serde_json::Map<String, serde_json::Value>>>,
+    #[schema(ignore)]
+    pub quota: Option<Box<QuotaUsage>>,
+}
+
+/// Storage quota refusals (413): the tenant's quota and usage, in bytes.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct QuotaUsage {
+    /// The tenant's quota in bytes (auth.storage_quota_bytes).
+    pub quota_bytes: u64,
+    /// The bytes the tenant stores now.
+    pub used_bytes: u64,
+    /// The bytes the request would add (0 for a job).
+    pub request_bytes: u64,
 }
 
 impl Problem {
@@ -31,7 +51,7 @@ impl Problem {
             status,
             detail: detail.into(),
             errors: Vec::new(),
-            extensions: None,
+            quota: None,
         }
     }
 

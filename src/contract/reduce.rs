@@ -2,28 +2,57 @@
 //! falls back to a default), the resolved form recorded on jobs, the checks against the model
 //! to reduce, and the job run on a stored model through the engine's entry point.
 
-use serde_json::{json, Map, Value};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use utoipa::ToSchema;
 
 use crate::contract::jobs::engine_problem;
-use crate::contract::matrix::finite_number;
 use crate::contract::model::StoredModel;
+use crate::contract::names::ReduceMethod as ReduceMethodName;
 use crate::contract::problem::Errors;
+use crate::contract::typed::parse_object;
 use crate::contract::Problem;
 use crate::numerics::jobs::{self, ReduceJob};
 use crate::numerics::reduction::{ReduceMethod, ReduceOptions, TargetOrder};
 use crate::numerics::{FrequencyUnit, Monitor};
 
-const NAMES: [&str; 7] = [
-    "method",
-    "order",
-    "tolerance",
-    "band",
-    "mach",
-    "max_iterations",
-    "convergence_tolerance",
-];
-
-const METHODS: [&str; 3] = ["balanced_truncation", "irka", "frequency_limited"];
+/// Options of a `reduce` job; an unknown name is a 422, a null is the same as an absent
+/// option (so the resolved options of a job can be sent again). `order` or `tolerance`,
+/// exactly one.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = ReduceOptions)]
+#[schema(example = json!({"method": "balanced_truncation", "order": 20}))]
+pub struct ReduceOptionsBody {
+    /// Default `balanced_truncation` (square-root method, paper 003 §2); `irka`: H2-optimal
+    /// tangential interpolation (paper 003 Box 1); `frequency_limited`: H2 over `band`
+    /// (paper 004 §3.3–3.4, FL-ISTIA).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<ReduceMethodName>,
+    /// Integer ≥ 1: states of the reduced stable part (unstable poles are kept exactly, in
+    /// addition); at most the model's order.
+    #[schema(minimum = 1)]
+    pub order: Option<u64>,
+    /// Balanced truncation only, in (0, 1): drop the Hankel singular values below
+    /// tolerance · σ₁.
+    pub tolerance: Option<f64>,
+    /// `frequency_limited` only (and required there): `[ω_lo, ω_hi]`, 0 ≤ ω_lo < ω_hi, in the
+    /// model's frequency unit.
+    #[schema(min_items = 2, max_items = 2)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub band: Option<Vec<f64>>,
+    /// Required for a parametric model (the instance at this Mach, within `mach_range`, is
+    /// reduced), forbidden otherwise.
+    pub mach: Option<f64>,
+    /// `irka`, `frequency_limited`: at most this many iterations (integer ≥ 1, default 100).
+    #[schema(minimum = 1)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_iterations: Option<u64>,
+    /// `irka`, `frequency_limited`: stop when the interpolation points move less than this,
+    /// relatively; in (0, 1), default 1e-6.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub convergence_tolerance: Option<f64>,
+}
 
 /// Parses `options` of a reduce job. Field paths are `options.<name>`. The band stays in the
 /// model's frequency unit (as sent); `engine_job` converts it for the engine. A null value
@@ -36,32 +65,36 @@ pub fn parse_reduce_options(v: Option<&Value>) -> Result<ReduceJob, Problem> {
         Some(_) => return Err(Problem::invalid_field("options", "must be a JSON object")),
     };
     let mut errors = Errors::default();
-    for key in body.keys().filter(|k| !NAMES.contains(&k.as_str())) {
-        errors.push(
-            format!("options.{key}"),
-            format!("unknown option; the options are: {}", NAMES.join(", ")),
-        );
-    }
-    let given = |key: &str| body.get(key).filter(|v| !v.is_null());
+    let typed = parse_object::<ReduceOptionsBody>(body, "options", &mut errors);
+    let job = typed.map(|input| resolve(&input, &mut errors));
+    errors.into_result("the options")?;
+    job.ok_or_else(|| Problem::invalid_field("options", "must be a JSON object"))
+}
 
-    let name = match given("method") {
-        None => "balanced_truncation",
-        Some(v) => match v.as_str().filter(|n| METHODS.contains(n)) {
-            Some(n) => n,
-            None => {
-                errors.push(
-                    "options.method",
-                    "must be \"balanced_truncation\", \"irka\" or \"frequency_limited\"",
-                );
-                "balanced_truncation"
-            }
-        },
-    };
-    let band = given("band").and_then(|v| band(v, &mut errors));
+/// `value` if `ok` holds for it (and it is finite), else None and the error at `field`.
+fn checked(
+    value: Option<f64>,
+    field: &str,
+    ok: impl Fn(f64) -> bool,
+    message: &str,
+    errors: &mut Errors,
+) -> Option<f64> {
+    let v = value?;
+    let fine = v.is_finite() && ok(v);
+    if !fine {
+        errors.push(field, message);
+    }
+    fine.then_some(v)
+}
+
+/// The engine's job from the typed options, and every rule between them.
+fn resolve(input: &ReduceOptionsBody, errors: &mut Errors) -> ReduceJob {
+    let name = input.method.unwrap_or(ReduceMethodName::BalancedTruncation);
+    let band = input.band.as_deref().and_then(|b| band(b, errors));
     let method = match name {
-        "irka" => ReduceMethod::Irka,
-        "frequency_limited" => {
-            if given("band").is_none() {
+        ReduceMethodName::Irka => ReduceMethod::Irka,
+        ReduceMethodName::FrequencyLimited => {
+            if input.band.is_none() {
                 errors.push(
                     "options.band",
                     "is required for \"method\": \"frequency_limited\": [ω_lo, ω_hi] in the \
@@ -72,27 +105,84 @@ pub fn parse_reduce_options(v: Option<&Value>) -> Result<ReduceJob, Problem> {
                 band: band.unwrap_or((0.0, 1.0)),
             }
         }
-        _ => ReduceMethod::BalancedTruncation,
+        ReduceMethodName::BalancedTruncation => ReduceMethod::BalancedTruncation,
     };
-    if given("band").is_some() && name != "frequency_limited" {
+    if input.band.is_some() && name != ReduceMethodName::FrequencyLimited {
         errors.push("options.band", "only for \"method\": \"frequency_limited\"");
     }
+    let target = target(input, method, errors);
+    let iterative = method != ReduceMethod::BalancedTruncation;
+    let given = [
+        ("max_iterations", input.max_iterations.is_some()),
+        (
+            "convergence_tolerance",
+            input.convergence_tolerance.is_some(),
+        ),
+    ];
+    for (key, _) in given.iter().filter(|(_, g)| *g && !iterative) {
+        errors.push(
+            format!("options.{key}"),
+            "only for the iterative methods \"irka\" and \"frequency_limited\"",
+        );
+    }
+    let max_iterations = match input.max_iterations {
+        None => ReduceOptions::DEFAULT_MAX_ITERATIONS,
+        Some(0) => {
+            errors.push("options.max_iterations", "must be an integer ≥ 1");
+            ReduceOptions::DEFAULT_MAX_ITERATIONS
+        }
+        Some(n) => n as usize,
+    };
+    let convergence_tolerance = checked(
+        input.convergence_tolerance,
+        "options.convergence_tolerance",
+        |t| t > 0.0 && t < 1.0,
+        "must be a number in (0, 1)",
+        errors,
+    )
+    .unwrap_or(ReduceOptions::DEFAULT_CONVERGENCE_TOLERANCE);
+    let mach = checked(
+        input.mach,
+        "options.mach",
+        |m| (0.0..1.0).contains(&m),
+        "must be a Mach number in [0, 1)",
+        errors,
+    );
+    ReduceJob {
+        options: ReduceOptions {
+            method,
+            target,
+            max_iterations,
+            convergence_tolerance,
+        },
+        mach,
+    }
+}
 
-    let order = given("order").and_then(|v| match v.as_u64().filter(|n| *n >= 1) {
-        Some(n) => Some(n as usize),
-        None => {
+/// `order` or `tolerance` (balanced truncation only), exactly one.
+fn target(input: &ReduceOptionsBody, method: ReduceMethod, errors: &mut Errors) -> TargetOrder {
+    let order = match input.order {
+        Some(0) => {
             errors.push("options.order", "must be an integer ≥ 1");
             None
         }
-    });
-    let tolerance = given("tolerance").and_then(|v| match finite_number(v) {
-        Ok(t) if t > 0.0 && t < 1.0 => Some(t),
-        _ => {
-            errors.push("options.tolerance", "must be a number in (0, 1)");
-            None
-        }
-    });
-    let target = match (given("order"), given("tolerance")) {
+        n => n.map(|n| n as usize),
+    };
+    let tolerance = checked(
+        input.tolerance,
+        "options.tolerance",
+        |t| t > 0.0 && t < 1.0,
+        "must be a number in (0, 1)",
+        errors,
+    );
+    if input.tolerance.is_some() && method != ReduceMethod::BalancedTruncation {
+        errors.push(
+            "options.tolerance",
+            "only for \"method\": \"balanced_truncation\"; \"irka\" and \"frequency_limited\" \
+             take an `order`",
+        );
+    }
+    match (input.order, input.tolerance) {
         (Some(_), Some(_)) => {
             errors.push(
                 "options.order",
@@ -111,77 +201,18 @@ pub fn parse_reduce_options(v: Option<&Value>) -> Result<ReduceJob, Problem> {
         }
         (Some(_), None) => TargetOrder::Order(order.unwrap_or(1)),
         (None, Some(_)) => TargetOrder::Tolerance(tolerance.unwrap_or(0.5)),
-    };
-    if given("tolerance").is_some() && method != ReduceMethod::BalancedTruncation {
-        errors.push(
-            "options.tolerance",
-            "only for \"method\": \"balanced_truncation\"; \"irka\" and \"frequency_limited\" \
-             take an `order`",
-        );
     }
-
-    let iterative = method != ReduceMethod::BalancedTruncation;
-    for key in ["max_iterations", "convergence_tolerance"] {
-        if given(key).is_some() && !iterative {
-            errors.push(
-                format!("options.{key}"),
-                "only for the iterative methods \"irka\" and \"frequency_limited\"",
-            );
-        }
-    }
-    let max_iterations = match given("max_iterations") {
-        None => ReduceOptions::DEFAULT_MAX_ITERATIONS,
-        Some(v) => match v.as_u64().filter(|n| *n >= 1) {
-            Some(n) => n as usize,
-            None => {
-                errors.push("options.max_iterations", "must be an integer ≥ 1");
-                ReduceOptions::DEFAULT_MAX_ITERATIONS
-            }
-        },
-    };
-    let convergence_tolerance = match given("convergence_tolerance").map(finite_number) {
-        None => ReduceOptions::DEFAULT_CONVERGENCE_TOLERANCE,
-        Some(Ok(t)) if t > 0.0 && t < 1.0 => t,
-        Some(_) => {
-            errors.push(
-                "options.convergence_tolerance",
-                "must be a number in (0, 1)",
-            );
-            ReduceOptions::DEFAULT_CONVERGENCE_TOLERANCE
-        }
-    };
-    let mach = given("mach").and_then(|v| match finite_number(v) {
-        Ok(m) if (0.0..1.0).contains(&m) => Some(m),
-        _ => {
-            errors.push("options.mach", "must be a Mach number in [0, 1)");
-            None
-        }
-    });
-    errors.into_result("the options")?;
-    Ok(ReduceJob {
-        options: ReduceOptions {
-            method,
-            target,
-            max_iterations,
-            convergence_tolerance,
-        },
-        mach,
-    })
 }
 
 /// `band`: `[ω_lo, ω_hi]` with 0 ≤ ω_lo < ω_hi, both finite.
-fn band(v: &Value, errors: &mut Errors) -> Option<(f64, f64)> {
-    let pair: Option<Vec<f64>> = v
-        .as_array()
-        .filter(|a| a.len() == 2)
-        .and_then(|a| a.iter().map(|x| finite_number(x).ok()).collect());
-    match pair.as_deref() {
-        Some(&[lo, hi]) if lo >= 0.0 && lo < hi => Some((lo, hi)),
-        Some(_) => {
+fn band(b: &[f64], errors: &mut Errors) -> Option<(f64, f64)> {
+    match *b {
+        [lo, hi] if lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi => Some((lo, hi)),
+        [lo, hi] if lo.is_finite() && hi.is_finite() => {
             errors.push("options.band", "must satisfy 0 ≤ ω_lo < ω_hi");
             None
         }
-        None => {
+        _ => {
             errors.push(
                 "options.band",
                 "must be [ω_lo, ω_hi]: two finite numbers in the model's frequency unit",
@@ -194,25 +225,31 @@ fn band(v: &Value, errors: &mut Errors) -> Option<(f64, f64)> {
 /// The options as recorded on a job: every default filled in. Sent back as they are, they
 /// parse to the same job.
 pub fn resolved_reduce_options_json(job: &ReduceJob) -> Value {
+    serde_json::to_value(resolved_reduce_options(job)).unwrap_or(Value::Null)
+}
+
+/// The typed form of the resolved options.
+pub fn resolved_reduce_options(job: &ReduceJob) -> ReduceOptionsBody {
     let o = &job.options;
-    let (order, tolerance) = match o.target {
-        TargetOrder::Order(n) => (json!(n), Value::Null),
-        TargetOrder::Tolerance(t) => (Value::Null, json!(t)),
-    };
-    let mut v = json!({
-        "method": o.method.as_str(),
-        "order": order,
-        "tolerance": tolerance,
-        "mach": job.mach,
-    });
-    if let ReduceMethod::FrequencyLimited { band: (lo, hi) } = o.method {
-        v["band"] = json!([lo, hi]);
+    let iterative = o.method != ReduceMethod::BalancedTruncation;
+    ReduceOptionsBody {
+        method: Some(ReduceMethodName::named(o.method.as_str())),
+        order: match o.target {
+            TargetOrder::Order(n) => Some(n as u64),
+            TargetOrder::Tolerance(_) => None,
+        },
+        tolerance: match o.target {
+            TargetOrder::Tolerance(t) => Some(t),
+            TargetOrder::Order(_) => None,
+        },
+        band: match o.method {
+            ReduceMethod::FrequencyLimited { band: (lo, hi) } => Some(vec![lo, hi]),
+            _ => None,
+        },
+        mach: job.mach,
+        max_iterations: iterative.then_some(o.max_iterations as u64),
+        convergence_tolerance: iterative.then_some(o.convergence_tolerance),
     }
-    if o.method != ReduceMethod::BalancedTruncation {
-        v["max_iterations"] = json!(o.max_iterations);
-        v["convergence_tolerance"] = json!(o.convergence_tolerance);
-    }
-    v
 }
 
 /// What the options are checked against before a reduce job is queued.
@@ -321,6 +358,7 @@ pub fn run_reduce(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     fn fields(v: Value) -> Vec<String> {
         match parse_reduce_options(Some(&v)) {

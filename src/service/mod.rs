@@ -16,6 +16,7 @@ pub mod jobs;
 pub mod listener;
 pub mod metrics;
 pub mod openapi;
+pub mod option_docs;
 pub mod schema;
 pub mod single_flight;
 pub mod store;

@@ -33,29 +33,29 @@ use crate::service::schema;
         schema::SampleInput, schema::MachSampleInput, schema::DatasetSummary, schema::DatasetPage,
         schema::ModelImport, schema::ContinuousModelImport, schema::DiscreteModelImport,
         schema::ContinuousTime, schema::DiscreteTime, schema::ModelSummary, schema::ModelPage, schema::ModelSource,
-        crate::contract::quality::Quality, crate::contract::quality::PerMach, crate::contract::quality::ValidationError, crate::contract::quality::RefinementError, schema::RefinementChoice, crate::contract::quality::SelectionCandidate,
-        crate::contract::quality::ComparisonRow, schema::Weighting, schema::CompareOptions, schema::LagsInput, schema::LagsSpec, schema::StateSpace, schema::ComplexVector,
-        schema::EvaluateRequest, schema::EvaluateResponse,
-        schema::SimulateRequest, schema::SimulateResponse,
+        crate::contract::quality::Quality, crate::contract::quality::PerMach, crate::contract::quality::ValidationError, crate::contract::quality::RefinementError, crate::contract::options::RefinementChoice, crate::contract::quality::SelectionCandidate,
+        crate::contract::quality::ComparisonRow, crate::contract::options::Weighting, crate::contract::options::CompareOptions, crate::contract::options::LagsInput, crate::contract::options::LagsSpec, crate::contract::instance::StateSpace, crate::contract::instance::ComplexVector,
+        crate::contract::instance::EvaluateRequest, crate::contract::instance::EvaluateResponse,
+        crate::contract::aeroelastic_options::SimulateRequest, crate::contract::aeroelastic_options::SimulateResponse,
         schema::JobRequest, schema::RealizeJobRequest, schema::ReduceJobRequest,
         schema::DiscretizeJobRequest, schema::RealizeKind, schema::ReduceKind, schema::DiscretizeKind,
-        schema::AeroelasticJobRequest, schema::AeroelasticKind, schema::AeroelasticOptions, schema::Structure,
+        schema::AeroelasticJobRequest, schema::AeroelasticKind, crate::contract::aeroelastic_options::AeroelasticOptionsBody, crate::contract::aeroelastic_options::StructureBody,
         schema::FlutterModelJobRequest, schema::FlutterDatasetJobRequest, schema::FlutterKind,
-        schema::FlutterOptions, schema::FlutterMethod, schema::Velocities, schema::VelocityRange,
-        schema::NumberOrList,
+        crate::contract::aeroelastic_options::FlutterOptionsBody, crate::contract::aeroelastic_options::FlutterMethod, crate::contract::aeroelastic_options::Velocities, crate::contract::aeroelastic_options::VelocityRange,
+        crate::contract::aeroelastic_options::NumberOrList,
         crate::contract::flutter_result::FlutterResult, crate::contract::flutter_result::FlutterCases,
         crate::contract::flutter_result::FlutterSingleCase, crate::contract::flutter_result::FlutterCaseView,
         crate::contract::flutter_result::FlutterModeView, crate::contract::flutter_result::CrossingView,
         crate::contract::flutter_result::CrossingKindView, crate::contract::flutter_result::FlutterMethodView,
         crate::plots::flutter::FlutterPlotKind, crate::contract::op4_structure::Op4Structure,
         schema::Job, schema::JobErrorView, schema::JobPage,
-        schema::RealizeOptions, schema::OrderOption, schema::AutoOrder, schema::ParametricOptions,
-        schema::ReduceOptions, crate::contract::names::ReduceMethod, crate::contract::quality::ReductionQuality,
-        schema::DiscretizeOptions, crate::contract::names::DiscretizeMethod, crate::contract::quality::DiscretizationQuality,
+        crate::contract::options::RealizeOptionsBody, crate::contract::options::OrderOption, crate::contract::options::AutoOrder, crate::contract::options::ParametricOptions,
+        crate::contract::reduce::ReduceOptionsBody, crate::contract::names::ReduceMethod, crate::contract::quality::ReductionQuality,
+        crate::contract::discretize::DiscretizeOptionsBody, crate::contract::names::DiscretizeMethod, crate::contract::quality::DiscretizationQuality,
         crate::contract::quality::DiscretizationGrid, crate::contract::quality::LoewnerDiscretization, crate::contract::quality::DiscretizationStageSeconds,
         models::BinaryFile, crate::plots::PlotKind,
     )),
-    modifiers(&Security, &Guards),
+    modifiers(&Security, &Guards, &QuotaMembers),
     tags(
         (name = "service", description = "health, readiness, metrics, this document"),
         (name = "datasets", description = "sampled frequency responses"),
@@ -64,6 +64,26 @@ use crate::service::schema;
     )
 )]
 struct ApiDoc;
+
+/// The members of `QuotaUsage` as optional properties of `Problem`, where serde flattens them.
+struct QuotaMembers;
+
+impl utoipa::Modify for QuotaMembers {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::{schema::Schema, RefOr};
+        use utoipa::PartialSchema;
+        let RefOr::T(Schema::Object(quota)) = crate::contract::problem::QuotaUsage::schema() else {
+            return;
+        };
+        let problem = doc
+            .components
+            .as_mut()
+            .and_then(|c| c.schemas.get_mut("Problem"));
+        if let Some(RefOr::T(Schema::Object(problem))) = problem {
+            problem.properties.extend(quota.properties);
+        }
+    }
+}
 
 /// The document as pretty-printed JSON (what `/openapi.json` serves and
 /// `openapi/openapi.json` commits).

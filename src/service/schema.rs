@@ -11,19 +11,16 @@ use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
-use crate::contract::names::{DiscretizeMethod, ReduceMethod, Stabilize};
+use crate::contract::aeroelastic_options::{
+    AeroelasticOptionsBody as AeroelasticOptions, FlutterOptionsBody as FlutterOptions,
+};
+use crate::contract::discretize::DiscretizeOptionsBody as DiscretizeOptions;
+use crate::contract::names::{Form, FrequencyUnit, TimeDomain};
+use crate::contract::options::RealizeOptionsBody as RealizeOptions;
+pub use crate::contract::problem::{FieldError, Problem};
 use crate::contract::quality::Quality;
+use crate::contract::reduce::ReduceOptionsBody as ReduceOptions;
 use crate::service::store::{timestamp, DatasetRecord, JobRecord, ModelRecord};
-
-#[derive(Serialize, ToSchema)]
-pub enum FrequencyUnit {
-    #[serde(rename = "reduced")]
-    Reduced,
-    #[serde(rename = "rad/s")]
-    RadPerS,
-    #[serde(rename = "hz")]
-    Hz,
-}
 
 #[derive(Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -36,20 +33,6 @@ pub enum Parameter {
 pub enum ModelKind {
     StateSpace,
     Parametric,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum TimeDomain {
-    Continuous,
-    Discrete,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Form {
-    Descriptor,
-    Ode,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -70,32 +53,6 @@ pub enum JobState {
     Succeeded,
     Failed,
     Cancelled,
-}
-
-/// A field-level validation error.
-#[derive(Serialize, ToSchema)]
-pub struct FieldError {
-    /// Path of the offending field, e.g. `samples[3].re[2][0][1]`.
-    pub field: String,
-    pub message: String,
-}
-
-/// An RFC 9457 problem document (`application/problem+json`).
-#[derive(Serialize, ToSchema)]
-pub struct Problem {
-    #[serde(rename = "type")]
-    pub type_: String,
-    pub title: String,
-    pub status: u16,
-    pub detail: String,
-    /// Present for validation errors (422): every error found, with its field path.
-    pub errors: Option<Vec<FieldError>>,
-    /// Storage quota refusals (413): the tenant's quota in bytes (auth.storage_quota_bytes).
-    pub quota_bytes: Option<u64>,
-    /// Storage quota refusals (413): the bytes the tenant stores now.
-    pub used_bytes: Option<u64>,
-    /// Storage quota refusals (413): the bytes the request would add (0 for a job).
-    pub request_bytes: Option<u64>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -361,17 +318,6 @@ pub struct DiscreteModelImport {
     pub d2: Option<Vec<Vec<f64>>>,
 }
 
-/// The stage of a minimal-state fit an option pins.
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum RefinementChoice {
-    Auto,
-    Minimax,
-    LeastSquares,
-    MinimumStateStart,
-    RogerStart,
-}
-
 #[derive(Serialize, ToSchema)]
 pub struct ModelSource {
     pub job_id: String,
@@ -436,359 +382,6 @@ impl From<&ModelRecord> for ModelSummary {
 pub struct ModelPage {
     pub items: Vec<ModelSummary>,
     pub next_cursor: Option<String>,
-}
-
-#[derive(Serialize, ToSchema)]
-pub struct ComplexVector {
-    pub re: Vec<f64>,
-    pub im: Vec<f64>,
-}
-
-/// Body of `GET /v1/models/{id}/state-space`. For `form=ode` E is null and the polynomial
-/// part sits in D, D1, D2; for `form=descriptor` D1 and D2 are null.
-#[derive(Serialize, ToSchema)]
-pub struct StateSpace {
-    pub model_id: String,
-    pub mach: Option<f64>,
-    pub time: TimeDomain,
-    pub sampling_time: Option<f64>,
-    pub frequency_unit: FrequencyUnit,
-    pub form: Form,
-    pub order: u64,
-    /// The model's input names; null when it has none.
-    pub inputs: Option<Vec<String>>,
-    /// The model's output names; null when it has none.
-    pub outputs: Option<Vec<String>>,
-    #[serde(rename = "E")]
-    pub e: Option<Vec<Vec<f64>>>,
-    #[serde(rename = "A")]
-    pub a: Vec<Vec<f64>>,
-    #[serde(rename = "B")]
-    pub b: Vec<Vec<f64>>,
-    #[serde(rename = "C")]
-    pub c: Vec<Vec<f64>>,
-    #[serde(rename = "D")]
-    pub d: Vec<Vec<f64>>,
-    #[serde(rename = "D1")]
-    pub d1: Option<Vec<Vec<f64>>>,
-    #[serde(rename = "D2")]
-    pub d2: Option<Vec<Vec<f64>>>,
-    pub poles: ComplexVector,
-    pub stable: bool,
-}
-
-/// Body of `POST /v1/models/{id}/evaluate`.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"mach": 0.45, "frequencies": [0.01, 0.1, 1.0], "frequency_unit": "reduced"}))]
-pub struct EvaluateRequest {
-    /// Required for a parametric model (within mach_range), forbidden otherwise.
-    pub mach: Option<f64>,
-    /// At most `server.evaluate_max_points` values. A discrete-time model (sampling time h) is
-    /// evaluated at z = e^{iωh}; a frequency above its Nyquist frequency π/h (|ω| > π/h, or
-    /// |f| > 1/(2h) in Hz) is a 422 naming `frequencies`.
-    pub frequencies: Vec<f64>,
-    /// Defaults to the model's; rad/s ↔ hz converts, reduced ↔ physical is a 422.
-    pub frequency_unit: Option<FrequencyUnit>,
-}
-
-#[derive(Serialize, ToSchema)]
-pub struct EvaluateResponse {
-    pub mach: Option<f64>,
-    pub frequency_unit: FrequencyUnit,
-    pub frequencies: Vec<f64>,
-    /// `[n_frequencies][n_outputs][n_inputs]`
-    pub re: Vec<Vec<Vec<f64>>>,
-    /// Same shape as `re`.
-    pub im: Vec<Vec<Vec<f64>>>,
-}
-
-/// Body of `POST /v1/models/{id}/simulate`: inputs sampled every `time_step`, linear in
-/// between (exact first-order hold of a continuous model; a discrete model's recursion, with
-/// `time_step` its sampling time). A model with a D2 term (it needs the input's second
-/// derivative) is a 422 naming `model_id`: assemble it into an aeroelastic model first, or
-/// realize it with `polynomial_degree` ≤ 1.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"time_step": 0.012, "inputs": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.01]], "initial_state": null}))]
-pub struct SimulateRequest {
-    /// Seconds between input rows, > 0.
-    pub time_step: f64,
-    /// `[n_steps][n_inputs]`, u(t_k) at t_k = k·time_step; at most `server.simulate_max_steps`
-    /// rows.
-    pub inputs: Vec<Vec<f64>>,
-    /// x(0), one value per state of the model's ODE form (zero when absent).
-    pub initial_state: Option<Vec<f64>>,
-    /// Required for a parametric model, forbidden otherwise.
-    pub mach: Option<f64>,
-}
-
-#[derive(Serialize, ToSchema)]
-pub struct SimulateResponse {
-    /// t_k = k·time_step
-    pub time: Vec<f64>,
-    /// `[n_steps][n_outputs]`
-    pub outputs: Vec<Vec<f64>>,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum RealizeMethod {
-    Loewner,
-    MinimumState,
-    Roger,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Tangential {
-    Auto,
-    Block,
-    Random,
-    Svd,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Partition {
-    Alternate,
-    Halves,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ParametricMethod {
-    GlobalBasis,
-    TmInterpolation,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Interpolation {
-    Lagrange,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ParametricOptions {
-    pub method: ParametricMethod,
-    pub interpolation: Option<Interpolation>,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Weighting {
-    Relative,
-    Absolute,
-}
-
-/// Every method at every number of states (up to 16 numbers).
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct CompareOptions {
-    pub methods: Vec<RealizeMethod>,
-    pub states: Vec<u64>,
-}
-
-/// `order` of `realize`: a number of states, or `"auto"`.
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum OrderOption {
-    /// ≥ 1: the Loewner step's order
-    Count(u64),
-    /// chosen by held-out error
-    Auto(AutoOrder),
-}
-
-/// The automatic choice of an order.
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum AutoOrder {
-    Auto,
-}
-
-/// `lags`: a count, the roots, or both ways with the choice to optimize them.
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum LagsInput {
-    /// This many lags, at Karpel & Strul's roots 1.7·k_max·(j/(n+1))².
-    Count(u64),
-    /// These distinct positive roots.
-    Roots(Vec<f64>),
-    Spec(LagsSpec),
-}
-
-/// `count` or `roots` (neither: as many lags as `states`, or chosen by held-out error), and
-/// `optimize`.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct LagsSpec {
-    /// Integer ≥ 1: this many lags, started at Karpel & Strul's roots.
-    pub count: Option<u64>,
-    /// Distinct positive roots (the start, when optimized).
-    pub roots: Option<Vec<f64>>,
-    /// `minimum_state` only, default false: move the roots to the lowest weighted least-squares
-    /// cost — variable projection on (ln bⱼ, E), the polynomial part and D eliminated by
-    /// linear least squares, Levenberg–Marquardt from Karpel & Strul's roots and from roots
-    /// geometric over the band (for `count`; from the roots given for `roots`), the best kept.
-    pub optimize: Option<bool>,
-}
-
-/// Options of a `realize` job; an unknown name is a 422.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RealizeOptions {
-    /// Default `loewner`.
-    pub method: Option<RealizeMethod>,
-    /// Integer ≥ 1: the Loewner step's order (full residues); null: chosen by `tolerance`;
-    /// `"auto"` (the default unless `tolerance` is given): chosen by held-out error — the
-    /// tolerance model when the data determine it (two real equations per unknown or more),
-    /// else the fewest states within one standard error of the smallest mean held-out error.
-    pub order: Option<OrderOption>,
-    /// Exactly this many states in the returned ODE-form model (rank-one residues, explicit
-    /// polynomial part, poles and residues refined together). Excludes an integer `order`.
-    pub states: Option<u64>,
-    /// At most this many states: the fewest whose held-out error is at most `target_error`,
-    /// else the choice of `"auto"` (one-standard-error rule) among at most this many.
-    pub max_states: Option<u64>,
-    /// With `max_states`: the held-out error to reach.
-    pub target_error: Option<f64>,
-    /// `minimum_state` and `roger`: a number of lags (roots 1.7·k_max·(j/(n+1))², Karpel &
-    /// Strul's placement), the lag roots themselves in the data's frequency variable, or
-    /// `{"count": n | "roots": [...], "optimize": bool}`.
-    pub lags: Option<LagsInput>,
-    /// `minimum_state` only, default false: shorthand of `lags.optimize` (both given must
-    /// agree).
-    pub optimize_lags: Option<bool>,
-    /// What the fits minimize at each frequency: `relative` (default, ‖Ĥ−H‖_F/‖H‖_F) or
-    /// `absolute` (‖Ĥ−H‖_F).
-    pub weighting: Option<Weighting>,
-    /// Default true: compute `quality.validation_error` (one refit per left-out frequency).
-    pub validation: Option<bool>,
-    /// ≥ 0, default 0: for a fit with a given number of states on sparse data (fewer than 4
-    /// real equations per unknown), the weight, per interval between two samples and relative
-    /// to one sample, of the data's shape-preserving cubic interpolant: it keeps large models
-    /// from oscillating between samples, at the price of a bias where the data are resolved.
-    pub smoothing: Option<f64>,
-    /// ≥ 1 or null, default 2: an automatic choice (`order: "auto"`, `max_states`) considers
-    /// only models whose held-out error is at most this multiple of their fit error, when any
-    /// is — a model that predicts much worse between the samples than at them has begun to
-    /// interpolate, and its fit error would mislead. Null: no bound.
-    pub max_validation_ratio: Option<f64>,
-    /// Default `auto`: the stage of a Loewner fit with a number of states (`states`,
-    /// `max_states`, `order: "auto"`) to return — by default the one with the smallest
-    /// held-out error (`quality.validation_error.refinement`), the minimax one without
-    /// validation. Pinning it refits exactly one procedure, e.g. to reproduce a held-out error.
-    pub refinement: Option<RefinementChoice>,
-    /// 0 to 30, default 0; only with `minimum_state_start` or `roger_start`: iterations of the
-    /// joint refinement from that incumbent's fit.
-    #[schema(minimum = 0, maximum = 30)]
-    pub refinement_iterations: Option<u64>,
-    /// Other methods at other numbers of states, reported in `quality.comparison`.
-    pub compare: Option<CompareOptions>,
-    /// In (0, 1), default 1e-8: keep σ_i with σ_i/σ_1 > tolerance.
-    pub tolerance: Option<f64>,
-    /// Default `auto`.
-    pub tangential: Option<Tangential>,
-    /// Default `alternate`.
-    pub partition: Option<Partition>,
-    /// Default `ode`.
-    pub form: Option<Form>,
-    /// 0, 1 or 2 (default 2).
-    pub polynomial_degree: Option<u8>,
-    /// > 0; default derived from the data's highest frequency.
-    pub pole_cutoff: Option<f64>,
-    /// Default `mirror`. `hinf` returns Köhler's optimal RH∞ projection (paper 002 eq. 8) in
-    /// either form: at H∞ distance σ₁ (the largest Hankel singular value of the anti-stable
-    /// part) from the unstabilized model, with at most its number of states.
-    pub stabilize: Option<Stabilize>,
-    /// Default false; only with `stabilize: "hinf"` and the ODE form: refit the projection's
-    /// input directions and constant term D0 to the data, its poles, output directions, D1 and
-    /// D2 kept (no state added, a fit error that cannot grow; the distance σ₁ is given up).
-    pub hinf_refit: Option<bool>,
-    /// Only for a parametric dataset.
-    pub parametric: Option<ParametricOptions>,
-}
-
-/// Options of a `reduce` job; an unknown name is a 422, a null is the same as an absent
-/// option (so the resolved options of a job can be sent again). `order` or `tolerance`,
-/// exactly one.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"method": "balanced_truncation", "order": 20}))]
-pub struct ReduceOptions {
-    /// Default `balanced_truncation` (square-root method, paper 003 §2); `irka`: H2-optimal
-    /// tangential interpolation (paper 003 Box 1); `frequency_limited`: H2 over `band`
-    /// (paper 004 §3.3–3.4, FL-ISTIA).
-    pub method: Option<ReduceMethod>,
-    /// Integer ≥ 1: states of the reduced stable part (unstable poles are kept exactly, in
-    /// addition); at most the model's order.
-    #[schema(minimum = 1)]
-    pub order: Option<u64>,
-    /// Balanced truncation only, in (0, 1): drop the Hankel singular values below
-    /// tolerance · σ₁.
-    pub tolerance: Option<f64>,
-    /// `frequency_limited` only (and required there): `[ω_lo, ω_hi]`, 0 ≤ ω_lo < ω_hi, in the
-    /// model's frequency unit.
-    #[schema(min_items = 2, max_items = 2)]
-    pub band: Option<Vec<f64>>,
-    /// Required for a parametric model (the instance at this Mach, within `mach_range`, is
-    /// reduced), forbidden otherwise.
-    pub mach: Option<f64>,
-    /// `irka`, `frequency_limited`: at most this many iterations (integer ≥ 1, default 100).
-    #[schema(minimum = 1)]
-    pub max_iterations: Option<u64>,
-    /// `irka`, `frequency_limited`: stop when the interpolation points move less than this,
-    /// relatively; in (0, 1), default 1e-6.
-    pub convergence_tolerance: Option<f64>,
-}
-
-/// Options of a `discretize` job; an unknown name is a 422, a null is the same as an absent
-/// option. The result is a discrete-time ODE-form model (`"time": "discrete"`,
-/// `sampling_time` h) whose `quality.discretization` reports paper 004 eq. (36). The input
-/// must be continuous-time (a discrete one is a 422 naming `model_id`).
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"sampling_time": 0.05, "method": "loewner"}))]
-pub struct DiscretizeOptions {
-    /// Required, > 0: h in seconds (for a model in reduced frequency also `velocity` and
-    /// `reference_length`). A model whose fastest pole is beyond π/h is discretized, with a
-    /// warning in the quality.
-    pub sampling_time: f64,
-    /// Default `loewner` (paper 004 Algorithm 1: a stable discrete model fitted to
-    /// R(iω)⁻¹K(iω) on (0, ω_N), through the bilinear map, by the realization engine);
-    /// `zoh` / `foh`: exact zero-order / first-order (triangle, scipy's `foh`) hold from the
-    /// matrix exponential; `tustin`: the bilinear map. The exact methods need a proper state
-    /// space (no D1, D2; an invertible E): otherwise a 422 naming `model_id`.
-    pub method: Option<DiscretizeMethod>,
-    /// `tustin` only: the prewarp frequency ω_p in rad/s, 0 < ω_p < π/h (the discrete
-    /// response equals the continuous one there).
-    pub prewarp: Option<f64>,
-    /// `loewner` only: frequencies sampled on (0, ω_N), default 200 (midpoints, so the
-    /// spacing is ω_N/200). Too few for the size asked for is a 422 naming `options.points`.
-    #[schema(minimum = 2)]
-    pub points: Option<u64>,
-    /// `loewner` only: the Loewner step's order (Algorithm 1 step 4 with r = order), then
-    /// the stable ODE form by `stabilize`. Excludes `states`.
-    #[schema(minimum = 1)]
-    pub order: Option<u64>,
-    /// `loewner` only: exactly this many states (minimal-state fit with stable pole
-    /// refinement and minimax weights). Default, when neither `order` nor `states` is
-    /// given: as many states as the continuous model has finite poles.
-    #[schema(minimum = 1)]
-    pub states: Option<u64>,
-    /// `loewner` with `order` only, default `mirror`: unstable poles of the fit (outside the
-    /// unit circle) mirrored to 1/z̄, dropped, replaced by the optimal L∞ (Nehari) stable
-    /// projection (`hinf`, eq. 40), or kept (`none`).
-    pub stabilize: Option<Stabilize>,
-    /// For, and only for, a model in reduced frequency k = ωb/V: the velocity V.
-    pub velocity: Option<f64>,
-    /// For, and only for, a model in reduced frequency: the reference length b (same length
-    /// unit as `velocity`; b/V is the model's time unit in seconds).
-    pub reference_length: Option<f64>,
-    /// Required for a parametric model (the instance at this Mach is discretized), forbidden
-    /// otherwise.
-    pub mach: Option<f64>,
 }
 
 /// Body of `POST /v1/jobs`: one shape per kind.
@@ -860,47 +453,6 @@ pub enum AeroelasticKind {
     Aeroelastic,
 }
 
-/// The structure of an aeroelastic model: n_s × n_s real matrices in the generalized
-/// coordinates that are the aerodynamic model's (dataset's) first n_s inputs and outputs (n_s
-/// is the size of `mass`); further inputs are external inputs (control surfaces, gust),
-/// further outputs are loads. M ü + C u̇ + K u = q·diag(output_scale)·Q(ik)·u + f, with
-/// q = ρV²/2 and k = ωb/V (NASTRAN's MHH, BHH, KHH and QHH convention). A size that does not
-/// match the model, or a mass matrix that is not symmetric positive definite, is a 422
-/// naming the field.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct Structure {
-    /// M, symmetric positive definite (array of rows).
-    pub mass: Vec<Vec<f64>>,
-    /// K (array of rows).
-    pub stiffness: Vec<Vec<f64>>,
-    /// C (array of rows); zero when absent.
-    pub damping: Option<Vec<Vec<f64>>>,
-    /// Modal damping ratios ζ_i, adding 2ζ_i√(k_ii m_ii) on the diagonal of C (modal
-    /// coordinates: M and K diagonal).
-    pub damping_ratios: Option<Vec<f64>>,
-    /// One factor per generalized force (n_s) or per aerodynamic output (the loads too);
-    /// default ones. Paper 000's typical section: [−1, 2, 2] with a density of 2κ/(πb²).
-    pub output_scale: Option<Vec<f64>>,
-}
-
-/// Options of an `aeroelastic` job: the continuous-time aeroelastic state space in seconds
-/// at one flight condition (paper 000 eq. 2), state x = [u, u̇, x_a], inputs [external
-/// inputs, generalized forces], outputs [u, u̇, loads].
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct AeroelasticOptions {
-    pub structure: Structure,
-    /// b of k = ωb/V (NASTRAN's REFC/2), > 0.
-    pub reference_length: f64,
-    /// ρ, > 0.
-    pub density: f64,
-    /// V, > 0 (reference lengths per second).
-    pub velocity: f64,
-    /// Required for a parametric model (the instance at this Mach), forbidden otherwise.
-    pub mach: Option<f64>,
-}
-
 /// An aeroelastic job: the aeroelastic model of a stored aerodynamic model in reduced
 /// frequency with a structure, at one flight condition.
 #[derive(Serialize, ToSchema)]
@@ -917,63 +469,6 @@ pub struct AeroelasticJobRequest {
 #[serde(rename_all = "snake_case")]
 pub enum FlutterKind {
     Flutter,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum FlutterMethod {
-    /// eigenvalues of the aeroelastic A(V) of a model (the default for a model)
-    StateSpace,
-    /// NASTRAN's PK iteration (the default for a dataset; on a model, its exact response)
-    Pk,
-}
-
-/// `count` velocities evenly spaced from `from` to `to`.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct VelocityRange {
-    #[schema(exclusive_minimum = 0.0)]
-    pub from: f64,
-    #[schema(exclusive_minimum = 0.0)]
-    pub to: f64,
-    #[schema(minimum = 2, maximum = 10000)]
-    pub count: u32,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum Velocities {
-    /// positive, strictly increasing
-    List(Vec<f64>),
-    Range(VelocityRange),
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum NumberOrList {
-    One(f64),
-    List(Vec<f64>),
-}
-
-/// Options of a `flutter` job: the roots of the aeroelastic system over velocities, tracked
-/// by eigenvector correlation, with every flutter and divergence crossing; one analysis per
-/// (Mach, density).
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct FlutterOptions {
-    pub structure: Structure,
-    /// b of k = ωb/V (NASTRAN's REFC/2), > 0.
-    pub reference_length: f64,
-    /// ρ > 0, or a list of densities.
-    pub density: NumberOrList,
-    pub velocities: Velocities,
-    /// Parametric inputs: a Mach number or a list (for a dataset, some of its Mach numbers);
-    /// forbidden otherwise.
-    pub mach: Option<NumberOrList>,
-    /// Default: `state_space` for a model, `pk` for a dataset (which only `pk` reads).
-    pub method: Option<FlutterMethod>,
-    /// `pk`: the relative convergence of k in the iteration, in (0, 1); default 1e-8.
-    pub tolerance: Option<f64>,
 }
 
 /// A flutter job on a stored aerodynamic model in reduced frequency.

@@ -833,7 +833,7 @@ fn sizing_and_method_options_are_checked_field_by_field() {
         ),
         (
             json!({"compare": {"methods": ["vf"], "states": [4]}}),
-            "options.compare.methods",
+            "options.compare.methods[0]",
         ),
     ];
     for (options, field) in cases {

@@ -11,6 +11,7 @@ mod cli_realize;
 mod cli_reduce;
 mod cli_simulate;
 mod container;
+mod docs_pages;
 mod engine_discretize;
 mod engine_flutter;
 mod engine_flutter_possio;

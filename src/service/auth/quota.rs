@@ -4,8 +4,8 @@
 //! and the insert; the overshoot is bounded by server.body_limit_bytes per concurrent upload).
 
 use axum::http::StatusCode;
-use serde_json::json;
 
+use crate::contract::problem::QuotaUsage;
 use crate::service::app::AppState;
 use crate::service::error::{ApiError, ApiResult};
 
@@ -33,14 +33,10 @@ pub async fn check(state: &AppState, tenant: &str, adding: u64) -> ApiResult<()>
         ),
     );
     e.problem.title = "storage quota exceeded".into();
-    let members = [
-        ("quota_bytes", json!(quota)),
-        ("used_bytes", json!(used)),
-        ("request_bytes", json!(adding)),
-    ];
-    let extensions = e.problem.extensions.get_or_insert_with(Box::default);
-    for (k, v) in members {
-        extensions.insert(k.into(), v);
-    }
+    e.problem.quota = Some(Box::new(QuotaUsage {
+        quota_bytes: quota,
+        used_bytes: used,
+        request_bytes: adding,
+    }));
     Err(e)
 }
