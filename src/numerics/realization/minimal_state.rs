@@ -1,6 +1,10 @@
 //! Models with a given number of states: Loewner starts (paper 000 §3.2, §4.1) cut to rank-one
 //! residues, alternating least squares for the residue factors, then joint refinement of all.
 
+use std::collections::HashMap;
+use std::hash::{Hash, Hasher};
+use std::sync::{Mutex, MutexGuard};
+
 use faer::{c64, Mat};
 
 use crate::numerics::linalg::solve::least_squares;
@@ -65,10 +69,9 @@ pub struct StatesFit {
 }
 
 /// The best model with `states` states the starts lead to: Loewner realizations of several
-/// orders (their finite poles, most important first), poles spread over the band, and the
-/// best model of half as many states grown by new states of zero residue, Karpel's
-/// minimum-state fit; each start refined, the lowest cost wins, and the winner is made
-/// minimax by Lawson's iteration.
+/// orders (their finite poles, most important first), poles spread over the band, Karpel's
+/// minimum-state fit and Roger's; each start refined, the lowest cost wins, and the winner is
+/// made minimax by Lawson's iteration.
 pub fn fit_states(
     response: &Response,
     states: usize,
@@ -108,6 +111,87 @@ pub fn fit_states_seeded(
     seed: &[c64],
     monitor: &dyn Monitor,
 ) -> Result<StatesFit, Error> {
+    fit_states_in(
+        response, weights, states, options, search, seed, None, monitor,
+    )
+}
+
+/// `fit_states` that keeps what it computes on the way in `cache`, and takes from it what an
+/// earlier fit of the same data (with the same options) computed: a sweep over numbers of
+/// states and its held-out refits fit the same sample sets many times. The models are those
+/// `fit_states` returns, bit for bit.
+pub fn fit_states_cached(
+    response: &Response,
+    states: usize,
+    options: &RealizeOptions,
+    search: Search,
+    cache: &FitCache,
+    monitor: &dyn Monitor,
+) -> Result<StatesFit, Error> {
+    fit_states_in(
+        response,
+        None,
+        states,
+        options,
+        search,
+        &[],
+        Some(cache),
+        monitor,
+    )
+}
+
+/// What fits of one sample set share, keyed by a fingerprint of the data (the bits of its
+/// frequencies and values) and the order: the Loewner realizations the starts take their
+/// poles from (orders states + q·min(n_y, n_u), so that a sweep over numbers of states asks
+/// for most orders several times). One cache serves one set of options: a caller keeps it for
+/// the fits of one request. Two threads that miss the same entry both compute it; the results
+/// are equal.
+#[derive(Default)]
+pub struct FitCache {
+    loewner: Mutex<HashMap<(u64, usize), Option<LoewnerStart>>>,
+}
+
+/// A Loewner realization's ODE form and normalized singular values.
+#[derive(Clone)]
+struct LoewnerStart {
+    ode: PoleResidue,
+    singular_values: Vec<f64>,
+}
+
+fn fingerprint(omegas: &[f64], values: &[Mat<c64>], weights: Option<&[f64]>) -> u64 {
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    omegas.len().hash(&mut h);
+    for w in omegas {
+        w.to_bits().hash(&mut h);
+    }
+    for v in values {
+        (v.nrows(), v.ncols()).hash(&mut h);
+        for j in 0..v.ncols() {
+            for i in 0..v.nrows() {
+                v[(i, j)].re.to_bits().hash(&mut h);
+                v[(i, j)].im.to_bits().hash(&mut h);
+            }
+        }
+    }
+    if let Some(weights) = weights {
+        for w in weights {
+            w.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fit_states_in(
+    response: &Response,
+    weights: Option<&[f64]>,
+    states: usize,
+    options: &RealizeOptions,
+    search: Search,
+    seed: &[c64],
+    cache: Option<&FitCache>,
+    monitor: &dyn Monitor,
+) -> Result<StatesFit, Error> {
     if states == 0 {
         return Err(Error::option("states", "must be at least 1"));
     }
@@ -124,14 +208,15 @@ pub fn fit_states_seeded(
     let mut singular_values = Vec::new();
     let optimize_lags = search == Search::Thorough && prepared.sparse;
     let seed = seeded_poles(seed, prepared.scale, states, &prepared.omegas);
-    let grown = grown_fit(
+    let grown = least_squares_fit(
         &prepared,
         states,
         options,
         &mut singular_values,
         monitor,
         optimize_lags,
-        Some(&seed),
+        &seed,
+        cache,
     )?;
     let model = lawson(grown.least_squares.clone(), &prepared, monitor)?;
     let cost = prepared.weighted().cost(&model);
@@ -172,7 +257,7 @@ fn path_iterations(options: &RealizeOptions) -> Vec<usize> {
 
 /// The least-squares model with `states` states, and the incumbents' starts it may have come
 /// from.
-struct GrownFit {
+struct LeastSquaresFit {
     least_squares: RankOneModel,
     /// Karpel's minimum-state fit made consistent in this model class, when it was a start, and
     /// its refinement after each of PATH_ITERATIONS (empty otherwise)
@@ -181,25 +266,31 @@ struct GrownFit {
     roger_path: Vec<RankOneModel>,
 }
 
-/// The least-squares model with `states` states. Growing from the model with half as many
-/// makes the fit error fall with the number of states, as it must (the grown start begins at
-/// the smaller model's cost), and keeps a large model near a small one that already fits:
-/// started from scratch, large models on sparse data land in minima that fit worse and
-/// oscillate between the samples.
-fn grown_fit(
+/// The least-squares model with `states` states: every start refined START_ITERATIONS, the
+/// best one to convergence.
+///
+/// The model with half as many states, grown by states of zero residue, was a start too, and
+/// the fit of that smaller model a start of its own, down to one state: half of every fit's
+/// time. It never won: in 1 100 fits (issue 8's table at 4, 8 and 16 states, the defaults'
+/// sweep and its refits on the 4 × 4 wing, the discretization of two reduced models) no grown
+/// start came within 1 % of the best start's cost, because the alternating least squares
+/// that make a start consistent give the added states, whose c is zero, b = 0 as well, and a
+/// state with c = b = 0 has a zero gradient: the grown start is the smaller model.
+#[allow(clippy::too_many_arguments)]
+fn least_squares_fit(
     prepared: &Prepared,
     states: usize,
     options: &RealizeOptions,
     singular_values: &mut Vec<f64>,
     monitor: &dyn Monitor,
     optimize_lags: bool,
-    seed: Option<&PoleSet>,
-) -> Result<GrownFit, Error> {
-    // the fit that is returned (the smaller ones only seed its grown start)
-    let top = seed.is_some();
+    seed: &PoleSet,
+    cache: Option<&FitCache>,
+) -> Result<LeastSquaresFit, Error> {
     let data = prepared.weighted();
-    let (mut starts, loewner_values) = starts(prepared, states, options)?;
-    if let Some(poles) = seed.filter(|p| !p.is_empty()) {
+    let (mut starts, loewner_values) = starts(prepared, states, options, cache)?;
+    if !seed.is_empty() {
+        let poles = seed;
         let (n_y, n_u) = shape(&prepared.values);
         let degree = options.polynomial_degree;
         starts.push(with_residues(poles.clone(), prepared, n_y, n_u, degree));
@@ -207,24 +298,11 @@ fn grown_fit(
     if singular_values.is_empty() {
         *singular_values = loewner_values;
     }
-    if states >= 2 {
-        let smaller = grown_fit(
-            prepared,
-            states / 2,
-            options,
-            singular_values,
-            monitor,
-            false,
-            None,
-        )?;
-        starts.push(grow(smaller.least_squares, states, &prepared.omegas));
-    }
-    // the lag optimization costs several fits: the smaller models only seed the grown start
     let degree = options.polynomial_degree;
     let karpel = minimum_state_start(prepared, states, degree, optimize_lags, monitor)?;
     let karpel_index = karpel.is_some().then_some(starts.len());
     starts.extend(karpel);
-    let roger = top.then(|| roger_start(prepared, states, degree)).flatten();
+    let roger = roger_start(prepared, states, degree);
     let roger_index = roger.is_some().then_some(starts.len());
     starts.extend(roger);
     let mut refined = Vec::with_capacity(starts.len());
@@ -234,7 +312,7 @@ fn grown_fit(
         check_cancelled(monitor)?;
         checkpoint(monitor, n as f64 / count as f64)?;
         let consistent = alternate(start, &data, monitor)?;
-        let incumbent = top && [karpel_index, roger_index].contains(&Some(n));
+        let incumbent = [karpel_index, roger_index].contains(&Some(n));
         let snapshots = if incumbent {
             path_iterations(options)
         } else {
@@ -261,7 +339,7 @@ fn grown_fit(
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, m)| m)
         .ok_or(Error::NoConvergence("the minimal-state fit"))?;
-    Ok(GrownFit {
+    Ok(LeastSquaresFit {
         least_squares: refine(best, &data, MAX_ITERATIONS, monitor)?,
         minimum_state_path,
         roger_path,
@@ -352,20 +430,6 @@ fn in_this_class(model: &PoleResidue, states: usize, degree: usize) -> Option<Ra
         pairs: Vec::new(),
         poly,
     })
-}
-
-/// `model` with real states of zero residue added up to `states`, their poles spread over the
-/// band: the same response, more freedom.
-fn grow(mut model: RankOneModel, states: usize, omegas: &[f64]) -> RankOneModel {
-    let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
-    for p in spread_poles(states.saturating_sub(model.states()), omegas) {
-        model.reals.push(RealState {
-            pole: p.re,
-            c: vec![0.0; n_y],
-            b: vec![1.0; n_u],
-        });
-    }
-    model
 }
 
 /// Lawson rounds at most (Lawson 1961): each reweights the least-squares problem by the
@@ -590,6 +654,11 @@ fn check_determined(prepared: &Prepared, states: usize, degree: usize) -> Result
     Ok(())
 }
 
+/// A cache's map; a thread that panicked while holding it left a map that is still whole.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn shape(values: &[Mat<c64>]) -> (usize, usize) {
     values.first().map_or((0, 0), |h| (h.nrows(), h.ncols()))
 }
@@ -607,23 +676,47 @@ fn starts(
     prepared: &Prepared,
     states: usize,
     options: &RealizeOptions,
+    cache: Option<&FitCache>,
 ) -> Result<(Vec<RankOneModel>, Vec<f64>), Error> {
     let (n_y, n_u) = shape(&prepared.values);
     let mut singular_values = Vec::new();
     let degree = options.polynomial_degree;
     let response = prepared.samples();
+    let key = cache.map(|_| fingerprint(&response.omegas, &response.values, None));
     let mut starts = Vec::new();
     for order in loewner_orders(states, n_y, n_u, degree) {
-        let loewner = RealizeOptions {
-            order: Some(order),
-            form: Form::Ode,
-            selection: Selection::Loewner,
-            ..options.clone()
+        let realize = || {
+            let loewner = RealizeOptions {
+                order: Some(order),
+                form: Form::Ode,
+                selection: Selection::Loewner,
+                ..options.clone()
+            };
+            // an order the data cannot support is simply not a start
+            realize_response(&response, &loewner, &NoMonitor)
+                .ok()
+                .map(|realized| LoewnerStart {
+                    ode: realized.ode,
+                    singular_values: realized.quality.singular_values,
+                })
         };
-        // an order the data cannot support is simply not a start
-        if let Ok(realized) = realize_response(&response, &loewner, &NoMonitor) {
+        let realized = match (cache, key) {
+            (Some(cache), Some(key)) => {
+                let hit = lock(&cache.loewner).get(&(key, order)).cloned();
+                match hit {
+                    Some(found) => found,
+                    None => {
+                        let found = realize();
+                        lock(&cache.loewner).insert((key, order), found.clone());
+                        found
+                    }
+                }
+            }
+            _ => realize(),
+        };
+        if let Some(realized) = realized {
             if singular_values.is_empty() {
-                singular_values = realized.quality.singular_values.clone();
+                singular_values = realized.singular_values.clone();
             }
             let poles = important_poles(&realized.ode, states);
             starts.push(with_residues(poles, prepared, n_y, n_u, degree));

@@ -15,7 +15,7 @@ use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::StateSpace;
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::realization::lags::Lags;
-use crate::numerics::realization::minimal_state::{fit_states, unknowns, Search};
+use crate::numerics::realization::minimal_state::{fit_states_cached, unknowns, FitCache, Search};
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
 use crate::numerics::realization::ode_form::FitSet;
 use crate::numerics::realization::realize::{
@@ -44,19 +44,21 @@ pub fn realize_selected(
     options: &RealizeOptions,
     monitor: &dyn Monitor,
 ) -> Result<RealizedModel, Error> {
+    // the fits of this request share their Loewner starts (`FitCache`)
+    let cache = FitCache::default();
     let (chosen, candidates, validation) = match options.selection {
         Selection::Loewner if options.method == FitMethod::Loewner => {
             let model = realize_response(response, options, monitor)?;
             let validation = validate(response, options, monitor)?;
             return finish(model, response, validation, Vec::new());
         }
-        Selection::Loewner | Selection::Auto => select(response, options, None, monitor)?,
+        Selection::Loewner | Selection::Auto => select(response, options, None, &cache, monitor)?,
         Selection::States(states) => {
             check_states(options, states, shape(&response.values))?;
             (Chosen::States(vec![states]), Vec::new(), None)
         }
         Selection::MaxStates { max, target } => {
-            select(response, options, Some((max, target)), monitor)?
+            select(response, options, Some((max, target)), &cache, monitor)?
         }
     };
     let preference = match chosen {
@@ -74,7 +76,7 @@ pub fn realize_selected(
         Selection::States(_) => None,
         _ => options.max_validation_ratio,
     };
-    let settled = settle_first_honest(response, options, &preference, ratio, monitor)?;
+    let settled = settle_first_honest(response, options, &preference, ratio, &cache, monitor)?;
     let model = RealizedModel {
         form: Form::Ode,
         descriptor: settled.fitted.descriptor,
@@ -103,12 +105,20 @@ fn settle_first_honest(
     options: &RealizeOptions,
     preference: &[usize],
     ratio: Option<f64>,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Settled, Error> {
     let mut first = None;
     for &states in preference {
-        let settled =
-            fit_and_validate(response, options, states, Search::Thorough, ratio, monitor)?;
+        let settled = fit_and_validate(
+            response,
+            options,
+            states,
+            Search::Thorough,
+            ratio,
+            cache,
+            monitor,
+        )?;
         let honest = match (ratio, &settled.held) {
             (Some(r), Some(h)) => h.error <= r * settled.fit_error,
             _ => true,
@@ -129,6 +139,7 @@ fn select(
     response: &Response,
     options: &RealizeOptions,
     bound: Option<(usize, Option<f64>)>,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<(Chosen, Vec<Candidate>, Option<HeldOut>), Error> {
     let (n_y, n_u) = shape(&response.values);
@@ -174,6 +185,7 @@ fn select(
             states,
             Search::Quick,
             options.max_validation_ratio,
+            cache,
             monitor,
         ) {
             Ok(settled) => settled,
@@ -344,7 +356,8 @@ pub fn fit_pole_residue(
     states: usize,
     monitor: &dyn Monitor,
 ) -> Result<PoleResidue, Error> {
-    Ok(fit(response, options, states, Search::Thorough, monitor)?.ode)
+    let cache = FitCache::default();
+    Ok(fit(response, options, states, Search::Thorough, &cache, monitor)?.ode)
 }
 
 /// The number of states `max_states` (or `"auto"`) chooses on one response.
@@ -357,7 +370,7 @@ pub fn choose_count(
         Selection::MaxStates { max, target } => Some((max, target)),
         _ => None,
     };
-    match select(response, options, bound, monitor)?.0 {
+    match select(response, options, bound, &FitCache::default(), monitor)?.0 {
         Chosen::States(preference) => preference
             .first()
             .copied()
@@ -373,6 +386,7 @@ fn fit(
     options: &RealizeOptions,
     states: usize,
     search: Search,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Fitted, Error> {
     let units = Scaling::of(&response.values);
@@ -380,7 +394,7 @@ fn fit(
         omegas: response.omegas.clone(),
         values: response.values.iter().map(|h| units.normalize(h)).collect(),
     };
-    let mut fitted = fit_normalized(&normalized, options, states, search, monitor)?;
+    let mut fitted = fit_normalized(&normalized, options, states, search, cache, monitor)?;
     fitted.ode = units.restore_pole_residue(fitted.ode);
     fitted.stages = std::mem::take(&mut fitted.stages)
         .into_iter()
@@ -394,6 +408,7 @@ fn fit_normalized(
     options: &RealizeOptions,
     states: usize,
     search: Search,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Fitted, Error> {
     let fit_set = FitSet {
@@ -404,7 +419,7 @@ fn fit_normalized(
     let (n_y, n_u) = shape(&response.values);
     let ode = match &options.method {
         FitMethod::Loewner => {
-            let fitted = fit_states(response, states, options, search, monitor)?;
+            let fitted = fit_states_cached(response, states, options, search, cache, monitor)?;
             return Ok(Fitted {
                 ode: fitted.model,
                 stages: fitted.stages,
@@ -488,9 +503,13 @@ fn fit_and_validate(
     states: usize,
     search: Search,
     ratio: Option<f64>,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Settled, Error> {
-    let mut fitted = pinned(fit(response, options, states, search, monitor)?, options)?;
+    let mut fitted = pinned(
+        fit(response, options, states, search, cache, monitor)?,
+        options,
+    )?;
     // in the order of the fit's stages, which decides a tie: minimax first
     let stages: Vec<Option<Refinement>> = if fitted.stages.is_empty() {
         vec![None]
@@ -498,7 +517,7 @@ fn fit_and_validate(
         fitted.stages.iter().map(|(s, _)| Some(*s)).collect()
     };
     let refits = |kept: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
-        let refit = fit(kept, options, states, search, &NoMonitor)?;
+        let refit = fit(kept, options, states, search, cache, &NoMonitor)?;
         Ok(stages
             .iter()
             .map(|stage| stage_model(&refit, *stage).map(Evaluator::from_pole_residue))
@@ -651,6 +670,7 @@ pub fn compare(
     monitor: &dyn Monitor,
 ) -> Result<Vec<ComparisonRow>, Error> {
     let mut rows = Vec::with_capacity(methods.len() * states.len());
+    let cache = FitCache::default();
     let total = (methods.len() * states.len()).max(1);
     for method in methods {
         for &s in states {
@@ -662,8 +682,15 @@ pub fn compare(
                 ..options.clone()
             };
             let start = Instant::now();
-            let row = match fit_and_validate(response, &options, s, Search::Thorough, None, monitor)
-            {
+            let row = match fit_and_validate(
+                response,
+                &options,
+                s,
+                Search::Thorough,
+                None,
+                &cache,
+                monitor,
+            ) {
                 Ok(settled) if settled.fitted.ode.order() == s => ComparisonRow {
                     method: method.as_str(),
                     states: s,

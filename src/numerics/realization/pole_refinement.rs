@@ -70,8 +70,7 @@ pub fn refine_path(
     let mut small_steps = 0;
     for done in 1..=max_iterations {
         check_cancelled(monitor)?;
-        let j = jacobian(&model, &layout, data);
-        let (normal, gradient) = normal_equations(&j, &r, &layout);
+        let (normal, gradient) = entry_normal_equations(&model, &layout, data, &r);
         for (k, s) in scales.iter_mut().enumerate() {
             *s = f64::max(*s, normal[(k, k)]);
         }
@@ -142,6 +141,7 @@ fn sequential_product(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
 /// so each block's product is taken over those columns alone and added in place. For 3 × 3
 /// data with 8 pairs that is 51 of 139 columns per block, 7× fewer flops than the dense product
 /// (which a 1 × 1 model, with every column in its one block, still takes).
+#[cfg(test)]
 fn normal_equations(j: &Mat<f64>, r: &[f64], layout: &Layout) -> (Mat<f64>, Mat<f64>) {
     let n_entries = layout.n_y * layout.n_u;
     let residual = Mat::from_fn(r.len(), 1, |i, _| r[i]);
@@ -182,6 +182,126 @@ fn normal_equations(j: &Mat<f64>, r: &[f64], layout: &Layout) -> (Mat<f64>, Mat<
     (normal, gradient)
 }
 
+/// JᵀJ and Jᵀr built entry block by entry block, without the dense Jacobian: the block of
+/// entry (i, l) holds that entry's rows (two per frequency) and `Layout::entry_columns(i, l)`,
+/// with the values `jacobian` puts there, so the sums are those of `normal_equations` term for
+/// term. The dense Jacobian is mostly zeros (n_y·n_u − 1 of every n_y·n_u rows of a column),
+/// and writing and gathering it was a fifth of a refinement's time.
+fn entry_normal_equations(
+    model: &RankOneModel,
+    layout: &Layout,
+    data: &WeightedData<'_>,
+    r: &[f64],
+) -> (Mat<f64>, Mat<f64>) {
+    let (n_y, n_u) = (layout.n_y, layout.n_u);
+    let p = layout.len();
+    let n_frequencies = data.omegas.len();
+    let mut normal = Mat::<f64>::zeros(p, p);
+    let mut gradient = Mat::<f64>::zeros(p, 1);
+    let i_unit = c64::new(0.0, 1.0);
+    // per frequency and state: the factors every entry's derivatives are made of
+    let real_factors: Vec<Vec<(c64, c64)>> = data
+        .omegas
+        .iter()
+        .enumerate()
+        .map(|(k, &w)| {
+            let s = c64::new(0.0, w);
+            let weight = data.weights[k];
+            model
+                .reals
+                .iter()
+                .map(|st| {
+                    let f = weight / (s - st.pole);
+                    (f, f / (s - st.pole))
+                })
+                .collect()
+        })
+        .collect();
+    let pair_factors: Vec<Vec<(c64, c64, c64, c64)>> = data
+        .omegas
+        .iter()
+        .enumerate()
+        .map(|(k, &w)| {
+            let s = c64::new(0.0, w);
+            let weight = data.weights[k];
+            model
+                .pairs
+                .iter()
+                .map(|pr| {
+                    let f = weight / (s - pr.pole);
+                    let g = weight / (s - pr.pole.conj());
+                    (f, g, f / (s - pr.pole), g / (s - pr.pole.conj()))
+                })
+                .collect()
+        })
+        .collect();
+    let powers: Vec<Vec<c64>> = data
+        .omegas
+        .iter()
+        .enumerate()
+        .map(|(k, &w)| {
+            let s = c64::new(0.0, w);
+            let mut power = c64::new(data.weights[k], 0.0);
+            (0..=layout.degree)
+                .map(|_| {
+                    let v = power;
+                    power *= s;
+                    v
+                })
+                .collect()
+        })
+        .collect();
+    let n_columns = 3 * layout.n_real + 6 * layout.n_pair + layout.degree + 1;
+    let mut block = Mat::<f64>::zeros(2 * n_frequencies, n_columns);
+    let mut block_r = Mat::<f64>::zeros(2 * n_frequencies, 1);
+    for i in 0..n_y {
+        for l in 0..n_u {
+            let columns = layout.entry_columns(i, l);
+            for k in 0..n_frequencies {
+                let mut put = |col: usize, v: c64| {
+                    block[(2 * k, col)] = v.re;
+                    block[(2 * k + 1, col)] = v.im;
+                };
+                let mut col = 0;
+                for (st, &(f, f2)) in model.reals.iter().zip(&real_factors[k]) {
+                    put(col, f2 * (st.c[i] * st.b[l] * st.pole));
+                    put(col + 1, f * st.b[l]);
+                    put(col + 2, f * st.c[i]);
+                    col += 3;
+                }
+                for (pr, &(f, g, f2, g2)) in model.pairs.iter().zip(&pair_factors[k]) {
+                    let res = pr.c[i] * pr.b[l];
+                    let d_sigma = f2 * res + g2 * res.conj();
+                    put(col, d_sigma * pr.pole.re);
+                    put(col + 1, i_unit * (f2 * res - g2 * res.conj()));
+                    let (b, c) = (pr.b[l], pr.c[i]);
+                    put(col + 2, f * b + g * b.conj());
+                    put(col + 3, i_unit * (f * b - g * b.conj()));
+                    put(col + 4, f * c + g * c.conj());
+                    put(col + 5, i_unit * (f * c - g * c.conj()));
+                    col += 6;
+                }
+                for &v in &powers[k] {
+                    put(col, v);
+                    col += 1;
+                }
+                let row = ((k * n_y + i) * n_u + l) * 2;
+                block_r[(2 * k, 0)] = r[row];
+                block_r[(2 * k + 1, 0)] = r[row + 1];
+            }
+            let gram = sequential_product(&block, &block);
+            let g = sequential_product(&block, &block_r);
+            for (a, &ca) in columns.iter().enumerate() {
+                gradient[(ca, 0)] += g[(a, 0)];
+                for (b, &cb) in columns.iter().enumerate() {
+                    normal[(ca, cb)] += gram[(a, b)];
+                }
+            }
+        }
+    }
+    (normal, gradient)
+}
+
 /// Solves (JᵀJ + μ diag(scales)) δ = −Jᵀr; None when the damped matrix is not positive
 /// definite to working precision (more damping will make it so).
 fn damped_step(
@@ -192,13 +312,10 @@ fn damped_step(
     damping: f64,
 ) -> Option<Vec<f64>> {
     let n = normal.nrows();
-    let damped = Mat::from_fn(n, n, |i, k| {
-        if i == k {
-            normal[(i, k)] + damping * scales[i].max(floor)
-        } else {
-            normal[(i, k)]
-        }
-    });
+    let mut damped = normal.clone();
+    for (i, s) in scales.iter().enumerate() {
+        damped[(i, i)] += damping * s.max(floor);
+    }
     let llt = damped.llt(Side::Lower).ok()?;
     let step = llt.solve(gradient);
     let step: Vec<f64> = (0..n).map(|i| -step[(i, 0)]).collect();
@@ -358,6 +475,7 @@ fn residual(model: &RankOneModel, data: &WeightedData<'_>) -> Vec<f64> {
 }
 
 /// ∂residual/∂parameters, analytically (see `Layout` for the parameters).
+#[cfg(test)]
 fn jacobian(model: &RankOneModel, layout: &Layout, data: &WeightedData<'_>) -> Mat<f64> {
     let (n_y, n_u) = (layout.n_y, layout.n_u);
     let rows = 2 * data.omegas.len() * n_y * n_u;
@@ -476,6 +594,13 @@ mod tests {
         let j = jacobian(&model, &layout, &data);
         let r = residual(&model, &data);
         let (normal, gradient) = normal_equations(&j, &r, &layout);
+        let (direct, direct_g) = entry_normal_equations(&model, &layout, &data, &r);
+        assert_eq!(
+            (&direct - &normal).norm_max(),
+            0.0,
+            "the same sums, term for term"
+        );
+        assert_eq!((&direct_g - &gradient).norm_max(), 0.0);
         let dense = sequential_product(&j, &j);
         let dense_g = sequential_product(&j, &Mat::from_fn(r.len(), 1, |i, _| r[i]));
         let scale = dense.norm_max();
