@@ -22,7 +22,7 @@ use crate::numerics::realization::realize::{
     realize_response, FitMethod, RealizeOptions, RealizedModel, Selection,
 };
 use crate::numerics::realization::roger::{roger, RogerOptions};
-use crate::numerics::realization::validation::{held_out_error, held_out_errors};
+use crate::numerics::realization::validation::{held_out_error, held_out_errors_unless, Partial};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 
 /// A held-out minimum that has stood for this many larger candidates ends an automatic sweep:
@@ -117,6 +117,7 @@ fn settle_first_honest(
             Search::Thorough,
             ratio,
             cache,
+            None,
             monitor,
         )?;
         let honest = match (ratio, &settled.held) {
@@ -179,13 +180,22 @@ fn select(
     let mut since_best = 0;
     for (n, &states) in counts.iter().enumerate() {
         checkpoint(monitor, 0.9 * n as f64 / counts.len() as f64)?;
+        let ratio = options.max_validation_ratio;
+        let abandon = ratio
+            .filter(|r| tried.iter().any(|(_, fit, h)| h.error <= r * fit))
+            .map(|ratio| Abandon {
+                ratio,
+                best_mean,
+                target,
+            });
         let settled = match fit_and_validate(
             response,
             options,
             states,
             Search::Quick,
-            options.max_validation_ratio,
+            ratio,
             cache,
+            abandon,
             monitor,
         ) {
             Ok(settled) => settled,
@@ -199,6 +209,14 @@ fn select(
             fit_error,
             validation_error: value,
         });
+        if settled.abandoned {
+            // its mean would not have been a new best (`Abandon`)
+            since_best += 1;
+            if target.is_none() && since_best >= PATIENCE {
+                break;
+            }
+            continue;
+        }
         let Some(held) = held else {
             continue;
         };
@@ -491,12 +509,53 @@ struct Settled {
     fitted: Fitted,
     fit_error: f64,
     held: Option<HeldOut>,
+    /// the refits were stopped early (`Abandon`): `held` is None
+    abandoned: bool,
+}
+
+/// When a size of a sweep is left before all its refits are done. A size the sweep already
+/// tried is within the ratio, so only sizes within it take part in the choice and the
+/// fallbacks (`one_standard_error_choice`, `fallbacks`); a size none of whose stages can still
+/// be within it — the worst error of the folds refitted so far already exceeds `ratio` times
+/// the stage's fit error — takes no part. If also no stage can reach `target` and the errors
+/// measured so far already make every stage's mean at least `best_mean` (the sweep's best so
+/// far, whose patience it would reset), the remaining refits cannot change what the sweep
+/// chooses, nor where it stops: they are not made.
+#[derive(Debug, Clone, Copy)]
+struct Abandon {
+    ratio: f64,
+    best_mean: f64,
+    target: Option<f64>,
+}
+
+impl Abandon {
+    /// Whether the folds so far settle it, for stages of the given fit errors at the data
+    /// (None: the fit has no such stage).
+    fn settled(&self, fit_errors: &[Option<f64>], partial: &Partial) -> bool {
+        let total = partial.total_points as f64;
+        fit_errors.iter().enumerate().all(|(m, fit)| {
+            match (
+                fit,
+                partial.worst.get(m).copied().flatten(),
+                partial.sum.get(m).copied().flatten(),
+            ) {
+                (Some(fit), Some(worst), Some(sum)) => {
+                    worst > self.ratio * fit
+                        && self.target.is_none_or(|t| worst > t)
+                        && sum >= self.best_mean * total
+                }
+                // a stage the fit or a fold could not make has no held-out error
+                _ => true,
+            }
+        })
+    }
 }
 
 /// Fits `states` states and measures the held-out error from refits with the same options. A
 /// minimal-state fit's stages are each measured from the same refits; the one returned has
 /// the smallest worst held-out error among those within `ratio` times their fit error (among
 /// all, if none is or without a ratio).
+#[allow(clippy::too_many_arguments)]
 fn fit_and_validate(
     response: &Response,
     options: &RealizeOptions,
@@ -504,6 +563,7 @@ fn fit_and_validate(
     search: Search,
     ratio: Option<f64>,
     cache: &FitCache,
+    abandon: Option<Abandon>,
     monitor: &dyn Monitor,
 ) -> Result<Settled, Error> {
     let mut fitted = pinned(
@@ -523,15 +583,36 @@ fn fit_and_validate(
             .map(|stage| stage_model(&refit, *stage).map(Evaluator::from_pole_residue))
             .collect())
     };
+    let mut fit_errors = Vec::with_capacity(stages.len());
+    for stage in &stages {
+        fit_errors.push(match stage_model(&fitted, *stage) {
+            Some(model) => Some(worst_relative(response, model)?),
+            None => None,
+        });
+    }
+    let settles = |partial: &Partial| abandon.is_some_and(|a| a.settled(&fit_errors, partial));
     let held = if options.validate {
-        undefined_if_unfittable(held_out_errors(response, &refits, stages.len(), monitor))?
+        let held = held_out_errors_unless(response, &refits, stages.len(), &settles, monitor);
+        match undefined_if_unfittable(held)? {
+            Some(Err(_abandoned)) => {
+                let fit_error = worst_relative(response, &fitted.ode)?;
+                return Ok(Settled {
+                    fitted,
+                    fit_error,
+                    held: None,
+                    abandoned: true,
+                });
+            }
+            Some(Ok(all)) => Some(all),
+            None => None,
+        }
     } else {
         None
     };
     let mut measured = Vec::new();
-    for (stage, held) in stages.iter().zip(held.unwrap_or_default()) {
-        if let (Some(model), Some(held)) = (stage_model(&fitted, *stage), held) {
-            measured.push((*stage, worst_relative(response, model)?, held));
+    for ((stage, held), fit) in stages.iter().zip(held.unwrap_or_default()).zip(&fit_errors) {
+        if let (Some(fit), Some(held)) = (fit, held) {
+            measured.push((*stage, *fit, held));
         }
     }
     let alternatives: Vec<(Refinement, f64)> = measured
@@ -557,6 +638,7 @@ fn fit_and_validate(
             fitted,
             fit_error,
             held: None,
+            abandoned: false,
         });
     };
     if let Some(model) = stage_model(&fitted, stage) {
@@ -575,6 +657,7 @@ fn fit_and_validate(
         fitted,
         fit_error,
         held: Some(held),
+        abandoned: false,
     })
 }
 
@@ -689,6 +772,7 @@ pub fn compare(
                 Search::Thorough,
                 None,
                 &cache,
+                None,
                 monitor,
             ) {
                 Ok(settled) if settled.fitted.ode.order() == s => ComparisonRow {

@@ -1,6 +1,9 @@
 //! Held-out error: leave interior frequencies out, refit with the same options, measure the
 //! relative error ‖Ĥ(iωᵢ) − H(iωᵢ)‖_F / ‖H(iωᵢ)‖_F at them (issue 8's definition), worst over i.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
 use faer::{c64, Mat};
 
 use crate::numerics::models::data::Response;
@@ -55,6 +58,42 @@ pub fn held_out_errors(
     count: usize,
     monitor: &dyn Monitor,
 ) -> Result<Option<Vec<Option<HeldOut>>>, Error> {
+    Ok(
+        match held_out_errors_unless(response, fit, count, &|_| false, monitor)? {
+            Some(Ok(all)) => Some(all),
+            Some(Err(_)) | None => None,
+        },
+    )
+}
+
+/// What the folds refitted so far measured of each model: its worst error and the sum of its
+/// errors over the points left out so far (None for a model one of them could not make).
+#[derive(Debug, Clone)]
+pub struct Partial {
+    pub worst: Vec<Option<f64>>,
+    pub sum: Vec<Option<f64>>,
+    /// points left out so far, and in all folds
+    pub points: usize,
+    pub total_points: usize,
+    pub folds: usize,
+    pub total_folds: usize,
+}
+
+/// The held-out errors of every model (`Ok`), or what the folds refitted before they were
+/// abandoned measured (`Err`).
+pub type Outcome = Result<Vec<Option<HeldOut>>, Partial>;
+
+/// `held_out_errors`, abandoned as soon as `abandon` says of the folds refitted so far that
+/// the rest cannot matter (a size of a sweep that already loses): then what they measured,
+/// as `Err`. The folds run in parallel, so how many are done when it stops may vary; whether
+/// it stops is for `abandon` to make certain.
+pub fn held_out_errors_unless(
+    response: &Response,
+    fit: &Refits<'_>,
+    count: usize,
+    abandon: &(dyn Fn(&Partial) -> bool + Sync),
+    monitor: &dyn Monitor,
+) -> Result<Option<Outcome>, Error> {
     let Some(scheme) = scheme_for(response.omegas.len()) else {
         return Ok(None);
     };
@@ -66,8 +105,10 @@ pub fn held_out_errors(
             .filter(|fold: &Vec<usize>| !fold.is_empty())
             .collect(),
     };
+    let total_points: usize = folds.iter().map(Vec::len).sum();
     // per fold, per model: the relative errors at the left-out frequencies
-    let one_fold = |fold: &Vec<usize>| -> Result<Vec<Option<Vec<f64>>>, Error> {
+    type FoldErrors = Vec<Option<Vec<f64>>>;
+    let one_fold = |fold: &Vec<usize>| -> Result<FoldErrors, Error> {
         check_cancelled(monitor)?;
         let (kept, left_out) = split(response, fold);
         let models = fit(&kept)?;
@@ -81,13 +122,59 @@ pub fn held_out_errors(
             })
             .collect()
     };
+    let partial_of = |done: &[FoldErrors]| -> Partial {
+        let mut partial = Partial {
+            worst: vec![Some(0.0); count],
+            sum: vec![Some(0.0); count],
+            points: 0,
+            total_points,
+            folds: done.len(),
+            total_folds: folds.len(),
+        };
+        for fold in done {
+            partial.points += fold.iter().flatten().map(Vec::len).next().unwrap_or(0);
+            for (m, errors) in fold.iter().enumerate() {
+                match errors {
+                    Some(errors) => {
+                        if let (Some(w), Some(s)) = (&mut partial.worst[m], &mut partial.sum[m]) {
+                            *w = errors.iter().copied().fold(*w, f64::max);
+                            *s += errors.iter().sum::<f64>();
+                        }
+                    }
+                    None => (partial.worst[m], partial.sum[m]) = (None, None),
+                }
+            }
+        }
+        partial
+    };
+    let done: Mutex<Vec<FoldErrors>> = Mutex::new(Vec::new());
+    let stop = AtomicBool::new(false);
     let threads = crate::numerics::threads::budget().min(folds.len()).max(1);
     let chunk = folds.len().div_ceil(threads);
-    type FoldErrors = Vec<Vec<Option<Vec<f64>>>>;
-    let per_thread: Vec<Result<FoldErrors, Error>> = std::thread::scope(|scope| {
+    let per_thread: Vec<Result<Vec<(usize, FoldErrors)>, Error>> = std::thread::scope(|scope| {
+        let (done, stop, one_fold, partial_of) = (&done, &stop, &one_fold, &partial_of);
         let handles: Vec<_> = folds
             .chunks(chunk)
-            .map(|part| scope.spawn(move || part.iter().map(one_fold).collect()))
+            .enumerate()
+            .map(|(c, part)| {
+                scope.spawn(move || {
+                    let mut mine = Vec::with_capacity(part.len());
+                    for (n, fold) in part.iter().enumerate() {
+                        if stop.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let errors = one_fold(fold)?;
+                        let mut all = done.lock().unwrap_or_else(|p| p.into_inner());
+                        all.push(errors.clone());
+                        if abandon(&partial_of(&all)) {
+                            stop.store(true, Ordering::Relaxed);
+                        }
+                        drop(all);
+                        mine.push((c * chunk + n, errors));
+                    }
+                    Ok(mine)
+                })
+            })
             .collect();
         handles
             .into_iter()
@@ -97,21 +184,26 @@ pub fn held_out_errors(
             })
             .collect()
     });
-    let mut by_fold = Vec::with_capacity(folds.len());
+    let mut by_fold: Vec<(usize, FoldErrors)> = Vec::with_capacity(folds.len());
     for part in per_thread {
         by_fold.extend(part?);
     }
+    if stop.load(Ordering::Relaxed) {
+        let done = done.into_inner().unwrap_or_else(|p| p.into_inner());
+        return Ok(Some(Err(partial_of(&done))));
+    }
+    by_fold.sort_by_key(|(n, _)| *n);
     let summary = (0..count)
         .map(|m| {
             let errors: Option<Vec<f64>> = by_fold
                 .iter()
-                .map(|fold| fold[m].clone())
+                .map(|(_, fold)| fold[m].clone())
                 .collect::<Option<Vec<Vec<f64>>>>()
                 .map(|e| e.concat());
             errors.map(|e| summarize(&e, scheme, folds.len()))
         })
         .collect();
-    Ok(Some(summary))
+    Ok(Some(Ok(summary)))
 }
 
 fn summarize(errors: &[f64], scheme: Scheme, refits: usize) -> HeldOut {
