@@ -15,14 +15,14 @@ use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::StateSpace;
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::realization::lags::Lags;
-use crate::numerics::realization::minimal_state::{fit_states, unknowns, Search};
+use crate::numerics::realization::minimal_state::{fit_states_cached, unknowns, FitCache, Search};
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
 use crate::numerics::realization::ode_form::FitSet;
 use crate::numerics::realization::realize::{
     realize_response, FitMethod, RealizeOptions, RealizedModel, Selection,
 };
 use crate::numerics::realization::roger::{roger, RogerOptions};
-use crate::numerics::realization::validation::{held_out_error, held_out_errors};
+use crate::numerics::realization::validation::{held_out_error, held_out_errors_unless, Partial};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 
 /// A held-out minimum that has stood for this many larger candidates ends an automatic sweep:
@@ -44,19 +44,21 @@ pub fn realize_selected(
     options: &RealizeOptions,
     monitor: &dyn Monitor,
 ) -> Result<RealizedModel, Error> {
+    // the fits of this request share their Loewner starts (`FitCache`)
+    let cache = FitCache::default();
     let (chosen, candidates, validation) = match options.selection {
         Selection::Loewner if options.method == FitMethod::Loewner => {
             let model = realize_response(response, options, monitor)?;
             let validation = validate(response, options, monitor)?;
             return finish(model, response, validation, Vec::new());
         }
-        Selection::Loewner | Selection::Auto => select(response, options, None, monitor)?,
+        Selection::Loewner | Selection::Auto => select(response, options, None, &cache, monitor)?,
         Selection::States(states) => {
             check_states(options, states, shape(&response.values))?;
             (Chosen::States(vec![states]), Vec::new(), None)
         }
         Selection::MaxStates { max, target } => {
-            select(response, options, Some((max, target)), monitor)?
+            select(response, options, Some((max, target)), &cache, monitor)?
         }
     };
     let preference = match chosen {
@@ -74,7 +76,7 @@ pub fn realize_selected(
         Selection::States(_) => None,
         _ => options.max_validation_ratio,
     };
-    let settled = settle_first_honest(response, options, &preference, ratio, monitor)?;
+    let settled = settle_first_honest(response, options, &preference, ratio, &cache, monitor)?;
     let model = RealizedModel {
         form: Form::Ode,
         descriptor: settled.fitted.descriptor,
@@ -103,12 +105,21 @@ fn settle_first_honest(
     options: &RealizeOptions,
     preference: &[usize],
     ratio: Option<f64>,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Settled, Error> {
     let mut first = None;
     for &states in preference {
-        let settled =
-            fit_and_validate(response, options, states, Search::Thorough, ratio, monitor)?;
+        let settled = fit_and_validate(
+            response,
+            options,
+            states,
+            Search::Thorough,
+            ratio,
+            cache,
+            None,
+            monitor,
+        )?;
         let honest = match (ratio, &settled.held) {
             (Some(r), Some(h)) => h.error <= r * settled.fit_error,
             _ => true,
@@ -129,6 +140,7 @@ fn select(
     response: &Response,
     options: &RealizeOptions,
     bound: Option<(usize, Option<f64>)>,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<(Chosen, Vec<Candidate>, Option<HeldOut>), Error> {
     let (n_y, n_u) = shape(&response.values);
@@ -168,12 +180,22 @@ fn select(
     let mut since_best = 0;
     for (n, &states) in counts.iter().enumerate() {
         checkpoint(monitor, 0.9 * n as f64 / counts.len() as f64)?;
+        let ratio = options.max_validation_ratio;
+        let abandon = ratio
+            .filter(|r| tried.iter().any(|(_, fit, h)| h.error <= r * fit))
+            .map(|ratio| Abandon {
+                ratio,
+                best_mean,
+                target,
+            });
         let settled = match fit_and_validate(
             response,
             options,
             states,
             Search::Quick,
-            options.max_validation_ratio,
+            ratio,
+            cache,
+            abandon,
             monitor,
         ) {
             Ok(settled) => settled,
@@ -187,6 +209,14 @@ fn select(
             fit_error,
             validation_error: value,
         });
+        if settled.abandoned {
+            // its mean would not have been a new best (`Abandon`)
+            since_best += 1;
+            if target.is_none() && since_best >= PATIENCE {
+                break;
+            }
+            continue;
+        }
         let Some(held) = held else {
             continue;
         };
@@ -344,7 +374,8 @@ pub fn fit_pole_residue(
     states: usize,
     monitor: &dyn Monitor,
 ) -> Result<PoleResidue, Error> {
-    Ok(fit(response, options, states, Search::Thorough, monitor)?.ode)
+    let cache = FitCache::default();
+    Ok(fit(response, options, states, Search::Thorough, &cache, monitor)?.ode)
 }
 
 /// The number of states `max_states` (or `"auto"`) chooses on one response.
@@ -357,7 +388,7 @@ pub fn choose_count(
         Selection::MaxStates { max, target } => Some((max, target)),
         _ => None,
     };
-    match select(response, options, bound, monitor)?.0 {
+    match select(response, options, bound, &FitCache::default(), monitor)?.0 {
         Chosen::States(preference) => preference
             .first()
             .copied()
@@ -373,6 +404,7 @@ fn fit(
     options: &RealizeOptions,
     states: usize,
     search: Search,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Fitted, Error> {
     let units = Scaling::of(&response.values);
@@ -380,7 +412,7 @@ fn fit(
         omegas: response.omegas.clone(),
         values: response.values.iter().map(|h| units.normalize(h)).collect(),
     };
-    let mut fitted = fit_normalized(&normalized, options, states, search, monitor)?;
+    let mut fitted = fit_normalized(&normalized, options, states, search, cache, monitor)?;
     fitted.ode = units.restore_pole_residue(fitted.ode);
     fitted.stages = std::mem::take(&mut fitted.stages)
         .into_iter()
@@ -394,6 +426,7 @@ fn fit_normalized(
     options: &RealizeOptions,
     states: usize,
     search: Search,
+    cache: &FitCache,
     monitor: &dyn Monitor,
 ) -> Result<Fitted, Error> {
     let fit_set = FitSet {
@@ -404,7 +437,7 @@ fn fit_normalized(
     let (n_y, n_u) = shape(&response.values);
     let ode = match &options.method {
         FitMethod::Loewner => {
-            let fitted = fit_states(response, states, options, search, monitor)?;
+            let fitted = fit_states_cached(response, states, options, search, cache, monitor)?;
             return Ok(Fitted {
                 ode: fitted.model,
                 stages: fitted.stages,
@@ -476,21 +509,67 @@ struct Settled {
     fitted: Fitted,
     fit_error: f64,
     held: Option<HeldOut>,
+    /// the refits were stopped early (`Abandon`): `held` is None
+    abandoned: bool,
+}
+
+/// When a size of a sweep is left before all its refits are done. A size the sweep already
+/// tried is within the ratio, so only sizes within it take part in the choice and the
+/// fallbacks (`one_standard_error_choice`, `fallbacks`); a size none of whose stages can still
+/// be within it — the worst error of the folds refitted so far already exceeds `ratio` times
+/// the stage's fit error — takes no part. If also no stage can reach `target` and the errors
+/// measured so far already make every stage's mean at least `best_mean` (the sweep's best so
+/// far, whose patience it would reset), the remaining refits cannot change what the sweep
+/// chooses, nor where it stops: they are not made.
+#[derive(Debug, Clone, Copy)]
+struct Abandon {
+    ratio: f64,
+    best_mean: f64,
+    target: Option<f64>,
+}
+
+impl Abandon {
+    /// Whether the folds so far settle it, for stages of the given fit errors at the data
+    /// (None: the fit has no such stage).
+    fn settled(&self, fit_errors: &[Option<f64>], partial: &Partial) -> bool {
+        let total = partial.total_points as f64;
+        fit_errors.iter().enumerate().all(|(m, fit)| {
+            match (
+                fit,
+                partial.worst.get(m).copied().flatten(),
+                partial.sum.get(m).copied().flatten(),
+            ) {
+                (Some(fit), Some(worst), Some(sum)) => {
+                    worst > self.ratio * fit
+                        && self.target.is_none_or(|t| worst > t)
+                        && sum >= self.best_mean * total
+                }
+                // a stage the fit or a fold could not make has no held-out error
+                _ => true,
+            }
+        })
+    }
 }
 
 /// Fits `states` states and measures the held-out error from refits with the same options. A
 /// minimal-state fit's stages are each measured from the same refits; the one returned has
 /// the smallest worst held-out error among those within `ratio` times their fit error (among
 /// all, if none is or without a ratio).
+#[allow(clippy::too_many_arguments)]
 fn fit_and_validate(
     response: &Response,
     options: &RealizeOptions,
     states: usize,
     search: Search,
     ratio: Option<f64>,
+    cache: &FitCache,
+    abandon: Option<Abandon>,
     monitor: &dyn Monitor,
 ) -> Result<Settled, Error> {
-    let mut fitted = pinned(fit(response, options, states, search, monitor)?, options)?;
+    let mut fitted = pinned(
+        fit(response, options, states, search, cache, monitor)?,
+        options,
+    )?;
     // in the order of the fit's stages, which decides a tie: minimax first
     let stages: Vec<Option<Refinement>> = if fitted.stages.is_empty() {
         vec![None]
@@ -498,21 +577,42 @@ fn fit_and_validate(
         fitted.stages.iter().map(|(s, _)| Some(*s)).collect()
     };
     let refits = |kept: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
-        let refit = fit(kept, options, states, search, &NoMonitor)?;
+        let refit = fit(kept, options, states, search, cache, &NoMonitor)?;
         Ok(stages
             .iter()
             .map(|stage| stage_model(&refit, *stage).map(Evaluator::from_pole_residue))
             .collect())
     };
+    let mut fit_errors = Vec::with_capacity(stages.len());
+    for stage in &stages {
+        fit_errors.push(match stage_model(&fitted, *stage) {
+            Some(model) => Some(worst_relative(response, model)?),
+            None => None,
+        });
+    }
+    let settles = |partial: &Partial| abandon.is_some_and(|a| a.settled(&fit_errors, partial));
     let held = if options.validate {
-        undefined_if_unfittable(held_out_errors(response, &refits, stages.len(), monitor))?
+        let held = held_out_errors_unless(response, &refits, stages.len(), &settles, monitor);
+        match undefined_if_unfittable(held)? {
+            Some(Err(_abandoned)) => {
+                let fit_error = worst_relative(response, &fitted.ode)?;
+                return Ok(Settled {
+                    fitted,
+                    fit_error,
+                    held: None,
+                    abandoned: true,
+                });
+            }
+            Some(Ok(all)) => Some(all),
+            None => None,
+        }
     } else {
         None
     };
     let mut measured = Vec::new();
-    for (stage, held) in stages.iter().zip(held.unwrap_or_default()) {
-        if let (Some(model), Some(held)) = (stage_model(&fitted, *stage), held) {
-            measured.push((*stage, worst_relative(response, model)?, held));
+    for ((stage, held), fit) in stages.iter().zip(held.unwrap_or_default()).zip(&fit_errors) {
+        if let (Some(fit), Some(held)) = (fit, held) {
+            measured.push((*stage, *fit, held));
         }
     }
     let alternatives: Vec<(Refinement, f64)> = measured
@@ -538,6 +638,7 @@ fn fit_and_validate(
             fitted,
             fit_error,
             held: None,
+            abandoned: false,
         });
     };
     if let Some(model) = stage_model(&fitted, stage) {
@@ -556,6 +657,7 @@ fn fit_and_validate(
         fitted,
         fit_error,
         held: Some(held),
+        abandoned: false,
     })
 }
 
@@ -651,6 +753,7 @@ pub fn compare(
     monitor: &dyn Monitor,
 ) -> Result<Vec<ComparisonRow>, Error> {
     let mut rows = Vec::with_capacity(methods.len() * states.len());
+    let cache = FitCache::default();
     let total = (methods.len() * states.len()).max(1);
     for method in methods {
         for &s in states {
@@ -662,8 +765,16 @@ pub fn compare(
                 ..options.clone()
             };
             let start = Instant::now();
-            let row = match fit_and_validate(response, &options, s, Search::Thorough, None, monitor)
-            {
+            let row = match fit_and_validate(
+                response,
+                &options,
+                s,
+                Search::Thorough,
+                None,
+                &cache,
+                None,
+                monitor,
+            ) {
                 Ok(settled) if settled.fitted.ode.order() == s => ComparisonRow {
                     method: method.as_str(),
                     states: s,
