@@ -11,7 +11,7 @@ use serde_json::{Map, Value};
 use utoipa::ToSchema;
 
 use crate::contract::problem::Errors;
-use crate::contract::typed::parse_object;
+use crate::contract::typed::{parse_object, rows};
 use crate::contract::Problem;
 use crate::numerics::aeroelastic::{Flight, StructureInput};
 use crate::numerics::jobs::{AeroelasticJob, FlutterJob, FlutterMethod as EngineFlutterMethod};
@@ -497,12 +497,6 @@ fn velocity_range(range: &VelocityRange, errors: &mut Errors) -> Vec<f64> {
     }
     (0..count)
         .map(|i| from + (to - from) * i as f64 / (count - 1) as f64)
-        .collect()
-}
-
-fn rows(m: &Mat<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
         .collect()
 }
 

@@ -11,7 +11,7 @@ use crate::contract::model::StoredModel;
 use crate::contract::names::{DiscretizeMethod as DiscretizeMethodName, Stabilize};
 use crate::contract::problem::Errors;
 use crate::contract::reduce::ModelFacts;
-use crate::contract::typed::{nullable, parse_object};
+use crate::contract::typed::{count, nullable, parse_object};
 use crate::contract::Problem;
 use crate::numerics::discretization::{
     DiscretizeMethod, DiscretizeOptions, LoewnerDriven, LoewnerSize,
@@ -119,17 +119,6 @@ fn positive(value: Option<f64>, field: &str, what: &str, errors: &mut Errors) ->
     } else {
         errors.push(field, format!("must be {what}"));
         None
-    }
-}
-
-/// A count at `field`: an integer ≥ 1.
-fn count(value: Option<u64>, field: &str, errors: &mut Errors) -> Option<usize> {
-    match value? {
-        0 => {
-            errors.push(field, "must be an integer ≥ 1");
-            None
-        }
-        n => Some(n as usize),
     }
 }
 

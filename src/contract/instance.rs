@@ -8,7 +8,7 @@ use utoipa::ToSchema;
 
 use crate::contract::names::{self, TimeDomain};
 use crate::contract::problem::Errors;
-use crate::contract::typed::parse_object;
+use crate::contract::typed::{parse_object, rows};
 use crate::contract::Problem;
 use crate::numerics::models::instance::Instance as EngineInstance;
 use crate::numerics::{Form, FrequencyUnit};
@@ -256,14 +256,6 @@ fn check_nyquist(
             frequencies[above[0]]
         ),
     ))
-}
-
-/// A real matrix as its rows (JSON has no NaN: a non-finite entry, which a valid model never
-/// has, is written as null).
-fn rows(m: &Mat<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-        .collect()
 }
 
 fn complex_rows(h: &Mat<c64>, part: impl Fn(c64) -> f64) -> Vec<Vec<f64>> {

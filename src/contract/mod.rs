@@ -9,6 +9,7 @@ pub mod discretize;
 pub mod flutter_result;
 pub mod import;
 pub mod instance;
+pub mod job_request;
 pub mod jobs;
 pub mod json;
 pub mod matrix;

@@ -11,7 +11,7 @@ use utoipa::ToSchema;
 
 use crate::contract::names::{Form, Stabilize};
 use crate::contract::problem::Errors;
-use crate::contract::typed::{nullable, parse_object};
+use crate::contract::typed::{checked, count, nullable, parse_object};
 use crate::contract::Problem;
 use crate::numerics::jobs::{Comparison, RealizeJob};
 use crate::numerics::models::quality::Refinement;
@@ -325,7 +325,7 @@ fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
         selection,
         ..defaults.clone()
     };
-    engine.tolerance = in_range(
+    engine.tolerance = checked(
         input.tolerance,
         "options.tolerance",
         |t| t > 0.0 && t < 1.0,
@@ -339,7 +339,7 @@ fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
         None => defaults.weighting,
     };
     engine.validate = input.validation.unwrap_or(true);
-    engine.smoothing = in_range(
+    engine.smoothing = checked(
         input.smoothing,
         "options.smoothing",
         |w| w >= 0.0,
@@ -349,7 +349,7 @@ fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
     .unwrap_or(0.0);
     engine.max_validation_ratio = match input.max_validation_ratio {
         None => defaults.max_validation_ratio,
-        Some(bound) => in_range(
+        Some(bound) => checked(
             bound,
             "options.max_validation_ratio",
             |r| r >= 1.0,
@@ -375,7 +375,7 @@ fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
             2
         }
     };
-    engine.pole_cutoff = in_range(
+    engine.pole_cutoff = checked(
         input.pole_cutoff,
         "options.pole_cutoff",
         |c| c > 0.0,
@@ -392,23 +392,6 @@ fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
     };
     combination_rules(&job, errors);
     job
-}
-
-/// `value` if `ok` holds for it, else None and the error at `field`.
-fn in_range(
-    value: Option<f64>,
-    field: &str,
-    ok: impl Fn(f64) -> bool,
-    message: &str,
-    errors: &mut Errors,
-) -> Option<f64> {
-    let v = value?;
-    if v.is_finite() && ok(v) {
-        Some(v)
-    } else {
-        errors.push(field, message);
-        None
-    }
 }
 
 /// Rules between the stabilization, the form and the parametric choice.
@@ -622,23 +605,12 @@ fn optimize_lags(shorthand: Option<bool>, in_lags: Option<bool>, errors: &mut Er
     }
 }
 
-/// A number of states at `field`: an integer ≥ 1.
-fn count(value: Option<u64>, field: &str, errors: &mut Errors) -> Option<usize> {
-    match value? {
-        0 => {
-            errors.push(field, "must be an integer ≥ 1");
-            None
-        }
-        n => Some(n as usize),
-    }
-}
-
 /// `order`, `states`, `max_states`, `target_error`, `tolerance`: at most one way to size the
 /// model. Without any, "auto"; with only `tolerance`, the tolerance rule as before.
 fn size_rule(input: &RealizeOptionsBody, errors: &mut Errors) -> (Option<usize>, Selection) {
     let states = count(input.states, "options.states", errors);
     let max_states = count(input.max_states, "options.max_states", errors);
-    let target = in_range(
+    let target = checked(
         input.target_error,
         "options.target_error",
         |t| t > 0.0,

@@ -10,7 +10,7 @@ use crate::contract::jobs::engine_problem;
 use crate::contract::model::StoredModel;
 use crate::contract::names::ReduceMethod as ReduceMethodName;
 use crate::contract::problem::Errors;
-use crate::contract::typed::parse_object;
+use crate::contract::typed::{checked, parse_object};
 use crate::contract::Problem;
 use crate::numerics::jobs::{self, ReduceJob};
 use crate::numerics::reduction::{ReduceMethod, ReduceOptions, TargetOrder};
@@ -69,22 +69,6 @@ pub fn parse_reduce_options(v: Option<&Value>) -> Result<ReduceJob, Problem> {
     let job = typed.map(|input| resolve(&input, &mut errors));
     errors.into_result("the options")?;
     job.ok_or_else(|| Problem::invalid_field("options", "must be a JSON object"))
-}
-
-/// `value` if `ok` holds for it (and it is finite), else None and the error at `field`.
-fn checked(
-    value: Option<f64>,
-    field: &str,
-    ok: impl Fn(f64) -> bool,
-    message: &str,
-    errors: &mut Errors,
-) -> Option<f64> {
-    let v = value?;
-    let fine = v.is_finite() && ok(v);
-    if !fine {
-        errors.push(field, message);
-    }
-    fine.then_some(v)
 }
 
 /// The engine's job from the typed options, and every rule between them.

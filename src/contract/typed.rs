@@ -39,10 +39,18 @@ pub fn parse_object<T: DeserializeOwned>(
             }
         }
     }
+    // what the valid fields lack (a required one) is the last error to report, unless it is
+    // a field that was given and is already reported as wrong
+    let partial = parse_at::<T>(valid, prefix, None);
+    if let Err(error) = &partial {
+        if !found.iter().any(|(field, _)| *field == error.0) {
+            found.push(error.clone());
+        }
+    }
     for (field, message) in found {
         errors.push(field, message);
     }
-    parse_at::<T>(valid, prefix, None).ok()
+    partial.ok()
 }
 
 /// One parse; an error at the object itself (an unknown name) is placed at `key` when the
@@ -55,11 +63,12 @@ fn parse_at<T: DeserializeOwned>(
     serde_path_to_error::deserialize(Value::Object(object)).map_err(|e| {
         let path = e.path().to_string();
         let message = e.into_inner().to_string();
-        // serde names a missing field in its message only
-        let missing = message
-            .strip_prefix("missing field `")
+        // serde names a missing or unknown field in its message only
+        let named = ["missing field `", "unknown field `"]
+            .iter()
+            .find_map(|p| message.strip_prefix(p))
             .and_then(|m| m.split('`').next());
-        let field = match (path.as_str(), key.or(missing)) {
+        let field = match (path.as_str(), key.or(named)) {
             (".", Some(key)) => join(prefix, key),
             (".", None) => prefix.to_string(),
             (p, _) if p.starts_with('[') => format!("{prefix}{p}"),
@@ -67,6 +76,42 @@ fn parse_at<T: DeserializeOwned>(
         };
         (field, message)
     })
+}
+
+/// `value` if it is finite and `ok` holds for it, else None and `message` at `field`: the
+/// rules on a typed number that its type cannot say (ranges).
+pub fn checked(
+    value: Option<f64>,
+    field: &str,
+    ok: impl Fn(f64) -> bool,
+    message: &str,
+    errors: &mut Errors,
+) -> Option<f64> {
+    let v = value?;
+    let fine = v.is_finite() && ok(v);
+    if !fine {
+        errors.push(field, message);
+    }
+    fine.then_some(v)
+}
+
+/// A count at `field`: an integer ≥ 1 (the type says ≥ 0).
+pub fn count(value: Option<u64>, field: &str, errors: &mut Errors) -> Option<usize> {
+    match value? {
+        0 => {
+            errors.push(field, "must be an integer ≥ 1");
+            None
+        }
+        n => Some(n as usize),
+    }
+}
+
+/// A real matrix as its rows (JSON has no NaN: a non-finite entry, which a valid model never
+/// has, is written as null).
+pub fn rows(m: &faer::Mat<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
 }
 
 fn join(prefix: &str, path: &str) -> String {
@@ -123,19 +168,25 @@ mod tests {
         }));
         let mut fields: Vec<&str> = errors.iter().map(|(f, _)| f.as_str()).collect();
         fields.sort_unstable();
-        // the whole parse stops at the first; the missing required field is not repeated
+        // the whole parse stops at the first, the others come from the field-by-field pass,
+        // the missing required field once
         assert_eq!(
             fields,
             [
                 "options.flag",
                 "options.inner.count",
                 "options.list[1]",
+                "options.required",
                 "options.typo"
             ],
             "{errors:?}"
         );
         let typo = errors.iter().find(|(f, _)| f == "options.typo").unwrap();
         assert!(typo.1.contains("unknown field"), "{errors:?}");
+        assert!(
+            !fields.contains(&"options"),
+            "no error at the object itself"
+        );
     }
 
     #[test]

@@ -11,15 +11,9 @@ use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
-use crate::contract::aeroelastic_options::{
-    AeroelasticOptionsBody as AeroelasticOptions, FlutterOptionsBody as FlutterOptions,
-};
-use crate::contract::discretize::DiscretizeOptionsBody as DiscretizeOptions;
 use crate::contract::names::{Form, FrequencyUnit, TimeDomain};
-use crate::contract::options::RealizeOptionsBody as RealizeOptions;
 pub use crate::contract::problem::{FieldError, Problem};
 use crate::contract::quality::Quality;
-use crate::contract::reduce::ReduceOptionsBody as ReduceOptions;
 use crate::service::store::{timestamp, DatasetRecord, JobRecord, ModelRecord};
 
 #[derive(Serialize, ToSchema)]
@@ -382,114 +376,6 @@ impl From<&ModelRecord> for ModelSummary {
 pub struct ModelPage {
     pub items: Vec<ModelSummary>,
     pub next_cursor: Option<String>,
-}
-
-/// Body of `POST /v1/jobs`: one shape per kind.
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum JobRequest {
-    Realize(RealizeJobRequest),
-    Reduce(ReduceJobRequest),
-    Discretize(DiscretizeJobRequest),
-    Aeroelastic(AeroelasticJobRequest),
-    FlutterOfModel(FlutterModelJobRequest),
-    FlutterOfDataset(FlutterDatasetJobRequest),
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum RealizeKind {
-    Realize,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ReduceKind {
-    Reduce,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum DiscretizeKind {
-    Discretize,
-}
-
-/// A realize job: a model from a dataset.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"kind": "realize", "dataset_id": "…", "options": {"order": 8}}))]
-pub struct RealizeJobRequest {
-    pub kind: RealizeKind,
-    #[schema(min_length = 1)]
-    pub dataset_id: String,
-    pub options: Option<RealizeOptions>,
-}
-
-/// A reduce job: a smaller model of a stored one.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"kind": "reduce", "model_id": "…", "options": {"method": "balanced_truncation", "order": 20}}))]
-pub struct ReduceJobRequest {
-    pub kind: ReduceKind,
-    #[schema(min_length = 1)]
-    pub model_id: String,
-    pub options: Option<ReduceOptions>,
-}
-
-/// A discretize job: a discrete-time model of a stored continuous-time one.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"kind": "discretize", "model_id": "…", "options": {"sampling_time": 0.05}}))]
-pub struct DiscretizeJobRequest {
-    pub kind: DiscretizeKind,
-    #[schema(min_length = 1)]
-    pub model_id: String,
-    pub options: Option<DiscretizeOptions>,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum AeroelasticKind {
-    Aeroelastic,
-}
-
-/// An aeroelastic job: the aeroelastic model of a stored aerodynamic model in reduced
-/// frequency with a structure, at one flight condition.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"kind": "aeroelastic", "model_id": "…", "options": {"structure": {"mass": [[1.0, 0.2], [0.2, 0.5]], "stiffness": [[3684.5, 0.0], [0.0, 5000.0]]}, "reference_length": 0.5, "density": 0.2114, "velocity": 60.0}}))]
-pub struct AeroelasticJobRequest {
-    pub kind: AeroelasticKind,
-    #[schema(min_length = 1)]
-    pub model_id: String,
-    pub options: AeroelasticOptions,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum FlutterKind {
-    Flutter,
-}
-
-/// A flutter job on a stored aerodynamic model in reduced frequency.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({"kind": "flutter", "model_id": "…", "options": {"structure": {"mass": [[1.0, 0.2], [0.2, 0.5]], "stiffness": [[3684.5, 0.0], [0.0, 5000.0]]}, "reference_length": 0.5, "density": 1.225, "velocities": {"from": 10.0, "to": 200.0, "count": 100}}}))]
-pub struct FlutterModelJobRequest {
-    pub kind: FlutterKind,
-    #[schema(min_length = 1)]
-    pub model_id: String,
-    pub options: FlutterOptions,
-}
-
-/// A flutter job (p-k) on a stored dataset of generalized aerodynamic forces Q(ik).
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct FlutterDatasetJobRequest {
-    pub kind: FlutterKind,
-    #[schema(min_length = 1)]
-    pub dataset_id: String,
-    pub options: FlutterOptions,
 }
 
 /// Why a job failed: the problem the job ended with, as a 422 at POST would have said it.

@@ -4,9 +4,10 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::Response;
 use axum::Json;
-use serde_json::{Map, Value};
+use serde_json::Value;
 
 use crate::contract::aeroelastic::DatasetFacts;
+use crate::contract::job_request::{parse_job_request, JobInputId, JobRequest};
 use crate::contract::jobs::{self, InputFacts, JobKind};
 use crate::contract::reduce::ModelFacts;
 use crate::numerics::jobs::realize::DataShape;
@@ -16,12 +17,10 @@ use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::{JsonBytes, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
-use crate::service::schema::{Job, JobPage, JobRequest, JobState, Problem};
+use crate::service::schema::{Job, JobPage, JobState, Problem};
 use crate::service::store::{
     CancelOutcome, Cursor, EnqueueLimits, EnqueueOutcome, JobInput, JobRecord, JobStatus, NewJob,
 };
-
-const FIELDS: [&str; 4] = ["kind", "dataset_id", "model_id", "options"];
 
 #[utoipa::path(
     post, path = "/v1/jobs", operation_id = "create_job", tag = "jobs",
@@ -49,11 +48,16 @@ pub async fn create(
     let fields = request
         .as_object()
         .ok_or_else(|| ApiError::invalid("", "the body must be a JSON object"))?;
-    let (kind, input) = kind_and_input(fields)?;
+    let parsed = parse_job_request(fields)?;
+    let kind = parsed.kind;
+    let input = match parsed.input {
+        JobInputId::Dataset(id) => JobInput::Dataset(id),
+        JobInputId::Model(id) => JobInput::Model(id),
+    };
     let facts = input_facts(&state, &caller.tenant, &input).await?;
     // the job's model will be stored in the tenant: refused while it is at its quota
     quota::check(&state, &caller.tenant, 0).await?;
-    let options = fields.get("options").filter(|v| !v.is_null());
+    let options = parsed.options.as_ref();
     let (request_options, resolved_options) =
         engine::job_options(kind, options, &facts, state.config.jobs.memory_limit_bytes)?;
     check_matrices(&state, &caller.tenant, kind, &input, options).await?;
@@ -184,70 +188,6 @@ fn unknown_input(input: &JobInput) -> ApiError {
         message: format!("no {what} with this id"),
     });
     e
-}
-
-/// Checks the request's top-level fields: the kind, and the one input field it reads.
-fn kind_and_input(fields: &Map<String, Value>) -> ApiResult<(JobKind, JobInput)> {
-    if let Some(name) = fields.keys().find(|k| !FIELDS.contains(&k.as_str())) {
-        return Err(ApiError::invalid(name, "unknown field"));
-    }
-    let kinds = "\"realize\", \"reduce\", \"discretize\", \"aeroelastic\" or \"flutter\"";
-    let kind = match fields.get("kind") {
-        None => return Err(ApiError::invalid("kind", format!("required: {kinds}"))),
-        Some(v) => v
-            .as_str()
-            .and_then(JobKind::parse)
-            .ok_or_else(|| ApiError::invalid("kind", format!("must be {kinds}")))?,
-    };
-    let reads = kind.input_fields();
-    let reads_text = reads
-        .iter()
-        .map(|f| format!("`{f}`"))
-        .collect::<Vec<_>>()
-        .join(" or ");
-    for other in ["dataset_id", "model_id"] {
-        if fields.contains_key(other) && !reads.contains(&other) {
-            return Err(ApiError::invalid(
-                other,
-                format!(
-                    "not a field of a {} job (it reads {reads_text})",
-                    kind.as_str()
-                ),
-            ));
-        }
-    }
-    let given: Vec<&str> = reads
-        .iter()
-        .copied()
-        .filter(|f| fields.contains_key(*f))
-        .collect();
-    let field = match given.as_slice() {
-        [one] => *one,
-        [] => {
-            return Err(ApiError::invalid(
-                reads[0],
-                format!("required for a {} job: {reads_text}", kind.as_str()),
-            ))
-        }
-        [_, second, ..] => {
-            return Err(ApiError::invalid(
-                second,
-                format!(
-                    "a {} job reads one input: {reads_text}, not both",
-                    kind.as_str()
-                ),
-            ))
-        }
-    };
-    let id = match fields.get(field) {
-        Some(Value::String(id)) => id.clone(),
-        _ => return Err(ApiError::invalid(field, "must be a string")),
-    };
-    let input = match field {
-        "dataset_id" => JobInput::Dataset(id),
-        _ => JobInput::Model(id),
-    };
-    Ok((kind, input))
 }
 
 fn queued(job: NewJob) -> JobRecord {
