@@ -145,17 +145,18 @@ impl Hammarling {
         if rest == n {
             return;
         }
-        if r11.iter().flatten().all(|&x| x == 0.0) {
-            // nothing observable in these states: R12 = 0 and C12 passes on unchanged
+        if negligible(&r11) {
+            // nothing observable in these states (or only at the underflow level, where R11
+            // is singular in floating point): R12 = 0 and C12 passes on unchanged
             let y: Vec<Vec<f64>> = (0..k)
                 .map(|i| (rest..n).map(|j| self.g[(p + i) * n + j]).collect())
                 .collect();
             self.update_factor(rest, &y);
             return;
         }
-        let r11_inv = inverse_upper(&r11, k);
-        let a_bar = product(&c11, &r11_inv, k);
-        let m = product(&product(&r11, &s11, k), &r11_inv, k);
+        let (r11_scaled, r11_scaled_inv, factor) = normalized(&r11, k);
+        let a_bar = product(&scaled(&c11, factor), &r11_scaled_inv, k);
+        let m = product(&product(&r11_scaled, &s11, k), &r11_scaled_inv, k);
         let z = self.coupling(p, k, &r11, &a_bar, &m);
         let m_len = n - rest;
         for i in 0..k {
@@ -327,6 +328,35 @@ fn solve3(mut m: [[f64; 4]; 4], mut rhs: [f64; 3]) -> [f64; 3] {
     x
 }
 
+/// R11 = 0, or so small that ε·r₀₀ (the floor small_factor gives r₁₁) underflows: its
+/// largest entry at most MIN_POSITIVE/ε ≈ 1e-292. Such a block is singular in floating point;
+/// its states' share of the Gramian, (1e-292)², is nothing double precision holds beside the
+/// entries of order one that decompose's scaling gives the model.
+fn negligible(r11: &Small) -> bool {
+    let largest = r11.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    largest <= f64::MIN_POSITIVE / f64::EPSILON
+}
+
+/// (R̃, R̃⁻¹, f) with R̃ = f·R11 and f = 2^-e, 2^e about R11's largest entry. R11⁻¹ itself
+/// does not fit in floating point once R11's entries fall below about 1e-154: the 2×2
+/// inverse's r00·r11 underflows to zero (−r01/0 = ∞, then NaN). The Cholesky factor of a
+/// Gramian with fast-decaying values gets there legitimately (entries near 1e-162 by state 819
+/// of issue 24's n = 1000 model). M = R11 S11 R11⁻¹ = R̃ S11 R̃⁻¹ and Ā = C11 R11⁻¹ = (f C11) R̃⁻¹
+/// are unchanged by the scaling, and a power of two scales exactly: wherever the unscaled
+/// inverse fits, both come out bit for bit as before.
+fn normalized(r11: &Small, k: usize) -> (Small, Small, f64) {
+    let largest = r11.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    // 2^e within the normal range, so that f itself neither overflows nor underflows
+    let e = largest.log2().floor().clamp(-1022.0, 1023.0) as i32;
+    let factor = 2f64.powi(-e);
+    let r = scaled(r11, factor);
+    (r, inverse_upper(&r, k), factor)
+}
+
+fn scaled(x: &Small, factor: f64) -> Small {
+    x.map(|row| row.map(|v| v * factor))
+}
+
 fn inverse_upper(r: &Small, k: usize) -> Small {
     if k == 1 {
         return [[1.0 / r[0][0], 0.0], [0.0; 2]];
@@ -400,6 +430,65 @@ mod tests {
         let schur = real_schur(a.as_ref()).unwrap();
         let z = controllability_factor(&schur, Mat::<f64>::zeros(7, 2).as_ref()).unwrap();
         assert_eq!(z.norm_max(), 0.0);
+    }
+
+    /// A Gramian factor with entries near 1e-170 (the tail of one with fast-decaying values):
+    /// R scales with C exactly, where 1/(r₀₀r₁₁) of a 2×2 block used to underflow to ∞ and the
+    /// factor came back NaN (issue 24's n = 1000 model, from state 819 on).
+    #[test]
+    fn tiny_factor_entries_do_not_underflow() {
+        let mut rng = Rng::new(23);
+        let a = stable(&mut rng, 8);
+        let schur = real_schur(a.as_ref()).unwrap();
+        assert!(schur.blocks().iter().any(|b| b.size == 2), "a complex pair");
+        let c = Mat::from_fn(2, 8, |_, _| rng.normal());
+        let l = observability_factor(&schur, c.as_ref()).unwrap();
+        let b = c.transpose().to_owned();
+        let z = controllability_factor(&schur, b.as_ref()).unwrap();
+        for tiny in [1e-170, 1e-280] {
+            let l_tiny = observability_factor(&schur, (&c * faer::Scale(tiny)).as_ref()).unwrap();
+            let z_tiny = controllability_factor(&schur, (&b * faer::Scale(tiny)).as_ref()).unwrap();
+            for (small, reference) in [(&l_tiny, &l), (&z_tiny, &z)] {
+                let gap = (small * faer::Scale(1.0 / tiny) - reference).norm_max();
+                assert!(gap < 1e-13 * reference.norm_max(), "{tiny:e}: {gap:e}");
+            }
+        }
+    }
+
+    /// A factor whose tail is at the underflow level (states seen only through 1e-300 entries of
+    /// C, beside a decoupled block seen normally): finite, that tail zero or negligible, the
+    /// leading block the one of the first block alone.
+    #[test]
+    fn underflowing_tail_is_negligible_not_nan() {
+        let pair = |re: f64, im: f64| [[re, im], [-im, re]];
+        let (first, second) = (pair(-1.0, 2.0), pair(-0.5, 3.0));
+        let t = Mat::from_fn(4, 4, |i, j| match (i < 2, j < 2) {
+            (true, true) => first[i][j],
+            (false, false) => second[i - 2][j - 2],
+            _ => 0.0,
+        });
+        let schur = RealSchur {
+            t,
+            q: Mat::identity(4, 4),
+        };
+        let c = Mat::from_fn(2, 4, |i, j| {
+            let x = [[1.0, 0.3, 0.7, -0.2], [0.4, -1.1, 0.5, 0.9]][i][j];
+            if j < 2 {
+                x
+            } else {
+                1e-300 * x
+            }
+        });
+        let l = observability_factor(&schur, c.as_ref()).unwrap();
+        assert!(l.is_all_finite());
+        assert!(l.submatrix(2, 0, 2, 4).norm_max() <= 1e-290, "{l:?}");
+        let alone = RealSchur {
+            t: schur.t.submatrix(0, 0, 2, 2).to_owned(),
+            q: Mat::identity(2, 2),
+        };
+        let l1 = observability_factor(&alone, c.subcols(0, 2)).unwrap();
+        let gap = (l.submatrix(0, 0, 2, 2) - &l1).norm_max();
+        assert!(gap < 1e-14 * l1.norm_max(), "{gap:e}");
     }
 
     /// An unstable matrix is refused.
