@@ -14,6 +14,7 @@ pub mod matrix_log;
 pub mod qr;
 pub mod rng;
 pub mod schur;
+pub mod sign_function;
 pub mod solve;
 pub mod svd;
 pub mod sylvester;
