@@ -106,7 +106,8 @@ pub struct ReductionQuality {
     /// iterative methods: iterations run, and whether the points converged
     pub iterations: Option<usize>,
     pub converged: Option<bool>,
-    /// seconds spent in each stage (Schur, Lyapunov, SVD, projection, errors)
+    /// seconds spent in each stage (Schur, Lyapunov, SVD, projection, errors; balanced truncation
+    /// of a large dense model has "eigenvalues" in place of "Schur")
     pub stage_seconds: Vec<(&'static str, f64)>,
 }
 

@@ -1,7 +1,9 @@
 //! Balanced truncation by the square-root method (paper 003 §2; Tombs & Postlethwaite 1987,
 //! Laub et al. 1987): Cholesky factors P = Z Zᵀ, Q = L Lᵀ of the Gramians by Hammarling's
 //! method, Lᵀ Z = U Σ Vᵀ, W = L U₁ Σ₁^{-1/2}, V = Z V₁ Σ₁^{-1/2}, G_r = (WᵀAV, WᵀB, CV), and
-//! the a-priori bound ‖G − G_r‖_H∞ ≤ 2 Σ_{i>r} σᵢ.
+//! the a-priori bound ‖G − G_r‖_H∞ ≤ 2 Σ_{i>r} σᵢ. Large dense models get the factors without
+//! a Schur form, by the sign function (linalg/sign_function.rs; Benner, Quintana-Ortí &
+//! Quintana-Ortí, MCMDS 6, 2000): low-rank Z and L, so Lᵀ Z is small.
 
 use std::time::Instant;
 
@@ -10,6 +12,7 @@ use faer::Mat;
 use crate::numerics::linalg::jacobi::accurate_left_svd;
 use crate::numerics::linalg::lyapunov::{controllability_factor, observability_factor};
 use crate::numerics::linalg::schur::RealSchur;
+use crate::numerics::linalg::sign_function::gramian_factors;
 use crate::numerics::monitor::{begin_stage, Monitor};
 use crate::numerics::reduction::decomposition::StrictlyProper;
 use crate::numerics::reduction::TargetOrder;
@@ -43,14 +46,44 @@ pub fn balanced_truncation(
     target: TargetOrder,
     monitor: &dyn Monitor,
 ) -> Result<Truncated, Error> {
-    let n = stable.a.nrows();
     let mut stages = Vec::new();
     begin_stage(monitor, "Lyapunov", 0.2)?;
     let clock = Instant::now();
     let z = controllability_factor(schur, stable.b.as_ref())?;
     let l = observability_factor(schur, stable.c.as_ref())?;
     stages.push(("Lyapunov", clock.elapsed().as_secs_f64()));
+    truncate(stable, z, l, target, stages, monitor)
+}
 
+/// Balanced truncation of a stable strictly proper part with a dense A (no Schur form): the
+/// Gramian factors by the sign function, of the Gramians' numerical ranks. The Hankel values
+/// beyond min(rank X, rank Y) are below ε·σ₁ and reported as zeros, n values as always.
+pub fn balanced_truncation_dense(
+    stable: &StrictlyProper,
+    target: TargetOrder,
+    monitor: &dyn Monitor,
+) -> Result<Truncated, Error> {
+    let mut stages = Vec::new();
+    begin_stage(monitor, "Lyapunov", 0.2)?;
+    let clock = Instant::now();
+    let (a, b, c) = (stable.a.as_ref(), stable.b.as_ref(), stable.c.as_ref());
+    let (z, l) = gramian_factors(a, b, c, monitor)?;
+    stages.push(("Lyapunov", clock.elapsed().as_secs_f64()));
+    let mut truncated = truncate(stable, z, l, target, stages, monitor)?;
+    truncated.hankel.resize(stable.a.nrows(), 0.0);
+    Ok(truncated)
+}
+
+/// The square-root step from the factors Z and L (any number of columns).
+fn truncate(
+    stable: &StrictlyProper,
+    z: Mat<f64>,
+    l: Mat<f64>,
+    target: TargetOrder,
+    mut stages: Vec<(&'static str, f64)>,
+    monitor: &dyn Monitor,
+) -> Result<Truncated, Error> {
+    let n = stable.a.nrows();
     begin_stage(monitor, "SVD", 0.5)?;
     let clock = Instant::now();
     let product = l.transpose() * &z;

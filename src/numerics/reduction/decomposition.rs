@@ -7,6 +7,7 @@
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat, MatRef};
 
+use crate::numerics::linalg::eigen::eigenvalues;
 use crate::numerics::linalg::eigenvalue_condition::eigenvalue_condition;
 use crate::numerics::linalg::schur::{
     block_eigenvalue, quasi_blocks, real_schur, reorder, RealSchur,
@@ -153,6 +154,76 @@ pub fn decompose(model: &StateSpace) -> Result<Decomposition, Error> {
         scaling,
         margin,
     })
+}
+
+/// A model whose poles are all safely stable, in its balanced and scaled coordinates with a
+/// dense A (no Schur form): what balanced truncation of a large model works on.
+pub struct DenseStable {
+    /// the whole strictly proper part, A dense
+    pub stable: StrictlyProper,
+    /// the eigenvalues of stable.a (faer's QR iteration), for the error measurement's grid
+    pub poles: Vec<c64>,
+    /// the same split with an empty kept part; its `stable` is dense, so it is never handed
+    /// to code that expects a Schur form (stable_schur), only reassembled
+    parts: Decomposition,
+}
+
+impl DenseStable {
+    pub fn reassemble(&self, reduced: &StrictlyProper) -> StateSpace {
+        self.parts.reassemble(reduced)
+    }
+
+    pub fn scaling(&self) -> Scaling {
+        self.parts.scaling
+    }
+}
+
+/// The a-priori backward error of the eigenvalues from the Hessenberg QR iteration, as a
+/// multiple of ε‖A‖_F: LAPACK's bound is p(n)·ε‖A‖ with a modest p (Golub & Van Loan §7.5.6);
+/// p(n) = n is the usual pessimistic choice, since here nothing (no Schur form) measures it.
+fn a_priori_backward_error(a: MatRef<'_, f64>) -> f64 {
+    (a.nrows().max(1) as f64) * f64::EPSILON * a.norm_l2()
+}
+
+/// decompose for a model whose poles all satisfy Re λ < −√(‖E‖‖A‖) (AxisTest's cap, with the
+/// a-priori ‖E‖ and the Frobenius norm for ‖A‖₂, both upper bounds): stable whatever their
+/// condition numbers, so nothing is kept and no Schur form is needed. None when a pole is
+/// closer to the axis or right of it: then `decompose` decides, with the measured backward
+/// error and the condition numbers, and keeps the unstable part exactly.
+pub fn decompose_dense(model: &StateSpace) -> Result<Option<DenseStable>, Error> {
+    check_finite(model)?;
+    let (proper, d, d1, d2) = ode_form(model)?;
+    let (proper, _) = proper.balanced();
+    let scaling = Scaling::of(&proper);
+    let scaled = scaling.apply(&proper);
+    let a = scaled.a.as_ref();
+    let poles = eigenvalues(a)?;
+    let perturbation = a_priori_backward_error(a);
+    let cap = (perturbation * a.norm_l2()).sqrt();
+    if poles.iter().any(|p| p.re >= -cap) {
+        return Ok(None);
+    }
+    let n_y = scaled.c.nrows();
+    let n_u = scaled.b.ncols();
+    let kept = StrictlyProper {
+        a: Mat::zeros(0, 0),
+        b: Mat::zeros(0, n_u),
+        c: Mat::zeros(n_y, 0),
+    };
+    let parts = Decomposition {
+        stable: scaled.clone(),
+        kept,
+        d,
+        d1,
+        d2,
+        scaling,
+        margin: (JORDAN_PAIR_FACTOR * perturbation).min(cap),
+    };
+    Ok(Some(DenseStable {
+        stable: scaled,
+        poles,
+        parts,
+    }))
 }
 
 fn check_finite(model: &StateSpace) -> Result<(), Error> {

@@ -11,9 +11,10 @@ use crate::numerics::linalg::lyapunov::controllability_factor;
 use crate::numerics::linalg::matrix_log::band_resolvent_integral;
 use crate::numerics::linalg::schur::quasi_blocks;
 use crate::numerics::linalg::schur::{real_schur, RealSchur};
+use crate::numerics::linalg::sign_function::block_diagonal_controllability_factor;
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::reduction::decomposition::StrictlyProper;
-use crate::numerics::{Error, StateSpace};
+use crate::numerics::{Error, Monitor, StateSpace};
 
 /// Relative errors of a reduced stable part.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,13 +64,84 @@ pub fn relative_errors(
     let mut poles = full_schur.eigenvalues();
     poles.extend(reduced_schur.eigenvalues());
     let omegas = frequency_grid(&poles);
-    let (peak_error, peak_full) = hinf_on_grid(full, full_schur, reduced, &omegas)?;
+    let full_eval = StableEvaluator::new(full, full_schur);
+    let (peak_error, peak_full) = hinf_on_grid(&full_eval, reduced, &omegas)?;
     Ok(ErrorNorms {
         h2_error: ratio(error_h2, full_h2),
         hinf_error: ratio(peak_error, peak_full),
         grid_points: omegas.len(),
         full_h2,
     })
+}
+
+/// relative_errors for a full part with a dense A (no Schur form; `poles` its eigenvalues,
+/// `full_controllability` its factor Z): the error system's factor by the sign function on
+/// diag(A, A_r), whose Newton steps invert A and A_r separately, and the H∞ grid on the modal
+/// form (a Schur form only when A's eigenvectors are too ill-conditioned for it).
+pub fn relative_errors_dense(
+    full: &StrictlyProper,
+    poles: &[c64],
+    reduced: &StrictlyProper,
+    full_controllability: &Mat<f64>,
+    monitor: &dyn Monitor,
+) -> Result<ErrorNorms, Error> {
+    let reduced_schur = real_schur(reduced.a.as_ref())?;
+    let full_h2 = (&full.c * full_controllability).norm_l2();
+    let commensurate = commensurate(full, reduced);
+    let (error, _) = error_system(full, &identity_schur(full), &commensurate, &reduced_schur);
+    let blocks = [full.a.as_ref(), reduced.a.as_ref()];
+    let z_e = block_diagonal_controllability_factor(&blocks, error.b.as_ref(), monitor)?;
+    let error_h2 = (&error.c * &z_e).norm_l2();
+    let mut all_poles = poles.to_vec();
+    all_poles.extend(reduced_schur.eigenvalues());
+    let omegas = frequency_grid(&all_poles);
+    let full_eval = match Evaluator::from_state_space(&as_state_space(full)) {
+        modal @ Evaluator::Modal(_) => StableEvaluator::Modal(modal),
+        Evaluator::Direct(_) => {
+            let schur = real_schur(full.a.as_ref())?;
+            StableEvaluator::Schur {
+                qb: schur.q.transpose() * &full.b,
+                cq: &full.c * &schur.q,
+                t: schur.t,
+            }
+        }
+    };
+    let (peak_error, peak_full) = hinf_on_grid(&full_eval, reduced, &omegas)?;
+    Ok(ErrorNorms {
+        h2_error: ratio(error_h2, full_h2),
+        hinf_error: ratio(peak_error, peak_full),
+        grid_points: omegas.len(),
+        full_h2,
+    })
+}
+
+/// G_r in states scaled by a power of two d so that d⁻¹B_r is as large as B: the same transfer
+/// function. The sign function compresses the error system's factor relative to its largest
+/// singular value, so both blocks of [B; B_r] must share one scale; a balanced G_r's B_r is
+/// about √σ₁ instead, which for a model of B ≈ 1e-76 and C ≈ 1 (a 1e150 gain after scaling) is
+/// 1e-38, and the full block's part of the factor would drop below ε of the whole.
+fn commensurate(full: &StrictlyProper, reduced: &StrictlyProper) -> StrictlyProper {
+    let (b, b_r) = (full.b.norm_max(), reduced.b.norm_max());
+    let ratio = b_r / b;
+    if !(ratio.is_finite() && ratio > 0.0) {
+        return reduced.clone();
+    }
+    let d = 2f64.powi(ratio.log2().round() as i32);
+    StrictlyProper {
+        a: reduced.a.clone(),
+        b: &reduced.b * faer::Scale(1.0 / d),
+        c: &reduced.c * faer::Scale(d),
+    }
+}
+
+/// A placeholder Schur form (T = A, Q = I) for error_system's A and B, C blocks, whose Schur
+/// half is then not used.
+fn identity_schur(m: &StrictlyProper) -> RealSchur {
+    let n = m.a.nrows();
+    RealSchur {
+        t: m.a.clone(),
+        q: Mat::identity(n, n),
+    }
 }
 
 /// x / y, with 0/0 = 0 (nothing to reduce, nothing lost).
@@ -223,12 +295,10 @@ pub fn frequency_grid(poles: &[c64]) -> Vec<f64> {
 
 /// (max σ_max(G − G_r), max σ_max(G)) over the grid.
 fn hinf_on_grid(
-    full: &StrictlyProper,
-    full_schur: &RealSchur,
+    full_eval: &StableEvaluator,
     reduced: &StrictlyProper,
     omegas: &[f64],
 ) -> Result<(f64, f64), Error> {
-    let full_eval = StableEvaluator::new(full, full_schur);
     // a reduced part without states is G_r = 0
     let reduced_eval =
         (reduced.a.nrows() > 0).then(|| Evaluator::from_state_space(&as_state_space(reduced)));

@@ -15,11 +15,22 @@ use crate::numerics::models::quality::ReductionQuality;
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::{Error, Monitor, StateSpace};
 
-use balanced_truncation::{balanced_truncation, Truncated};
-use decomposition::{decompose, Decomposition, StrictlyProper};
-use error_norms::relative_errors;
+use balanced_truncation::{balanced_truncation, balanced_truncation_dense, Truncated};
+use decomposition::{decompose, decompose_dense, Decomposition, DenseStable, StrictlyProper};
+use error_norms::{relative_errors, relative_errors_dense, ErrorNorms};
 use frequency_limited::frequency_limited;
 use irka::{irka, Iterated};
+
+/// Balanced truncation of a model with at least this many states skips the Schur form when
+/// every pole is safely stable (decomposition::decompose_dense): eigenvalues by faer's QR
+/// iteration, Gramian factors by the sign function. The speed crossover measured with
+/// `bench_reduce --crossover` (2 cores, load 6–7) is 120–140 states; from 150 on the sign path
+/// is at least twice as fast (0.18 s vs 0.90 s at 300, 0.32 s vs 5.0 s at 500). The threshold
+/// is higher on purpose: up to a few hundred states (the reference model flexible300 has 300)
+/// the Schur path costs at most about 2 s, and there balanced truncation, IRKA and
+/// frequency-limited reduction — which need the Schur form anyway — report bit-identical
+/// Hankel values for the same model.
+pub const DENSE_MIN_ORDER: usize = 400;
 
 /// Which reduction to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,13 +101,38 @@ pub fn reduce(
     options: &ReduceOptions,
     monitor: &dyn Monitor,
 ) -> Result<Reduction, Error> {
+    reduce_with_dense_threshold(model, options, DENSE_MIN_ORDER, monitor)
+}
+
+/// `reduce` with balanced truncation's Schur-free path from `dense_min_order` states on
+/// instead of DENSE_MIN_ORDER: 0 forces it whenever the poles allow, usize::MAX never takes
+/// it (benchmarks and tests compare the two).
+pub fn reduce_with_dense_threshold(
+    model: &StateSpace,
+    options: &ReduceOptions,
+    dense_min_order: usize,
+    monitor: &dyn Monitor,
+) -> Result<Reduction, Error> {
     check_target(options.target)?;
     check_method(options)?;
-    begin_stage(monitor, "Schur", 0.0)?;
     let clock = Instant::now();
+    if options.method == ReduceMethod::BalancedTruncation && model.order() >= dense_min_order {
+        begin_stage(monitor, "eigenvalues", 0.0)?;
+        if let Some(dense) = decompose_dense(model)? {
+            match reduce_dense(model, &dense, options.target, clock, monitor) {
+                // the sign function met rounding it cannot resolve (an eigenvalue close to the
+                // axis for its conditioning): Hammarling's method on the Schur form can
+                Err(Error::NoConvergence(_) | Error::NonFinite(_)) => {}
+                done => return done,
+            }
+        }
+        // a pole near or right of the axis: the Schur path decides and keeps it (the time
+        // spent so far counts towards its Schur stage)
+    }
+    begin_stage(monitor, "Schur", 0.0)?;
     let parts = decompose(model)?;
     let schur_seconds = clock.elapsed().as_secs_f64();
-    check_order(options.target, &parts)?;
+    check_order(options.target, parts.stable.a.nrows(), parts.kept.a.nrows())?;
     let schur = parts.stable_schur();
     let truncated = balanced_truncation(&parts.stable, &schur, options.target, monitor)?;
     let mut stage_seconds = vec![("Schur", schur_seconds)];
@@ -168,6 +204,41 @@ pub fn reduce(
     }
 }
 
+/// Balanced truncation of a model whose poles are all safely stable, without a Schur form:
+/// the stages are "eigenvalues", "Lyapunov", "SVD", "projection", "errors".
+fn reduce_dense(
+    model: &StateSpace,
+    dense: &DenseStable,
+    target: TargetOrder,
+    clock: Instant,
+    monitor: &dyn Monitor,
+) -> Result<Reduction, Error> {
+    let eigenvalue_seconds = clock.elapsed().as_secs_f64();
+    check_order(target, dense.stable.a.nrows(), 0)?;
+    let truncated = balanced_truncation_dense(&dense.stable, target, monitor)?;
+    let mut stage_seconds = vec![("eigenvalues", eigenvalue_seconds)];
+    stage_seconds.extend(truncated.stage_seconds.iter().copied());
+    let gain = dense.scaling().gain();
+    let quality = ReductionQuality {
+        method: ReduceMethod::BalancedTruncation.as_str(),
+        hankel_singular_values: truncated.hankel.iter().map(|s| s * gain).collect(),
+        hinf_bound: Some(truncated.hinf_bound * gain),
+        stage_seconds,
+        ..ReductionQuality::default()
+    };
+    begin_stage(monitor, "errors", 0.8)?;
+    let clock = Instant::now();
+    let errors = relative_errors_dense(
+        &dense.stable,
+        &dense.poles,
+        &truncated.reduced,
+        &truncated.controllability,
+        monitor,
+    )?;
+    let assembled = dense.reassemble(&truncated.reduced);
+    complete(model, assembled, &errors, quality, 0, clock, monitor)
+}
+
 fn iterative_quality(
     quality: ReductionQuality,
     iterated: &Iterated,
@@ -226,7 +297,28 @@ pub fn finish(
         reduced.controllability,
     )?;
     let assembled = parts.reassemble(reduced.stable);
-    let mut quality = reduced.quality;
+    let kept = parts.kept.a.nrows();
+    complete(
+        model,
+        assembled,
+        &errors,
+        reduced.quality,
+        kept,
+        clock,
+        monitor,
+    )
+}
+
+/// The reduction with its sizes and measured errors; `clock` started with the errors stage.
+fn complete(
+    model: &StateSpace,
+    assembled: StateSpace,
+    errors: &ErrorNorms,
+    mut quality: ReductionQuality,
+    unstable_states_kept: usize,
+    clock: Instant,
+    monitor: &dyn Monitor,
+) -> Result<Reduction, Error> {
     quality
         .stage_seconds
         .push(("errors", clock.elapsed().as_secs_f64()));
@@ -235,7 +327,7 @@ pub fn finish(
     quality.h2_error = errors.h2_error;
     quality.hinf_error = errors.hinf_error;
     quality.hinf_grid_points = errors.grid_points;
-    quality.unstable_states_kept = parts.kept.a.nrows();
+    quality.unstable_states_kept = unstable_states_kept;
     checkpoint(monitor, 1.0)?;
     Ok(Reduction {
         model: assembled,
@@ -294,9 +386,7 @@ fn check_method(options: &ReduceOptions) -> Result<(), Error> {
     Ok(())
 }
 
-fn check_order(target: TargetOrder, parts: &Decomposition) -> Result<(), Error> {
-    let stable = parts.stable.a.nrows();
-    let kept = parts.kept.a.nrows();
+fn check_order(target: TargetOrder, stable: usize, kept: usize) -> Result<(), Error> {
     match target {
         TargetOrder::Order(k) if stable == 0 => Err(Error::option(
             "order",
