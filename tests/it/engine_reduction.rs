@@ -10,9 +10,13 @@
 #![allow(clippy::needless_range_loop)]
 
 use aerorom::numerics::linalg::rng::Rng;
+use aerorom::numerics::linalg::sign_function::gramian_factors;
 use aerorom::numerics::linalg::svd::orthonormal_columns;
 use aerorom::numerics::models::evaluate::Evaluator;
-use aerorom::numerics::reduction::{reduce, ReduceMethod, ReduceOptions, Reduction, TargetOrder};
+use aerorom::numerics::reduction::{
+    reduce, reduce_with_dense_threshold, ReduceMethod, ReduceOptions, Reduction, TargetOrder,
+    DENSE_MIN_ORDER,
+};
 use aerorom::numerics::{Error, NoMonitor, StateSpace};
 use faer::{c64, Mat};
 use serde_json::Value;
@@ -629,4 +633,207 @@ fn small_case_against_brute_force_optimum() {
             g(pole)
         );
     }
+}
+
+/// The dense benchmark model of examples/bench_reduce.rs (issue 24 item 2): A = 10·G/√n − 11·I
+/// (poles in the disc of radius 10 about −11), B n × 2, C 2 × n standard normal.
+fn dense_model(n: usize, seed: u64) -> StateSpace {
+    let mut rng = Rng::new(seed);
+    let scale = 10.0 / (n as f64).sqrt();
+    let mut a = Mat::from_fn(n, n, |_, _| scale * rng.normal());
+    for i in 0..n {
+        a[(i, i)] -= 11.0;
+    }
+    StateSpace {
+        e: None,
+        a,
+        b: Mat::from_fn(n, 2, |_, _| rng.normal()),
+        c: Mat::from_fn(2, n, |_, _| rng.normal()),
+        d: Mat::zeros(2, 2),
+        d1: None,
+        d2: None,
+    }
+}
+
+/// Balanced truncation through the sign-function path whatever the size (threshold 0) or
+/// never (usize::MAX: the Schur form and Hammarling's method).
+fn bt_path(model: &StateSpace, order: usize, sign_path: bool) -> Reduction {
+    let options = ReduceOptions::new(ReduceMethod::BalancedTruncation, TargetOrder::Order(order));
+    let threshold = if sign_path { 0 } else { usize::MAX };
+    reduce_with_dense_threshold(model, &options, threshold, &NoMonitor).unwrap()
+}
+
+/// Which path ran: the sign-function path names its first stage "eigenvalues".
+fn took_sign_path(r: &Reduction) -> bool {
+    r.quality
+        .stage_seconds
+        .iter()
+        .any(|(s, _)| *s == "eigenvalues")
+}
+
+/// Hankel values of the two paths: relative difference ≤ `tolerance` for σ > 1e-8·σ₁ (below,
+/// both are dominated by the factors' rounding, ε‖X‖ normwise).
+fn assert_same_hankel_values(sign: &Reduction, schur: &Reduction, tolerance: f64, what: &str) {
+    let (s, h) = (
+        &sign.quality.hankel_singular_values,
+        &schur.quality.hankel_singular_values,
+    );
+    assert_eq!(s.len(), h.len(), "{what}");
+    let first = h[0];
+    let mut compared = 0;
+    for k in 0..h.len() {
+        if h[k] > 1e-8 * first {
+            let gap = (s[k] - h[k]).abs() / h[k];
+            assert!(
+                gap <= tolerance,
+                "{what}: σ_{k} {:e} vs {:e} ({gap:e})",
+                s[k],
+                h[k]
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 10, "{what}: only {compared} values compared");
+}
+
+/// The sign-function factors of the dense model solve both Lyapunov equations to the
+/// rounding level: ‖A X + X Aᵀ + B Bᵀ‖_F/(2‖A‖_F‖X‖_F + ‖B Bᵀ‖_F) ≤ n·ε (the normwise backward
+/// error a backward-stable solver commits, p(n)·ε with p(n) = n), likewise for Y.
+#[test]
+fn sign_function_factors_solve_the_lyapunov_equations() {
+    for n in [200, 500, 1000] {
+        let m = dense_model(n, 24 + n as u64);
+        let (z, l) = gramian_factors(m.a.as_ref(), m.b.as_ref(), m.c.as_ref(), &NoMonitor).unwrap();
+        let relative = |a: &Mat<f64>, x: &Mat<f64>, q: &Mat<f64>| {
+            let residual = a * x + x * a.transpose() + q;
+            residual.norm_l2() / (2.0 * a.norm_l2() * x.norm_l2() + q.norm_l2())
+        };
+        let x = &z * z.transpose();
+        let y = &l * l.transpose();
+        let rx = relative(&m.a, &x, &(&m.b * m.b.transpose()));
+        let ry = relative(&m.a.transpose().to_owned(), &y, &(m.c.transpose() * &m.c));
+        eprintln!(
+            "n {n}: residuals {rx:.1e} {ry:.1e}, ranks {} {}",
+            z.ncols(),
+            l.ncols()
+        );
+        let bound = n as f64 * f64::EPSILON;
+        assert!(rx <= bound && ry <= bound, "n {n}: {rx:e} {ry:e}");
+        assert!(z.ncols() < n && l.ncols() < n, "low-rank factors");
+    }
+}
+
+/// Hankel values of the sign-function path against Hammarling's on the Schur form, at 200 and
+/// 500 states (relative 1e-10 above 1e-8·σ₁), and the reduced models' H2 errors alike.
+#[test]
+fn sign_function_path_matches_hammarling() {
+    for n in [200, 500] {
+        let model = dense_model(n, 24 + n as u64);
+        let (sign, schur) = (bt_path(&model, 20, true), bt_path(&model, 20, false));
+        assert!(took_sign_path(&sign) && !took_sign_path(&schur));
+        assert_same_hankel_values(&sign, &schur, 1e-10, &format!("n {n}"));
+        let (e_sign, e_schur) = (sign.quality.h2_error, schur.quality.h2_error);
+        eprintln!("n {n}: H2 errors {e_sign:.9e} (sign) {e_schur:.9e} (Hammarling)");
+        assert!((e_sign - e_schur).abs() <= 1e-6 * e_schur, "n {n}");
+        assert!(stable_poles(&sign.model));
+        assert_eq!(sign.quality.unstable_states_kept, 0);
+    }
+}
+
+/// At 20 states the sign-function path (forced) reduces like Hammarling's, and `reduce` itself
+/// takes Hammarling's below DENSE_MIN_ORDER.
+#[test]
+fn sign_function_path_forced_on_a_small_model() {
+    let model = dense_model(20, 3);
+    let (sign, schur) = (bt_path(&model, 6, true), bt_path(&model, 6, false));
+    assert!(took_sign_path(&sign));
+    assert_same_hankel_values(&sign, &schur, 1e-10, "n 20");
+    let default = bt(&model, TargetOrder::Order(6)).unwrap();
+    assert!(!took_sign_path(&default));
+    assert_eq!(
+        default.quality.hankel_singular_values,
+        schur.quality.hankel_singular_values
+    );
+}
+
+/// Above DENSE_MIN_ORDER, a model with unstable poles (a real one and a complex pair) goes the
+/// Schur way and keeps them exactly, as below it.
+#[test]
+fn unstable_poles_of_a_large_model_are_kept_exactly() {
+    let n = DENSE_MIN_ORDER + 40;
+    let mut rng = Rng::new(31);
+    let mut model = dense_model(n, 31);
+    // A = [[A₁₁, A₁₂], [0, U]] has the poles of A₁₁ and exactly those of the unstable corner U
+    let unstable = [[0.5, 0.0, 0.0], [0.0, 0.2, 1.0], [0.0, -1.0, 0.2]];
+    for i in 0..3 {
+        for j in 0..3 {
+            model.a[(n - 3 + i, n - 3 + j)] = unstable[i][j];
+        }
+        for j in 0..n - 3 {
+            model.a[(n - 3 + i, j)] = 0.0;
+        }
+    }
+    let q = orthonormal_columns(Mat::from_fn(n, n, |_, _| rng.normal()).as_ref());
+    let rotated = StateSpace {
+        a: q.transpose() * &model.a * &q,
+        b: q.transpose() * &model.b,
+        c: &model.c * &q,
+        ..model.clone()
+    };
+    let r = bt(&rotated, TargetOrder::Order(10)).unwrap();
+    assert!(!took_sign_path(&r));
+    assert_eq!(r.quality.unstable_states_kept, 3);
+    assert_eq!(r.quality.states, 13);
+    let poles = aerorom::numerics::linalg::eigen::eigenvalues(r.model.a.as_ref()).unwrap();
+    for expected in [c64::new(0.5, 0.0), c64::new(0.2, 1.0), c64::new(0.2, -1.0)] {
+        let nearest = poles
+            .iter()
+            .map(|p| (p - expected).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-9, "{expected}: nearest pole {nearest:e} away");
+    }
+}
+
+/// Ugly inputs through the sign-function path: lightly damped poles (ζ = 1e-3, Re λ down to
+/// −1e-3, a thousandth of ‖A‖ from the axis after scaling) and the model scaled by 1e±150.
+#[test]
+fn sign_function_path_ugly_inputs() {
+    let mut rng = Rng::new(41);
+    let base = rotated(&lightly_damped(&mut rng, 110, 1e-3), &mut rng);
+    let (sign, schur) = (bt_path(&base, 12, true), bt_path(&base, 12, false));
+    assert!(took_sign_path(&sign));
+    assert_same_hankel_values(&sign, &schur, 1e-8, "lightly damped");
+    for factor in [1e150, 1e-150] {
+        let mut scaled = base.clone();
+        scaled.b = &base.b * faer::Scale(factor);
+        scaled.c = &base.c * faer::Scale(factor);
+        scaled.a = &base.a * faer::Scale(factor.sqrt());
+        let q = bt_path(&scaled, 12, true).quality;
+        assert!(
+            (q.h2_error - sign.quality.h2_error).abs() < 1e-8 * sign.quality.h2_error,
+            "factor {factor:e}: {} vs {}",
+            q.h2_error,
+            sign.quality.h2_error
+        );
+        let expected = sign.quality.hankel_singular_values[0] * factor * factor / factor.sqrt();
+        let found = q.hankel_singular_values[0];
+        assert!(
+            (found - expected).abs() < 1e-8 * expected,
+            "{found:e} vs {expected:e}"
+        );
+    }
+}
+
+/// `modes` modes at 1…10 rad/s with damping ratio ζ, 2 inputs and outputs.
+fn lightly_damped(rng: &mut Rng, modes: usize, zeta: f64) -> StateSpace {
+    let mut m = structural(rng, modes, 2, 2);
+    for k in 0..modes {
+        let omega = 1.0 + 9.0 * k as f64 / modes as f64;
+        let (re, im) = (-zeta * omega, omega * (1.0 - zeta * zeta).sqrt());
+        m.a[(2 * k, 2 * k)] = re;
+        m.a[(2 * k + 1, 2 * k + 1)] = re;
+        m.a[(2 * k, 2 * k + 1)] = im;
+        m.a[(2 * k + 1, 2 * k)] = -im;
+    }
+    m
 }
