@@ -173,8 +173,9 @@ pub struct ReductionQuality {
     /// `irka`, `frequency_limited`: whether the interpolation points moved less than
     /// `convergence_tolerance` before `max_iterations`; null for balanced truncation.
     pub converged: Option<bool>,
-    /// Wall time of each stage in seconds (Schur, Lyapunov, SVD, projection, errors), by stage
-    /// name.
+    /// Wall time of each stage in seconds, by stage name: Schur, Lyapunov, SVD, projection,
+    /// errors; for a large stable dense model (the sign-function path) eigenvalues in place of
+    /// Schur.
     pub stage_seconds: BTreeMap<String, f64>,
 }
 
