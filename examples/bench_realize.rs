@@ -5,6 +5,11 @@
 //! Cases: random40 with block and with svd directions, and a synthetic irrational 3 × 2 set of
 //! 2000 frequencies (a flexible model with an input delay, paper 004 §2) with svd directions.
 //! For each: median wall time over repetitions, the time per stage, and the accuracy reached.
+//!
+//! cargo run --release --example bench_realize -- --pymor PYTHON
+//!
+//! also runs pyMOR's Loewner reductor (examples/bench_loewner_pymor.py, with the PYTHON of a
+//! venv that has pymor) on the 1000-point delayed set in the same run and prints the ratio.
 
 #[path = "common/delayed.rs"]
 mod delayed;
@@ -43,7 +48,8 @@ const STAGES: [(f64, &str); 5] = [
     (1.0, "quality"),
 ];
 
-fn bench(label: &str, data: &FrequencyData, options: &RealizeOptions, repetitions: usize) {
+/// The median wall time in seconds.
+fn bench(label: &str, data: &FrequencyData, options: &RealizeOptions, repetitions: usize) -> f64 {
     let mut totals = Vec::new();
     let mut stages = vec![Vec::new(); STAGES.len()];
     let mut quality = None;
@@ -93,6 +99,47 @@ fn bench(label: &str, data: &FrequencyData, options: &RealizeOptions, repetition
             breakdown.join(", ")
         );
     }
+    total.as_secs_f64()
+}
+
+/// pyMOR on the same data and tolerance: its JSON line, or why not.
+fn pymor(python: &str, data: &FrequencyData, tolerance: f64) -> Result<serde_json::Value, String> {
+    let values = &data.samples[0].values;
+    let part = |f: fn(&faer::c64) -> f64| -> Vec<Vec<Vec<f64>>> {
+        values
+            .iter()
+            .map(|h| {
+                (0..h.nrows())
+                    .map(|i| (0..h.ncols()).map(|j| f(&h[(i, j)])).collect())
+                    .collect()
+            })
+            .collect()
+    };
+    let body = serde_json::json!({
+        "omega": data.angular_frequencies(),
+        "re": part(|z| z.re),
+        "im": part(|z| z.im),
+    });
+    let path = std::env::temp_dir().join(format!("bench_loewner_{}.json", std::process::id()));
+    std::fs::write(&path, body.to_string()).map_err(|e| e.to_string())?;
+    let script = format!(
+        "{}/examples/bench_loewner_pymor.py",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let out = std::process::Command::new(python)
+        .args([
+            &script,
+            &path.display().to_string(),
+            &tolerance.to_string(),
+            "3",
+        ])
+        .output()
+        .map_err(|e| e.to_string())?;
+    let _ = std::fs::remove_file(&path);
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())
 }
 
 fn load(name: &str) -> FrequencyData {
@@ -129,10 +176,28 @@ fn main() {
         3,
     );
     let delayed1000 = delayed_flexible(1000);
-    bench(
+    let ours = bench(
         "delayed flexible 3 × 2, 1000 points, svd directions",
         &delayed1000,
         &svd_irrational,
         3,
     );
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(python) = args
+        .iter()
+        .position(|a| a == "--pymor")
+        .and_then(|i| args.get(i + 1))
+    {
+        match pymor(python, &delayed1000, svd_irrational.tolerance) {
+            Ok(v) => println!(
+                "pyMOR {} LoewnerReductor (full MIMO, even-odd, conjugate), same set and tol: {:.1} ms median of 3, order {}, error {:.2e}; aerorom / pyMOR = {:.3}",
+                v["pymor"].as_str().unwrap_or("?"),
+                v["seconds"].as_f64().unwrap_or(f64::NAN) * 1e3,
+                v["order"],
+                v["error"].as_f64().unwrap_or(f64::NAN),
+                ours / v["seconds"].as_f64().unwrap_or(f64::NAN)
+            ),
+            Err(e) => println!("pyMOR did not run: {e}"),
+        }
+    }
 }

@@ -6,8 +6,11 @@ use std::fmt;
 
 use faer::{c64, Mat};
 use serde::de::{DeserializeSeed, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use utoipa::ToSchema;
 
+use crate::contract::names::FrequencyUnit as UnitName;
 use crate::contract::problem::Errors;
 use crate::contract::stream::{Array3, Array3Seed, Number, NumberListSeed, NumberSeed};
 use crate::contract::Problem;
@@ -676,7 +679,7 @@ fn one_sample(
         errors.push(field, message);
     }
     let mach = sample_mach(sample.mach, &prefix, parametric, errors);
-    let mut parts = Vec::with_capacity(2);
+    let mut parts: Vec<Array3> = Vec::with_capacity(2);
     for (part, array) in [("re", sample.re), ("im", sample.im)] {
         let field = format!("{prefix}.{part}");
         let Some(array) = array else {
@@ -708,6 +711,19 @@ fn one_sample(
             }
             (Some(found), None) => *shape = Some(found),
             _ => {}
+        }
+        // Without valid `frequencies` the count is checked against `re`'s instead.
+        if let Some(first) = parts.first().filter(|_| n_frequencies.is_none()) {
+            if array.count != first.count {
+                errors.push(
+                    field,
+                    format!(
+                        "expected {} frequencies (as {prefix}.re), found {}",
+                        first.count, array.count
+                    ),
+                );
+                return None;
+            }
         }
         parts.push(array);
     }
@@ -830,5 +846,212 @@ fn names(
             }
             Some(names)
         }
+    }
+}
+
+// The documented shapes of a dataset body. The body is read by the streaming seed above
+// (no tree of every number, every problem at its path); these types are what the document
+// describes, what the OP4 reader writes, and a test checks that serde reads them alike.
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Parameter {
+    Mach,
+}
+
+/// The one sample set of a dataset without a parameter: H at every frequency.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SampleInput {
+    /// `[n_frequencies][n_outputs][n_inputs]`
+    pub re: Vec<Vec<Vec<f64>>>,
+    /// Same shape as `re`.
+    pub im: Vec<Vec<Vec<f64>>>,
+}
+
+/// One sample set of a parametric dataset: H at every frequency at one Mach number.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MachSampleInput {
+    /// Distinct across the samples.
+    #[schema(minimum = 0.0, exclusive_maximum = 1.0)]
+    pub mach: f64,
+    /// `[n_frequencies][n_outputs][n_inputs]`
+    pub re: Vec<Vec<Vec<f64>>>,
+    /// Same shape as `re`.
+    pub im: Vec<Vec<Vec<f64>>>,
+}
+
+/// Body of `POST /v1/datasets` (and of `GET /v1/datasets/{id}/data`): one frequency response,
+/// or a parametric dataset of one response per Mach number. Every sample has one entry per
+/// frequency, of n_outputs rows of n_inputs numbers (the same for all samples), which JSON
+/// Schema cannot say: a body with other lengths is a 422 naming the sample. The parametric
+/// variant comes first and requires `parameter`, which the other does not have: a client that
+/// tries the variants in order (as generated clients do) reads each body as its own kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum DatasetInput {
+    Parametric(ParametricDataset),
+    Response(ResponseDataset),
+}
+
+/// A dataset of one frequency response.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "name": "first-order lag", "description": "H(s) = 1/(s + 1) at three frequencies",
+    "inputs": ["u"], "outputs": ["y"], "frequency_unit": "rad/s",
+    "frequencies": [0.0, 1.0, 10.0],
+    "samples": [{"re": [[[1.0]], [[0.5]], [[0.0099009901]]],
+                 "im": [[[0.0]], [[-0.5]], [[-0.099009901]]]}]
+}))]
+pub struct ResponseDataset {
+    #[schema(min_length = 1)]
+    pub name: String,
+    pub description: Option<String>,
+    /// Optional input names; the length must be n_inputs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<Vec<String>>,
+    /// Optional output names; the length must be n_outputs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outputs: Option<Vec<String>>,
+    pub frequency_unit: UnitName,
+    /// At least 2, finite, non-negative, strictly increasing.
+    #[schema(min_items = 2)]
+    pub frequencies: Vec<f64>,
+    #[schema(min_items = 1, max_items = 1)]
+    pub samples: Vec<SampleInput>,
+}
+
+/// A parametric dataset: one frequency response per Mach number, on common frequencies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "name": "lag over Mach", "frequency_unit": "reduced", "frequencies": [0.0, 1.0],
+    "parameter": "mach",
+    "samples": [
+        {"mach": 0.3, "re": [[[1.0]], [[0.5]]], "im": [[[0.0]], [[-0.5]]]},
+        {"mach": 0.6, "re": [[[1.2]], [[0.6]]], "im": [[[0.0]], [[-0.6]]]}
+    ]
+}))]
+pub struct ParametricDataset {
+    #[schema(min_length = 1)]
+    pub name: String,
+    pub description: Option<String>,
+    /// Optional input names; the length must be n_inputs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<Vec<String>>,
+    /// Optional output names; the length must be n_outputs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outputs: Option<Vec<String>>,
+    pub frequency_unit: UnitName,
+    /// At least 2, finite, non-negative, strictly increasing.
+    #[schema(min_items = 2)]
+    pub frequencies: Vec<f64>,
+    pub parameter: Parameter,
+    /// Two or more, with distinct Mach numbers.
+    #[schema(min_items = 2)]
+    pub samples: Vec<MachSampleInput>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn refused_fields(body: &str) -> Vec<String> {
+        match parse_dataset(body.as_bytes(), DatasetLimits::default()) {
+            Ok(_) => panic!("accepted: {body}"),
+            Err(p) => p.errors.iter().map(|e| e.field.clone()).collect(),
+        }
+    }
+
+    /// Found by schemathesis: with invalid `frequencies` the sample's `re` and `im` were
+    /// not compared, and an `im` shorter than `re` indexed past its end.
+    #[test]
+    fn im_shorter_than_re_is_named_when_frequencies_are_invalid() {
+        let body = r#"{"frequencies": [0.0, 0.0, 0.0], "frequency_unit": "hz", "name": "x",
+            "parameter": "mach", "samples": [{"im": [], "mach": 0.0, "re": [[[0.0, 0.0]]]},
+            {"im": [], "mach": 0.0, "re": [[]]}], "description": null}"#;
+        let fields = refused_fields(body);
+        assert!(fields.contains(&"frequencies[1]".to_string()), "{fields:?}");
+        assert!(fields.contains(&"samples[0].im".to_string()), "{fields:?}");
+    }
+
+    /// Every pairing of short, empty and ragged `re`/`im` arrays, with valid and invalid
+    /// frequencies, is refused with a field path and never panics.
+    #[test]
+    fn ragged_sample_arrays_are_refused_without_panicking() {
+        let arrays = [
+            "[]",
+            "[[]]",
+            "[[[]]]",
+            "[[[1.0]]]",
+            "[[[1.0, 2.0]]]",
+            "[[[1.0]], [[2.0]]]",
+        ];
+        for frequencies in ["[1.0, 2.0]", "[2.0, 1.0]", "[1.0]"] {
+            for re in arrays {
+                for im in arrays {
+                    let body = format!(
+                        r#"{{"name": "x", "frequency_unit": "hz", "frequencies": {frequencies},
+                        "samples": [{{"re": {re}, "im": {im}}}]}}"#
+                    );
+                    let Err(problem) = parse_dataset(body.as_bytes(), DatasetLimits::default())
+                    else {
+                        // Two frequencies, 1 × 1 each, is the one valid combination.
+                        assert_eq!((frequencies, re, im), ("[1.0, 2.0]", arrays[5], arrays[5]));
+                        continue;
+                    };
+                    assert!(!problem.errors.is_empty(), "{body}: {}", problem.detail);
+                }
+            }
+        }
+    }
+
+    fn reference(name: &str) -> String {
+        let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
+        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+    }
+
+    /// The documented types read every dataset the seed accepts as the same variant, and
+    /// what they write back, the seed reads into the same numbers.
+    #[test]
+    fn documented_types_and_the_seed_read_datasets_alike() {
+        let small = r#"{"name": "lag", "description": null, "inputs": ["u"], "outputs": ["y"],
+            "frequency_unit": "rad/s", "frequencies": [0.0, 1.0],
+            "samples": [{"re": [[[1.0]], [[0.5]]], "im": [[[0.0]], [[-0.5]]]}]}"#;
+        for text in [
+            small.to_string(),
+            reference("random40.json"),
+            reference("possio_train.json"),
+        ] {
+            let seed = parse_dataset(text.as_bytes(), DatasetLimits::default()).unwrap();
+            let typed: DatasetInput = serde_json::from_str(&text).unwrap();
+            let parametric = matches!(typed, DatasetInput::Parametric(_));
+            assert_eq!(parametric, seed.parameter.is_some());
+            let written = serde_json::to_string(&typed).unwrap();
+            let again = parse_dataset(written.as_bytes(), DatasetLimits::default()).unwrap();
+            assert_eq!(again.mach, seed.mach);
+            assert_eq!(again.inputs, seed.inputs);
+            assert_eq!(again.data.frequencies, seed.data.frequencies);
+            for (a, b) in again.data.samples.iter().zip(&seed.data.samples) {
+                for (x, y) in a.values.iter().zip(&b.values) {
+                    assert_eq!(x, y);
+                }
+            }
+        }
+    }
+
+    /// A parametric body is never read as the other variant (generated clients try the
+    /// variants in order), and an unknown field is refused by both readers.
+    #[test]
+    fn the_variants_are_told_apart_and_unknown_fields_refused() {
+        let text = reference("possio_train.json");
+        let mut v: Value = serde_json::from_str(&text).unwrap();
+        assert!(serde_json::from_value::<ResponseDataset>(v.clone()).is_err());
+        v["colour"] = Value::from("red");
+        assert!(serde_json::from_value::<DatasetInput>(v.clone()).is_err());
+        let body = serde_json::to_vec(&v).unwrap();
+        assert!(parse_dataset(&body, DatasetLimits::default()).is_err());
     }
 }

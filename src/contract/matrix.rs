@@ -1,67 +1,76 @@
-//! Matrices as arrays of rows (API.md conventions), read with field paths for every problem.
+//! Matrices as arrays of rows (API.md conventions), checked with a field path for every problem.
+
+use std::fmt;
 
 use faer::Mat;
+use serde::de::{self, Deserializer, Visitor};
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::contract::problem::Errors;
 
-/// A number, or why it is not one (a string such as "NaN" in its place counts as not finite).
-pub fn finite_number(v: &Value) -> Result<f64, &'static str> {
-    match v {
-        Value::Number(n) => n.as_f64().filter(|x| x.is_finite()).ok_or("not finite"),
-        Value::String(_) => Err("not finite"),
-        _ => Err("must be a number"),
+/// A matrix entry of a typed body: a JSON number. A string in its place (the lenient reader
+/// passes `NaN`, `Infinity` and out-of-range numbers as strings) is refused as not finite.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Entry(pub f64);
+
+impl<'de> Deserialize<'de> for Entry {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Entry, D::Error> {
+        struct EntryVisitor;
+        impl Visitor<'_> for EntryVisitor {
+            type Value = Entry;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a finite number")
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Entry, E> {
+                if x.is_finite() {
+                    Ok(Entry(x))
+                } else {
+                    Err(E::custom("not finite"))
+                }
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Entry, E> {
+                Ok(Entry(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Entry, E> {
+                Ok(Entry(x as f64))
+            }
+            fn visit_str<E: de::Error>(self, _: &str) -> Result<Entry, E> {
+                Err(E::custom("not finite"))
+            }
+        }
+        deserializer.deserialize_any(EntryVisitor)
     }
 }
 
-/// Reads a real matrix. `rows`/`cols` fix the expected shape where the context knows it; a
-/// matrix with no rows is `[]` whatever its column count.
-pub fn read_matrix(
-    v: &Value,
+/// A typed matrix as its rows: every row as long as the first (or `cols`), `rows` of them
+/// where the context fixes it; a matrix with no rows is `[]` whatever its column count.
+pub fn matrix_from_rows(
+    list: &[Vec<Entry>],
     field: &str,
     rows: Option<usize>,
     cols: Option<usize>,
     errors: &mut Errors,
 ) -> Option<Mat<f64>> {
-    let Some(list) = v.as_array() else {
-        errors.push(field, "must be an array of rows");
-        return None;
-    };
     if let Some(r) = rows {
         if list.len() != r {
             errors.push(field, format!("expected {r} rows, found {}", list.len()));
             return None;
         }
     }
-    let width = cols.or_else(|| list.first().and_then(|r| r.as_array()).map(|r| r.len()));
-    let width = width.unwrap_or(0);
-    let mut m = Mat::<f64>::zeros(list.len(), width);
+    let width = cols.or_else(|| list.first().map(Vec::len)).unwrap_or(0);
     let mut ok = true;
     for (i, row) in list.iter().enumerate() {
-        let Some(entries) = row.as_array() else {
-            errors.push(format!("{field}[{i}]"), "must be an array");
-            ok = false;
-            continue;
-        };
-        if entries.len() != width {
+        if row.len() != width {
             errors.push(
                 format!("{field}[{i}]"),
-                format!("expected {width} columns, found {}", entries.len()),
+                format!("expected {width} columns, found {}", row.len()),
             );
             ok = false;
-            continue;
-        }
-        for (j, x) in entries.iter().enumerate() {
-            match finite_number(x) {
-                Ok(x) => m[(i, j)] = x,
-                Err(message) => {
-                    errors.push(format!("{field}[{i}][{j}]"), message);
-                    ok = false;
-                }
-            }
         }
     }
-    ok.then_some(m)
+    ok.then(|| Mat::from_fn(list.len(), width, |i, j| list[i][j].0))
 }
 
 pub fn matrix_json(m: &Mat<f64>) -> Value {

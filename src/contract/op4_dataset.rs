@@ -12,9 +12,11 @@
 
 use serde::Deserialize;
 
-use serde_json::{json, Value};
-
-use crate::contract::dataset::{parse_dataset, Dataset, DatasetLimits};
+use crate::contract::dataset::{
+    parse_dataset, Dataset, DatasetInput, DatasetLimits, MachSampleInput, Parameter,
+    ParametricDataset, ResponseDataset, SampleInput,
+};
+use crate::contract::names::FrequencyUnit as UnitName;
 use crate::contract::Problem;
 use crate::formats::op4::{read_op4, Op4Matrix};
 
@@ -139,7 +141,7 @@ pub fn op4_dataset(
         Op4Layout::Wide { k, mach } => wide_blocks(q, k, mach.as_deref().unwrap_or_default(), f)?,
         Op4Layout::Records { mkaero } => record_blocks(&records, mkaero, f)?,
     };
-    let body = dataset_json(q, &blocks, request.name.as_deref());
+    let body = dataset_body(q, &blocks, request.name.as_deref());
     let text = serde_json::to_string(&body)
         .map_err(|e| Problem::new(500, "internal error", e.to_string()))?;
     let (k_field, mach_field) = match request.layout {
@@ -329,7 +331,7 @@ fn check_shape(q: &Op4Matrix, n_k: usize, n_mach: usize, f: &Op4Fields) -> Resul
 }
 
 /// The dataset as `POST /v1/datasets` takes it.
-fn dataset_json(q: &Op4Matrix, blocks: &Blocks, name: Option<&str>) -> Value {
+fn dataset_body(q: &Op4Matrix, blocks: &Blocks, name: Option<&str>) -> DatasetInput {
     let n_h = blocks.n_h;
     let block = |b: usize, part: usize| -> Vec<Vec<Vec<f64>>> {
         blocks.at[b]
@@ -369,27 +371,42 @@ fn dataset_json(q: &Op4Matrix, blocks: &Blocks, name: Option<&str>) -> Value {
             q.name, q.ncols
         )
     };
-    let mut body = json!({
-        "name": name,
-        "frequency_unit": "reduced",
-        "frequencies": blocks.k,
-    });
-    let machs = &blocks.machs;
-    if machs.len() > 1 {
-        body["parameter"] = json!("mach");
-        body["samples"] = machs
-            .iter()
-            .enumerate()
-            .map(|(b, &m)| json!({"mach": m, "re": block(b, 0), "im": block(b, 1)}))
-            .collect();
-    } else {
-        if let Some(m) = machs.first() {
-            description.push_str(&format!(", at Mach {m}"));
+    let frequencies = blocks.k.clone();
+    match blocks.machs.as_slice() {
+        [_, _, ..] => DatasetInput::Parametric(ParametricDataset {
+            name,
+            description: Some(description),
+            inputs: None,
+            outputs: None,
+            frequency_unit: UnitName::Reduced,
+            frequencies,
+            parameter: Parameter::Mach,
+            samples: (0..blocks.machs.len())
+                .map(|b| MachSampleInput {
+                    mach: blocks.machs[b],
+                    re: block(b, 0),
+                    im: block(b, 1),
+                })
+                .collect(),
+        }),
+        machs => {
+            if let Some(m) = machs.first() {
+                description.push_str(&format!(", at Mach {m}"));
+            }
+            DatasetInput::Response(ResponseDataset {
+                name,
+                description: Some(description),
+                inputs: None,
+                outputs: None,
+                frequency_unit: UnitName::Reduced,
+                frequencies,
+                samples: vec![SampleInput {
+                    re: block(0, 0),
+                    im: block(0, 1),
+                }],
+            })
         }
-        body["samples"] = json!([{"re": block(0, 0), "im": block(0, 1)}]);
     }
-    body["description"] = json!(description);
-    body
 }
 
 /// The dataset's own field names in terms of the request: frequencies are `k`, Mach values

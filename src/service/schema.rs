@@ -1,26 +1,16 @@
-//! The JSON shapes of API.md as Rust types for the OpenAPI document.
-//!
-//! Response types the service builds itself (summaries, jobs, pages) are the real serialized
-//! types. Bodies that the contract layer parses or produces (datasets, model imports, state
-//! spaces, evaluations, options) are described here for the document only: the contract
-//! layer is the truth for their validation.
-
-#![allow(dead_code)]
+//! The service's own responses (health, summaries, jobs, pages) as the types it serializes.
+//! Bodies that the contract layer reads or writes (datasets, model imports, options, state
+//! spaces, evaluations) are typed in `src/contract`.
 
 use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
+use crate::contract::dataset::Parameter;
 use crate::contract::names::{Form, FrequencyUnit, TimeDomain};
 pub use crate::contract::problem::{FieldError, Problem};
 use crate::contract::quality::Quality;
 use crate::service::store::{timestamp, DatasetRecord, JobRecord, ModelRecord};
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Parameter {
-    Mach,
-}
 
 #[derive(Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -61,97 +51,6 @@ pub enum HealthStatus {
 #[derive(Serialize, ToSchema)]
 pub struct Health {
     pub status: HealthStatus,
-}
-
-/// The one sample set of a dataset without a parameter: H at every frequency.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SampleInput {
-    /// `[n_frequencies][n_outputs][n_inputs]`
-    pub re: Vec<Vec<Vec<f64>>>,
-    /// Same shape as `re`.
-    pub im: Vec<Vec<Vec<f64>>>,
-}
-
-/// One sample set of a parametric dataset: H at every frequency at one Mach number.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct MachSampleInput {
-    /// Distinct across the samples.
-    #[schema(minimum = 0.0, exclusive_maximum = 1.0)]
-    pub mach: f64,
-    /// `[n_frequencies][n_outputs][n_inputs]`
-    pub re: Vec<Vec<Vec<f64>>>,
-    /// Same shape as `re`.
-    pub im: Vec<Vec<Vec<f64>>>,
-}
-
-/// Body of `POST /v1/datasets` (and of `GET /v1/datasets/{id}/data`): one frequency response,
-/// or a parametric dataset of one response per Mach number. Every sample has one entry per
-/// frequency, of n_outputs rows of n_inputs numbers (the same for all samples), which JSON
-/// Schema cannot say: a body with other lengths is a 422 naming the sample. The parametric
-/// variant comes first and requires `parameter`, which the other does not have: a client that
-/// tries the variants in order (as generated clients do) reads each body as its own kind.
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum DatasetInput {
-    Parametric(ParametricDataset),
-    Response(ResponseDataset),
-}
-
-/// A dataset of one frequency response.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({
-    "name": "first-order lag", "description": "H(s) = 1/(s + 1) at three frequencies",
-    "inputs": ["u"], "outputs": ["y"], "frequency_unit": "rad/s",
-    "frequencies": [0.0, 1.0, 10.0],
-    "samples": [{"re": [[[1.0]], [[0.5]], [[0.0099009901]]],
-                 "im": [[[0.0]], [[-0.5]], [[-0.099009901]]]}]
-}))]
-pub struct ResponseDataset {
-    #[schema(min_length = 1)]
-    pub name: String,
-    pub description: Option<String>,
-    /// Optional input names; the length must be n_inputs.
-    pub inputs: Option<Vec<String>>,
-    /// Optional output names; the length must be n_outputs.
-    pub outputs: Option<Vec<String>>,
-    pub frequency_unit: FrequencyUnit,
-    /// At least 2, finite, non-negative, strictly increasing.
-    #[schema(min_items = 2)]
-    pub frequencies: Vec<f64>,
-    #[schema(min_items = 1, max_items = 1)]
-    pub samples: Vec<SampleInput>,
-}
-
-/// A parametric dataset: one frequency response per Mach number, on common frequencies.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({
-    "name": "lag over Mach", "frequency_unit": "reduced", "frequencies": [0.0, 1.0],
-    "parameter": "mach",
-    "samples": [
-        {"mach": 0.3, "re": [[[1.0]], [[0.5]]], "im": [[[0.0]], [[-0.5]]]},
-        {"mach": 0.6, "re": [[[1.2]], [[0.6]]], "im": [[[0.0]], [[-0.6]]]}
-    ]
-}))]
-pub struct ParametricDataset {
-    #[schema(min_length = 1)]
-    pub name: String,
-    pub description: Option<String>,
-    /// Optional input names; the length must be n_inputs.
-    pub inputs: Option<Vec<String>>,
-    /// Optional output names; the length must be n_outputs.
-    pub outputs: Option<Vec<String>>,
-    pub frequency_unit: FrequencyUnit,
-    /// At least 2, finite, non-negative, strictly increasing.
-    #[schema(min_items = 2)]
-    pub frequencies: Vec<f64>,
-    pub parameter: Parameter,
-    /// Two or more, with distinct Mach numbers.
-    #[schema(min_items = 2)]
-    pub samples: Vec<MachSampleInput>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -197,119 +96,6 @@ pub struct DatasetPage {
     pub items: Vec<DatasetSummary>,
     /// Pass as `?cursor=` for the next page; null on the last page.
     pub next_cursor: Option<String>,
-}
-
-/// Body of `POST /v1/models`: a state-space model to import, in continuous or discrete time.
-/// Matrices are arrays of rows: A is n × n with n ≥ 1, B n × m, C p × n, D (and D1, D2) p × m,
-/// E n × n, with m, p ≥ 1 (sizes JSON Schema cannot relate: other sizes are a 422 naming the
-/// matrix).
-#[derive(Serialize, ToSchema)]
-#[serde(untagged)]
-pub enum ModelImport {
-    Continuous(ContinuousModelImport),
-    Discrete(DiscreteModelImport),
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ContinuousTime {
-    Continuous,
-}
-
-#[derive(Serialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum DiscreteTime {
-    Discrete,
-}
-
-/// The JSON null (a field that must be null or absent).
-fn null_schema() -> utoipa::openapi::Object {
-    utoipa::openapi::ObjectBuilder::new()
-        .schema_type(utoipa::openapi::schema::Type::Null)
-        .build()
-}
-
-/// A continuous-time model: H(s) = C (sE − A)⁻¹ B + D + D1 s + D2 s².
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({
-    "name": "controller", "time": "continuous", "sampling_time": null, "frequency_unit": "rad/s",
-    "inputs": ["y1", "y2"], "outputs": ["u1", "u2"], "E": null,
-    "A": [[-1.0, 0.0], [0.0, -2.0]], "B": [[1.0, 0.0], [0.0, 1.0]],
-    "C": [[1.0, 0.0], [0.0, 1.0]], "D": [[0.0, 0.0], [0.0, 0.0]], "D1": null, "D2": null
-}))]
-pub struct ContinuousModelImport {
-    #[schema(min_length = 1, pattern = "\\S")]
-    pub name: String,
-    /// Absent: continuous.
-    pub time: Option<ContinuousTime>,
-    /// Null or absent in continuous time.
-    #[schema(schema_with = null_schema)]
-    pub sampling_time: Option<f64>,
-    pub frequency_unit: Option<FrequencyUnit>,
-    pub inputs: Option<Vec<String>>,
-    pub outputs: Option<Vec<String>>,
-    /// Null or omitted: the identity.
-    #[serde(rename = "E")]
-    pub e: Option<Vec<Vec<f64>>>,
-    #[serde(rename = "A")]
-    #[schema(min_items = 1)]
-    pub a: Vec<Vec<f64>>,
-    #[serde(rename = "B")]
-    #[schema(min_items = 1)]
-    pub b: Vec<Vec<f64>>,
-    #[serde(rename = "C")]
-    #[schema(min_items = 1)]
-    pub c: Vec<Vec<f64>>,
-    /// Null or omitted: zero.
-    #[serde(rename = "D")]
-    pub d: Option<Vec<Vec<f64>>>,
-    #[serde(rename = "D1")]
-    pub d1: Option<Vec<Vec<f64>>>,
-    #[serde(rename = "D2")]
-    pub d2: Option<Vec<Vec<f64>>>,
-}
-
-/// A discrete-time model with sampling time h: H(z) = C (zE − A)⁻¹ B + D.
-#[derive(Serialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-#[schema(example = json!({
-    "name": "sampled lag", "time": "discrete", "sampling_time": 0.05, "frequency_unit": "rad/s",
-    "A": [[0.95]], "B": [[1.0]], "C": [[0.05]], "D": [[0.0]]
-}))]
-pub struct DiscreteModelImport {
-    #[schema(min_length = 1, pattern = "\\S")]
-    pub name: String,
-    pub time: DiscreteTime,
-    /// h in seconds.
-    #[schema(exclusive_minimum = 0.0)]
-    pub sampling_time: f64,
-    pub frequency_unit: Option<FrequencyUnit>,
-    pub inputs: Option<Vec<String>>,
-    pub outputs: Option<Vec<String>>,
-    /// Null or omitted: the identity.
-    #[serde(rename = "E")]
-    pub e: Option<Vec<Vec<f64>>>,
-    #[serde(rename = "A")]
-    #[schema(min_items = 1)]
-    pub a: Vec<Vec<f64>>,
-    #[serde(rename = "B")]
-    #[schema(min_items = 1)]
-    pub b: Vec<Vec<f64>>,
-    #[serde(rename = "C")]
-    #[schema(min_items = 1)]
-    pub c: Vec<Vec<f64>>,
-    /// Null or omitted: zero.
-    #[serde(rename = "D")]
-    pub d: Option<Vec<Vec<f64>>>,
-    /// Null or absent in discrete time.
-    #[serde(rename = "D1")]
-    #[schema(schema_with = null_schema)]
-    pub d1: Option<Vec<Vec<f64>>>,
-    /// Null or absent in discrete time.
-    #[serde(rename = "D2")]
-    #[schema(schema_with = null_schema)]
-    pub d2: Option<Vec<Vec<f64>>>,
 }
 
 #[derive(Serialize, ToSchema)]

@@ -5,6 +5,7 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 
+use crate::contract::dataset::DatasetInput;
 use crate::contract::dataset::DatasetLimits;
 use crate::contract::op4_dataset::{op4_request_from_query, OP4_CONTENT_TYPE};
 use crate::service::app::AppState;
@@ -13,7 +14,7 @@ use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::{DatasetBody, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
-use crate::service::schema::{DatasetInput, DatasetPage, DatasetSummary, Problem};
+use crate::service::schema::{DatasetPage, DatasetSummary, Problem};
 use crate::service::store::{Cursor, DeleteOutcome};
 
 #[utoipa::path(

@@ -10,6 +10,7 @@ use axum::Json;
 use serde_json::Value;
 
 use crate::contract::aeroelastic_options::{SimulateRequest, SimulateResponse};
+use crate::contract::import::ModelImport;
 use crate::contract::instance::{EvaluateRequest, EvaluateResponse, StateSpace};
 use crate::contract::names::Form;
 use crate::contract::state_space_export::{export_file_name, export_state_space, ExportFormat};
@@ -20,7 +21,7 @@ use crate::service::engine::{self, Instance};
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::{JsonBytes, PathId, QueryPairs};
 use crate::service::handlers::{finish_page, page_request, with_location};
-use crate::service::schema::{ModelImport, ModelPage, ModelSummary, Problem};
+use crate::service::schema::{ModelPage, ModelSummary, Problem};
 use crate::service::store::{Cursor, DeleteOutcome};
 
 #[utoipa::path(
