@@ -1,6 +1,7 @@
 """pyMOR's Loewner reductor on a dataset that bench_realize writes (issue 24 item 4's anchor).
 
-Usage: python bench_loewner_pymor.py DATA.json TOLERANCE REPETITIONS
+Usage: python bench_loewner_pymor.py DATA.json TOLERANCE REPETITIONS MIMO_HANDLING
+(MIMO_HANDLING: "full" for whole matrices, "random" for random tangential directions)
 DATA.json: {"omega": [...], "re": [N][p][m], "im": [N][p][m]}. Prints one JSON line: the
 median wall time of building the reductor and reducing (seconds), the order and the
 normalized error sqrt(sum ||H - Hr||_F^2 / sum ||H||_F^2) at the data's frequencies
@@ -17,6 +18,7 @@ from pymor.reductors.loewner import LoewnerReductor
 
 def main():
     path, tolerance, repetitions = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+    mimo = sys.argv[4]
     with open(path) as f:
         data = json.load(f)
     omega = np.array(data["omega"])
@@ -25,10 +27,9 @@ def main():
     times, rom = [], None
     for _ in range(repetitions):
         start = time.perf_counter()
-        # both halves of the data, each point with its conjugate (a real model), the
-        # full matrices of a MIMO set as pyMOR's tangential-free option
+        # both halves of the data, each point with its conjugate (a real model)
         reductor = LoewnerReductor(s, h, partitioning="even-odd", conjugate=True,
-                                   mimo_handling="full")
+                                   mimo_handling=mimo)
         rom = reductor.reduce(tol=tolerance)
         times.append(time.perf_counter() - start)
     hr = np.array([rom.transfer_function.eval_tf(sk) for sk in s])

@@ -103,7 +103,13 @@ fn bench(label: &str, data: &FrequencyData, options: &RealizeOptions, repetition
 }
 
 /// pyMOR on the same data and tolerance: its JSON line, or why not.
-fn pymor(python: &str, data: &FrequencyData, tolerance: f64) -> Result<serde_json::Value, String> {
+fn pymor(
+    python: &str,
+    data: &FrequencyData,
+    tolerance: f64,
+    mimo: &str,
+    repetitions: usize,
+) -> Result<serde_json::Value, String> {
     let values = &data.samples[0].values;
     let part = |f: fn(&faer::c64) -> f64| -> Vec<Vec<Vec<f64>>> {
         values
@@ -131,7 +137,8 @@ fn pymor(python: &str, data: &FrequencyData, tolerance: f64) -> Result<serde_jso
             &script,
             &path.display().to_string(),
             &tolerance.to_string(),
-            "3",
+            &repetitions.to_string(),
+            mimo,
         ])
         .output()
         .map_err(|e| e.to_string())?;
@@ -182,22 +189,36 @@ fn main() {
         &svd_irrational,
         3,
     );
+    let block_irrational = RealizeOptions {
+        tangential: Tangential::Block,
+        ..svd_irrational.clone()
+    };
+    let ours_block = bench(
+        "delayed flexible 3 × 2, 1000 points, block directions",
+        &delayed1000,
+        &block_irrational,
+        3,
+    );
     let args: Vec<String> = std::env::args().collect();
-    if let Some(python) = args
+    let Some(python) = args
         .iter()
         .position(|a| a == "--pymor")
         .and_then(|i| args.get(i + 1))
-    {
-        match pymor(python, &delayed1000, svd_irrational.tolerance) {
+    else {
+        return;
+    };
+    // tangential directions against pyMOR's random ones, whole blocks against its full ones
+    for (mimo, ours, repetitions) in [("random", ours, 3), ("full", ours_block, 1)] {
+        match pymor(python, &delayed1000, svd_irrational.tolerance, mimo, repetitions) {
             Ok(v) => println!(
-                "pyMOR {} LoewnerReductor (full MIMO, even-odd, conjugate), same set and tol: {:.1} ms median of 3, order {}, error {:.2e}; aerorom / pyMOR = {:.3}",
+                "pyMOR {} LoewnerReductor (mimo_handling {mimo}, even-odd, conjugate), same set and tol: {:.1} ms median of {repetitions}, order {}, error {:.2e}; aerorom / pyMOR = {:.3}",
                 v["pymor"].as_str().unwrap_or("?"),
                 v["seconds"].as_f64().unwrap_or(f64::NAN) * 1e3,
                 v["order"],
                 v["error"].as_f64().unwrap_or(f64::NAN),
                 ours / v["seconds"].as_f64().unwrap_or(f64::NAN)
             ),
-            Err(e) => println!("pyMOR did not run: {e}"),
+            Err(e) => println!("pyMOR ({mimo}) did not run: {e}"),
         }
     }
 }

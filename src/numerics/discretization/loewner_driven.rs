@@ -23,31 +23,12 @@ use crate::numerics::discretization::ProperModel;
 use crate::numerics::models::data::Response;
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::pole_residue::PoleResidue;
-use crate::numerics::models::stability::Stabilize;
+pub use crate::numerics::models::quality::{LoewnerDriven, LoewnerSize};
 use crate::numerics::monitor::begin_stage;
 use crate::numerics::realization::minimal_state::{fit_states_seeded, unknowns, Search};
 use crate::numerics::realization::model_selection::realize_selected;
 use crate::numerics::realization::realize::{Plan, Selection, Weighting};
 use crate::numerics::{Error, Form, Monitor, RealizeOptions};
-
-/// How large the discrete model is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LoewnerSize {
-    /// exactly this many states: the minimal-state fit (stable by construction)
-    States(usize),
-    /// the Loewner step's order, then the ODE form with the stabilization rule (Algorithm 1
-    /// steps 3–6 as written)
-    Order(usize),
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoewnerDriven {
-    /// frequencies sampled on (0, ω_N)
-    pub points: usize,
-    /// None: as many states as the continuous model has finite poles
-    pub size: Option<LoewnerSize>,
-    pub stabilize: Stabilize,
-}
 
 /// The sample frequencies: midpoints ω_k = (k − ½)ω_N/points of (0, ω_N), so that every part
 /// of the band eq. (36) is taken over counts alike.

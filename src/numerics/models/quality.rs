@@ -2,6 +2,8 @@
 //! paper 001 eq. (53), the largest absolute error, the singular values an order is chosen
 //! from, stability, and what the data needed fixing before it could be used.
 
+use crate::numerics::models::stability::Stabilize;
+
 /// The error at one training Mach of a parametric model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MachError {
@@ -70,11 +72,32 @@ pub struct DiscretizationQuality {
     /// max |p| over the continuous model's poles, rad/s
     pub input_fastest_pole: f64,
     /// `loewner`: the resolved points, size and stabilization
-    pub loewner: Option<crate::numerics::discretization::LoewnerDriven>,
+    pub loewner: Option<LoewnerDriven>,
     /// `tustin`: the prewarp frequency, rad/s
     pub prewarp: Option<f64>,
     pub method_seconds: f64,
     pub error_seconds: f64,
+}
+
+/// How large the discrete model is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoewnerSize {
+    /// exactly this many states: the minimal-state fit (stable by construction)
+    States(usize),
+    /// the Loewner step's order, then the ODE form with the stabilization rule (Algorithm 1
+    /// steps 3–6 as written)
+    Order(usize),
+}
+
+/// The Loewner-driven discretization's settings (paper 004 Algorithm 1), defined here because
+/// its quality records them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoewnerDriven {
+    /// frequencies sampled on (0, ω_N)
+    pub points: usize,
+    /// None: as many states as the continuous model has finite poles
+    pub size: Option<LoewnerSize>,
+    pub stabilize: Stabilize,
 }
 
 /// What a reduce job reports beside the model. The relative errors are those of the error
