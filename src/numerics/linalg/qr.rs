@@ -65,41 +65,57 @@ impl HouseholderQr {
 /// Turns column j (rows j..m) into β·e_j by the reflector I − τvvᵀ (v_j = 1, stored below the
 /// diagonal, LAPACK dlarfg); τ = 0 only when the column below the diagonal is exactly zero.
 fn reflect_column(a: &mut Mat<f64>, j: usize) -> f64 {
-    let m = a.nrows();
-    let head = a[(j, j)];
-    let tail_norm = scaled_norm((j + 1..m).map(|i| a[(i, j)]));
+    let column = &mut a.col_as_slice_mut(j)[j..];
+    let (head, tail) = column.split_at_mut(1);
+    let head = &mut head[0];
+    let tail_norm = scaled_norm(tail);
     if tail_norm == 0.0 {
         return 0.0;
     }
     let beta = -head.signum() * head.hypot(tail_norm);
     let beta = if beta == 0.0 { -tail_norm } else { beta };
-    let tau = (beta - head) / beta;
-    let scale = 1.0 / (head - beta);
-    for i in j + 1..m {
-        a[(i, j)] *= scale;
+    let tau = (beta - *head) / beta;
+    let scale = 1.0 / (*head - beta);
+    for x in tail.iter_mut() {
+        *x *= scale;
     }
-    a[(j, j)] = beta;
+    *head = beta;
     tau
 }
 
 /// Applies I − τvvᵀ (the reflector stored in column j) to columns from..to, inside a panel.
+/// The panel is level-2 work on contiguous columns: slices, so that it vectorizes.
 fn apply_reflector(a: &mut Mat<f64>, j: usize, tau: f64, from: usize, to: usize) {
     if tau == 0.0 {
         return;
     }
-    let m = a.nrows();
+    let v = a.col_as_slice(j)[j + 1..].to_vec();
     for c in from..to {
-        let mut dot = a[(j, c)];
-        for i in j + 1..m {
-            dot += a[(i, j)] * a[(i, c)];
-        }
-        let k = tau * dot;
-        a[(j, c)] -= k;
-        for i in j + 1..m {
-            let vi = a[(i, j)];
-            a[(i, c)] -= k * vi;
+        let column = &mut a.col_as_slice_mut(c)[j..];
+        let (head, tail) = column.split_at_mut(1);
+        let k = tau * (head[0] + dot(&v, tail));
+        head[0] -= k;
+        for (x, &vi) in tail.iter_mut().zip(&v) {
+            *x -= k * vi;
         }
     }
+}
+
+/// xᵀy with eight partial sums (as BLAS ddot does), so that the loop vectorizes.
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut partial = [0.0f64; 8];
+    let chunks = x.len() / 8 * 8;
+    for (cx, cy) in x[..chunks].chunks_exact(8).zip(y[..chunks].chunks_exact(8)) {
+        for l in 0..8 {
+            partial[l] += cx[l] * cy[l];
+        }
+    }
+    let rest: f64 = x[chunks..]
+        .iter()
+        .zip(&y[chunks..])
+        .map(|(a, b)| a * b)
+        .sum();
+    partial.iter().sum::<f64>() + rest
 }
 
 /// Reflectors start..start+width as I − V T Vᵀ (compact WY form).
@@ -156,12 +172,14 @@ impl Block {
 }
 
 /// ‖x‖₂ without overflow or underflow of the squares.
-fn scaled_norm(x: impl Iterator<Item = f64> + Clone) -> f64 {
-    let largest = x.clone().fold(0.0f64, |m, a| m.max(a.abs()));
+fn scaled_norm(x: &[f64]) -> f64 {
+    let largest = x.iter().fold(0.0f64, |m, a| m.max(a.abs()));
     if largest == 0.0 || !largest.is_finite() {
         return largest;
     }
-    largest * x.map(|a| (a / largest).powi(2)).sum::<f64>().sqrt()
+    // a division, not a multiplication by 1/largest, which overflows for a subnormal largest
+    let scaled: Vec<f64> = x.iter().map(|a| a / largest).collect();
+    largest * dot(&scaled, &scaled).sqrt()
 }
 
 #[cfg(test)]
