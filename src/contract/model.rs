@@ -13,6 +13,7 @@ use crate::contract::quality::quality_json;
 use crate::contract::Problem;
 use crate::numerics::jobs::{self, RealizeJob};
 use crate::numerics::model::Parametric;
+use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::state_space::{Descriptor, TimeDomain};
 use crate::numerics::parametric::{Method, ParametricModel};
@@ -349,6 +350,10 @@ pub struct ParametricSet {
     pub output_scaling: Option<Vec<f64>>,
     #[serde(default)]
     pub input_scaling: Option<Vec<f64>>,
+    /// every training Mach's minimum-state model (common poles): A = diag(−bⱼ) and B = E the
+    /// same at every Mach, in the data's variable
+    #[serde(default)]
+    pub local_ode: Vec<MatrixSet>,
 }
 
 impl ParametricSet {
@@ -384,11 +389,7 @@ impl ParametricSet {
             })
             .collect();
         ParametricSet {
-            method: match model.method {
-                Method::GlobalBasis => "global_basis",
-                Method::TmInterpolation => "tm_interpolation",
-            }
-            .to_string(),
+            method: method_name(model.method).to_string(),
             options: resolved_options_json(&RealizeJob {
                 options: model.options.clone(),
                 parametric: Some(model.method),
@@ -408,6 +409,11 @@ impl ParametricSet {
             pole_count: model.pole_count,
             output_scaling: model.units.as_ref().map(|u| u.outputs.clone()),
             input_scaling: model.units.as_ref().map(|u| u.inputs.clone()),
+            local_ode: model
+                .local_ode
+                .iter()
+                .map(|pr| MatrixSet::from_state_space(&pr.to_state_space()))
+                .collect(),
         }
     }
 
@@ -475,11 +481,16 @@ impl ParametricSet {
                 })
             })
             .collect::<Result<Vec<_>, Problem>>()?;
+        let local_ode = self
+            .local_ode
+            .iter()
+            .map(|set| lag_model(&set.to_state_space()?).ok_or_else(|| corrupt("local lag model")))
+            .collect::<Result<Vec<_>, Problem>>()?;
         Ok(ParametricModel {
-            method: if self.method == "global_basis" {
-                Method::GlobalBasis
-            } else {
-                Method::TmInterpolation
+            method: match self.method.as_str() {
+                "global_basis" => Method::GlobalBasis,
+                "common_poles" => Method::CommonPoles,
+                _ => Method::TmInterpolation,
             },
             options: options.options,
             mach: self.mach.clone(),
@@ -492,6 +503,40 @@ impl ParametricSet {
             per_mach: Vec::new(),
             pole_count: self.pole_count,
             units: self.units()?,
+            local_ode,
+            validation: None,
         })
     }
+}
+
+fn method_name(method: Method) -> &'static str {
+    match method {
+        Method::GlobalBasis => "global_basis",
+        Method::TmInterpolation => "tm_interpolation",
+        Method::CommonPoles => "common_poles",
+    }
+}
+
+/// The pole–residue form of a stored lag model: A diagonal, one real pole per state, with
+/// C's column and B's row its factors; None when A is not diagonal or E is present.
+fn lag_model(ss: &StateSpace) -> Option<PoleResidue> {
+    let n = ss.a.nrows();
+    let diagonal = (0..n).all(|i| (0..n).all(|j| i == j || ss.a[(i, j)] == 0.0));
+    if !diagonal || ss.e.is_some() {
+        return None;
+    }
+    let zero = || Mat::<f64>::zeros(ss.d.nrows(), ss.d.ncols());
+    Some(PoleResidue {
+        real_terms: (0..n)
+            .map(|j| RealTerm {
+                pole: ss.a[(j, j)],
+                c: Mat::from_fn(ss.c.nrows(), 1, |i, _| ss.c[(i, j)]),
+                b: Mat::from_fn(1, ss.b.ncols(), |_, l| ss.b[(j, l)]),
+            })
+            .collect(),
+        pair_terms: Vec::new(),
+        d0: ss.d.clone(),
+        d1: ss.d1.clone().unwrap_or_else(zero),
+        d2: ss.d2.clone().unwrap_or_else(zero),
+    })
 }

@@ -53,6 +53,8 @@ pub enum Partition {
 pub enum ParametricMethod {
     GlobalBasis,
     TmInterpolation,
+    /// one set of minimum-state lags (poles) for every Mach, with `states` or `lags`
+    CommonPoles,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -413,7 +415,9 @@ fn combination_rules(job: &RealizeJob, errors: &mut Errors) {
              number of poles from one Mach value to the next; use \"mirror\" or \"drop\"",
         );
     }
-    if job.parametric.is_some() && e.method != FitMethod::Loewner {
+    if job.parametric == Some(Method::CommonPoles) {
+        common_pole_rules(e, errors);
+    } else if job.parametric.is_some() && e.method != FitMethod::Loewner {
         errors.push(
             "options.method",
             "parametric models are built with the Loewner framework (\"loewner\")",
@@ -421,6 +425,46 @@ fn combination_rules(job: &RealizeJob, errors: &mut Errors) {
     }
     if job.parametric.is_some() && job.compare.is_some() {
         errors.push("options.compare", "only for a non-parametric dataset");
+    }
+}
+
+/// A common-pole model: minimum-state lags, sized by `states` or `lags` (one state per lag),
+/// in the ODE form it is built in.
+fn common_pole_rules(e: &numerics::RealizeOptions, errors: &mut Errors) {
+    let FitMethod::MinimumState { lags, .. } = &e.method else {
+        errors.push(
+            "options.method",
+            "a common-pole model is a minimum-state fit: \"minimum_state\" (the default)",
+        );
+        return;
+    };
+    match (lags, e.selection) {
+        (Some(Lags::Count(n)), Selection::States(s)) if *n != s => errors.push(
+            "options.states",
+            format!("a common-pole model has one state per lag: {s} states but {n} lags"),
+        ),
+        (Some(Lags::Roots(r)), Selection::States(s)) if r.len() != s => errors.push(
+            "options.states",
+            format!(
+                "a common-pole model has one state per lag: {s} states but {} lag roots",
+                r.len()
+            ),
+        ),
+        (_, Selection::MaxStates { .. }) => errors.push(
+            "options.max_states",
+            "a common-pole model has exactly `states` states (or one per lag of `lags`)",
+        ),
+        (None, Selection::States(_)) | (Some(_), _) => {}
+        (None, _) => errors.push(
+            "options.states",
+            "a common-pole model needs `states` or `lags`",
+        ),
+    }
+    if e.form == numerics::Form::Descriptor {
+        errors.push(
+            "options.form",
+            "a common-pole model is built in the ODE form (\"ode\"): it has no Loewner descriptor",
+        );
     }
 }
 
@@ -437,6 +481,7 @@ fn parametric_method(m: ParametricMethod) -> Method {
     match m {
         ParametricMethod::GlobalBasis => Method::GlobalBasis,
         ParametricMethod::TmInterpolation => Method::TmInterpolation,
+        ParametricMethod::CommonPoles => Method::CommonPoles,
     }
 }
 
@@ -495,7 +540,16 @@ fn refinement(
 
 /// The fit method, with the lags of the incumbents and the rules on who may have them.
 fn method(input: &RealizeOptionsBody, errors: &mut Errors) -> FitMethod {
-    let name = input.method.unwrap_or(RealizeMethod::Loewner);
+    // a common-pole model is a minimum-state fit over Mach, its lags optimized by default
+    let common = input
+        .parametric
+        .as_ref()
+        .is_some_and(|p| p.method == ParametricMethod::CommonPoles);
+    let name = input.method.unwrap_or(if common {
+        RealizeMethod::MinimumState
+    } else {
+        RealizeMethod::Loewner
+    });
     let spec = input
         .lags
         .as_ref()
@@ -517,7 +571,8 @@ fn method(input: &RealizeOptionsBody, errors: &mut Errors) -> FitMethod {
     }
     match name {
         RealizeMethod::MinimumState => FitMethod::MinimumState {
-            optimize_lags: optimize_lags(input.optimize_lags, spec.optimize, errors),
+            optimize_lags: optimize_lags(input.optimize_lags, spec.optimize, errors)
+                .unwrap_or(common),
             lags: spec.lags,
         },
         RealizeMethod::Roger => FitMethod::Roger { lags: spec.lags },
@@ -592,16 +647,21 @@ fn lag_roots(roots: &[f64], field: &str, errors: &mut Errors) -> Option<Lags> {
 }
 
 /// `lags.optimize`, or its shorthand `optimize_lags`; both given must agree.
-fn optimize_lags(shorthand: Option<bool>, in_lags: Option<bool>, errors: &mut Errors) -> bool {
+/// None when neither is given (the default is the caller's).
+fn optimize_lags(
+    shorthand: Option<bool>,
+    in_lags: Option<bool>,
+    errors: &mut Errors,
+) -> Option<bool> {
     match (in_lags, shorthand) {
         (Some(a), Some(b)) if a != b => {
             errors.push(
                 "options.optimize_lags",
                 "contradicts `lags.optimize`: give one of them",
             );
-            a
+            Some(a)
         }
-        (a, b) => a.or(b).unwrap_or(false),
+        (a, b) => a.or(b),
     }
 }
 
@@ -766,6 +826,7 @@ pub fn resolved_options(options: &RealizeOptions) -> RealizeOptionsBody {
             method: match m {
                 Method::GlobalBasis => ParametricMethod::GlobalBasis,
                 Method::TmInterpolation => ParametricMethod::TmInterpolation,
+                Method::CommonPoles => ParametricMethod::CommonPoles,
             },
             interpolation: Some(Interpolation::Lagrange),
         }),
@@ -818,7 +879,7 @@ pub fn check_against_dataset(
         )),
         (false, true) => Err(Problem::invalid_field(
             "options.parametric",
-            "is required for a parametric dataset: {\"method\": \"global_basis\"} or {\"method\": \"tm_interpolation\"}",
+            "is required for a parametric dataset: {\"method\": \"global_basis\"}, {\"method\": \"tm_interpolation\"} or {\"method\": \"common_poles\", \"states\": n}",
         )),
         _ => Ok(()),
     }

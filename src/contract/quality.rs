@@ -17,6 +17,9 @@ const REPORTED_SINGULAR_VALUES: usize = 200;
 
 const HELD_OUT_MEASURE: &str = "worst over the left-out frequencies of ‖Ĥ − H‖_F / ‖H‖_F, each \
                                 refitted without it with the same options";
+const MACH_HELD_OUT_MEASURE: &str = "worst over the interior training Mach numbers of the \
+    normalized error (paper 001 eq. 53) at that Mach of the model refitted without it with the \
+    same options, its instance interpolated from the other Mach numbers";
 const DISCRETIZATION_MEASURE: &str = "paper 004 eq. (36): max over the grid of ‖K(iω) − \
     R(iω)·K_d(e^{iωh})‖₂ / max over the grid of ‖K(iω)‖₂, R(s) = (1 − e^{−sh})/(sh)";
 
@@ -84,8 +87,9 @@ pub struct ValidationError {
     pub mean: f64,
     /// The standard error of that mean.
     pub standard_error: f64,
-    /// `leave_one_out` (each interior frequency once, up to 40 of them) or
-    /// `interleaved_folds` (every tenth interior frequency together, 10 refits).
+    /// `leave_one_out` (each interior frequency once, up to 40 of them),
+    /// `interleaved_folds` (every tenth interior frequency together, 10 refits) or, for a
+    /// common-pole parametric model, `leave_one_mach_out` (each interior training Mach once).
     pub method: String,
     pub refits: usize,
     /// Frequencies left out in all.
@@ -331,7 +335,11 @@ impl From<&EngineHeldOut> for ValidationError {
             method: h.scheme.as_str().to_string(),
             refits: h.refits,
             points: h.points,
-            measure: HELD_OUT_MEASURE.to_string(),
+            measure: match h.scheme {
+                engine::Scheme::LeaveOneMachOut => MACH_HELD_OUT_MEASURE,
+                _ => HELD_OUT_MEASURE,
+            }
+            .to_string(),
             refinement: h.refinement.map(|r| r.as_str().to_string()),
             refinement_iterations: h.refinement.and_then(|r| r.iterations()),
             alternatives: h

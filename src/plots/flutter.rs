@@ -1,7 +1,7 @@
 //! Pictures of a flutter result (issue 22 item 3): the V-g and V-f diagrams of one
 //! (Mach, density) case, one curve per tracked structural mode with its flutter and
-//! divergence points, and the flutter boundary: the lowest flutter speed of each case over
-//! Mach (or over density when the cases share one Mach).
+//! divergence points, and the flutter boundary: the lowest flutter speed of each case and its
+//! frequency over Mach (or over density when the cases share one Mach), in two panels.
 //!
 //! They are drawn from the stored result document alone, as a client would draw them, with
 //! the conventions of the model plots (curves are polylines of width 2, points circles).
@@ -9,7 +9,7 @@
 use plotters::prelude::*;
 
 use crate::contract::flutter_result::{
-    CrossingKindView, FlutterCaseView, FlutterMethodView, FlutterResult,
+    CrossingKindView, CrossingView, FlutterCaseView, FlutterMethodView, FlutterResult,
 };
 use crate::contract::Problem;
 use crate::plots::chart::{self, Axes, Entry, Series, Style};
@@ -299,76 +299,46 @@ fn boundary(result: &FlutterResult, selection: &CaseSelection) -> Result<String,
     machs.dedup_by(|a, b| close(*a, *b));
     let over_mach = machs.len() > 1;
     let x_of = |c: &FlutterCaseView| if over_mach { c.mach } else { Some(c.density) };
-    let lowest = |c: &FlutterCaseView, kind: CrossingKindView| {
-        c.crossings
-            .iter()
-            .filter(|x| x.kind == kind && x.velocity.is_finite())
-            .map(|x| x.velocity)
-            .reduce(f64::min)
-    };
-    // one curve per density over Mach, or one curve over density
-    let groups: Vec<Vec<&FlutterCaseView>> = if over_mach {
-        let mut densities: Vec<f64> = Vec::new();
-        for c in &cases {
-            if !densities.iter().any(|d| close(*d, c.density)) {
-                densities.push(c.density);
-            }
-        }
-        densities
-            .iter()
-            .map(|d| {
-                cases
-                    .iter()
-                    .copied()
-                    .filter(|c| close(c.density, *d))
-                    .collect()
-            })
-            .collect()
-    } else {
-        vec![cases.clone()]
-    };
-    let mut series = Vec::new();
+    let mut speed = Vec::new();
+    let mut frequency = Vec::new();
     let mut entries = Vec::new();
-    for (g, group) in groups.iter().enumerate() {
+    for (g, group) in density_groups(&cases, over_mach).iter().enumerate() {
         let color = chart::color(g);
         let label = match (over_mach, group.first()) {
             (true, Some(c)) => format!("flutter, ρ = {}", chart::tick(c.density)),
             _ => "flutter".to_string(),
         };
-        let flutter: Vec<(f64, f64)> = group
+        let flutter: Vec<(f64, &CrossingView)> = group
             .iter()
             .filter_map(|c| Some((x_of(c)?, lowest(c, CrossingKindView::Flutter)?)))
             .collect();
+        let at = |f: fn(&CrossingView) -> f64| flutter.iter().map(|(x, c)| (*x, f(c))).collect();
+        if let Some(entry) = curve(&mut speed, at(|c| c.velocity), color, &label) {
+            entries.push(entry);
+        }
+        curve(&mut frequency, at(|c| c.frequency_hz), color, &label);
         let divergence: Vec<(f64, f64)> = group
             .iter()
-            .filter_map(|c| Some((x_of(c)?, lowest(c, CrossingKindView::Divergence)?)))
+            .filter_map(|c| Some((x_of(c)?, lowest(c, CrossingKindView::Divergence)?.velocity)))
             .collect();
-        // a curve through two or more cases; a single case is its point
-        match flutter.len() {
-            0 => {}
-            1 => {
-                series.push(Series::new(flutter, color, Style::Dots));
-                entries.push(Entry::dot(label, color));
-            }
-            _ => {
-                series.push(Series::new(flutter.clone(), color, Style::Curve));
-                series.push(Series::new(flutter, color, Style::Dots));
-                entries.push(Entry::line(label, color));
-            }
-        }
         if !divergence.is_empty() {
             let gray = RGBColor(120, 120, 120);
-            series.push(Series::new(divergence, gray, Style::Dots));
+            speed.push(Series::new(divergence, gray, Style::Dots));
             entries.push(Entry::dot("divergence", gray));
         }
     }
     let xs = chart::padded(cases.iter().filter_map(|c| x_of(c)));
-    let velocities = cases.iter().flat_map(|c| c.velocities.iter().copied());
-    let y = chart::padded(velocities);
-    let notes = match series.is_empty() {
+    let v = chart::padded(cases.iter().flat_map(|c| c.velocities.iter().copied()));
+    let f = chart::padded(
+        frequency
+            .iter()
+            .flat_map(|s: &Series| s.points.iter().map(|p| p.1))
+            .chain(cases.iter().flat_map(mode_frequencies)),
+    );
+    let notes = match speed.is_empty() {
         true => vec![(
             "no flutter or divergence in the velocity range".to_string(),
-            (xs.0 + 0.05 * (xs.1 - xs.0), y.0 + 0.95 * (y.1 - y.0)),
+            (xs.0 + 0.05 * (xs.1 - xs.0), v.0 + 0.95 * (v.1 - v.0)),
         )],
         false => Vec::new(),
     };
@@ -379,14 +349,82 @@ fn boundary(result: &FlutterResult, selection: &CaseSelection) -> Result<String,
     };
     let title = format!("Flutter boundary ({})", method_name(result));
     chart::picture(&title, |area| {
-        let axes = Axes {
+        let (top, bottom) = area.split_vertically(area.dim_in_pixel().1 / 2);
+        let axes = |y, notes| Axes {
             x: x_label,
-            y: "lowest flutter speed V",
+            y,
             notes,
         };
-        chart::panel(area, xs.0..xs.1, y.0..y.1, (xs, y), &axes, &series)?;
+        let speed_axes = axes("lowest flutter speed V", notes);
+        chart::panel(&top, xs.0..xs.1, v.0..v.1, (xs, v), &speed_axes, &speed)?;
+        let frequency_axes = axes("flutter frequency (Hz)", Vec::new());
+        chart::panel(&bottom, xs.0..xs.1, f.0..f.1, (xs, f), &frequency_axes, &frequency)?;
         Ok(entries)
     })
+}
+
+/// The crossing of `kind` at the lowest velocity of a case.
+fn lowest(c: &FlutterCaseView, kind: CrossingKindView) -> Option<&CrossingView> {
+    c.crossings
+        .iter()
+        .filter(|x| x.kind == kind && x.velocity.is_finite())
+        .min_by(|a, b| a.velocity.total_cmp(&b.velocity))
+}
+
+/// The finite frequencies of a case's modes (the frequency axis' range without a crossing).
+fn mode_frequencies(c: &&FlutterCaseView) -> Vec<f64> {
+    c.modes
+        .iter()
+        .flat_map(|m| m.frequency_hz.iter().copied())
+        .filter(|f| f.is_finite())
+        .collect()
+}
+
+/// One curve per density over Mach, or one curve over density.
+fn density_groups<'a>(
+    cases: &[&'a FlutterCaseView],
+    over_mach: bool,
+) -> Vec<Vec<&'a FlutterCaseView>> {
+    if !over_mach {
+        return vec![cases.to_vec()];
+    }
+    let mut densities: Vec<f64> = Vec::new();
+    for c in cases {
+        if !densities.iter().any(|d| close(*d, c.density)) {
+            densities.push(c.density);
+        }
+    }
+    densities
+        .iter()
+        .map(|d| {
+            cases
+                .iter()
+                .copied()
+                .filter(|c| close(c.density, *d))
+                .collect()
+        })
+        .collect()
+}
+
+/// A curve through two or more points, a single point as a dot; the legend entry, if any.
+fn curve(
+    series: &mut Vec<Series>,
+    points: Vec<(f64, f64)>,
+    color: RGBColor,
+    label: &str,
+) -> Option<Entry> {
+    match points.len() {
+        0 => None,
+        1 => {
+            series.push(Series::new(points, color, Style::Dots));
+            Some(Entry::dot(label, color))
+        }
+        _ => {
+            series.push(Series::new(points.clone(), color, Style::Curve));
+            series.push(Series::new(points, color, Style::Dots));
+            Some(Entry::line(label, color))
+        }
+    }
 }
 
 #[cfg(test)]

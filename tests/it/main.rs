@@ -12,6 +12,7 @@ mod cli_reduce;
 mod cli_simulate;
 mod container;
 mod docs_pages;
+mod engine_common_poles;
 mod engine_discretize;
 mod engine_flutter;
 mod engine_flutter_possio;

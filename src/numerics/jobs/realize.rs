@@ -57,7 +57,7 @@ pub fn realize(
         (None, true) => Err(Error::option(
             "parametric",
             "is required for a parametric dataset: {\"method\": \"global_basis\"} or \
-             {\"method\": \"tm_interpolation\"}",
+             {\"method\": \"tm_interpolation\"} or {\"method\": \"common_poles\"} with `states`",
         )),
         (Some(method), true) => {
             let model = parametric::build(data, method, &job.options, monitor)?;
@@ -127,10 +127,23 @@ pub fn check_memory(shape: DataShape, job: &RealizeJob, limit: u64) -> Result<Pl
 }
 
 /// The worst training-Mach figures, with the error at each.
+/// A common-pole model adds its number of states and the leave-one-Mach-out error.
 fn parametric_quality(model: &ParametricModel) -> Quality {
     let worst =
         |f: fn(&parametric::TrainingFit) -> f64| model.per_mach.iter().map(f).fold(0.0, f64::max);
+    let common = model.method == Method::CommonPoles;
     Quality {
+        states: if common {
+            model.pole_count.unwrap_or(0)
+        } else {
+            0
+        },
+        fit_error: if common {
+            worst(|t| t.worst_relative_error)
+        } else {
+            0.0
+        },
+        validation: model.validation.clone(),
         normalized_error: worst(|t| t.normalized_error),
         max_abs_error: worst(|t| t.max_abs_error),
         singular_values: model.singular_values.clone(),

@@ -118,6 +118,8 @@ pub enum Scheme {
     LeaveOneOut,
     /// every `folds`-th interior frequency left out together, `folds` refits
     Interleaved { folds: usize },
+    /// parametric models: each interior training Mach left out once, its normalized error
+    LeaveOneMachOut,
 }
 
 impl Scheme {
@@ -125,6 +127,7 @@ impl Scheme {
         match self {
             Scheme::LeaveOneOut => "leave_one_out",
             Scheme::Interleaved { .. } => "interleaved_folds",
+            Scheme::LeaveOneMachOut => "leave_one_mach_out",
         }
     }
 }

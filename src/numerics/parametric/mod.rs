@@ -1,6 +1,7 @@
 //! Models over Mach (paper 000 §3.3): the parametric model and its instances, barycentric
-//! Lagrange interpolation, the global-basis and transfer-matrix-interpolation methods.
+//! Lagrange interpolation, the global-basis, transfer-matrix-interpolation and common-pole methods.
 
+pub mod common_poles;
 pub mod global_basis;
 pub mod lagrange;
 pub mod model;

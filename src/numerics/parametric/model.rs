@@ -5,7 +5,8 @@
 use faer::{c64, Mat};
 
 use crate::numerics::models::data::Response;
-use crate::numerics::models::metrics::{max_abs_error, normalized_error};
+use crate::numerics::models::metrics::{max_abs_error, normalized_error, relative_errors};
+use crate::numerics::models::quality::HeldOut;
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::poles::descriptor_poles;
 use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
@@ -14,7 +15,7 @@ use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
-use crate::numerics::parametric::{global_basis, tm_interpolation};
+use crate::numerics::parametric::{common_poles, global_basis, tm_interpolation};
 use crate::numerics::realization::model_selection::{choose_count, fit_pole_residue};
 use crate::numerics::realization::ode_form::{ode_form, FitSet};
 use crate::numerics::realization::realize::Selection;
@@ -25,6 +26,8 @@ use crate::numerics::{Error, FrequencyData, Monitor, NoMonitor, RealizeOptions};
 pub enum Method {
     GlobalBasis,
     TmInterpolation,
+    /// one set of minimum-state lags for every Mach (`common_poles`)
+    CommonPoles,
 }
 
 #[derive(Debug, Clone)]
@@ -51,6 +54,11 @@ pub struct ParametricModel {
     /// global basis: the common scaling the local realizations are built in (None: the data's
     /// own units), undone in every instance
     pub units: Option<Scaling>,
+    /// common poles: every training Mach's minimum-state model (in the data's variable), with
+    /// the same poles and input factors
+    pub local_ode: Vec<PoleResidue>,
+    /// common poles: the leave-one-Mach-out error (None: not asked for, or too few Mach values)
+    pub validation: Option<HeldOut>,
 }
 
 /// How an instance at a training Mach reproduces that Mach's data.
@@ -59,6 +67,8 @@ pub struct TrainingFit {
     pub mach: f64,
     pub normalized_error: f64,
     pub max_abs_error: f64,
+    /// maxₖ ‖Ĥ − H‖_F/‖H‖_F at this Mach
+    pub worst_relative_error: f64,
     pub stable: bool,
 }
 
@@ -113,10 +123,13 @@ pub fn build(
         per_mach: Vec::new(),
         pole_count: None,
         units: None,
+        local_ode: Vec::new(),
+        validation: None,
     };
     match method {
         Method::GlobalBasis => global_basis::build(&mut model, monitor)?,
         Method::TmInterpolation => tm_interpolation::build(&mut model, monitor)?,
+        Method::CommonPoles => common_poles::build(&mut model, monitor)?,
     }
     checkpoint(monitor, 0.6)?;
     choose_states(&mut model, monitor)?;
@@ -152,6 +165,14 @@ impl ParametricModel {
         let mut instance = match self.method {
             Method::GlobalBasis => self.instantiate_global_basis(mach, &phi)?,
             Method::TmInterpolation => tm_interpolation::instantiate(self, mach, &phi)?,
+            Method::CommonPoles => {
+                let ode = common_poles::interpolate(&self.local_ode, &phi);
+                return Ok(MachInstance {
+                    mach,
+                    descriptor: ode.to_state_space(),
+                    ode,
+                });
+            }
         };
         if let Selection::States(states) = self.options.selection {
             instance.ode = self.states_at(&instance, states)?;
@@ -227,6 +248,10 @@ impl ParametricModel {
 /// `max_states` is decided once, at the middle training Mach (by held-out error on its data),
 /// and then holds at every Mach; `"auto"` keeps the tolerance rule for parametric models.
 fn choose_states(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), Error> {
+    if model.method == Method::CommonPoles {
+        // one state per lag, fixed by `states` or `lags`
+        return Ok(());
+    }
     match model.options.selection {
         Selection::MaxStates { .. } => {
             let middle = model.mach.len() / 2;
@@ -262,6 +287,9 @@ fn training_errors(model: &ParametricModel) -> Result<Vec<TrainingFit>, Error> {
                 mach,
                 normalized_error: normalized_error(data, &values)?,
                 max_abs_error: max_abs_error(data, &values)?,
+                worst_relative_error: relative_errors(data, &values)?
+                    .into_iter()
+                    .fold(0.0, f64::max),
                 stable: is_stable(&poles),
             })
         },

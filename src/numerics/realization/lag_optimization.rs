@@ -185,7 +185,7 @@ fn targets(data: &Weighted<'_>) -> Mat<f64> {
 }
 
 /// (A, D) by least squares for fixed roots and E: the variable-projection step.
-fn project(
+pub(crate) fn project(
     data: &Weighted<'_>,
     degree: usize,
     roots: Vec<f64>,

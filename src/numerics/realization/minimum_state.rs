@@ -60,6 +60,16 @@ pub fn minimum_state(
     options: &MinimumStateOptions,
     monitor: &dyn Monitor,
 ) -> Result<PoleResidue, Error> {
+    Ok(to_pole_residue(&minimum_state_fit(fit, options, monitor)?))
+}
+
+/// The minimum-state fit itself (roots, A0..A_degree, D, E): what `minimum_state` returns in
+/// pole–residue form, and what the common-pole parametric model shares over Mach.
+pub(crate) fn minimum_state_fit(
+    fit: &FitSet<'_>,
+    options: &MinimumStateOptions,
+    monitor: &dyn Monitor,
+) -> Result<LagFit, Error> {
     let degree = options.polynomial_degree;
     check_degree(degree)?;
     let data = Weighted::new(fit)?;
@@ -80,7 +90,7 @@ pub fn minimum_state(
         let e = initial_e(&start)?;
         alternate(&data, roots, degree, e, monitor, (0.0, 1.0))?
     };
-    Ok(to_pole_residue(&model))
+    Ok(model)
 }
 
 /// The starting lag sets of an optimization of `n` lags: Karpel & Strul's quadratic spacing
@@ -172,7 +182,7 @@ fn initial_e(start: &RogerCoefficients) -> Result<Mat<f64>, Error> {
 
 /// Alternating least squares from E: (A, D) with E fixed, then (A, E) with D fixed, until the
 /// cost stalls. Progress runs over `span`.
-fn alternate(
+pub(crate) fn alternate(
     data: &Weighted<'_>,
     roots: Vec<f64>,
     degree: usize,
@@ -358,7 +368,7 @@ fn root_bounds(data: &Weighted<'_>, roots: &[f64]) -> (f64, f64) {
 
 /// D(pI − R)⁻¹E p = D E − Σⱼ bⱼ dⱼ eⱼᵀ/(p + bⱼ): D0 gains D E, each lag a real pole −bⱼ with
 /// the one-state factors c = −bⱼ dⱼ, b = eⱼᵀ.
-fn to_pole_residue(fit: &Fit) -> PoleResidue {
+pub(crate) fn to_pole_residue(fit: &Fit) -> PoleResidue {
     let (n_y, n_u) = (fit.d.nrows(), fit.e.ncols());
     let [mut d0, d1, d2] = polynomial_part(&fit.poly, n_y, n_u);
     d0 += &fit.d * &fit.e;

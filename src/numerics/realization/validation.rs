@@ -99,7 +99,10 @@ pub fn held_out_errors_unless(
     };
     let interior = interior_by_frequency(&response.omegas);
     let folds: Vec<Vec<usize>> = match scheme {
-        Scheme::LeaveOneOut => interior.iter().map(|&k| vec![k]).collect(),
+        // scheme_for gives frequency schemes only; leave-one-Mach-out is the parametric one
+        Scheme::LeaveOneOut | Scheme::LeaveOneMachOut => {
+            interior.iter().map(|&k| vec![k]).collect()
+        }
         Scheme::Interleaved { folds } => (0..folds)
             .map(|f| interior.iter().skip(f).step_by(folds).copied().collect())
             .filter(|fold: &Vec<usize>| !fold.is_empty())

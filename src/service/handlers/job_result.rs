@@ -115,8 +115,8 @@ pub async fn delete_result(
     description = "`v-g`: damping g over velocity, one curve per structural mode, flutter \
         (black) and divergence (gray) points on g = 0; |g| above 2 (roots near the real axis) \
         is left out. `v-f`: frequency over velocity, same curves and points. \
-        `flutter-boundary`: the lowest flutter speed of each case over Mach (one curve per \
-        density), or over density when the cases have one Mach number; `mach` and `density` \
+        `flutter-boundary`: the lowest flutter speed of each case (top) and its frequency \
+        (bottom) over Mach (one curve per density), or over density when the cases have one Mach number; `mach` and `density` \
         narrow its cases.",
     params(
         ("id" = String, Path, description = "job id"),
