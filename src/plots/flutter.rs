@@ -514,14 +514,16 @@ mod tests {
         let unknown = vec![("case".to_string(), "1".to_string())];
         let none = parse_selection(FlutterPlotKind::FlutterBoundary, &unknown).unwrap_err();
         assert_eq!(none.errors[0].field, "case");
-        // the boundary: one curve over Mach through both flutter speeds
+        // the boundary: a speed and a frequency curve over Mach through both flutter points
         let all = CaseSelection::default();
         let svg = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &all).unwrap();
-        assert_eq!(count(&svg).0, 1);
+        assert_eq!(count(&svg).0, 2);
         assert!(svg.contains("Mach number"));
-        // at one Mach number: one case, over density, a point and no curve
+        assert!(svg.contains("flutter frequency (Hz)"));
+        // at one Mach number: one case, over density, a point in each panel (and the
+        // legend's) and no curve
         let one = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &selection).unwrap();
-        assert_eq!(count(&one), (0, 2));
+        assert_eq!(count(&one), (0, 3));
         assert!(one.contains("density"));
         let p = render_flutter(FlutterPlotKind::FlutterBoundary, &result, &bad).unwrap_err();
         assert_eq!(p.errors[0].field, "mach");

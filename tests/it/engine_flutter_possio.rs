@@ -427,3 +427,67 @@ fn possio_flap_section_flutter_and_torque_pulse_response() {
         }
     }
 }
+
+/// The lowest flutter crossing of a case among `modes`: (speed, frequency).
+fn boundary_point(case: &FlutterCase, modes: &[usize]) -> Option<(f64, f64)> {
+    case.crossings
+        .iter()
+        .filter(|c| c.kind == CrossingKind::Flutter && modes.contains(&c.mode))
+        .map(|c| (c.velocity, c.frequency_hz))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// Issue 26 item 4: the flutter boundary over 10 training Mach numbers (every other one of
+/// possio_train.json, 0.1 to 0.7) from a 12-state common-pole model (state-space
+/// eigenvalues of one job with the list of Mach numbers) agrees with p-k on the training
+/// samples themselves at those Mach numbers within 1 % in speed and frequency: the
+/// bending–torsion flutter (modes 0 and 1, the flutter speed of paper 000 §2). The undamped
+/// flap mode (mode 2) is printed, not compared: from Mach 0.35 its g crosses zero between 30
+/// and 50 m/s while staying within a few 1e-3 of it (as the test above notes), so where it
+/// crosses is decided by digits of g that neither the model nor p-k on 31 sampled k resolves
+/// to 1 % (they differ by 2–6 % there).
+#[test]
+fn common_pole_flutter_boundary_over_mach_agrees_with_pk_on_the_data() {
+    let dataset = load_dataset("possio_train.json");
+    let raw = read_data("possio_train.json");
+    let machs: Vec<f64> = (0..10)
+        .map(|k| raw["samples"][2 * k]["mach"].as_f64().unwrap())
+        .collect();
+    let options = parse_realize_options(Some(&serde_json::json!(
+        {"parametric": {"method": "common_poles"}, "states": 12, "validation": false}
+    )))
+    .expect("options");
+    let model = run_realize(&dataset, &options, &NoMonitor)
+        .expect("common-pole model")
+        .to_model()
+        .expect("engine model");
+    let job = |method| FlutterJob {
+        machs: machs.clone(),
+        ..flutter_job(method)
+    };
+    let clock = std::time::Instant::now();
+    let ss = jobs::flutter_model(&model, &job(FlutterMethod::StateSpace), &NoMonitor)
+        .expect("state-space flutter");
+    println!("state-space flutter over 10 Mach numbers: {:?}", clock.elapsed());
+    let pk = jobs::flutter_data(&dataset.data, &job(FlutterMethod::Pk), &NoMonitor)
+        .expect("p-k flutter");
+    assert_eq!(ss.cases.len(), 10);
+    for (m, mach) in machs.iter().enumerate() {
+        assert_eq!(ss.cases[m].mach, Some(*mach));
+        let flap = |case: &FlutterCase| boundary_point(case, &[2]);
+        println!(
+            "Mach {mach:.4}: flap-mode crossing (not compared) common poles {:?}, p-k {:?}",
+            flap(&ss.cases[m]),
+            flap(&pk.cases[m])
+        );
+        let (v_ss, f_ss) =
+            boundary_point(&ss.cases[m], &[0, 1]).expect("flutter from the model");
+        let (v_pk, f_pk) = boundary_point(&pk.cases[m], &[0, 1]).expect("flutter by p-k");
+        println!(
+            "Mach {mach:.4}: common poles V_F = {v_ss:.3} m/s, f_F = {f_ss:.3} Hz; p-k on the \
+             data V_F = {v_pk:.3} m/s, f_F = {f_pk:.3} Hz"
+        );
+        assert!((v_ss - v_pk).abs() < 0.01 * v_pk, "Mach {mach}: {v_ss} vs {v_pk}");
+        assert!((f_ss - f_pk).abs() < 0.01 * f_pk, "Mach {mach}: {f_ss} vs {f_pk}");
+    }
+}

@@ -176,8 +176,9 @@ async fn flutter_of_a_dataset_and_of_a_model_match_the_closed_form() {
         .get(&format!("/v1/jobs/{id}/result/plots/flutter-boundary.svg"))
         .await;
     assert_eq!(r.status(), 200);
-    // one curve over density through both flutter speeds, its two points and legend line
-    assert_eq!(svg_counts(&r.text().await.unwrap()), (1, 2));
+    // a speed and a frequency curve over density through both flutter points, their two
+    // points each, and one legend line
+    assert_eq!(svg_counts(&r.text().await.unwrap()), (2, 4));
     let r = server
         .get(&format!("/v1/jobs/{id}/result/plots/v-g.svg?density=3"))
         .await;
