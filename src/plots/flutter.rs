@@ -358,7 +358,14 @@ fn boundary(result: &FlutterResult, selection: &CaseSelection) -> Result<String,
         let speed_axes = axes("lowest flutter speed V", notes);
         chart::panel(&top, xs.0..xs.1, v.0..v.1, (xs, v), &speed_axes, &speed)?;
         let frequency_axes = axes("flutter frequency (Hz)", Vec::new());
-        chart::panel(&bottom, xs.0..xs.1, f.0..f.1, (xs, f), &frequency_axes, &frequency)?;
+        chart::panel(
+            &bottom,
+            xs.0..xs.1,
+            f.0..f.1,
+            (xs, f),
+            &frequency_axes,
+            &frequency,
+        )?;
         Ok(entries)
     })
 }

@@ -79,7 +79,10 @@ fn common_poles_are_within_one_and_a_half_of_the_oracle_at_the_check_mach_number
                 "validation": false
             });
             let oracle = realize(&check_at(k), oracle_options);
-            println!("oracle quality {}", oracle.quality_json().unwrap_or_default());
+            println!(
+                "oracle quality {}",
+                oracle.quality_json().unwrap_or_default()
+            );
             let oracle = oracle
                 .instantiate(None, None)
                 .expect("oracle instance")
@@ -115,7 +118,12 @@ fn common_pole_instances_share_their_poles_over_the_mach_range() {
         p.sort_by(f64::total_cmp);
         p
     };
-    let first = sorted(&model.instantiate(Some(0.1), None).unwrap().state_space_json("m"));
+    let first = sorted(
+        &model
+            .instantiate(Some(0.1), None)
+            .unwrap()
+            .state_space_json("m"),
+    );
     assert_eq!(first.len(), 8);
     for k in 0..100 {
         let mach = 0.1 + 0.6 * k as f64 / 99.0;
@@ -135,7 +143,10 @@ fn common_pole_instances_share_their_poles_over_the_mach_range() {
 #[test]
 fn common_pole_options_are_checked_naming_the_field() {
     for (options, field) in [
-        (json!({"parametric": {"method": "common_poles"}}), "options.states"),
+        (
+            json!({"parametric": {"method": "common_poles"}}),
+            "options.states",
+        ),
         (
             json!({"parametric": {"method": "common_poles"}, "max_states": 8}),
             "options.max_states",

@@ -468,7 +468,10 @@ fn common_pole_flutter_boundary_over_mach_agrees_with_pk_on_the_data() {
     let clock = std::time::Instant::now();
     let ss = jobs::flutter_model(&model, &job(FlutterMethod::StateSpace), &NoMonitor)
         .expect("state-space flutter");
-    println!("state-space flutter over 10 Mach numbers: {:?}", clock.elapsed());
+    println!(
+        "state-space flutter over 10 Mach numbers: {:?}",
+        clock.elapsed()
+    );
     let pk = jobs::flutter_data(&dataset.data, &job(FlutterMethod::Pk), &NoMonitor)
         .expect("p-k flutter");
     assert_eq!(ss.cases.len(), 10);
@@ -480,14 +483,19 @@ fn common_pole_flutter_boundary_over_mach_agrees_with_pk_on_the_data() {
             flap(&ss.cases[m]),
             flap(&pk.cases[m])
         );
-        let (v_ss, f_ss) =
-            boundary_point(&ss.cases[m], &[0, 1]).expect("flutter from the model");
+        let (v_ss, f_ss) = boundary_point(&ss.cases[m], &[0, 1]).expect("flutter from the model");
         let (v_pk, f_pk) = boundary_point(&pk.cases[m], &[0, 1]).expect("flutter by p-k");
         println!(
             "Mach {mach:.4}: common poles V_F = {v_ss:.3} m/s, f_F = {f_ss:.3} Hz; p-k on the \
              data V_F = {v_pk:.3} m/s, f_F = {f_pk:.3} Hz"
         );
-        assert!((v_ss - v_pk).abs() < 0.01 * v_pk, "Mach {mach}: {v_ss} vs {v_pk}");
-        assert!((f_ss - f_pk).abs() < 0.01 * f_pk, "Mach {mach}: {f_ss} vs {f_pk}");
+        assert!(
+            (v_ss - v_pk).abs() < 0.01 * v_pk,
+            "Mach {mach}: {v_ss} vs {v_pk}"
+        );
+        assert!(
+            (f_ss - f_pk).abs() < 0.01 * f_pk,
+            "Mach {mach}: {f_ss} vs {f_pk}"
+        );
     }
 }

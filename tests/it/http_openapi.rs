@@ -239,7 +239,6 @@ const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
     ("imposed_poles", 25),
     ("flutter_job_id", 25),
     // constant-size models over the Mach range (paper 003)
-    ("common_poles", 26),
     ("lpv", 26),
     ("degree", 26),
 ];

@@ -124,7 +124,9 @@ fn mach_weights(
         Ok(unit_factor(values) / epsilon)
     };
     crate::numerics::threads::map_parallel(samples, alone, || {
-        Err(Error::NoConvergence("a single-Mach minimum-state fit (it panicked)"))
+        Err(Error::NoConvergence(
+            "a single-Mach minimum-state fit (it panicked)",
+        ))
     })
     .into_iter()
     .collect()
@@ -231,7 +233,11 @@ fn leave_one_mach_out(
     let errors: Vec<Result<f64, Error>> = crate::numerics::threads::map_parallel(
         &interior,
         |&m| held_out_at(model, m, weights, spec, &cancel),
-        || Err(Error::NoConvergence("a leave-one-Mach-out fit (it panicked)")),
+        || {
+            Err(Error::NoConvergence(
+                "a leave-one-Mach-out fit (it panicked)",
+            ))
+        },
     );
     let errors: Vec<f64> = errors.into_iter().collect::<Result<_, _>>()?;
     let n = errors.len() as f64;

@@ -6,9 +6,9 @@ use faer::{c64, Mat};
 
 use crate::numerics::models::data::Response;
 use crate::numerics::models::metrics::{max_abs_error, normalized_error, relative_errors};
-use crate::numerics::models::quality::HeldOut;
 use crate::numerics::models::pole_residue::PoleResidue;
 use crate::numerics::models::poles::descriptor_poles;
+use crate::numerics::models::quality::HeldOut;
 use crate::numerics::models::response::{descriptor_response, fit_grid, frequency_scale};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::is_stable;
