@@ -4,6 +4,8 @@
 
 use std::fmt;
 
+use faer::c64;
+
 use serde::de::{self, Deserializer};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -19,6 +21,7 @@ use crate::numerics::parametric::Method;
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::minimal_state::START_ITERATIONS;
 use crate::numerics::realization::realize::{self as engine_realize, FitMethod, Selection};
+use crate::numerics::realization::subspace::{unpaired, Complement, SubspaceMethod};
 use crate::numerics::{self, Partition as EnginePartition, Tangential as EngineTangential};
 
 /// Resolved `realize` options: the engine's, plus the parametric choice.
@@ -30,6 +33,42 @@ pub enum RealizeMethod {
     Loewner,
     MinimumState,
     Roger,
+    Subspace,
+    StableSubspace,
+    Sidort,
+    Sidpev,
+}
+
+/// How `sidort` completes the imposed eigenvectors to a basis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SidortComplement {
+    /// The free eigenvectors orthogonal to the imposed poles' left eigenvectors (exact when
+    /// the data contain the imposed poles).
+    LeftEigenvectors,
+    /// Paper 001 eqs. (42)–(43): the free eigenvectors orthogonal to the imposed ones.
+    Orthogonal,
+}
+
+/// `imposed_poles`: the poles themselves, or a finished flutter job's structural roots at one
+/// velocity (resolved into `re`/`im` when the job is submitted).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ImposedPolesInput {
+    /// Real parts, continuous time, in the data's frequency variable (rad/s for `hz` and
+    /// `rad/s` data, reduced for `reduced`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub re: Option<Vec<f64>>,
+    /// Imaginary parts, as many as `re`; a complex pole stands for its pair when no pole has
+    /// Im < 0, else every pair is given both ways.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub im: Option<Vec<f64>>,
+    /// A succeeded `flutter` job whose roots to impose (with `velocity`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flutter_job_id: Option<String>,
+    /// The velocity at which the flutter job's roots are interpolated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -266,6 +305,13 @@ pub struct RealizeOptionsBody {
     #[schema(minimum = 0, maximum = 30)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement_iterations: Option<u64>,
+    /// `sidort` and `sidpev` only: poles the model contains exactly, `{"re": [...], "im":
+    /// [...]}` or `{"flutter_job_id": "...", "velocity": V}`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub imposed_poles: Option<ImposedPolesInput>,
+    /// `sidort` only, default `left_eigenvectors`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sidort_complement: Option<SidortComplement>,
     /// Other methods at other numbers of states, reported in `quality.comparison`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub compare: Option<CompareOptions>,
@@ -317,10 +363,17 @@ pub fn parse_realize_options(v: Option<&Value>) -> Result<RealizeOptions, Proble
 
 /// The engine's options from the typed ones, and every rule between them.
 fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
-    let (order, selection) = size_rule(input, errors);
+    let (order, mut selection) = size_rule(input, errors);
+    let fit_method = method(input, errors);
+    // the subspace family's default size is its own rule on the singular values, like the
+    // Loewner step's `tolerance`
+    let no_size = input.order.is_none() && input.states.is_none() && input.max_states.is_none();
+    if matches!(fit_method, FitMethod::Subspace { .. }) && no_size {
+        selection = Selection::Loewner;
+    }
     let defaults = numerics::RealizeOptions::default();
     let mut engine = numerics::RealizeOptions {
-        method: method(input, errors),
+        method: fit_method,
         order,
         selection,
         ..defaults.clone()
@@ -515,6 +568,10 @@ fn method(input: &RealizeOptionsBody, errors: &mut Errors) -> FitMethod {
             );
         }
     }
+    if let Some(method) = subspace_method(name) {
+        return subspace_fit(input, method, spec.lags.is_some(), errors);
+    }
+    imposed_only_for_subspace(input, errors);
     match name {
         RealizeMethod::MinimumState => FitMethod::MinimumState {
             optimize_lags: optimize_lags(input.optimize_lags, spec.optimize, errors),
@@ -530,7 +587,128 @@ fn method(input: &RealizeOptionsBody, errors: &mut Errors) -> FitMethod {
             }
             FitMethod::Loewner
         }
+        _ => FitMethod::Loewner,
     }
+}
+
+fn subspace_method(name: RealizeMethod) -> Option<SubspaceMethod> {
+    match name {
+        RealizeMethod::Subspace => Some(SubspaceMethod::Subspace),
+        RealizeMethod::StableSubspace => Some(SubspaceMethod::Stable),
+        RealizeMethod::Sidort => Some(SubspaceMethod::Sidort),
+        RealizeMethod::Sidpev => Some(SubspaceMethod::Sidpev),
+        _ => None,
+    }
+}
+
+fn imposed_only_for_subspace(input: &RealizeOptionsBody, errors: &mut Errors) {
+    if input.imposed_poles.is_some() {
+        errors.push(
+            "options.imposed_poles",
+            "only for \"method\": \"sidort\" or \"sidpev\"",
+        );
+    }
+    if input.sidort_complement.is_some() {
+        errors.push("options.sidort_complement", "only for \"method\": \"sidort\"");
+    }
+}
+
+/// The subspace family with its imposed poles (the flutter form is resolved by the service:
+/// until then it imposes nothing).
+fn subspace_fit(
+    input: &RealizeOptionsBody,
+    method: SubspaceMethod,
+    lags: bool,
+    errors: &mut Errors,
+) -> FitMethod {
+    if lags {
+        errors.push("options.lags", "only for \"method\": \"minimum_state\" or \"roger\"");
+    }
+    let imposed = match (&input.imposed_poles, method.imposes_poles()) {
+        (Some(_), false) => {
+            errors.push(
+                "options.imposed_poles",
+                "only for \"method\": \"sidort\" or \"sidpev\"",
+            );
+            Vec::new()
+        }
+        (Some(poles), true) => imposed_poles(poles, errors),
+        (None, true) => {
+            errors.push(
+                "options.imposed_poles",
+                "is required for \"sidort\" and \"sidpev\": {\"re\": [...], \"im\": [...]} or \
+                 {\"flutter_job_id\": \"...\", \"velocity\": V}",
+            );
+            Vec::new()
+        }
+        (None, false) => Vec::new(),
+    };
+    if input.sidort_complement.is_some() && method != SubspaceMethod::Sidort {
+        errors.push("options.sidort_complement", "only for \"method\": \"sidort\"");
+    }
+    FitMethod::Subspace {
+        method,
+        imposed,
+        complement: match input.sidort_complement {
+            Some(SidortComplement::Orthogonal) => Complement::Orthogonal,
+            _ => Complement::LeftEigenvectors,
+        },
+    }
+}
+
+/// The poles of `{"re", "im"}`, checked: finite, as many of each, closed under conjugation
+/// when given both ways. The flutter form gives no poles here.
+fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
+    let field = "options.imposed_poles";
+    match (&input.re, &input.im, &input.flutter_job_id) {
+        (Some(_), _, Some(_)) | (_, Some(_), Some(_)) => {
+            errors.push(field, "give `re`/`im` or `flutter_job_id`/`velocity`, not both");
+            Vec::new()
+        }
+        (None, None, Some(_)) => {
+            if !input.velocity.is_some_and(|v| v.is_finite() && v > 0.0) {
+                errors.push(
+                    "options.imposed_poles.velocity",
+                    "is required with `flutter_job_id`: a positive velocity",
+                );
+            }
+            Vec::new()
+        }
+        (Some(re), Some(im), None) => {
+            if input.velocity.is_some() {
+                errors.push("options.imposed_poles.velocity", "goes with `flutter_job_id`");
+            }
+            listed_poles(re, im, errors)
+        }
+        _ => {
+            errors.push(field, "needs both `re` and `im`, or `flutter_job_id` and `velocity`");
+            Vec::new()
+        }
+    }
+}
+
+fn listed_poles(re: &[f64], im: &[f64], errors: &mut Errors) -> Vec<c64> {
+    let field = "options.imposed_poles";
+    if re.len() != im.len() || re.is_empty() {
+        errors.push(field, "`re` and `im` must be non-empty lists of the same length");
+        return Vec::new();
+    }
+    let poles: Vec<c64> = re.iter().zip(im).map(|(&r, &i)| c64::new(r, i)).collect();
+    if poles.iter().any(|p| !(p.re.is_finite() && p.im.is_finite())) {
+        errors.push(field, "every pole must be finite");
+        return Vec::new();
+    }
+    if let Some(p) = unpaired(&poles) {
+        errors.push(
+            field,
+            format!(
+                "{} {:+}i has no conjugate in the list, while other pairs are given both ways: \
+                 a real model needs both (or give each pair once, Im ≥ 0)",
+                p.re, p.im
+            ),
+        );
+    }
+    poles
 }
 
 /// `lags` as given: the roots (None: as many as `states` asks, or chosen by held-out error)
@@ -666,7 +844,7 @@ fn compare(input: Option<&CompareOptions>, errors: &mut Errors) -> Option<Compar
     if input.methods.is_empty() {
         errors.push(
             "options.compare.methods",
-            "must be a non-empty list of \"loewner\", \"minimum_state\", \"roger\"",
+            "must be a non-empty list of \"loewner\", \"minimum_state\", \"roger\", \"subspace\", \"stable_subspace\", \"sidort\", \"sidpev\"",
         );
     }
     let sizes_ok = (1..=MAX_COMPARED_SIZES).contains(&input.states.len())
@@ -685,13 +863,20 @@ fn compare(input: Option<&CompareOptions>, errors: &mut Errors) -> Option<Compar
 
 /// A method by itself, with default lags.
 fn method_of(m: RealizeMethod) -> FitMethod {
+    if let Some(method) = subspace_method(m) {
+        return FitMethod::Subspace {
+            method,
+            imposed: Vec::new(),
+            complement: Complement::LeftEigenvectors,
+        };
+    }
     match m {
         RealizeMethod::Loewner => FitMethod::Loewner,
         RealizeMethod::MinimumState => FitMethod::MinimumState {
             lags: None,
             optimize_lags: false,
         },
-        RealizeMethod::Roger => FitMethod::Roger { lags: None },
+        _ => FitMethod::Roger { lags: None },
     }
 }
 
@@ -700,6 +885,38 @@ fn method_name(m: &FitMethod) -> RealizeMethod {
         FitMethod::Loewner => RealizeMethod::Loewner,
         FitMethod::MinimumState { .. } => RealizeMethod::MinimumState,
         FitMethod::Roger { .. } => RealizeMethod::Roger,
+        FitMethod::Subspace { method, .. } => match method {
+            SubspaceMethod::Subspace => RealizeMethod::Subspace,
+            SubspaceMethod::Stable => RealizeMethod::StableSubspace,
+            SubspaceMethod::Sidort => RealizeMethod::Sidort,
+            SubspaceMethod::Sidpev => RealizeMethod::Sidpev,
+        },
+    }
+}
+
+/// The imposed poles as recorded: `re`/`im` as resolved.
+fn resolved_imposed(method: &FitMethod) -> Option<ImposedPolesInput> {
+    match method {
+        FitMethod::Subspace { imposed, .. } if !imposed.is_empty() => Some(ImposedPolesInput {
+            re: Some(imposed.iter().map(|p| p.re).collect()),
+            im: Some(imposed.iter().map(|p| p.im).collect()),
+            ..ImposedPolesInput::default()
+        }),
+        _ => None,
+    }
+}
+
+fn resolved_complement(method: &FitMethod) -> Option<SidortComplement> {
+    match method {
+        FitMethod::Subspace {
+            method: SubspaceMethod::Sidort,
+            complement,
+            ..
+        } => Some(match complement {
+            Complement::Orthogonal => SidortComplement::Orthogonal,
+            Complement::LeftEigenvectors => SidortComplement::LeftEigenvectors,
+        }),
+        _ => None,
     }
 }
 
@@ -742,6 +959,8 @@ pub fn resolved_options(options: &RealizeOptions) -> RealizeOptionsBody {
             .refinement
             .and_then(Refinement::iterations)
             .map(|n| n as u64),
+        imposed_poles: resolved_imposed(&e.method),
+        sidort_complement: resolved_complement(&e.method),
         compare: options.compare.as_ref().map(|c| CompareOptions {
             methods: c.methods.iter().map(method_name).collect(),
             states: c.states.iter().map(|s| *s as u64).collect(),

@@ -24,6 +24,7 @@ mod engine_reduction;
 mod engine_reference;
 mod engine_robustness;
 mod engine_simulate;
+mod engine_subspace;
 mod fleet_postgres;
 mod http_aeroelastic;
 mod http_auth;

@@ -1,6 +1,7 @@
 //! From data to a model: tangential directions, the Loewner pencil and its projection, the
 //! stable ODE form, and the `realize` pipeline that sequences them; the lag-based rational
-//! function approximations of Roger and of Karpel (minimum-state).
+//! function approximations of Roger and of Karpel (minimum-state); frequency-domain subspace
+//! identification with stable and imposed poles (paper 001).
 
 pub mod descriptor_ode;
 pub mod hinf_projection;
@@ -14,6 +15,10 @@ pub mod ode_form;
 pub mod pole_refinement;
 pub mod realize;
 pub mod roger;
+pub mod sidort;
+pub mod sidpev;
+pub mod stable_subspace;
+pub mod subspace;
 pub mod tangential;
 pub mod validation;
 pub mod vector_fitting;

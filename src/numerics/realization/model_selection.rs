@@ -22,6 +22,9 @@ use crate::numerics::realization::realize::{
     realize_response, FitMethod, RealizeOptions, RealizedModel, Selection,
 };
 use crate::numerics::realization::roger::{roger, RogerOptions};
+use crate::numerics::realization::subspace::{
+    identify, Complement, SubspaceMethod, SubspaceOptions,
+};
 use crate::numerics::realization::validation::{held_out_error, held_out_errors_unless, Partial};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 
@@ -46,6 +49,19 @@ pub fn realize_selected(
 ) -> Result<RealizedModel, Error> {
     // the fits of this request share their Loewner starts (`FitCache`)
     let cache = FitCache::default();
+    if matches!(options.method, FitMethod::Subspace { .. })
+        && options.selection == Selection::Loewner
+    {
+        let model = realize_subspace(response, options, options.order, monitor)?;
+        let refit = |kept: &Response| -> Result<Evaluator, Error> {
+            Ok(realize_subspace(kept, options, options.order, &NoMonitor)?.evaluator(Form::Ode))
+        };
+        let validation = match options.validate {
+            true => undefined_if_unfittable(held_out_error(response, &refit, monitor))?,
+            false => None,
+        };
+        return finish(model, response, validation, Vec::new());
+    }
     let (chosen, candidates, validation) = match options.selection {
         Selection::Loewner if options.method == FitMethod::Loewner => {
             let model = realize_response(response, options, monitor)?;
@@ -458,6 +474,15 @@ fn fit_normalized(
             },
             monitor,
         )?,
+        FitMethod::Subspace { .. } => {
+            let fit = identify(response, &subspace_options(options, Some(states)), monitor)?;
+            return Ok(Fitted {
+                ode: fit.ode,
+                stages: Vec::new(),
+                descriptor: None,
+                singular_values: fit.singular_values,
+            });
+        }
         FitMethod::Roger { lags } => {
             let per_lag = n_y.min(n_u).max(1);
             roger(
@@ -474,6 +499,51 @@ fn fit_normalized(
         stages: Vec::new(),
         descriptor: None,
         singular_values: Vec::new(),
+    })
+}
+
+/// The subspace family's options of a request, with this order (None: by `tolerance`).
+fn subspace_options(options: &RealizeOptions, order: Option<usize>) -> SubspaceOptions {
+    let (method, imposed, complement) = match &options.method {
+        FitMethod::Subspace {
+            method,
+            imposed,
+            complement,
+        } => (*method, imposed.clone(), *complement),
+        _ => (SubspaceMethod::Subspace, Vec::new(), Complement::LeftEigenvectors),
+    };
+    SubspaceOptions {
+        method,
+        order,
+        tolerance: options.tolerance,
+        imposed,
+        complement,
+    }
+}
+
+/// A subspace-family model of one response, in normalized units (`models::scaling`) and back.
+fn realize_subspace(
+    response: &Response,
+    options: &RealizeOptions,
+    order: Option<usize>,
+    monitor: &dyn Monitor,
+) -> Result<RealizedModel, Error> {
+    begin_stage(monitor, "subspace", 0.0)?;
+    let units = Scaling::of(&response.values);
+    let normalized = Response {
+        omegas: response.omegas.clone(),
+        values: response.values.iter().map(|h| units.normalize(h)).collect(),
+    };
+    let fit = identify(&normalized, &subspace_options(options, order), monitor)?;
+    Ok(RealizedModel {
+        form: Form::Ode,
+        descriptor: None,
+        ode: units.restore_pole_residue(fit.ode),
+        quality: Quality {
+            singular_values: fit.singular_values,
+            ..Quality::default()
+        },
+        tangential: options.tangential,
     })
 }
 

@@ -21,6 +21,7 @@ use crate::numerics::realization::loewner::{
     build_pencil, order_too_large, projection_bases, LoewnerPencil, Side,
 };
 use crate::numerics::realization::model_selection::realize_selected;
+use crate::numerics::realization::subspace::{Complement, SubspaceMethod};
 use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
 use crate::numerics::realization::tangential::{
     directions, pencil_size, resolve, split, Partition, Tangential,
@@ -84,6 +85,13 @@ pub enum FitMethod {
     Roger {
         lags: Option<Lags>,
     },
+    /// the subspace family of paper 001 (§III.A, §IV, §V, §VI.A)
+    Subspace {
+        method: SubspaceMethod,
+        /// continuous-time poles in the model's variable
+        imposed: Vec<c64>,
+        complement: Complement,
+    },
 }
 
 impl FitMethod {
@@ -92,6 +100,7 @@ impl FitMethod {
             FitMethod::Loewner => "loewner",
             FitMethod::MinimumState { .. } => "minimum_state",
             FitMethod::Roger { .. } => "roger",
+            FitMethod::Subspace { method, .. } => method.as_str(),
         }
     }
 }

@@ -1,0 +1,234 @@
+//! Subspace identification with every pole stable (paper 001 §IV, eqs. 33–38): the convex
+//! problem min ‖O̲Q − ŌP‖_F over P = Pᵀ, Q with the LMI [[P, Q], [Qᵀ, P]] ⪰ δI, A = QP⁻¹.
+//!
+//! The region is the unit disk of the discrete variable (eq. 33 with α = I₂, β = [[0, 1],
+//! [0, 0]], Chilali and Gahinet's disk LMI): the bilinear map of `subspace` takes it to the
+//! open left half plane, so every continuous pole is stable. The LMI ⪰ δI (δ = 1) fixes the
+//! scale the homogeneous problem lacks (P = Q = 0 is otherwise optimal) and makes it strict:
+//! P − AP Aᵀ ≻ 0, so A = QP⁻¹ has spectral radius below one.
+//!
+//! The problem is solved by ADMM (Boyd, Parikh, Chu, Peleato and Eckstein 2011, §3 and §4.4)
+//! on the splitting L(P, Q) − δI = Z, Z ⪰ 0. The (P, Q) step is a quadratic problem solved in
+//! closed form: Q from (G + 2ρI)Q = KP + 2ρM₁₂, then P from the Lyapunov equation
+//! (S/2 + ρI)P + P(S/2 + ρI) = RHS with S the Schur complement of the data's Gram matrix,
+//! diagonal in S's eigenbasis; the Z step is the projection on the positive semidefinite cone
+//! (one symmetric eigendecomposition of 2n × 2n). A conic solver crate was not used: clarabel's
+//! semidefinite cones need system BLAS/LAPACK (its build downloads OpenBLAS), and its KKT
+//! system at order 60 is 7260²; this iteration costs a few n³ products per step.
+//!
+//! When the unconstrained estimate O̲†Ō is already stable the constraint is inactive in the
+//! sense that matters here (that estimate fits Ô best) and it is returned unchanged: the result
+//! is then `subspace`'s.
+
+use faer::linalg::solvers::Solve;
+use faer::{Mat, MatRef, Side};
+
+use crate::numerics::linalg::eigen::eigenvalues;
+use crate::numerics::monitor::{check_cancelled, Monitor};
+use crate::numerics::realization::subspace::{to_continuous, Observability};
+use crate::numerics::Error;
+
+/// The LMI's margin δ, which sets the scale of P (P ⪰ δI): Ô has orthonormal columns, so the
+/// data term's Gram matrices have norm at most one and δ = 1 keeps P and Q of the same size.
+const DELTA: f64 = 1.0;
+/// Relative accuracy of the constrained optimum at which ADMM stops (Boyd et al. §3.3.1's
+/// ε_rel); feasibility is not at stake, it is certified separately (primal residual < δ/2).
+const RELATIVE_TOLERANCE: f64 = 1e-6;
+/// Iterations at most; the residual balancing below (Boyd et al. §3.4.1, μ = 10, τ = 2) keeps
+/// the count in the hundreds on the reference data.
+const MAX_ITERATIONS: usize = 20_000;
+const BALANCE_RATIO: f64 = 10.0;
+const BALANCE_FACTOR: f64 = 2.0;
+
+/// (A_c, C_c) with every pole stable.
+pub fn state_and_output(
+    observed: &Observability,
+    monitor: &dyn Monitor,
+) -> Result<(Mat<f64>, Mat<f64>), Error> {
+    let unconstrained = observed.shift_matrix();
+    let spectral_radius = eigenvalues(unconstrained.as_ref())?
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    if spectral_radius < 1.0 {
+        return to_continuous(unconstrained.as_ref(), observed.c().as_ref(), observed.map);
+    }
+    let a = constrained_shift(observed.lower(), observed.upper(), monitor)?;
+    to_continuous(a.as_ref(), observed.c().as_ref(), observed.map)
+}
+
+/// The data's Gram blocks: G = O̲ᵀO̲, K = O̲ᵀŌ, F = ŌᵀŌ.
+struct Gram {
+    g: Mat<f64>,
+    k: Mat<f64>,
+    f: Mat<f64>,
+}
+
+/// The (P, Q) step for one ρ: the eigenbases of G and of the Schur complement S.
+struct Step {
+    rho: f64,
+    g_vectors: Mat<f64>,
+    g_values: Vec<f64>,
+    s_vectors: Mat<f64>,
+    s_values: Vec<f64>,
+}
+
+fn symmetric_eigen(m: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>), Error> {
+    let sym = Mat::from_fn(m.nrows(), m.ncols(), |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
+    let evd = sym
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| Error::NoConvergence("symmetric eigendecomposition"))?;
+    let values = evd.S().column_vector().iter().copied().collect();
+    Ok((evd.U().to_owned(), values))
+}
+
+impl Step {
+    fn new(gram: &Gram, rho: f64) -> Result<Step, Error> {
+        let (g_vectors, g_values) = symmetric_eigen(gram.g.as_ref())?;
+        let step = Step {
+            rho,
+            g_vectors,
+            g_values,
+            s_vectors: Mat::zeros(0, 0),
+            s_values: Vec::new(),
+        };
+        // S = F − Kᵀ(G + 2ρI)⁻¹K
+        let rk = step.solve_g(gram.k.as_ref());
+        let s = &gram.f - gram.k.transpose() * &rk;
+        let (s_vectors, s_values) = symmetric_eigen(s.as_ref())?;
+        Ok(Step {
+            s_vectors,
+            s_values,
+            ..step
+        })
+    }
+
+    /// (G + 2ρI)⁻¹ X.
+    fn solve_g(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let mut y = self.g_vectors.transpose() * x;
+        for (i, &g) in self.g_values.iter().enumerate() {
+            let scale = 1.0 / (g + 2.0 * self.rho);
+            for j in 0..y.ncols() {
+                y[(i, j)] *= scale;
+            }
+        }
+        &self.g_vectors * y
+    }
+
+    /// The minimizer of f(P, Q) + ρ/2‖L(P, Q) − M‖²_F.
+    fn minimize(&self, gram: &Gram, m: MatRef<'_, f64>) -> (Mat<f64>, Mat<f64>) {
+        let n = gram.g.nrows();
+        let m11 = m.submatrix(0, 0, n, n);
+        let m12 = m.submatrix(0, n, n, n);
+        let m22 = m.submatrix(n, n, n, n);
+        let rho = self.rho;
+        let rm12 = self.solve_g(m12);
+        let cross = gram.k.transpose() * &rm12;
+        let rhs = Mat::from_fn(n, n, |i, j| {
+            rho * (m11[(i, j)] + m22[(i, j)]) + rho * (cross[(i, j)] + cross[(j, i)])
+        });
+        let v = &self.s_vectors;
+        let mut p = v.transpose() * &rhs * v;
+        for i in 0..n {
+            for j in 0..n {
+                p[(i, j)] /= 0.5 * (self.s_values[i] + self.s_values[j]) + 2.0 * rho;
+            }
+        }
+        let p = v * p * v.transpose();
+        let p = Mat::from_fn(n, n, |i, j| 0.5 * (p[(i, j)] + p[(j, i)]));
+        let kp = &gram.k * &p;
+        let q = self.solve_g((kp + m12 * faer::Scale(2.0 * rho)).as_ref());
+        (p, q)
+    }
+}
+
+/// L(P, Q) = [[P, Q], [Qᵀ, P]].
+fn lmi(p: &Mat<f64>, q: &Mat<f64>) -> Mat<f64> {
+    let n = p.nrows();
+    Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+        (true, true) => p[(i, j)],
+        (true, false) => q[(i, j - n)],
+        (false, true) => q[(j, i - n)],
+        (false, false) => p[(i - n, j - n)],
+    })
+}
+
+/// The projection on the positive semidefinite cone.
+fn psd_part(m: MatRef<'_, f64>) -> Result<Mat<f64>, Error> {
+    let (v, values) = symmetric_eigen(m)?;
+    let mut scaled = v.clone();
+    for (j, &lambda) in values.iter().enumerate() {
+        let keep = lambda.max(0.0);
+        for i in 0..scaled.nrows() {
+            scaled[(i, j)] *= keep;
+        }
+    }
+    Ok(scaled * v.transpose())
+}
+
+/// A = QP⁻¹ of the constrained problem, by ADMM.
+fn constrained_shift(
+    lower: MatRef<'_, f64>,
+    upper: MatRef<'_, f64>,
+    monitor: &dyn Monitor,
+) -> Result<Mat<f64>, Error> {
+    let gram = Gram {
+        g: lower.transpose() * lower,
+        k: lower.transpose() * upper,
+        f: upper.transpose() * upper,
+    };
+    let n = gram.g.nrows();
+    let shift = Mat::<f64>::identity(2 * n, 2 * n) * faer::Scale(DELTA);
+    let mut step = Step::new(&gram, 1.0)?;
+    let mut z = Mat::<f64>::zeros(2 * n, 2 * n);
+    let mut u = Mat::<f64>::zeros(2 * n, 2 * n);
+    for iteration in 0..MAX_ITERATIONS {
+        if iteration % 64 == 0 {
+            check_cancelled(monitor)?;
+        }
+        let target = &z - &u + &shift;
+        let (p, q) = step.minimize(&gram, target.as_ref());
+        let l = lmi(&p, &q) - &shift;
+        let z_old = z;
+        z = psd_part((&l + &u).as_ref())?;
+        let residual = &l - &z;
+        u += &residual;
+        let primal = residual.norm_l2();
+        let dual = step.rho * (&z - &z_old).norm_l2();
+        let scale = l.norm_l2().max(z.norm_l2()).max(DELTA);
+        let dual_scale = (step.rho * u.norm_l2()).max(DELTA);
+        // the Frobenius norm bounds the spectral one: L ⪰ (δ − primal)I ⪰ δ/2·I
+        if primal < 0.5 * DELTA
+            && primal <= RELATIVE_TOLERANCE * scale
+            && dual <= RELATIVE_TOLERANCE * dual_scale
+        {
+            return shift_from(&p, &q);
+        }
+        if let Some(rho) = balanced_rho(step.rho, primal, dual) {
+            u *= faer::Scale(step.rho / rho);
+            step = Step::new(&gram, rho)?;
+        }
+    }
+    Err(Error::NoConvergence("stable_subspace (ADMM)"))
+}
+
+/// Residual balancing: a new ρ when one residual outgrows the other tenfold.
+fn balanced_rho(rho: f64, primal: f64, dual: f64) -> Option<f64> {
+    if primal > BALANCE_RATIO * dual {
+        Some(rho * BALANCE_FACTOR)
+    } else if dual > BALANCE_RATIO * primal {
+        Some(rho / BALANCE_FACTOR)
+    } else {
+        None
+    }
+}
+
+/// A = QP⁻¹ (P ⪰ δ/2·I: well conditioned by construction).
+fn shift_from(p: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, Error> {
+    let x = p.partial_piv_lu().solve(q.transpose()).transpose().to_owned();
+    if x.is_all_finite() {
+        Ok(x)
+    } else {
+        Err(Error::NoConvergence("stable_subspace (ADMM)"))
+    }
+}
