@@ -609,7 +609,10 @@ fn imposed_only_for_subspace(input: &RealizeOptionsBody, errors: &mut Errors) {
         );
     }
     if input.sidort_complement.is_some() {
-        errors.push("options.sidort_complement", "only for \"method\": \"sidort\"");
+        errors.push(
+            "options.sidort_complement",
+            "only for \"method\": \"sidort\"",
+        );
     }
 }
 
@@ -622,7 +625,10 @@ fn subspace_fit(
     errors: &mut Errors,
 ) -> FitMethod {
     if lags {
-        errors.push("options.lags", "only for \"method\": \"minimum_state\" or \"roger\"");
+        errors.push(
+            "options.lags",
+            "only for \"method\": \"minimum_state\" or \"roger\"",
+        );
     }
     let imposed = match (&input.imposed_poles, method.imposes_poles()) {
         (Some(_), false) => {
@@ -644,7 +650,10 @@ fn subspace_fit(
         (None, false) => Vec::new(),
     };
     if input.sidort_complement.is_some() && method != SubspaceMethod::Sidort {
-        errors.push("options.sidort_complement", "only for \"method\": \"sidort\"");
+        errors.push(
+            "options.sidort_complement",
+            "only for \"method\": \"sidort\"",
+        );
     }
     FitMethod::Subspace {
         method,
@@ -662,7 +671,10 @@ fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
     let field = "options.imposed_poles";
     match (&input.re, &input.im, &input.flutter_job_id) {
         (Some(_), _, Some(_)) | (_, Some(_), Some(_)) => {
-            errors.push(field, "give `re`/`im` or `flutter_job_id`/`velocity`, not both");
+            errors.push(
+                field,
+                "give `re`/`im` or `flutter_job_id`/`velocity`, not both",
+            );
             Vec::new()
         }
         (None, None, Some(_)) => {
@@ -676,12 +688,18 @@ fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
         }
         (Some(re), Some(im), None) => {
             if input.velocity.is_some() {
-                errors.push("options.imposed_poles.velocity", "goes with `flutter_job_id`");
+                errors.push(
+                    "options.imposed_poles.velocity",
+                    "goes with `flutter_job_id`",
+                );
             }
             listed_poles(re, im, errors)
         }
         _ => {
-            errors.push(field, "needs both `re` and `im`, or `flutter_job_id` and `velocity`");
+            errors.push(
+                field,
+                "needs both `re` and `im`, or `flutter_job_id` and `velocity`",
+            );
             Vec::new()
         }
     }
@@ -690,11 +708,17 @@ fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
 fn listed_poles(re: &[f64], im: &[f64], errors: &mut Errors) -> Vec<c64> {
     let field = "options.imposed_poles";
     if re.len() != im.len() || re.is_empty() {
-        errors.push(field, "`re` and `im` must be non-empty lists of the same length");
+        errors.push(
+            field,
+            "`re` and `im` must be non-empty lists of the same length",
+        );
         return Vec::new();
     }
     let poles: Vec<c64> = re.iter().zip(im).map(|(&r, &i)| c64::new(r, i)).collect();
-    if poles.iter().any(|p| !(p.re.is_finite() && p.im.is_finite())) {
+    if poles
+        .iter()
+        .any(|p| !(p.re.is_finite() && p.im.is_finite()))
+    {
         errors.push(field, "every pole must be finite");
         return Vec::new();
     }

@@ -145,7 +145,12 @@ fn random40_error_decreases_with_the_order() {
     let data = read_data("random40.json");
     let errors: Vec<f64> = [10, 20, 30, 40]
         .iter()
-        .map(|&n| error(&data, &realize(&data, json!({"method": "subspace", "order": n}))))
+        .map(|&n| {
+            error(
+                &data,
+                &realize(&data, json!({"method": "subspace", "order": n})),
+            )
+        })
         .collect();
     println!("random40 subspace orders 10/20/30/40: {errors:?}");
     assert!(errors.windows(2).all(|w| w[1] < w[0]), "{errors:?}");
@@ -168,9 +173,13 @@ fn half_unstable_twin() {
     let stable = realize(&data, json!({"method": "stable_subspace", "order": 40}));
     let e = error(&data, &stable);
     println!("twin stable_subspace: error {e:.3e}");
-    assert!(is_stable(&stable), "stable_subspace returned an unstable pole");
+    assert!(
+        is_stable(&stable),
+        "stable_subspace returned an unstable pole"
+    );
 
-    let options = |method: &str| json!({"method": method, "order": 40, "imposed_poles": imposed(&unstable)});
+    let options =
+        |method: &str| json!({"method": method, "order": 40, "imposed_poles": imposed(&unstable)});
     let sidpev = realize(&data, options("sidpev"));
     let e_pev = error(&data, &sidpev);
     let at = worst_pole_distance(&sidpev, &as_c(&unstable));
@@ -178,14 +187,21 @@ fn half_unstable_twin() {
     assert!(e_pev <= 1e-6, "sidpev error {e_pev:e}");
     assert!(at <= 1e-9, "sidpev imposed poles moved by {at:e}");
     let free_unstable = poles_of(&sidpev).iter().filter(|p| p.re >= 0.0).count();
-    assert_eq!(free_unstable, unstable.len(), "sidpev: an unstable free pole");
+    assert_eq!(
+        free_unstable,
+        unstable.len(),
+        "sidpev: an unstable free pole"
+    );
 
     let sidort = realize(&data, options("sidort"));
     let e_ort = error(&data, &sidort);
     let at = worst_pole_distance(&sidort, &as_c(&unstable));
     println!("twin sidort: error {e_ort:.3e}, imposed poles within {at:.1e}");
     assert!(at <= 1e-9, "sidort imposed poles moved by {at:e}");
-    assert!(e_ort <= 10.0 * e_pev.max(f64::EPSILON), "sidort {e_ort:e} vs sidpev {e_pev:e}");
+    assert!(
+        e_ort <= 10.0 * e_pev.max(f64::EPSILON),
+        "sidort {e_ort:e} vs sidpev {e_pev:e}"
+    );
 }
 
 /// Paper 001's own SIDORT (eqs. 42–43, free eigenvectors orthogonal to the imposed ones) on the

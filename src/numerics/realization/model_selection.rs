@@ -510,7 +510,11 @@ fn subspace_options(options: &RealizeOptions, order: Option<usize>) -> SubspaceO
             imposed,
             complement,
         } => (*method, imposed.clone(), *complement),
-        _ => (SubspaceMethod::Subspace, Vec::new(), Complement::LeftEigenvectors),
+        _ => (
+            SubspaceMethod::Subspace,
+            Vec::new(),
+            Complement::LeftEigenvectors,
+        ),
     };
     SubspaceOptions {
         method,

@@ -21,8 +21,8 @@ use crate::numerics::realization::loewner::{
     build_pencil, order_too_large, projection_bases, LoewnerPencil, Side,
 };
 use crate::numerics::realization::model_selection::realize_selected;
-use crate::numerics::realization::subspace::{Complement, SubspaceMethod};
 use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
+use crate::numerics::realization::subspace::{Complement, SubspaceMethod};
 use crate::numerics::realization::tangential::{
     directions, pencil_size, resolve, split, Partition, Tangential,
 };

@@ -52,7 +52,13 @@ pub fn state_and_output(
     let free_poles: Vec<c64> = free
         .iter()
         .map(|&z| observed.map.s(z))
-        .map(|s| if s.im.abs() > 0.0 && free_is_real(s) { c64::new(s.re, 0.0) } else { s })
+        .map(|s| {
+            if s.im.abs() > 0.0 && free_is_real(s) {
+                c64::new(s.re, 0.0)
+            } else {
+                s
+            }
+        })
         .collect();
     let free_vectors = real_columns(&free_poles, &vectors, n);
     let mut all = Mat::<f64>::zeros(n, imposed.vectors.ncols() + free_vectors.ncols());

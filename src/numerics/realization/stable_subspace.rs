@@ -32,8 +32,13 @@ use crate::numerics::Error;
 /// data term's Gram matrices have norm at most one and δ = 1 keeps P and Q of the same size.
 const DELTA: f64 = 1.0;
 /// Relative accuracy of the constrained optimum at which ADMM stops (Boyd et al. §3.3.1's
-/// ε_rel); feasibility is not at stake, it is certified separately (primal residual < δ/2).
-const RELATIVE_TOLERANCE: f64 = 1e-6;
+/// ε_rel, for which they suggest 10⁻³–10⁻⁴). 10⁻² here: only A's placement within the stable
+/// set depends on it, B and D are refitted to the data afterwards, and on the half-unstable
+/// twin of random40 the dual residual needs thousands of iterations per decade below it;
+/// feasibility, hence stability, is certified separately (primal residual < δ/2).
+const RELATIVE_TOLERANCE: f64 = 1e-2;
+/// Over-relaxation (Boyd et al. §3.4.3, who report 1.5–1.8 as effective).
+const RELAXATION: f64 = 1.6;
 /// Iterations at most; the residual balancing below (Boyd et al. §3.4.1, μ = 10, τ = 2) keeps
 /// the count in the hundreds on the reference data.
 const MAX_ITERATIONS: usize = 20_000;
@@ -190,10 +195,10 @@ fn constrained_shift(
         let (p, q) = step.minimize(&gram, target.as_ref());
         let l = lmi(&p, &q) - &shift;
         let z_old = z;
-        z = psd_part((&l + &u).as_ref())?;
-        let residual = &l - &z;
-        u += &residual;
-        let primal = residual.norm_l2();
+        let relaxed = &l * faer::Scale(RELAXATION) + &z_old * faer::Scale(1.0 - RELAXATION);
+        z = psd_part((&relaxed + &u).as_ref())?;
+        u += &relaxed - &z;
+        let primal = (&l - &z).norm_l2();
         let dual = step.rho * (&z - &z_old).norm_l2();
         let scale = l.norm_l2().max(z.norm_l2()).max(DELTA);
         let dual_scale = (step.rho * u.norm_l2()).max(DELTA);
@@ -225,7 +230,11 @@ fn balanced_rho(rho: f64, primal: f64, dual: f64) -> Option<f64> {
 
 /// A = QP⁻¹ (P ⪰ δ/2·I: well conditioned by construction).
 fn shift_from(p: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, Error> {
-    let x = p.partial_piv_lu().solve(q.transpose()).transpose().to_owned();
+    let x = p
+        .partial_piv_lu()
+        .solve(q.transpose())
+        .transpose()
+        .to_owned();
     if x.is_all_finite() {
         Ok(x)
     } else {

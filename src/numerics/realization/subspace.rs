@@ -128,7 +128,11 @@ fn check_imposed(options: &SubspaceOptions) -> Result<(), Error> {
             "goes with \"method\": \"sidort\" or \"sidpev\"",
         ));
     }
-    if options.imposed.iter().any(|p| !(p.re.is_finite() && p.im.is_finite())) {
+    if options
+        .imposed
+        .iter()
+        .any(|p| !(p.re.is_finite() && p.im.is_finite()))
+    {
         return Err(Error::option("imposed_poles", "every pole must be finite"));
     }
     if let Some(p) = unpaired(&options.imposed) {
@@ -219,11 +223,13 @@ impl Observability {
     }
 }
 
-/// Block rows q of eq. (11): the fewest for which the shifted Ô determines A, (q − 1)N_y ≥ n,
-/// for a fixed order; for a tolerance, enough to reveal as many states as there are sampled
-/// frequencies (a model with more states than samples is not identified from them).
+/// Block rows q of eq. (11): enough for Ô to reveal as many states as there are sampled
+/// frequencies ((q − 1)N_y ≥ N; a model with more states than samples is not identified from
+/// them), and at least enough for the order asked. The same q for every order: a reduced
+/// model is then the truncation of one observability estimate over one horizon, as in
+/// paper 001 Fig. 3, rather than of a shorter horizon that sees less of the slow modes.
 pub fn block_rows(order: Option<usize>, n_frequencies: usize, n_y: usize) -> usize {
-    let states = order.unwrap_or(n_frequencies).max(1);
+    let states = order.unwrap_or(0).max(n_frequencies).max(1);
     states.div_ceil(n_y.max(1)) + 1
 }
 
@@ -392,10 +398,7 @@ pub fn input_and_feedthrough(
     if !x.is_all_finite() {
         return Err(Error::NonFinite("the least-squares input matrix"));
     }
-    Ok((
-        x.subrows(0, n).to_owned(),
-        x.subrows(n, n_y).to_owned(),
-    ))
+    Ok((x.subrows(0, n).to_owned(), x.subrows(n, n_y).to_owned()))
 }
 
 /// C(sI − A)⁻¹, by one complex LU of (sI − A)ᵀ.
