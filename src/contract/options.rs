@@ -21,7 +21,9 @@ use crate::numerics::parametric::Method;
 use crate::numerics::realization::lags::Lags;
 use crate::numerics::realization::minimal_state::START_ITERATIONS;
 use crate::numerics::realization::realize::{self as engine_realize, FitMethod, Selection};
-use crate::numerics::realization::subspace::{unpaired, Complement, SubspaceMethod};
+use crate::numerics::realization::subspace::{
+    real_states, unpaired, upper_half, Complement, SubspaceMethod,
+};
 use crate::numerics::{self, Partition as EnginePartition, Tangential as EngineTangential};
 
 /// Resolved `realize` options: the engine's, plus the parametric choice.
@@ -474,6 +476,27 @@ fn combination_rules(job: &RealizeJob, errors: &mut Errors) {
     }
     if job.parametric.is_some() && job.compare.is_some() {
         errors.push("options.compare", "only for a non-parametric dataset");
+    }
+    imposed_within_order(e, errors);
+}
+
+/// More imposed states (a pair takes two) than the model's order cannot be.
+fn imposed_within_order(e: &numerics::RealizeOptions, errors: &mut Errors) {
+    let FitMethod::Subspace { imposed, .. } = &e.method else {
+        return;
+    };
+    let order = match e.selection {
+        Selection::Loewner => e.order,
+        Selection::States(s) => Some(s),
+        Selection::MaxStates { max, .. } => Some(max),
+        Selection::Auto => None,
+    };
+    let states = real_states(&upper_half(imposed));
+    if let Some(order) = order.filter(|&o| states > o) {
+        errors.push(
+            "options.imposed_poles",
+            format!("{states} imposed states (a pair takes two) exceed the order {order}"),
+        );
     }
 }
 

@@ -453,3 +453,41 @@ async fn points_and_memory_limits_are_clear_errors() {
         .await;
     assert_eq!(r.status(), 202, "svd directions fit");
 }
+
+/// The subspace family's `imposed_poles` (issue 25): a non-finite pole, more imposed states
+/// than the order, imposed poles with a method that imposes none, and a set given both ways
+/// with a pole whose conjugate is missing are each a 422 naming the field.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_imposed_poles() {
+    let (server, dataset_id, _) = start(None).await;
+    let before = server.stored().await;
+    let job =
+        |options: Value| json!({"kind": "realize", "dataset_id": dataset_id, "options": options});
+    let poles = json!({"re": [-0.1, -0.2], "im": [1.0, 2.0]});
+    let cases = [
+        // two pairs are four states
+        json!({"method": "sidpev", "order": 3, "imposed_poles": poles}),
+        json!({"method": "subspace", "order": 6, "imposed_poles": poles}),
+        json!({"method": "loewner", "imposed_poles": poles}),
+        json!({"method": "sidort", "order": 6}),
+        // given both ways for the first pair, the second's conjugate is missing
+        json!({"method": "sidort", "order": 6,
+               "imposed_poles": {"re": [-0.1, -0.1, -0.2], "im": [1.0, -1.0, 2.0]}}),
+        json!({"method": "sidort", "order": 6, "imposed_poles": {"re": [-0.1], "im": []}}),
+        json!({"method": "sidort", "order": 6, "imposed_poles": {"flutter_job_id": "x"}}),
+    ];
+    for options in cases {
+        let r = server.post("/v1/jobs", &job(options.clone())).await;
+        assert_problem(r, 422, Some("options.imposed_poles")).await;
+    }
+    // a non-finite pole: the bare NaN token is read, then refused at its field
+    let text = serde_json::to_string(&job(json!({"method": "sidpev", "order": 6,
+        "imposed_poles": {"re": [-0.1], "im": [12345.0]}})))
+    .unwrap()
+    .replace("12345.0", "NaN");
+    let r = server
+        .post_raw("/v1/jobs", "application/json", text.into_bytes())
+        .await;
+    assert_problem(r, 422, Some("options.imposed_poles")).await;
+    assert_eq!(server.stored().await, before, "a bad job stored something");
+}
