@@ -52,8 +52,8 @@ pub enum SidortComplement {
     Orthogonal,
 }
 
-/// `imposed_poles`: the poles themselves, or a finished flutter job's structural roots at one
-/// velocity (resolved into `re`/`im` when the job is submitted).
+/// `imposed_poles`: the poles themselves. (API.md's other form, a finished flutter job's roots
+/// at one velocity, `{"flutter_job_id", "velocity"}`, is not built yet: an unknown field.)
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ImposedPolesInput {
@@ -65,12 +65,6 @@ pub struct ImposedPolesInput {
     /// Im < 0, else every pair is given both ways.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub im: Option<Vec<f64>>,
-    /// A succeeded `flutter` job whose roots to impose (with `velocity`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub flutter_job_id: Option<String>,
-    /// The velocity at which the flutter job's roots are interpolated.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub velocity: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -238,8 +232,8 @@ pub enum RefinementChoice {
 #[serde(deny_unknown_fields)]
 #[schema(as = RealizeOptions)]
 pub struct RealizeOptionsBody {
-    /// Default `loewner`.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// Default `loewner`; `subspace`, `stable_subspace`, `sidort`, `sidpev`: paper 001's
+    /// subspace family (docs/methods/subspace.md).
     pub method: Option<RealizeMethod>,
     /// Integer ≥ 1: the Loewner step's order (full residues); null: chosen by `tolerance`;
     /// `"auto"` (the default unless `tolerance` is given): chosen by held-out error — the
@@ -307,8 +301,8 @@ pub struct RealizeOptionsBody {
     #[schema(minimum = 0, maximum = 30)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement_iterations: Option<u64>,
-    /// `sidort` and `sidpev` only: poles the model contains exactly, `{"re": [...], "im":
-    /// [...]}` or `{"flutter_job_id": "...", "velocity": V}`.
+    /// `sidort` and `sidpev` only, required: poles the model contains exactly, `{"re": [...],
+    /// "im": [...]}` (docs/methods/subspace.md).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub imposed_poles: Option<ImposedPolesInput>,
     /// `sidort` only, default `left_eigenvectors`.
@@ -665,8 +659,7 @@ fn subspace_fit(
         (None, true) => {
             errors.push(
                 "options.imposed_poles",
-                "is required for \"sidort\" and \"sidpev\": {\"re\": [...], \"im\": [...]} or \
-                 {\"flutter_job_id\": \"...\", \"velocity\": V}",
+                "is required for \"sidort\" and \"sidpev\": {\"re\": [...], \"im\": [...]}",
             );
             Vec::new()
         }
@@ -689,40 +682,12 @@ fn subspace_fit(
 }
 
 /// The poles of `{"re", "im"}`, checked: finite, as many of each, closed under conjugation
-/// when given both ways. The flutter form gives no poles here.
+/// when given both ways.
 fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
-    let field = "options.imposed_poles";
-    match (&input.re, &input.im, &input.flutter_job_id) {
-        (Some(_), _, Some(_)) | (_, Some(_), Some(_)) => {
-            errors.push(
-                field,
-                "give `re`/`im` or `flutter_job_id`/`velocity`, not both",
-            );
-            Vec::new()
-        }
-        (None, None, Some(_)) => {
-            if !input.velocity.is_some_and(|v| v.is_finite() && v > 0.0) {
-                errors.push(
-                    "options.imposed_poles.velocity",
-                    "is required with `flutter_job_id`: a positive velocity",
-                );
-            }
-            Vec::new()
-        }
-        (Some(re), Some(im), None) => {
-            if input.velocity.is_some() {
-                errors.push(
-                    "options.imposed_poles.velocity",
-                    "goes with `flutter_job_id`",
-                );
-            }
-            listed_poles(re, im, errors)
-        }
+    match (&input.re, &input.im) {
+        (Some(re), Some(im)) => listed_poles(re, im, errors),
         _ => {
-            errors.push(
-                field,
-                "needs both `re` and `im`, or `flutter_job_id` and `velocity`",
-            );
+            errors.push("options.imposed_poles", "needs both `re` and `im`");
             Vec::new()
         }
     }
@@ -947,7 +912,6 @@ fn resolved_imposed(method: &FitMethod) -> Option<ImposedPolesInput> {
         FitMethod::Subspace { imposed, .. } if !imposed.is_empty() => Some(ImposedPolesInput {
             re: Some(imposed.iter().map(|p| p.re).collect()),
             im: Some(imposed.iter().map(|p| p.im).collect()),
-            ..ImposedPolesInput::default()
         }),
         _ => None,
     }

@@ -43,6 +43,8 @@ const PAGES: [Page; 5] = [
             ("stabilize", "methods/stabilization.md#stabilize"),
             ("hinf_refit", "methods/stabilization.md#hinf_refit"),
             ("parametric", "methods/parametric.md#parametric"),
+            ("imposed_poles", "methods/subspace.md#imposed_poles"),
+            ("sidort_complement", "methods/subspace.md#sidort_complement"),
         ],
     },
     Page {

@@ -231,12 +231,7 @@ const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("/v1/models/{id}/lpv", 2
 /// The service must not advertise what it does not do; each entry goes when its issue lands
 /// (the test fails until it is removed).
 const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
-    // the identification methods of paper 001 with stable and imposed poles
-    ("subspace", 25),
-    ("stable_subspace", 25),
-    ("sidort", 25),
-    ("sidpev", 25),
-    ("imposed_poles", 25),
+    // imposed poles from a flutter job's roots (the `re`/`im` form has landed)
     ("flutter_job_id", 25),
     // constant-size models over the Mach range (paper 003)
     ("common_poles", 26),
