@@ -128,7 +128,7 @@ pub struct SelectionCandidate {
 /// One cell of a comparison: a method at a number of states.
 #[derive(Serialize, ToSchema)]
 pub struct ComparisonRow {
-    /// `loewner`, `minimum_state` or `roger`.
+    /// `loewner`, `minimum_state`, `roger`, `subspace`, `stable_subspace`, `sidort` or `sidpev`.
     pub method: String,
     pub states: usize,
     /// Null when the method cannot make this many states from these data (see `note`).

@@ -221,3 +221,40 @@ fn twin_sidort_with_the_orthogonal_complement_of_the_paper() {
     assert!(at <= 1e-9, "imposed poles moved by {at:e}");
     assert!(e < 1.0, "error {e:e}");
 }
+
+/// `compare` and the held-out error cover the subspace family like the other methods: each
+/// cell has a fit and a held-out error, and the model's `quality.validation_error` is set.
+#[test]
+fn compare_and_validation_cover_the_subspace_family() {
+    let data = read_data("random40.json");
+    let dataset = validate_dataset(&data).expect("valid dataset");
+    let options = json!({"method": "subspace", "order": 20, "validation": true,
+        "compare": {"methods": ["subspace", "stable_subspace"], "states": [20]}});
+    let options = parse_realize_options(Some(&options)).expect("valid options");
+    let model = run_realize(&dataset, &options, &NoMonitor).expect("realization succeeds");
+    let body = model
+        .instantiate(None, Some("ode"))
+        .expect("instance")
+        .state_space_with_quality_json(None);
+    let quality = &body["quality"];
+    println!(
+        "quality: validation {} comparison {}",
+        quality["validation_error"], quality["comparison"]
+    );
+    assert!(quality["validation_error"]["value"]
+        .as_f64()
+        .is_some_and(f64::is_finite));
+    let rows = quality["comparison"].as_array().expect("comparison rows");
+    for method in ["subspace", "stable_subspace"] {
+        let row = rows
+            .iter()
+            .find(|r| r["method"] == method)
+            .unwrap_or_else(|| panic!("{method} compared"));
+        assert_eq!(row["states"], 20);
+        assert!(row["fit_error"].as_f64().is_some_and(|e| e < 1.0), "{row}");
+        assert!(
+            row["validation_error"].as_f64().is_some_and(f64::is_finite),
+            "{row}"
+        );
+    }
+}
