@@ -166,7 +166,10 @@ pub fn check_rank(vectors: MatRef<'_, f64>) -> Result<(), Error> {
     let sigmas = unit
         .singular_values()
         .map_err(|_| Error::NoConvergence("singular value decomposition"))?;
-    let (first, last) = (sigmas[0], sigmas[sigmas.len() - 1]);
+    let (first, last) = (
+        sigmas.first().copied().unwrap_or(0.0),
+        sigmas.last().copied().unwrap_or(0.0),
+    );
     if last > MIN_RANK_GAP * first {
         return Ok(());
     }

@@ -138,7 +138,12 @@ fn sigma_and_gradient(a: MatRef<'_, f64>, z: c64) -> Result<(f64, c64), Error> {
     let svd = m
         .svd()
         .map_err(|_| Error::NoConvergence("singular value decomposition"))?;
-    let last = svd.S().column_vector().nrows() - 1;
+    let last = svd
+        .S()
+        .column_vector()
+        .nrows()
+        .checked_sub(1)
+        .ok_or(Error::ZeroRank)?;
     let sigma = svd.S().column_vector()[last].re;
     let (u, v) = (svd.U().col(last), svd.V().col(last));
     let g = (0..u.nrows()).fold(c64::new(0.0, 0.0), |acc, i| acc + u[i].conj() * v[i]);
