@@ -116,3 +116,60 @@ async fn cache_counts(server: &Server) -> (f64, f64) {
         server.metric("aerorom_model_cache_misses_total").await,
     )
 }
+
+/// A common-pole model over HTTP (issue 26 item 1): the job records its method, every
+/// instance has the asked number of states and stable poles (computed in the test from the
+/// returned matrices), the poles are the same at two Mach numbers, and `evaluate` agrees with
+/// a dense solve of the returned matrices.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn possio_common_poles_over_http() {
+    let server = Server::start(&[]);
+    let train = read_data("possio_train.json");
+    let check = read_data("possio_check.json");
+    let dataset_id = server.create_dataset(&train).await;
+    let options = json!({"parametric": {"method": "common_poles"}, "states": 8});
+    let job_id = server.create_job(&dataset_id, options).await;
+    let job = server
+        .wait_job(&job_id, None, Duration::from_secs(600))
+        .await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["options"]["parametric"]["method"], "common_poles");
+    let model_id = job["model_id"].as_str().unwrap().to_string();
+
+    let mut poles = Vec::new();
+    for mach in ["0.15", "0.52"] {
+        let ss = server
+            .get_json(&format!("/v1/models/{model_id}/state-space?mach={mach}"))
+            .await;
+        assert_eq!(matrix(&ss["A"]).len(), 8, "states at Mach {mach}");
+        assert!(is_stable(&ss), "an unstable instance at Mach {mach}");
+        let mut p = poles_of(&ss);
+        p.sort_by(|a, b| (a.re, a.im).partial_cmp(&(b.re, b.im)).unwrap());
+        poles.push((p, ss));
+    }
+    for (a, b) in poles[0].0.iter().zip(&poles[1].0) {
+        let distance = (a.re - b.re).hypot(a.im - b.im);
+        assert!(
+            distance <= 1e-9 * a.abs().max(1.0),
+            "pole {a:?} at Mach 0.15 against {b:?} at 0.52"
+        );
+    }
+
+    let ss = &poles[1].1;
+    let r = server
+        .post(
+            &format!("/v1/models/{model_id}/evaluate"),
+            &json!({"mach": 0.52, "frequencies": check["frequencies"], "frequency_unit": "reduced"}),
+        )
+        .await;
+    assert_eq!(r.status(), 200);
+    let ev: Value = r.json().await.unwrap();
+    let got = response(&ev["re"], &ev["im"]);
+    let freqs: Vec<f64> = serde_json::from_value(check["frequencies"].clone()).unwrap();
+    let mine: Vec<_> = freqs
+        .iter()
+        .map(|&k| dense_response(ss, sample_point("reduced", k)))
+        .collect();
+    let rel = max_relative_difference(&got, &mine);
+    assert!(rel <= 1e-7, "service vs dense evaluation: {rel:e}");
+}
