@@ -51,15 +51,7 @@ async fn possio_global_basis_at_mach_052() {
         .iter()
         .find(|s| (s["mach"].as_f64().unwrap() - 0.52).abs() < 1e-12)
         .expect("check sample at Mach 0.52");
-    let r = server
-        .post(
-            &format!("/v1/models/{model_id}/evaluate"),
-            &json!({"mach": 0.52, "frequencies": check["frequencies"], "frequency_unit": "reduced"}),
-        )
-        .await;
-    assert_eq!(r.status(), 200);
-    let ev: Value = r.json().await.unwrap();
-    let got = response(&ev["re"], &ev["im"]);
+    let got = evaluate_at_check_frequencies(&server, &model_id, &check).await;
     let error = normalized_error(&response(&sample["re"], &sample["im"]), &got);
     println!("normalized error at Mach 0.52 against possio_check.json: {error:e}");
     assert!(error <= 5e-4, "normalized error at Mach 0.52: {error:e}");
@@ -70,11 +62,7 @@ async fn possio_global_basis_at_mach_052() {
 
     // The evaluation agrees with the returned matrices (to the conditioning of sE − A at
     // the lowest reduced frequencies, which a dense solve and a modal form reach differently).
-    let freqs: Vec<f64> = serde_json::from_value(check["frequencies"].clone()).unwrap();
-    let mine: Vec<_> = freqs
-        .iter()
-        .map(|&k| dense_response(&first, sample_point("reduced", k)))
-        .collect();
+    let mine = dense_at_check_frequencies(&first, &check);
     let rel = max_relative_difference(&got, &mine);
     assert!(rel <= 1e-7, "service vs dense evaluation: {rel:e}");
 
@@ -156,6 +144,18 @@ async fn possio_common_poles_over_http() {
     }
 
     let ss = &poles[1].1;
+    let got = evaluate_at_check_frequencies(&server, &model_id, &check).await;
+    let mine = dense_at_check_frequencies(ss, &check);
+    let rel = max_relative_difference(&got, &mine);
+    assert!(rel <= 1e-7, "service vs dense evaluation: {rel:e}");
+}
+
+/// The model's response at Mach 0.52 at possio_check.json's frequencies, by `evaluate`.
+async fn evaluate_at_check_frequencies(
+    server: &Server,
+    model_id: &str,
+    check: &Value,
+) -> Vec<Vec<Vec<C>>> {
     let r = server
         .post(
             &format!("/v1/models/{model_id}/evaluate"),
@@ -164,12 +164,14 @@ async fn possio_common_poles_over_http() {
         .await;
     assert_eq!(r.status(), 200);
     let ev: Value = r.json().await.unwrap();
-    let got = response(&ev["re"], &ev["im"]);
+    response(&ev["re"], &ev["im"])
+}
+
+/// The response of a returned state space at possio_check.json's frequencies, by a dense solve.
+fn dense_at_check_frequencies(ss: &Value, check: &Value) -> Vec<Vec<Vec<C>>> {
     let freqs: Vec<f64> = serde_json::from_value(check["frequencies"].clone()).unwrap();
-    let mine: Vec<_> = freqs
+    freqs
         .iter()
         .map(|&k| dense_response(ss, sample_point("reduced", k)))
-        .collect();
-    let rel = max_relative_difference(&got, &mine);
-    assert!(rel <= 1e-7, "service vs dense evaluation: {rel:e}");
+        .collect()
 }
