@@ -21,8 +21,8 @@ use aerorom::numerics::models::metrics::normalized_error;
 use aerorom::numerics::models::response::frequency_scale;
 use aerorom::numerics::models::scaling::Scaling;
 use aerorom::numerics::models::state_space::StateSpace;
-use aerorom::numerics::realization::realize::loewner_pencil;
-use aerorom::numerics::realization::tangential::Partition;
+use aerorom::numerics::models::tangential::Partition;
+use aerorom::numerics::realization::loewner_pencil;
 use aerorom::numerics::{realize, Form, FrequencyData, NoMonitor, RealizeOptions, Tangential};
 
 const TOLERANCE: f64 = 1e-8;

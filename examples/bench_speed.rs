@@ -22,8 +22,8 @@ use aerorom::numerics::discretization::{
     discretize, DiscretizeMethod, DiscretizeOptions, LoewnerDriven,
 };
 use aerorom::numerics::models::data::Response;
-use aerorom::numerics::realization::model_selection::realize_selected;
-use aerorom::numerics::realization::realize::Selection;
+use aerorom::numerics::realization::realize_selected;
+use aerorom::numerics::realization::Selection;
 use aerorom::numerics::reduction::{reduce, ReduceMethod, ReduceOptions, TargetOrder};
 use aerorom::numerics::threads::{sequential_kernels, with_budget};
 use aerorom::numerics::{FrequencyData, NoMonitor, RealizeOptions, Stabilize, StateSpace};

@@ -15,9 +15,9 @@ use aerorom::contract::dataset::validate_dataset;
 use aerorom::contract::parse_json_lenient;
 use aerorom::numerics::models::data::Response;
 use aerorom::numerics::models::evaluate::Evaluator;
-use aerorom::numerics::realization::minimal_state::{fit_states, Search};
-use aerorom::numerics::realization::model_selection::{compare, realize_selected};
-use aerorom::numerics::realization::realize::{FitMethod, Selection, Weighting};
+use aerorom::numerics::realization::{compare, realize_selected};
+use aerorom::numerics::realization::{fit_states, Search};
+use aerorom::numerics::realization::{FitMethod, Selection, Weighting};
 use aerorom::numerics::{FrequencyData, NoMonitor, RealizeOptions};
 
 fn load(name: &str) -> FrequencyData {

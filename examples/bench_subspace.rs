@@ -18,9 +18,7 @@ use aerorom::numerics::linalg::rng::Rng;
 use aerorom::numerics::models::data::Response;
 use aerorom::numerics::models::evaluate::Evaluator;
 use aerorom::numerics::models::metrics::normalized_error;
-use aerorom::numerics::realization::subspace::{
-    identify, Complement, SubspaceMethod, SubspaceOptions,
-};
+use aerorom::numerics::realization::{identify, Complement, SubspaceMethod, SubspaceOptions};
 use aerorom::numerics::NoMonitor;
 
 const N_Y: usize = 7;

@@ -18,12 +18,10 @@ use crate::contract::Problem;
 use crate::numerics::jobs::{Comparison, RealizeJob};
 use crate::numerics::models::quality::Refinement;
 use crate::numerics::parametric::Method;
-use crate::numerics::realization::lags::Lags;
-use crate::numerics::realization::minimal_state::START_ITERATIONS;
-use crate::numerics::realization::realize::{self as engine_realize, FitMethod, Selection};
-use crate::numerics::realization::subspace::{
-    real_states, unpaired, upper_half, Complement, SubspaceMethod,
-};
+use crate::numerics::realization::Lags;
+use crate::numerics::realization::START_ITERATIONS;
+use crate::numerics::realization::{self as engine_realize, FitMethod, Selection};
+use crate::numerics::realization::{real_states, unpaired, upper_half, Complement, SubspaceMethod};
 use crate::numerics::{self, Partition as EnginePartition, Tangential as EngineTangential};
 
 /// Resolved `realize` options: the engine's, plus the parametric choice.

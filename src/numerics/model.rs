@@ -6,7 +6,7 @@ use crate::numerics::models::instance::Instance;
 use crate::numerics::models::quality::Quality;
 use crate::numerics::models::state_space::{Form, StateSpace, TimeDomain};
 use crate::numerics::parametric::ParametricModel;
-use crate::numerics::realization::descriptor_ode::descriptor_to_ode;
+use crate::numerics::realization::descriptor_to_ode;
 use crate::numerics::Error;
 
 /// A model that is not parametric: the realization in the form it was built in, and in the

@@ -10,7 +10,7 @@ use serde_json::json;
 
 use crate::support::server::Server;
 
-/// The realize stages of src/numerics/realization/realize.rs, in the order they run.
+/// The realize stages of src/numerics/realization/loewner_realization.rs, in the order they run.
 const REALIZE_STAGES: [&str; 4] = ["pencil", "singular values", "ODE form", "quality"];
 
 #[tokio::test]

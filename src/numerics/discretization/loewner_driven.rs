@@ -25,9 +25,9 @@ use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::pole_residue::PoleResidue;
 pub use crate::numerics::models::quality::{LoewnerDriven, LoewnerSize};
 use crate::numerics::monitor::begin_stage;
-use crate::numerics::realization::minimal_state::{fit_states_seeded, unknowns, Search};
-use crate::numerics::realization::model_selection::realize_selected;
-use crate::numerics::realization::realize::{Plan, Selection, Weighting};
+use crate::numerics::realization::realize_selected;
+use crate::numerics::realization::{fit_states_seeded, unknowns, Search};
+use crate::numerics::realization::{Plan, Selection, Weighting};
 use crate::numerics::{Error, Form, Monitor, RealizeOptions};
 
 /// The sample frequencies: midpoints ω_k = (k − ½)ω_N/points of (0, ω_N), so that every part

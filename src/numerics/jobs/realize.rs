@@ -6,8 +6,8 @@ use crate::numerics::models::data::Response;
 use crate::numerics::models::quality::{MachError, Quality};
 use crate::numerics::models::state_space::TimeDomain;
 use crate::numerics::parametric::{self, Method, ParametricModel};
-use crate::numerics::realization::model_selection::compare;
-use crate::numerics::realization::realize::FitMethod;
+use crate::numerics::realization::compare;
+use crate::numerics::realization::FitMethod;
 use crate::numerics::realization::{self, Plan, RealizeOptions, PENCIL_COPIES};
 use crate::numerics::{Error, Form, FrequencyData, Monitor};
 

@@ -23,14 +23,14 @@ use crate::numerics::models::quality::{HeldOut, Scheme};
 use crate::numerics::monitor::{checkpoint, CancelOnly};
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
 use crate::numerics::parametric::ParametricModel;
-use crate::numerics::realization::lag_optimization::{project, LagFit};
-use crate::numerics::realization::lags::{Lags, Weighted};
-use crate::numerics::realization::minimum_state::{
+use crate::numerics::realization::FitSet;
+use crate::numerics::realization::RealizeOptions;
+use crate::numerics::realization::{
     minimum_state, minimum_state_fit, to_pole_residue, MinimumStateOptions,
 };
-use crate::numerics::realization::ode_form::FitSet;
-use crate::numerics::realization::realize::{FitMethod, Selection};
-use crate::numerics::realization::RealizeOptions;
+use crate::numerics::realization::{project, LagFit};
+use crate::numerics::realization::{FitMethod, Selection};
+use crate::numerics::realization::{Lags, Weighted};
 use crate::numerics::{Error, Monitor};
 
 /// The lags of a common-pole model and whether to optimize them: `lags`, or `states` lags

@@ -6,14 +6,14 @@
 use faer::{c64, Mat};
 
 use crate::numerics::linalg::svd::RankRule;
+use crate::numerics::models::loewner::{build_pencil, concat_columns, projection_bases, Side};
 use crate::numerics::models::poles::{finite_poles, pole_multiplicity};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::state_space::Descriptor;
+use crate::numerics::models::tangential::{directions, resolve, split};
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::parametric::ParametricModel;
-use crate::numerics::realization::loewner::{build_pencil, concat_columns, projection_bases, Side};
 use crate::numerics::realization::ode_settings;
-use crate::numerics::realization::tangential::{directions, resolve, split};
 use crate::numerics::{Error, Monitor};
 
 const SEED: u64 = 0x610B_A1BA_5150_0001;

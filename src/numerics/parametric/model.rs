@@ -16,9 +16,9 @@ use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
 use crate::numerics::parametric::{common_poles, global_basis, tm_interpolation};
-use crate::numerics::realization::model_selection::{choose_count, fit_pole_residue};
-use crate::numerics::realization::ode_form::{ode_form, FitSet};
-use crate::numerics::realization::realize::Selection;
+use crate::numerics::realization::Selection;
+use crate::numerics::realization::{choose_count, fit_pole_residue};
+use crate::numerics::realization::{ode_form, FitSet};
 use crate::numerics::realization::{ode_settings, realize_response, Form};
 use crate::numerics::{Error, FrequencyData, Monitor, NoMonitor, RealizeOptions};
 

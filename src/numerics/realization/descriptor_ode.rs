@@ -11,7 +11,8 @@ use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::poles::finite_poles;
 use crate::numerics::models::stability::Stabilize;
 use crate::numerics::models::state_space::{Descriptor, StateSpace};
-use crate::numerics::realization::ode_form::{ode_form, FitSet, OdeSettings};
+use crate::numerics::realization::ode_form::{ode_form, OdeSettings};
+use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::Error;
 
 /// Fitted points per unknown of the residue fit: as the realization's ODE step, several real

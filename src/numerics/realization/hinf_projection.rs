@@ -25,7 +25,7 @@ use crate::numerics::models::spectral_split::{
     decouple, nilpotent_radius, shifted_split, ShiftedSplit, StrictlyProper,
 };
 use crate::numerics::models::state_space::Descriptor;
-use crate::numerics::realization::ode_form::{polynomial_fit, FitSet};
+use crate::numerics::realization::residue_fit::{polynomial_fit, FitSet};
 use crate::numerics::Error;
 
 /// Hankel singular values within this relative distance of σ₁ are σ₁ (a multiple value): √ε,
@@ -33,15 +33,14 @@ use crate::numerics::Error;
 /// inverted on rounding noise.
 const MULTIPLE_VALUE_TOLERANCE: f64 = 1.49e-8;
 
-/// The stable X = (A, B, C, D) closest in H∞ to an anti-stable G₋, and the distance σ₁.
+/// The stable X = (A, B, C, D) closest in H∞ to an anti-stable G₋ (at the distance σ₁, its
+/// largest Hankel singular value).
 #[derive(Debug, Clone)]
 pub struct StableApproximant {
     pub a: Mat<f64>,
     pub b: Mat<f64>,
     pub c: Mat<f64>,
     pub d: Mat<f64>,
-    /// ‖G₋ − X‖∞, the largest Hankel singular value of G₋
-    pub distance: f64,
 }
 
 /// Nehari's approximant of the anti-stable G₋(s) = C (sI − A)⁻¹ B (every eigenvalue of A with
@@ -62,7 +61,6 @@ pub fn stable_approximant(
             b: Mat::zeros(0, n_u),
             c: Mat::zeros(n_y, 0),
             d: Mat::zeros(n_y, n_u),
-            distance: 0.0,
         });
     };
     let f_hat = glover_all_pass(&balanced)?;
@@ -72,7 +70,6 @@ pub fn stable_approximant(
         b: f_hat.b,
         c: -&f_hat.c,
         d: f_hat.d,
-        distance: balanced.sigmas[0],
     })
 }
 
@@ -239,11 +236,6 @@ pub fn finite_parts(descriptor: &Descriptor, cutoff: f64) -> Result<FiniteParts,
         stable,
         anti_stable,
     })
-}
-
-/// The anti-stable part G₋ of a descriptor model (its finite poles with Re > 0 below `cutoff`).
-pub fn anti_stable_part(descriptor: &Descriptor, cutoff: f64) -> Result<StrictlyProper, Error> {
-    Ok(finite_parts(descriptor, cutoff)?.anti_stable)
 }
 
 /// Köhler's projection (eq. 8) in ODE form (paper 002 §3.1): G₊ and X exactly, one state per
@@ -444,8 +436,6 @@ pub struct ProjectedDescriptor {
     /// None is zero
     pub d1: Option<Mat<f64>>,
     pub d2: Option<Mat<f64>>,
-    /// ‖G − Ĝ‖∞ = σ₁(G₋)
-    pub distance: f64,
 }
 
 /// Köhler's projection (eq. 8) in descriptor form: the pencil's stable finite part (all its
@@ -466,7 +456,6 @@ pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescript
             d: Mat::zeros(n_y, n_u),
             d1: None,
             d2: None,
-            distance: 0.0,
         });
     };
     let (finite_minus, stable) = split_by(&split.selected, |p| p.re > 0.0)?;
@@ -496,7 +485,6 @@ pub fn projected_descriptor(descriptor: &Descriptor) -> Result<ProjectedDescript
         d,
         d1,
         d2,
-        distance: x.distance,
     })
 }
 
@@ -766,11 +754,6 @@ mod tests {
             .map(|z| z.re)
             .fold(0.0, f64::max)
             .sqrt();
-        assert!(
-            (x.distance - hankel).abs() <= 1e-8 * hankel,
-            "{} vs {hankel}",
-            x.distance
-        );
         assert_eq!(x.a.nrows(), 4, "order 5 less the multiplicity of σ₁");
         assert!(eigenvalues(x.a.as_ref())
             .unwrap()
@@ -802,7 +785,12 @@ mod tests {
         .unwrap();
         assert_eq!(x.a.nrows(), 0);
         assert!((x.d[(0, 0)] + g / (2.0 * a)).abs() < 1e-12);
-        assert!((x.distance - g / (2.0 * a)).abs() < 1e-12);
+        // the error is all-pass with the Hankel norm g/(2a) as its gain
+        for w in [0.0, 0.3, 7.0] {
+            let s = c64::new(0.0, w);
+            let error = c64::new(g, 0.0) / (s - a) - x.d[(0, 0)];
+            assert!((error.norm() - g / (2.0 * a)).abs() < 1e-12, "ω = {w}");
+        }
     }
 
     #[test]
@@ -831,7 +819,7 @@ mod tests {
             b: &u * &b,
             c: &c * &v,
         };
-        let part = anti_stable_part(&descriptor, 1e6).unwrap();
+        let part = finite_parts(&descriptor, 1e6).unwrap().anti_stable;
         assert_eq!(part.a.nrows(), 5);
         let known_b = b.subrows(2, 5).to_owned();
         let known_c = c.subcols(2, 5).to_owned();

@@ -4,7 +4,7 @@
 use faer::{c64, Mat};
 
 use crate::numerics::models::metrics::relative_weights;
-use crate::numerics::realization::ode_form::FitSet;
+use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::Error;
 
 /// The aerodynamic lag roots bⱼ > 0 of the terms p/(p + bⱼ), in the data's variable.

@@ -17,14 +17,13 @@ use crate::numerics::models::rank_one::{transposed_values, PairState, RankOneMod
 use crate::numerics::models::response::{fit_grid, frequency_scale, FIT_POINTS_PER_INTERVAL};
 use crate::numerics::monitor::{check_cancelled, checkpoint, CancelOnly};
 use crate::numerics::realization::lags::Lags;
+use crate::numerics::realization::loewner_realization::{realize_response, EQUATIONS_PER_UNKNOWN};
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
-use crate::numerics::realization::ode_form::FitSet;
+use crate::numerics::realization::options::{RealizeOptions, Selection, Weighting};
 use crate::numerics::realization::pole_refinement::{
     refine, refine_path, WeightedData, MAX_ITERATIONS,
 };
-use crate::numerics::realization::realize::{
-    realize_response, RealizeOptions, Selection, Weighting, EQUATIONS_PER_UNKNOWN,
-};
+use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::realization::roger::{roger, RogerOptions};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 

@@ -12,7 +12,7 @@ use crate::numerics::realization::lag_optimization::{
 use crate::numerics::realization::lags::{
     check_degree, lag, polynomial_part, powers, resolve, Lags, Weighted,
 };
-use crate::numerics::realization::ode_form::FitSet;
+use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::realization::roger::{self, all_finite, RogerCoefficients};
 use crate::numerics::{Error, Monitor};
 

@@ -15,16 +15,14 @@ use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::StateSpace;
 use crate::numerics::monitor::{begin_stage, checkpoint};
 use crate::numerics::realization::lags::Lags;
+use crate::numerics::realization::loewner_realization::realize_response;
 use crate::numerics::realization::minimal_state::{fit_states_cached, unknowns, FitCache, Search};
 use crate::numerics::realization::minimum_state::{minimum_state, MinimumStateOptions};
-use crate::numerics::realization::ode_form::FitSet;
-use crate::numerics::realization::realize::{
-    realize_response, FitMethod, RealizeOptions, RealizedModel, Selection,
-};
+use crate::numerics::realization::options::{FitMethod, RealizeOptions, RealizedModel, Selection};
+use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::realization::roger::{roger, RogerOptions};
-use crate::numerics::realization::subspace::{
-    identify, Complement, SubspaceMethod, SubspaceOptions,
-};
+use crate::numerics::realization::subspace::{Complement, SubspaceMethod, SubspaceOptions};
+use crate::numerics::realization::subspace_family::identify;
 use crate::numerics::realization::validation::{held_out_error, held_out_errors_unless, Partial};
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 

@@ -8,7 +8,7 @@ use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
 use crate::numerics::realization::lags::{
     check_degree, lag, polynomial_part, powers, resolve, Lags, Weighted,
 };
-use crate::numerics::realization::ode_form::FitSet;
+use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::Error;
 
 #[derive(Debug, Clone, PartialEq)]

@@ -75,8 +75,6 @@ pub struct Partial {
     /// points left out so far, and in all folds
     pub points: usize,
     pub total_points: usize,
-    pub folds: usize,
-    pub total_folds: usize,
 }
 
 /// The held-out errors of every model (`Ok`), or what the folds refitted before they were
@@ -131,8 +129,6 @@ pub fn held_out_errors_unless(
             sum: vec![Some(0.0); count],
             points: 0,
             total_points,
-            folds: done.len(),
-            total_folds: folds.len(),
         };
         for fold in done {
             partial.points += fold.iter().flatten().map(Vec::len).next().unwrap_or(0);

@@ -9,7 +9,7 @@
 
 use faer::{c64, Mat};
 
-use super::ode_form::{basis_row, residual_cost, FitSet};
+use super::residue_fit::{basis_row, residual_cost, FitSet};
 use crate::numerics::linalg::qr::HouseholderQr;
 use crate::numerics::linalg::solve::least_squares;
 use crate::numerics::models::poles::{pole_multiplicity, snap_to_real};
