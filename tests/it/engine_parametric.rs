@@ -293,3 +293,40 @@ fn global_basis_with_16_states_at_every_mach() {
         }
     }
 }
+
+/// The global basis between its training Mach numbers (issue 26 item 3): each interior training
+/// Mach is left out in turn, the model is built from the other 18 (Lagrange on the nodes left),
+/// and its instance at the left-out Mach is compared with that Mach's data, the error computed
+/// here from the returned matrices. The issue's goal is a worst normalized error of 1e-3 with
+/// every instance stable; leaving a node out widens the gap the interpolation spans, so this
+/// is a harder check than the model with all nodes meets.
+#[test]
+fn global_basis_between_training_mach_numbers_leave_one_out() {
+    let full = read_data("possio_train.json");
+    let count = full["samples"].as_array().unwrap().len();
+    let options = json!({"parametric": {"method": "global_basis"}, "tolerance": 1e-6});
+    let mut worst: f64 = 0.0;
+    for left_out in 1..count - 1 {
+        let mut data = full.clone();
+        let sample = data["samples"].as_array_mut().unwrap().remove(left_out);
+        let mach = sample["mach"].as_f64().unwrap();
+        let model = build_from(&data, &options);
+        let ss = state_space(&model, mach);
+        let response: Vec<_> = full["frequencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| dense_response(&ss, sample_point("reduced", f.as_f64().unwrap())))
+            .collect();
+        let error = normalized_error(&samples(&full, left_out), &response);
+        println!(
+            "left out Mach {mach:.4}: {} states, normalized error {error:.3e}, stable {}",
+            ss["order"],
+            is_stable(&ss)
+        );
+        assert!(is_stable(&ss), "Mach {mach}: {:?}", poles_of(&ss));
+        worst = worst.max(error);
+    }
+    println!("worst leave-one-Mach-out error of the global basis: {worst:.3e}");
+    assert!(worst <= 1e-3, "worst leave-one-out error {worst:.3e}");
+}
