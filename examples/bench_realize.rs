@@ -11,6 +11,8 @@
 //! also runs pyMOR's Loewner reductor (examples/bench_loewner_pymor.py, with the PYTHON of a
 //! venv that has pymor) on the 1000-point delayed set in the same run and prints the ratio.
 
+#[path = "common/anchor_data.rs"]
+mod anchor_data;
 #[path = "common/delayed.rs"]
 mod delayed;
 
@@ -110,43 +112,18 @@ fn pymor(
     mimo: &str,
     repetitions: usize,
 ) -> Result<serde_json::Value, String> {
-    let values = &data.samples[0].values;
-    let part = |f: fn(&faer::c64) -> f64| -> Vec<Vec<Vec<f64>>> {
-        values
-            .iter()
-            .map(|h| {
-                (0..h.nrows())
-                    .map(|i| (0..h.ncols()).map(|j| f(&h[(i, j)])).collect())
-                    .collect()
-            })
-            .collect()
-    };
-    let body = serde_json::json!({
-        "omega": data.angular_frequencies(),
-        "re": part(|z| z.re),
-        "im": part(|z| z.im),
-    });
-    let path = std::env::temp_dir().join(format!("bench_loewner_{}.json", std::process::id()));
-    std::fs::write(&path, body.to_string()).map_err(|e| e.to_string())?;
-    let script = format!(
-        "{}/examples/bench_loewner_pymor.py",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let out = std::process::Command::new(python)
-        .args([
-            &script,
-            &path.display().to_string(),
-            &tolerance.to_string(),
-            &repetitions.to_string(),
-            mimo,
-        ])
-        .output()
-        .map_err(|e| e.to_string())?;
-    let _ = std::fs::remove_file(&path);
-    if !out.status.success() {
-        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
-    }
-    serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())
+    let path = anchor_data::write_anchor_data(
+        "bench_loewner",
+        &data.angular_frequencies(),
+        &data.samples[0].values,
+    )?;
+    let args = [
+        path.display().to_string(),
+        tolerance.to_string(),
+        repetitions.to_string(),
+        mimo.to_string(),
+    ];
+    anchor_data::run_anchor(python, "bench_loewner_pymor.py", &args, &path)
 }
 
 fn load(name: &str) -> FrequencyData {
