@@ -1,7 +1,9 @@
 //! Linear least squares with column equilibration, and square complex solves.
 
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt;
 use faer::linalg::solvers::{Solve, SolveLstsq};
-use faer::{c64, Mat, MatRef};
+use faer::{c64, Mat, MatMut, MatRef, Par};
 
 /// Least-squares solution of A x = b, with the columns of A equilibrated first so that
 /// basis functions of very different size (1/(s−p) next to s²) are treated alike.
@@ -65,4 +67,58 @@ fn one_norm(m: MatRef<'_, f64>) -> f64 {
     (0..m.ncols())
         .map(|j| m.col(j).iter().map(|x| x.abs()).sum::<f64>())
         .fold(0.0, f64::max)
+}
+
+/// Solves A x = b in place for a symmetric positive definite A given by its lower triangle:
+/// `a` becomes its Cholesky factor and `rhs` the solution, on the calling thread. The same
+/// factorization and solves as faer's `Llt` (identical results), without its copy of A: the
+/// damped Gauss–Newton steps of the fits solve hundreds of thousands of these, and allocating
+/// (and faulting in) a fresh n × n factor each time cost more than the factorization.
+/// None when A is not positive definite to working precision.
+pub fn spd_solve_in_place(mut a: MatMut<'_, f64>, mut rhs: MatMut<'_, f64>) -> Option<()> {
+    let n = a.nrows();
+    let scratch = llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default());
+    let mut buffer = MemBuffer::new(scratch);
+    let stack = MemStack::new(&mut buffer);
+    llt::factor::cholesky_in_place(
+        a.as_mut(),
+        Default::default(),
+        Par::Seq,
+        stack,
+        Default::default(),
+    )
+    .ok()?;
+    llt::solve::solve_in_place(a.as_ref(), rhs.as_mut(), Par::Seq, stack);
+    Some(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::rng::Rng;
+    use faer::linalg::solvers::Solve;
+
+    /// The in-place solve of a symmetric positive definite system: its residual is at rounding
+    /// level, its numbers are faer's `Llt` solve's to the last bit (the same factorization), and
+    /// an indefinite matrix is refused.
+    #[test]
+    fn spd_solve_in_place_matches_llt_and_refuses_indefinite_matrices() {
+        let mut rng = Rng::new(11);
+        for n in [1usize, 2, 7, 64, 139] {
+            let m = Mat::<f64>::from_fn(n, n, |_, _| rng.normal());
+            let a = &m * m.transpose() + Mat::<f64>::identity(n, n) * faer::Scale(0.1);
+            let b = Mat::<f64>::from_fn(n, 2, |_, _| rng.normal());
+            let mut factor = a.clone();
+            let mut x = b.clone();
+            spd_solve_in_place(factor.as_mut(), x.as_mut()).expect("positive definite");
+            let residual = (&a * &x - &b).norm_l2() / (a.norm_l2() * x.norm_l2());
+            assert!(residual < 1e-13, "n = {n}: {residual}");
+            let reference = a.llt(faer::Side::Lower).expect("llt").solve(&b);
+            assert_eq!(x, reference, "n = {n}");
+        }
+        let mut indefinite = Mat::<f64>::identity(3, 3);
+        indefinite[(1, 1)] = -1.0;
+        let mut rhs = Mat::<f64>::ones(3, 1);
+        assert!(spd_solve_in_place(indefinite.as_mut(), rhs.as_mut()).is_none());
+    }
 }

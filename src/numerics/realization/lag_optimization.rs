@@ -1,11 +1,9 @@
 //! Variable projection (Golub & Pereyra 1973, Kaufman 1975) for Karpel's minimum-state fit
 //! Q(p) ≈ Σ A_c p^c + D Λ(p) E, Λ = diag p/(p + bⱼ): (A, D) eliminated, Levenberg–Marquardt on (ln b, E).
 
-use faer::{c64, Mat, Side};
+use faer::{c64, Mat};
 
-use faer::linalg::solvers::Solve;
-
-use crate::numerics::linalg::solve::least_squares;
+use crate::numerics::linalg::solve::{least_squares, spd_solve_in_place};
 use crate::numerics::monitor::check_cancelled;
 use crate::numerics::realization::lags::{lag, powers, Weighted};
 use crate::numerics::realization::roger::all_finite;
@@ -285,15 +283,15 @@ fn damped_step(
     damping: f64,
 ) -> Option<Vec<f64>> {
     let n = normal.nrows();
-    let damped = Mat::from_fn(n, n, |i, k| {
+    let mut damped = Mat::from_fn(n, n, |i, k| {
         if i == k {
             normal[(i, k)] + damping * scales[i].max(floor)
         } else {
             normal[(i, k)]
         }
     });
-    let llt = damped.llt(Side::Lower).ok()?;
-    let step = llt.solve(gradient);
+    let mut step = gradient.clone();
+    spd_solve_in_place(damped.as_mut(), step.as_mut())?;
     let step: Vec<f64> = (0..n).map(|i| -step[(i, 0)]).collect();
     step.iter().all(|v| v.is_finite()).then_some(step)
 }

@@ -1,8 +1,9 @@
 //! Refinement of poles, rank-one residues and the polynomial part together: Levenberg–Marquardt
 //! (Moré 1978) on the weighted response residual wₖ(Ĥ(iωₖ) − Hₖ), poles kept stable as −e^θ.
 
-use faer::linalg::solvers::Solve;
-use faer::{c64, Mat, Side};
+use faer::{c64, Mat};
+
+use crate::numerics::linalg::solve::spd_solve_in_place;
 
 use crate::numerics::models::rank_one::{PairState, RankOneModel, RealState};
 use crate::numerics::monitor::check_cancelled;
@@ -68,6 +69,8 @@ pub fn refine_path(
     let mut damping = 1e-3;
     let mut scales = vec![0.0; x.len()];
     let mut small_steps = 0;
+    // the damped matrix of every trial step, factored in place (`spd_solve_in_place`)
+    let mut work = Mat::<f64>::zeros(x.len(), x.len());
     for done in 1..=max_iterations {
         check_cancelled(monitor)?;
         let (normal, gradient) = entry_normal_equations(&model, &layout, data, &r);
@@ -77,7 +80,8 @@ pub fn refine_path(
         let floor = scales.iter().copied().fold(0.0, f64::max) * f64::EPSILON;
         let mut accepted = false;
         while damping <= MAX_DAMPING {
-            if let Some(step) = damped_step(&normal, &gradient, &scales, floor, damping) {
+            let scaling = (scales.as_slice(), floor);
+            if let Some(step) = damped_step(&normal, &gradient, scaling, damping, &mut work) {
                 let trial_x: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
                 let trial = layout.unpack(&trial_x, &model);
                 let trial_r = residual(&trial, data);
@@ -307,17 +311,17 @@ fn entry_normal_equations(
 fn damped_step(
     normal: &Mat<f64>,
     gradient: &Mat<f64>,
-    scales: &[f64],
-    floor: f64,
+    (scales, floor): (&[f64], f64),
     damping: f64,
+    work: &mut Mat<f64>,
 ) -> Option<Vec<f64>> {
     let n = normal.nrows();
-    let mut damped = normal.clone();
+    work.copy_from(normal);
     for (i, s) in scales.iter().enumerate() {
-        damped[(i, i)] += damping * s.max(floor);
+        work[(i, i)] += damping * s.max(floor);
     }
-    let llt = damped.llt(Side::Lower).ok()?;
-    let step = llt.solve(gradient);
+    let mut step = gradient.clone();
+    spd_solve_in_place(work.as_mut(), step.as_mut())?;
     let step: Vec<f64> = (0..n).map(|i| -step[(i, 0)]).collect();
     step.iter().all(|v| v.is_finite()).then_some(step)
 }
