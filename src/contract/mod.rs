@@ -8,6 +8,7 @@ pub mod dataset;
 pub mod discretize;
 pub mod flutter_result;
 pub mod import;
+pub mod imposed_flutter;
 pub mod instance;
 pub mod job_request;
 pub mod jobs;

@@ -52,8 +52,10 @@ pub enum SidortComplement {
     Orthogonal,
 }
 
-/// `imposed_poles`: the poles themselves. (API.md's other form, a finished flutter job's roots
-/// at one velocity, `{"flutter_job_id", "velocity"}`, is not built yet: an unknown field.)
+/// `imposed_poles`: the poles themselves (`re`, `im`), or a finished flutter job's structural
+/// roots at one velocity (`flutter_job_id`, `velocity`, optionally `modes`), which the service
+/// resolves at `POST /v1/jobs` into `re`/`im` — the job records the list, so that it does not
+/// depend on the flutter job afterwards (docs/methods/subspace.md).
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ImposedPolesInput {
@@ -65,6 +67,19 @@ pub struct ImposedPolesInput {
     /// Im < 0, else every pair is given both ways.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub im: Option<Vec<f64>>,
+    /// Instead of `re`/`im`: the id of a succeeded flutter job of the caller's tenant with one
+    /// (Mach, density) case, whose structural roots at `velocity` are imposed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flutter_job_id: Option<String>,
+    /// With `flutter_job_id`: the velocity, within the analysed ones (linear interpolation of
+    /// each root between the two neighbouring velocities), in the flutter job's unit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<f64>,
+    /// With `flutter_job_id`: the indices of the result's `modes` to impose (e.g. the flutter
+    /// crossing's `mode` for the flutter pair alone); default every structural mode, as paper
+    /// 001 imposes the aeroelastic roots.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modes: Option<Vec<u64>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -304,7 +319,8 @@ pub struct RealizeOptionsBody {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement_iterations: Option<u64>,
     /// `sidort` and `sidpev` only, required: poles the model contains exactly, `{"re": [...],
-    /// "im": [...]}` (docs/methods/subspace.md).
+    /// "im": [...]}` or `{"flutter_job_id": "...", "velocity": V}` (recorded on the job as the
+    /// `re`/`im` it resolves to; docs/methods/subspace.md).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub imposed_poles: Option<ImposedPolesInput>,
     /// `sidort` only, default `left_eigenvectors`.
@@ -688,8 +704,8 @@ fn imposed_only_for_subspace(input: &RealizeOptionsBody, errors: &mut Errors) {
     }
 }
 
-/// The subspace family with its imposed poles (the flutter form is resolved by the service:
-/// until then it imposes nothing).
+/// The subspace family with its imposed poles (the flutter form is resolved by the service
+/// before the options come here).
 fn subspace_fit(
     input: &RealizeOptionsBody,
     method: SubspaceMethod,
@@ -714,7 +730,8 @@ fn subspace_fit(
         (None, true) => {
             errors.push(
                 "options.imposed_poles",
-                "is required for \"sidort\" and \"sidpev\": {\"re\": [...], \"im\": [...]}",
+                "is required for \"sidort\" and \"sidpev\": {\"re\": [...], \"im\": [...]} or \
+                 {\"flutter_job_id\": \"...\", \"velocity\": V}",
             );
             Vec::new()
         }
@@ -737,8 +754,24 @@ fn subspace_fit(
 }
 
 /// The poles of `{"re", "im"}`, checked: finite, as many of each, closed under conjugation
-/// when given both ways.
+/// when given both ways. The flutter form reaches here unresolved only outside the service
+/// (the command line): it names a stored job, which only the service can read.
 fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
+    if input.flutter_job_id.is_some() {
+        flutter_form_unresolved(input, errors);
+        return Vec::new();
+    }
+    if input.velocity.is_some() || input.modes.is_some() {
+        let field = if input.velocity.is_some() {
+            "velocity"
+        } else {
+            "modes"
+        };
+        errors.push(
+            format!("options.imposed_poles.{field}"),
+            "goes with `flutter_job_id`",
+        );
+    }
     match (&input.re, &input.im) {
         (Some(re), Some(im)) => listed_poles(re, im, errors),
         _ => {
@@ -747,6 +780,23 @@ fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
         }
     }
 }
+
+fn flutter_form_unresolved(input: &ImposedPolesInput, errors: &mut Errors) {
+    if input.re.is_some() || input.im.is_some() {
+        errors.push("options.imposed_poles", FLUTTER_OR_LIST);
+        return;
+    }
+    errors.push(
+        "options.imposed_poles.flutter_job_id",
+        "names a stored flutter job, which only the service reads (POST /v1/jobs resolves it \
+         into `re`/`im`); without the service give the roots as `re`/`im` (e.g. from the \
+         flutter result document, p = 2πf·(g/2 + i) in rad/s)",
+    );
+}
+
+/// Both forms of `imposed_poles` in one request.
+pub const FLUTTER_OR_LIST: &str =
+    "give the poles (`re`, `im`) or a flutter job's roots (`flutter_job_id`, `velocity`), not both";
 
 fn listed_poles(re: &[f64], im: &[f64], errors: &mut Errors) -> Vec<c64> {
     let field = "options.imposed_poles";
@@ -972,6 +1022,7 @@ fn resolved_imposed(method: &FitMethod) -> Option<ImposedPolesInput> {
         FitMethod::Subspace { imposed, .. } if !imposed.is_empty() => Some(ImposedPolesInput {
             re: Some(imposed.iter().map(|p| p.re).collect()),
             im: Some(imposed.iter().map(|p| p.im).collect()),
+            ..ImposedPolesInput::default()
         }),
         _ => None,
     }

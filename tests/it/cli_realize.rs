@@ -169,6 +169,19 @@ fn an_unknown_option_is_rejected() {
     );
 }
 
+/// A flutter job's id names a stored job: without the service it is refused, naming the field
+/// (docs/methods/subspace.md: give the roots as `re`/`im`).
+#[test]
+fn a_flutter_job_id_needs_the_service() {
+    let options = r#"{"method": "sidort", "order": 2,
+                      "imposed_poles": {"flutter_job_id": "j", "velocity": 10.0}}"#;
+    assert_rejected(
+        &small_dataset(),
+        Some(options),
+        "options.imposed_poles.flutter_job_id",
+    );
+}
+
 #[test]
 fn order_zero_is_rejected() {
     assert_rejected(&small_dataset(), Some(r#"{"order": 0}"#), "options.order");

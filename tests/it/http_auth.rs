@@ -548,6 +548,59 @@ async fn a_tenant_over_its_storage_quota_gets_413_with_quota_and_usage() {
     alice.created("/v1/datasets", &second).await;
 }
 
+/// Polls a job of `client` until it succeeded.
+async fn wait_succeeded(client: &As<'_>, job_id: &str) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    loop {
+        let status = client.json(&format!("/v1/jobs/{job_id}")).await["status"].clone();
+        if status == "succeeded" {
+            return;
+        }
+        assert!(status == "queued" || status == "running", "{status}");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the job did not finish"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+}
+
+/// Roots imposed from another tenant's flutter job (`imposed_poles.flutter_job_id`) are refused
+/// as from a flutter job that does not exist: the same 404, naming the field; the owner's
+/// tenant resolves the same request.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn another_tenants_flutter_job_is_unknown_to_imposed_poles() {
+    let (_dir, server) = start("", WING, &[]);
+    let alice = as_token(&server, "alice");
+    let bob = as_token(&server, "bob");
+    let data = crate::http_flutter::dataset();
+    let flutter_data = alice.created("/v1/datasets", &data).await;
+    let job = json!({"kind": "flutter", "dataset_id": flutter_data,
+                     "options": crate::http_flutter::options()});
+    let flutter_job = alice.created("/v1/jobs", &job).await;
+    wait_succeeded(&alice, &flutter_job).await;
+    let realize = |dataset: &str, flutter: &str| {
+        json!({"kind": "realize", "dataset_id": dataset,
+               "options": {"method": "sidort", "order": 4,
+                           "imposed_poles": {"flutter_job_id": flutter, "velocity": 10.0}}})
+    };
+    let field = "options.imposed_poles.flutter_job_id";
+    let bobs_data = bob.created("/v1/datasets", &data).await;
+    let theirs = bob
+        .post("/v1/jobs", &realize(&bobs_data, &flutter_job))
+        .await;
+    let theirs = assert_problem(theirs, 404, Some(field)).await;
+    let missing = bob
+        .post("/v1/jobs", &realize(&bobs_data, "no-such-job"))
+        .await;
+    let missing = assert_problem(missing, 404, Some(field)).await;
+    assert_eq!(theirs["title"], missing["title"]);
+    assert_eq!(theirs["errors"], missing["errors"]);
+    alice
+        .created("/v1/jobs", &realize(&flutter_data, &flutter_job))
+        .await;
+}
+
 /// A flutter job's result document is stored in the tenant too: once it is there, a tenant
 /// that had room for one more job has none, its usage counts the document to the byte, and
 /// deleting the result (`DELETE /v1/jobs/{id}/result`) frees it.

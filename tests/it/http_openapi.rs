@@ -231,8 +231,6 @@ const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("/v1/models/{id}/lpv", 2
 /// The service must not advertise what it does not do; each entry goes when its issue lands
 /// (the test fails until it is removed).
 const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
-    // imposed poles from a flutter job's roots (the `re`/`im` form has landed)
-    ("flutter_job_id", 25),
     // constant-size models over the Mach range (paper 003)
     ("lpv", 26),
     ("degree", 26),

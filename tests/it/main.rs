@@ -37,6 +37,7 @@ mod http_export;
 mod http_faults;
 mod http_flutter;
 mod http_hardening;
+mod http_imposed_flutter;
 mod http_isolation;
 mod http_job_stage;
 mod http_op4;

@@ -10,6 +10,7 @@ pub mod flutter_state_space;
 pub mod k_interpolation;
 pub mod pk;
 pub mod root_tracking;
+pub mod roots_at;
 pub mod structure;
 
 pub use assembly::aeroelastic_state_space;

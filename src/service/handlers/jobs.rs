@@ -7,6 +7,7 @@ use axum::Json;
 use serde_json::Value;
 
 use crate::contract::aeroelastic::DatasetFacts;
+use crate::contract::imposed_flutter;
 use crate::contract::job_request::{parse_job_request, JobInputId, JobRequest};
 use crate::contract::jobs::{self, InputFacts, JobKind};
 use crate::contract::reduce::ModelFacts;
@@ -30,9 +31,9 @@ use crate::service::store::{
         (status = 202, description = "queued", body = Job,
          headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "unknown dataset_id or model_id", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "unknown dataset_id or model_id (or `options.imposed_poles.flutter_job_id`)", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce or discretize, too few `points` for a discretize `states`)", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce or discretize, too few `points` for a discretize `states`, an `imposed_poles.flutter_job_id` of a flutter job that has not succeeded or has no result, a `velocity` outside its analysed ones)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "queue full", body = Problem, content_type = "application/problem+json",
          headers(("Retry-After" = u64, description = "seconds"))),
     )
@@ -57,7 +58,8 @@ pub async fn create(
     let facts = input_facts(&state, &caller.tenant, &input).await?;
     // the job's model will be stored in the tenant: refused while it is at its quota
     quota::check(&state, &caller.tenant, 0).await?;
-    let options = parsed.options.as_ref();
+    let options = flutter_poles(&state, &caller.tenant, kind, parsed.options, &facts).await?;
+    let options = options.as_ref();
     let (request_options, resolved_options) =
         engine::job_options(kind, options, &facts, state.config.jobs.memory_limit_bytes)?;
     check_matrices(&state, &caller.tenant, kind, &input, options).await?;
@@ -175,6 +177,67 @@ async fn input_facts(state: &AppState, tenant: &str, input: &JobInput) -> ApiRes
             }))
         }
     }
+}
+
+/// A realize job imposing a flutter job's roots (`imposed_poles.flutter_job_id`): the flutter
+/// job is looked up in the caller's tenant now and its roots written into the options, which
+/// the job then records and runs with — it does not read the flutter job again.
+async fn flutter_poles(
+    state: &AppState,
+    tenant: &str,
+    kind: JobKind,
+    options: Option<Value>,
+    facts: &InputFacts,
+) -> ApiResult<Option<Value>> {
+    let (JobKind::Realize, InputFacts::Dataset { facts: dataset, .. }) = (kind, facts) else {
+        return Ok(options);
+    };
+    let Some(request) = imposed_flutter::flutter_poles_request(options.as_ref())? else {
+        return Ok(options);
+    };
+    let id = &request.job_id;
+    let job = state.store.get_job(tenant, id).await?;
+    let job = job.ok_or_else(|| unknown_flutter_job(id))?;
+    let refuse = |why: String| ApiError::invalid(imposed_flutter::FIELD, why);
+    if job.kind != JobKind::Flutter.as_str() {
+        return Err(refuse(format!(
+            "job {id} is a {} job: the roots come from a flutter job",
+            job.kind
+        )));
+    }
+    if job.status != JobStatus::Succeeded {
+        return Err(refuse(format!(
+            "flutter job {id} is {}: its roots can be imposed once it succeeded",
+            job.status.as_str()
+        )));
+    }
+    let text = match job.has_result {
+        true => state.store.get_job_result(tenant, id).await?,
+        false => None,
+    };
+    let text = text.ok_or_else(|| {
+        refuse(format!(
+            "flutter job {id} has no result document (it was deleted): run the analysis again"
+        ))
+    })?;
+    let source = imposed_flutter::FlutterSource {
+        result: &text,
+        options: &job.resolved_options,
+    };
+    let body = options.unwrap_or_default();
+    let resolved =
+        imposed_flutter::resolve_flutter_poles(&body, &request, &source, &dataset.frequency_unit)?;
+    Ok(Some(resolved))
+}
+
+/// As an unknown dataset or model: another tenant's job is as unknown as a missing one.
+fn unknown_flutter_job(id: &str) -> ApiError {
+    let mut e = ApiError::not_found("flutter job", id);
+    e.problem.errors.push(crate::contract::FieldError {
+        field: imposed_flutter::FIELD.into(),
+        message: "no flutter job with this id".into(),
+    });
+    e
 }
 
 fn unknown_input(input: &JobInput) -> ApiError {
