@@ -1,8 +1,9 @@
 //! The subspace family of paper 001 — `subspace` (§III.A), `stable_subspace` (§IV), `sidort`
-//! (§V) and `sidpev` (§VI.A) — on random40.json, on its half-unstable twin built here the way
-//! §VII.B builds it, and on an aeroelastic set whose flutter pair is imposed. Every error is
-//! paper 001's eq. (53) between the data and the response of the returned matrices, and every
-//! pole is an eigenvalue of the returned A, both computed here.
+//! (§V) and `sidpev` (§VI.A) — on random40.json and on its half-unstable twin built here the
+//! way §VII.B builds it (the aeroelastic set whose flutter pair is imposed from a flutter job
+//! is http_imposed_flutter.rs). Every error is paper 001's eq. (53) between the data and the
+//! response of the returned matrices, and every pole is an eigenvalue of the returned A, both
+//! computed here.
 
 use crate::support::*;
 use faer::{c64, Mat};

@@ -1,11 +1,16 @@
-//! Issue 25: `imposed_poles: {"flutter_job_id", "velocity", "modes"}` over HTTP — a flutter
-//! job's roots resolved at POST into the recorded `re`/`im`, interpolated between analysed
-//! velocities, and the refusals of the form.
+//! Issue 25: `sidort` and `sidpev` impose a flutter job's flutter-mode pair
+//! (`imposed_poles: {"flutter_job_id", "velocity", "modes"}`) on an aeroelastic set of our own,
+//! end to end over HTTP (paper 001 §VII.C's scenario with a known truth).
 //!
-//! The system: a binary structure (M = I, C = εI, K = diag(k₁, k₂)) with a rational aerodynamic
+//! The truth: a binary structure (M = I, C = εI, K = diag(k₁, k₂)) with a rational aerodynamic
 //! model in reduced frequency — the coalescence forces [[0, a], [b, 0]] (ab < 0) of
-//! http_flutter.rs, a lag state, aerodynamic damping, one external input e and one load; the
-//! data are the response of its aeroelastic model (5 states) on 0–8 Hz.
+//! http_flutter.rs, a lag state, aerodynamic damping, one external input e and one load. The
+//! flutter job (state space) tracks its roots over V; the aeroelastic job assembles the same
+//! system at the velocity V₀ whose flutter pair is imposed, and the test samples that model's
+//! response (dense solve here) on 0–8 Hz as the dataset to identify. The data are thus those of
+//! a 5-state system that has the analysed roots as poles: at order 5 every method's class holds
+//! the truth, with or without the imposed pair, so imposing the pair must not change the fit
+//! beyond the convergence of the method (the bound below), and the pair must be in the model.
 
 use std::time::Duration;
 
@@ -83,6 +88,31 @@ fn frequencies_hz() -> Vec<f64> {
     (0..200).map(|k| 8.0 * k as f64 / 199.0).collect()
 }
 
+/// Realizes `dataset` with `options` at order 5: (job, state space, eq. 53 error, poles).
+async fn realize(server: &Server, dataset: &str, data: &Value, options: Value) -> Realized {
+    let mut options = options;
+    options["order"] = json!(ORDER);
+    options["validation"] = json!(false);
+    let job = run_job(
+        server,
+        json!({"kind": "realize", "dataset_id": dataset, "options": options}),
+    )
+    .await;
+    let model = job["model_id"].as_str().unwrap();
+    let ss = server
+        .get_json(&format!("/v1/models/{model}/state-space"))
+        .await;
+    let error = normalized_error(&samples(data, 0), &responses(&ss, "hz", &frequencies(data)));
+    let poles = poles_of(&ss);
+    Realized { job, error, poles }
+}
+
+struct Realized {
+    job: Value,
+    error: f64,
+    poles: Vec<C>,
+}
+
 /// The distance, relative to |p|, from `p` to the nearest of `poles`.
 fn distance(poles: &[C], p: C) -> f64 {
     poles
@@ -100,6 +130,90 @@ fn recorded_pair(job: &Value) -> C {
         imposed["re"][0].as_f64().unwrap(),
         imposed["im"][0].as_f64().unwrap(),
     )
+}
+
+/// Paper 001's convergence bound for a method whose class holds the truth: engine_subspace.rs
+/// requires sidpev to recover the half-unstable twin to 1e-6 (its pseudo-eigenvalue descent
+/// stops at a tolerance, not at rounding) and subspace to 1e-9; the change of the fit error by
+/// imposing an exact pole is bounded by the larger.
+const IMPOSED_CHANGE: f64 = 1e-6;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_flutter_pair_of_a_flutter_job_is_imposed_exactly_on_an_aeroelastic_set() {
+    let server = Server::start(&[]);
+    let aero = server.import_model(&aero_model()).await;
+    let (flutter_id, result) = flutter(&server, &aero).await;
+    let crossing = result["crossings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["kind"] == "flutter")
+        .unwrap_or_else(|| panic!("a flutter crossing: {result}"))
+        .clone();
+    let mode = crossing["mode"].as_u64().unwrap();
+    let v_flutter = crossing["velocity"].as_f64().unwrap();
+    // the analysed velocity just below flutter: the flutter pair is lightly damped, stable
+    let velocities: Vec<f64> = result["velocities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let v0 = velocities
+        .iter()
+        .copied()
+        .filter(|v| *v < v_flutter)
+        .fold(f64::NAN, f64::max);
+    println!("flutter of mode {mode} at V = {v_flutter:.4}; imposing at V0 = {v0}");
+
+    let truth = aeroelastic(&server, &aero, v0).await;
+    let truth_poles = poles_of(&truth);
+    assert_eq!(truth_poles.len(), ORDER);
+    assert!(truth_poles.iter().all(|p| p.re < 0.0), "{truth_poles:?}");
+    let data = aeroelastic_data(&truth);
+    let dataset = server.create_dataset(&data).await;
+
+    let free = realize(&server, &dataset, &data, json!({"method": "subspace"})).await;
+    println!("subspace order {ORDER}: error {:.3e}", free.error);
+    let imposed = json!({"flutter_job_id": flutter_id, "velocity": v0, "modes": [mode]});
+    for method in ["sidort", "sidpev"] {
+        let fit = realize(
+            &server,
+            &dataset,
+            &data,
+            json!({"method": method, "imposed_poles": imposed}),
+        )
+        .await;
+        let pair = recorded_pair(&fit.job);
+        // the resolved pair is the flutter analysis' root, a pole of the truth...
+        let from_truth = distance(&truth_poles, pair);
+        // ...and it is in the model, with its conjugate
+        let in_model = distance(&fit.poles, pair).max(distance(&fit.poles, pair.conj()));
+        println!(
+            "{method} order {ORDER}, flutter pair {:.6} ± {:.6}i imposed: error {:.3e} \
+             (subspace {:.3e}); pair in the model to {in_model:.1e}, a pole of the truth to \
+             {from_truth:.1e}",
+            pair.re, pair.im, fit.error, free.error
+        );
+        assert!(
+            from_truth <= 1e-9,
+            "{method}: resolved pair off the truth by {from_truth:e}"
+        );
+        assert!(
+            in_model <= 1e-9,
+            "{method}: imposed pair moved by {in_model:e}"
+        );
+        assert!(
+            (fit.error - free.error).abs() <= IMPOSED_CHANGE,
+            "{method}: error {:e} vs subspace {:e}",
+            fit.error,
+            free.error
+        );
+        if method == "sidpev" {
+            let free_unstable: Vec<&C> = fit.poles.iter().filter(|p| p.re >= 0.0).collect();
+            assert!(free_unstable.is_empty(), "sidpev: {free_unstable:?}");
+        }
+    }
 }
 
 /// The truth's response [u, u̇, load] to [e, f] on 0–8 Hz, 200 points as paper 001 §VII.A.
