@@ -8,7 +8,8 @@
 //! P − AP Aᵀ ≻ 0, so A = QP⁻¹ has spectral radius below one.
 //!
 //! The problem is solved by ADMM (Boyd, Parikh, Chu, Peleato and Eckstein 2011, §3 and §4.4)
-//! on the splitting L(P, Q) − δI = Z, Z ⪰ 0. The (P, Q) step is a quadratic problem solved in
+//! on the splitting L(P, Q) − δI = Z, Z ⪰ 0, its fixed-point map accelerated by Anderson's
+//! extrapolation (safeguarded; below). The (P, Q) step is a quadratic problem solved in
 //! closed form: Q from (G + 2ρI)Q = KP + 2ρM₁₂, then P from the Lyapunov equation
 //! (S/2 + ρI)P + P(S/2 + ρI) = RHS with S the Schur complement of the data's Gram matrix,
 //! diagonal in S's eigenbasis; the Z step is the projection on the positive semidefinite cone
@@ -171,7 +172,58 @@ fn psd_part(m: MatRef<'_, f64>) -> Result<Mat<f64>, Error> {
     Ok(scaled * v.transpose())
 }
 
-/// A = QP⁻¹ of the constrained problem, by ADMM.
+/// One ADMM iteration from (Z, U): the (P, Q) step, the relaxed projection, the dual update
+/// and the residuals of the (P, Q) step.
+struct Iterate {
+    p: Mat<f64>,
+    q: Mat<f64>,
+    z: Mat<f64>,
+    u: Mat<f64>,
+    /// ‖L(P, Q) − δI‖_F
+    l_norm: f64,
+    primal: f64,
+    dual: f64,
+}
+
+impl Iterate {
+    /// Boyd et al. §3.3.1's test, and the feasibility that certifies stability: the Frobenius
+    /// norm bounds the spectral one, so L ⪰ (δ − primal)I ⪰ δ/2·I.
+    fn converged(&self, rho: f64) -> bool {
+        let scale = self.l_norm.max(self.z.norm_l2()).max(DELTA);
+        let dual_scale = (rho * self.u.norm_l2()).max(DELTA);
+        self.primal < 0.5 * DELTA
+            && self.primal <= RELATIVE_TOLERANCE * scale
+            && self.dual <= RELATIVE_TOLERANCE * dual_scale
+    }
+}
+
+fn admm_iteration(
+    step: &Step,
+    gram: &Gram,
+    shift: &Mat<f64>,
+    z: &Mat<f64>,
+    u: &Mat<f64>,
+) -> Result<Iterate, Error> {
+    let target = z - u + shift;
+    let (p, q) = step.minimize(gram, target.as_ref());
+    let l = lmi(&p, &q) - shift;
+    let relaxed = &l * faer::Scale(RELAXATION) + z * faer::Scale(1.0 - RELAXATION);
+    let z_next = psd_part((&relaxed + u).as_ref())?;
+    let u_next = u + &relaxed - &z_next;
+    let primal = (&l - &z_next).norm_l2();
+    let dual = step.rho * (&z_next - z).norm_l2();
+    Ok(Iterate {
+        p,
+        q,
+        z: z_next,
+        u: u_next,
+        l_norm: l.norm_l2(),
+        primal,
+        dual,
+    })
+}
+
+/// A = QP⁻¹ of the constrained problem, by ADMM with Anderson acceleration.
 fn constrained_shift(
     lower: MatRef<'_, f64>,
     upper: MatRef<'_, f64>,
@@ -185,37 +237,152 @@ fn constrained_shift(
     let n = gram.g.nrows();
     let shift = Mat::<f64>::identity(2 * n, 2 * n) * faer::Scale(DELTA);
     let mut step = Step::new(&gram, 1.0)?;
-    let mut z = Mat::<f64>::zeros(2 * n, 2 * n);
-    let mut u = Mat::<f64>::zeros(2 * n, 2 * n);
+    let mut x = (
+        Mat::<f64>::zeros(2 * n, 2 * n),
+        Mat::<f64>::zeros(2 * n, 2 * n),
+    );
+    let mut anderson = Anderson::new(ANDERSON_MEMORY);
     for iteration in 0..MAX_ITERATIONS {
         if iteration % 64 == 0 {
             check_cancelled(monitor)?;
         }
-        let target = &z - &u + &shift;
-        let (p, q) = step.minimize(&gram, target.as_ref());
-        let l = lmi(&p, &q) - &shift;
-        let z_old = z;
-        let relaxed = &l * faer::Scale(RELAXATION) + &z_old * faer::Scale(1.0 - RELAXATION);
-        z = psd_part((&relaxed + &u).as_ref())?;
-        u += &relaxed - &z;
-        let primal = (&l - &z).norm_l2();
-        let dual = step.rho * (&z - &z_old).norm_l2();
-        let scale = l.norm_l2().max(z.norm_l2()).max(DELTA);
-        let dual_scale = (step.rho * u.norm_l2()).max(DELTA);
-        // the Frobenius norm bounds the spectral one: L ⪰ (δ − primal)I ⪰ δ/2·I
-        if primal < 0.5 * DELTA
-            && primal <= RELATIVE_TOLERANCE * scale
-            && dual <= RELATIVE_TOLERANCE * dual_scale
-        {
-            return shift_from(&p, &q);
+        let it = admm_iteration(&step, &gram, &shift, &x.0, &x.1)?;
+        if it.converged(step.rho) {
+            return shift_from(&it.p, &it.q);
         }
-        if let Some(rho) = balanced_rho(step.rho, primal, dual) {
-            u *= faer::Scale(step.rho / rho);
+        if let Some(rho) = balanced_rho(step.rho, it.primal, it.dual) {
+            // the map changed: its history says nothing about the new one
+            x = (it.z, it.u * faer::Scale(step.rho / rho));
             step = Step::new(&gram, rho)?;
+            anderson = Anderson::new(ANDERSON_MEMORY);
+            continue;
         }
+        x = anderson.next(&x, (it.z, it.u));
     }
     Err(Error::NoConvergence("stable_subspace (ADMM)"))
 }
+
+/// Type-II Anderson acceleration of the fixed-point map T(Z, U) of the ADMM iteration (Walker
+/// and Ni 2011; its safeguarded use on ADMM, Zhang, O'Donoghue and Boyd 2020, is SCS 3's).
+/// The plain iteration's fixed-point residual ‖T(x) − x‖ never grows (T is averaged for a
+/// relaxation below 2), so an extrapolated point whose residual did grow is dropped: the
+/// iteration goes on from the plain step of the last accepted point, memory cleared. The
+/// answer is the plain iteration's fixed point, and the stopping test is the same.
+struct Anderson {
+    memory: usize,
+    /// the last accepted point, T of it, and its residual norm
+    last: Option<(Vec<f64>, Vec<f64>, f64)>,
+    /// differences of successive points and of their residuals
+    dx: Vec<Vec<f64>>,
+    df: Vec<Vec<f64>>,
+}
+
+/// Zhang, O'Donoghue and Boyd's (and SCS's) default memory.
+const ANDERSON_MEMORY: usize = 10;
+
+type Pair = (Mat<f64>, Mat<f64>);
+
+fn flatten(x: &Pair) -> Vec<f64> {
+    let (a, b) = x;
+    let col = |m: &Mat<f64>| -> Vec<f64> {
+        (0..m.ncols())
+            .flat_map(|j| (0..m.nrows()).map(move |i| (i, j)))
+            .map(|(i, j)| m[(i, j)])
+            .collect()
+    };
+    let mut v = col(a);
+    v.extend(col(b));
+    v
+}
+
+fn unflatten(v: &[f64], n: usize) -> Pair {
+    let block = n * n;
+    let a = Mat::from_fn(n, n, |i, j| v[j * n + i]);
+    let b = Mat::from_fn(n, n, |i, j| v[block + j * n + i]);
+    (a, b)
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+impl Anderson {
+    fn new(memory: usize) -> Anderson {
+        Anderson {
+            memory,
+            last: None,
+            dx: Vec::new(),
+            df: Vec::new(),
+        }
+    }
+
+    /// The next point from x and T(x).
+    fn next(&mut self, x: &Pair, tx: Pair) -> Pair {
+        let n = tx.0.nrows();
+        let xv = flatten(x);
+        let txv = flatten(&tx);
+        let f: Vec<f64> = txv.iter().zip(&xv).map(|(t, x)| t - x).collect();
+        let f_norm = norm(&f);
+        if let Some((last_x, last_tx, last_norm)) = self.last.take() {
+            if f_norm > last_norm {
+                // the extrapolation did worse than the plain step would have: take that one
+                self.dx.clear();
+                self.df.clear();
+                return unflatten(&last_tx, n);
+            }
+            let last_f: Vec<f64> = last_tx.iter().zip(&last_x).map(|(t, x)| t - x).collect();
+            self.dx
+                .push(xv.iter().zip(&last_x).map(|(a, b)| a - b).collect());
+            self.df
+                .push(f.iter().zip(&last_f).map(|(a, b)| a - b).collect());
+            if self.dx.len() > self.memory {
+                self.dx.remove(0);
+                self.df.remove(0);
+            }
+        }
+        let gamma = least_squares(&self.df, &f);
+        let mut next = txv.clone();
+        for ((g, dx), df) in gamma.iter().zip(&self.dx).zip(&self.df) {
+            for ((y, a), b) in next.iter_mut().zip(dx).zip(df) {
+                *y -= g * (a + b);
+            }
+        }
+        self.last = Some((xv, txv, f_norm));
+        if next.iter().all(|y| y.is_finite()) {
+            unflatten(&next, n)
+        } else {
+            tx
+        }
+    }
+}
+
+/// γ minimizing ‖f − Σ γᵢ dfᵢ‖ by the regularized normal equations (m ≤ 10 columns; the
+/// regularization, relative to the largest diagonal entry, keeps nearly dependent differences
+/// from producing huge coefficients).
+fn least_squares(df: &[Vec<f64>], f: &[f64]) -> Vec<f64> {
+    let m = df.len();
+    if m == 0 {
+        return Vec::new();
+    }
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut gram = Mat::from_fn(m, m, |i, j| dot(&df[i], &df[j]));
+    let largest = (0..m).map(|i| gram[(i, i)]).fold(0.0, f64::max);
+    for i in 0..m {
+        gram[(i, i)] += ANDERSON_REGULARIZATION * largest;
+    }
+    let rhs = Mat::from_fn(m, 1, |i, _| dot(&df[i], f));
+    let gamma = gram.partial_piv_lu().solve(&rhs);
+    let gamma: Vec<f64> = (0..m).map(|i| gamma[(i, 0)]).collect();
+    if gamma.iter().all(|g| g.is_finite()) {
+        gamma
+    } else {
+        vec![0.0; m]
+    }
+}
+
+/// Relative Tikhonov term of the least-squares step (of the order of √ε: differences closer to
+/// dependent than that carry no usable direction).
+const ANDERSON_REGULARIZATION: f64 = 1e-8;
 
 /// Residual balancing: a new ρ when one residual outgrows the other tenfold.
 fn balanced_rho(rho: f64, primal: f64, dual: f64) -> Option<f64> {
