@@ -275,6 +275,8 @@ struct Anderson {
     /// differences of successive points and of their residuals
     dx: Vec<Vec<f64>>,
     df: Vec<Vec<f64>>,
+    /// dfᵢ·dfⱼ, kept as the columns come and go (m dot products per step instead of m²)
+    gram: Vec<Vec<f64>>,
 }
 
 /// Zhang, O'Donoghue and Boyd's (and SCS's) default memory.
@@ -313,6 +315,7 @@ impl Anderson {
             last: None,
             dx: Vec::new(),
             df: Vec::new(),
+            gram: Vec::new(),
         }
     }
 
@@ -328,19 +331,15 @@ impl Anderson {
                 // the extrapolation did worse than the plain step would have: take that one
                 self.dx.clear();
                 self.df.clear();
+                self.gram.clear();
                 return unflatten(&last_tx, n);
             }
             let last_f: Vec<f64> = last_tx.iter().zip(&last_x).map(|(t, x)| t - x).collect();
             self.dx
                 .push(xv.iter().zip(&last_x).map(|(a, b)| a - b).collect());
-            self.df
-                .push(f.iter().zip(&last_f).map(|(a, b)| a - b).collect());
-            if self.dx.len() > self.memory {
-                self.dx.remove(0);
-                self.df.remove(0);
-            }
+            self.push_df(f.iter().zip(&last_f).map(|(a, b)| a - b).collect());
         }
-        let gamma = least_squares(&self.df, &f);
+        let gamma = least_squares(&self.gram, &self.df, &f);
         let mut next = txv.clone();
         for ((g, dx), df) in gamma.iter().zip(&self.dx).zip(&self.df) {
             for ((y, a), b) in next.iter_mut().zip(dx).zip(df) {
@@ -354,18 +353,42 @@ impl Anderson {
             tx
         }
     }
+
+    /// A new residual difference (its point difference is pushed already), the oldest pair
+    /// dropped beyond the memory.
+    fn push_df(&mut self, df: Vec<f64>) {
+        let row: Vec<f64> = self.df.iter().map(|d| dot(d, &df)).collect();
+        for (g, x) in self.gram.iter_mut().zip(&row) {
+            g.push(*x);
+        }
+        let mut last = row;
+        last.push(dot(&df, &df));
+        self.gram.push(last);
+        self.df.push(df);
+        if self.df.len() > self.memory {
+            self.dx.remove(0);
+            self.df.remove(0);
+            self.gram.remove(0);
+            for g in &mut self.gram {
+                g.remove(0);
+            }
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// γ minimizing ‖f − Σ γᵢ dfᵢ‖ by the regularized normal equations (m ≤ 10 columns; the
 /// regularization, relative to the largest diagonal entry, keeps nearly dependent differences
-/// from producing huge coefficients).
-fn least_squares(df: &[Vec<f64>], f: &[f64]) -> Vec<f64> {
+/// from producing huge coefficients); `gram` holds dfᵢ·dfⱼ.
+fn least_squares(gram: &[Vec<f64>], df: &[Vec<f64>], f: &[f64]) -> Vec<f64> {
     let m = df.len();
     if m == 0 {
         return Vec::new();
     }
-    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-    let mut gram = Mat::from_fn(m, m, |i, j| dot(&df[i], &df[j]));
+    let mut gram = Mat::from_fn(m, m, |i, j| gram[i][j]);
     let largest = (0..m).map(|i| gram[(i, i)]).fold(0.0, f64::max);
     for i in 0..m {
         gram[(i, i)] += ANDERSON_REGULARIZATION * largest;
