@@ -4,7 +4,8 @@
 //!
 //! On possio_train.json: building the model, instantiating it at a new Mach (interpolation plus
 //! ODE form: the step on the service's request path), and evaluating an instance at 10 000
-//! frequencies; for the global basis and for transfer-matrix interpolation.
+//! frequencies; for the global basis, transfer-matrix interpolation and LPV models (8 and 12
+//! states, degrees 8 and 18).
 
 use std::time::{Duration, Instant};
 
@@ -12,6 +13,7 @@ use aerorom::contract::dataset::validate_dataset;
 use aerorom::contract::parse_json_lenient;
 use aerorom::numerics::models::evaluate::Evaluator;
 use aerorom::numerics::parametric::{build, Method};
+use aerorom::numerics::realization::realize::{FitMethod, Selection};
 use aerorom::numerics::{NoMonitor, RealizeOptions};
 
 fn median(mut v: Vec<Duration>) -> f64 {
@@ -43,18 +45,40 @@ fn main() {
     let frequencies: Vec<f64> = (0..10_000)
         .map(|k| 1e-4 * 10f64.powf(4.5 * k as f64 / 9_999.0))
         .collect();
-    for (label, method, tolerance) in [
-        ("global basis, tolerance 1e-6", Method::GlobalBasis, 1e-6),
+    let with_tolerance = |tolerance| RealizeOptions {
+        tolerance,
+        ..Default::default()
+    };
+    let mut cases = vec![
         (
-            "transfer-matrix interpolation, tolerance 1e-8",
-            Method::TmInterpolation,
-            1e-8,
+            "global basis, tolerance 1e-6".to_string(),
+            Method::GlobalBasis,
+            with_tolerance(1e-6),
         ),
-    ] {
+        (
+            "transfer-matrix interpolation, tolerance 1e-8".to_string(),
+            Method::TmInterpolation,
+            with_tolerance(1e-8),
+        ),
+    ];
+    for (states, degree) in [(8, 8), (8, 18), (12, 8), (12, 18)] {
+        // the options an `lpv` job resolves to: minimum-state local fits, lags optimized
         let options = RealizeOptions {
-            tolerance,
+            method: FitMethod::MinimumState {
+                lags: None,
+                optimize_lags: true,
+            },
+            selection: Selection::States(states),
+            validate: false,
             ..Default::default()
         };
+        cases.push((
+            format!("LPV, {states} states, degree {degree}"),
+            Method::Lpv { degree },
+            options,
+        ));
+    }
+    for (label, method, options) in cases {
         let build_ms = time(3, || {
             build(&data, method, &options, &NoMonitor).expect("model")
         });

@@ -20,7 +20,9 @@ use aerorom::contract::jobs::engine_problem;
 use aerorom::contract::model::run_realize;
 use aerorom::contract::model::StoredModel;
 use aerorom::contract::op4_dataset::{mkaero_cards, op4_dataset, Op4Fields, Op4Layout, Op4Request};
-use aerorom::contract::options::{check_against_dataset, parse_realize_options};
+use aerorom::contract::options::{
+    check_against_dataset, check_degree_against_dataset, parse_realize_options,
+};
 use aerorom::contract::quality::comparison_json;
 use aerorom::contract::reduce::{
     check_against_model, parse_reduce_options, run_reduce, ModelFacts,
@@ -580,6 +582,7 @@ fn realize(
     let options = parse_realize_options(options_value.as_ref())?;
     let parametric = dataset.parameter.is_some();
     check_against_dataset(&options, parametric)?;
+    check_degree_against_dataset(&options, dataset.data.samples.len())?;
     if parametric && mach.is_empty() {
         return Err(Problem::invalid_field(
             "--mach",

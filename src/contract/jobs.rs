@@ -18,7 +18,8 @@ use crate::contract::discretize::{
 use crate::contract::flutter_result::FlutterResult;
 use crate::contract::model::{run_realize, StoredModel};
 use crate::contract::options::{
-    check_against_dataset, parse_realize_options, resolved_options_json,
+    check_against_dataset, check_degree_against_dataset, parse_realize_options,
+    resolved_options_json,
 };
 use crate::contract::reduce::{
     check_against_model, parse_reduce_options, resolved_reduce_options_json, run_reduce, ModelFacts,
@@ -98,6 +99,7 @@ pub fn job_options(
         (JobKind::Realize, InputFacts::Dataset { shape, .. }) => {
             let parsed = parse_realize_options(options)?;
             check_against_dataset(&parsed, shape.n_mach > 1)?;
+            check_degree_against_dataset(&parsed, shape.n_mach)?;
             check_memory(*shape, &parsed, memory_limit).map_err(engine_problem)?;
             resolved_options_json(&parsed)
         }

@@ -16,6 +16,7 @@ use crate::numerics::model::Parametric;
 use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::state_space::{Descriptor, TimeDomain};
+use crate::numerics::parametric::lpv::Lpv;
 use crate::numerics::parametric::{Method, ParametricModel};
 use crate::numerics::{self, Form, FrequencyUnit, LinearModel, Model, Monitor, StateSpace};
 
@@ -354,6 +355,65 @@ pub struct ParametricSet {
     /// same at every Mach, in the data's variable
     #[serde(default)]
     pub local_ode: Vec<MatrixSet>,
+    /// the coefficient matrices of an LPV model
+    #[serde(default)]
+    pub lpv: Option<LpvSet>,
+}
+
+/// An LPV model as stored (`numerics::parametric::lpv::Lpv`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LpvSet {
+    pub degree: usize,
+    pub centre: f64,
+    pub half_width: f64,
+    pub real_modes: usize,
+    /// the coefficients of T₀(x), …, T_degree(x)
+    pub terms: Vec<MatrixSet>,
+    /// every training Mach's local model
+    pub local: Vec<MatrixSet>,
+}
+
+impl LpvSet {
+    fn from_engine(lpv: &Lpv) -> Self {
+        let sets = |models: &[StateSpace]| models.iter().map(MatrixSet::from_state_space).collect();
+        LpvSet {
+            degree: lpv.degree,
+            centre: lpv.centre,
+            half_width: lpv.half_width,
+            real_modes: lpv.real_modes,
+            terms: sets(&lpv.terms),
+            local: sets(&lpv.local),
+        }
+    }
+
+    fn to_engine(&self) -> Result<Lpv, Problem> {
+        let read = |sets: &[MatrixSet]| {
+            sets.iter()
+                .map(MatrixSet::to_state_space)
+                .collect::<Result<Vec<_>, _>>()
+        };
+        let terms = read(&self.terms)?;
+        let consistent = terms.len() == self.degree + 1
+            && terms.iter().all(|t| t.d1.is_some() && t.d2.is_some())
+            && self.half_width > 0.0
+            && self.half_width.is_finite()
+            && self.centre.is_finite();
+        if !consistent {
+            return Err(Problem::new(
+                500,
+                "corrupt model",
+                "stored LPV coefficients",
+            ));
+        }
+        Ok(Lpv {
+            degree: self.degree,
+            centre: self.centre,
+            half_width: self.half_width,
+            real_modes: self.real_modes,
+            terms,
+            local: read(&self.local)?,
+        })
+    }
 }
 
 impl ParametricSet {
@@ -414,6 +474,7 @@ impl ParametricSet {
                 .iter()
                 .map(|pr| MatrixSet::from_state_space(&pr.to_state_space()))
                 .collect(),
+            lpv: model.lpv.as_ref().map(LpvSet::from_engine),
         }
     }
 
@@ -486,12 +547,16 @@ impl ParametricSet {
             .iter()
             .map(|set| lag_model(&set.to_state_space()?).ok_or_else(|| corrupt("local lag model")))
             .collect::<Result<Vec<_>, Problem>>()?;
+        let method = match (self.method.as_str(), options.parametric) {
+            ("global_basis", _) => Method::GlobalBasis,
+            ("common_poles", _) => Method::CommonPoles,
+            ("lpv", Some(lpv @ Method::Lpv { .. })) => lpv,
+            ("lpv", _) => return Err(corrupt("stored LPV options")),
+            _ => Method::TmInterpolation,
+        };
+        let lpv = self.lpv.as_ref().map(LpvSet::to_engine).transpose()?;
         Ok(ParametricModel {
-            method: match self.method.as_str() {
-                "global_basis" => Method::GlobalBasis,
-                "common_poles" => Method::CommonPoles,
-                _ => Method::TmInterpolation,
-            },
+            method,
             options: options.options,
             mach: self.mach.clone(),
             weights: self.weights.clone(),
@@ -505,6 +570,7 @@ impl ParametricSet {
             units: self.units()?,
             local_ode,
             validation: None,
+            lpv,
         })
     }
 }
@@ -514,6 +580,7 @@ fn method_name(method: Method) -> &'static str {
         Method::GlobalBasis => "global_basis",
         Method::TmInterpolation => "tm_interpolation",
         Method::CommonPoles => "common_poles",
+        Method::Lpv { .. } => "lpv",
     }
 }
 

@@ -90,6 +90,9 @@ pub enum ParametricMethod {
     TmInterpolation,
     /// one set of minimum-state lags (poles) for every Mach, with `states` or `lags`
     CommonPoles,
+    /// local models of `states` states in one consistent modal basis, their matrices
+    /// polynomials of `degree` in Mach (GET /v1/models/{id}/lpv)
+    Lpv,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -103,6 +106,12 @@ pub enum Interpolation {
 pub struct ParametricOptions {
     pub method: ParametricMethod,
     pub interpolation: Option<Interpolation>,
+    /// `lpv` only, and required there: the degree d of the polynomials in Mach, less than the
+    /// number of training Mach numbers (d + 1 of them: interpolation; fewer: least squares).
+    /// They are Chebyshev polynomials Tᵢ(x) of x = (M − centre)/half_width, the training range
+    /// mapped onto [−1, 1].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub degree: Option<u64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -438,7 +447,7 @@ fn resolve(input: &RealizeOptionsBody, errors: &mut Errors) -> RealizeJob {
         parametric: input
             .parametric
             .as_ref()
-            .map(|p| parametric_method(p.method)),
+            .map(|p| parametric_method(p, errors)),
         compare: compare(input.compare.as_ref(), errors),
     };
     combination_rules(&job, errors);
@@ -466,6 +475,8 @@ fn combination_rules(job: &RealizeJob, errors: &mut Errors) {
     }
     if job.parametric == Some(Method::CommonPoles) {
         common_pole_rules(e, errors);
+    } else if matches!(job.parametric, Some(Method::Lpv { .. })) {
+        lpv_rules(e, errors);
     } else if job.parametric.is_some() && e.method != FitMethod::Loewner {
         errors.push(
             "options.method",
@@ -538,6 +549,35 @@ fn common_pole_rules(e: &numerics::RealizeOptions, errors: &mut Errors) {
     }
 }
 
+/// An LPV model: local fits of exactly `states` states (Loewner or minimum-state, whose states
+/// are one per pole, so that the modal basis has one mode per state), in the ODE form.
+fn lpv_rules(e: &numerics::RealizeOptions, errors: &mut Errors) {
+    match &e.method {
+        FitMethod::Loewner | FitMethod::MinimumState { lags: None, .. } => {}
+
+        FitMethod::MinimumState { .. } => errors.push(
+            "options.lags",
+            "an LPV model is sized by `states` (one state per lag): give `states`, not `lags`",
+        ),
+        _ => errors.push(
+            "options.method",
+            "the local models of an LPV model are \"loewner\" (the default) or \"minimum_state\" fits",
+        ),
+    }
+    if !matches!(e.selection, Selection::States(_)) {
+        errors.push(
+            "options.states",
+            "an LPV model has the same order at every Mach: give `states`",
+        );
+    }
+    if e.form == numerics::Form::Descriptor {
+        errors.push(
+            "options.form",
+            "an LPV model is built in the ODE form (\"ode\"): its local fits have no descriptor",
+        );
+    }
+}
+
 fn tangential(t: Tangential) -> EngineTangential {
     match t {
         Tangential::Auto => EngineTangential::Auto,
@@ -547,11 +587,29 @@ fn tangential(t: Tangential) -> EngineTangential {
     }
 }
 
-fn parametric_method(m: ParametricMethod) -> Method {
-    match m {
+/// The engine's method; `degree` required for, and only for, `lpv`.
+fn parametric_method(p: &ParametricOptions, errors: &mut Errors) -> Method {
+    let field = "options.parametric.degree";
+    if p.method != ParametricMethod::Lpv && p.degree.is_some() {
+        errors.push(field, "only with \"method\": \"lpv\"");
+    }
+    match p.method {
         ParametricMethod::GlobalBasis => Method::GlobalBasis,
         ParametricMethod::TmInterpolation => Method::TmInterpolation,
         ParametricMethod::CommonPoles => Method::CommonPoles,
+        ParametricMethod::Lpv => {
+            let degree = p.degree.and_then(|d| usize::try_from(d).ok());
+            if degree.is_none() {
+                errors.push(
+                    field,
+                    "an LPV model needs `degree`, the degree of its polynomials in Mach (less \
+                     than the number of training Mach numbers)",
+                );
+            }
+            Method::Lpv {
+                degree: degree.unwrap_or(0),
+            }
+        }
     }
 }
 
@@ -610,11 +668,15 @@ fn refinement(
 
 /// The fit method, with the lags of the incumbents and the rules on who may have them.
 fn method(input: &RealizeOptionsBody, errors: &mut Errors) -> FitMethod {
-    // a common-pole model is a minimum-state fit over Mach, its lags optimized by default
-    let common = input
-        .parametric
-        .as_ref()
-        .is_some_and(|p| p.method == ParametricMethod::CommonPoles);
+    // a common-pole model is a minimum-state fit over Mach, its lags optimized by default; an
+    // LPV model's local fits too (Loewner fits change their numbers of real poles and complex
+    // pairs from one Mach to the next on the reference data)
+    let common = input.parametric.as_ref().is_some_and(|p| {
+        matches!(
+            p.method,
+            ParametricMethod::CommonPoles | ParametricMethod::Lpv
+        )
+    });
     let name = input.method.unwrap_or(if common {
         RealizeMethod::MinimumState
     } else {
@@ -1057,8 +1119,13 @@ pub fn resolved_options(options: &RealizeOptions) -> RealizeOptionsBody {
                 Method::GlobalBasis => ParametricMethod::GlobalBasis,
                 Method::TmInterpolation => ParametricMethod::TmInterpolation,
                 Method::CommonPoles => ParametricMethod::CommonPoles,
+                Method::Lpv { .. } => ParametricMethod::Lpv,
             },
             interpolation: Some(Interpolation::Lagrange),
+            degree: match m {
+                Method::Lpv { degree } => Some(degree as u64),
+                _ => None,
+            },
         }),
     }
 }
@@ -1109,7 +1176,25 @@ pub fn check_against_dataset(
         )),
         (false, true) => Err(Problem::invalid_field(
             "options.parametric",
-            "is required for a parametric dataset: {\"method\": \"global_basis\"}, {\"method\": \"tm_interpolation\"} or {\"method\": \"common_poles\", \"states\": n}",
+            "is required for a parametric dataset: {\"method\": \"global_basis\"}, {\"method\": \"tm_interpolation\"}, {\"method\": \"common_poles\", \"states\": n} or {\"method\": \"lpv\", \"degree\": d, \"states\": n}",
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// An LPV model's `degree` must be less than the dataset's number of Mach numbers: d + 1
+/// coefficients per matrix entry need d + 1 samples of it.
+pub fn check_degree_against_dataset(
+    options: &RealizeOptions,
+    n_mach: usize,
+) -> Result<(), Problem> {
+    match options.parametric {
+        Some(Method::Lpv { degree }) if degree >= n_mach => Err(Problem::invalid_field(
+            "options.parametric.degree",
+            format!(
+                "{degree} is not less than the dataset's {n_mach} Mach numbers: a polynomial of \
+                 degree d needs d + 1 of them"
+            ),
         )),
         _ => Ok(()),
     }

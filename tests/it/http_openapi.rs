@@ -233,7 +233,4 @@ const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("/v1/models/{id}/lpv", 2
 const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
     // imposed poles from a flutter job's roots (the `re`/`im` form has landed)
     ("flutter_job_id", 25),
-    // constant-size models over the Mach range (paper 003)
-    ("lpv", 26),
-    ("degree", 26),
 ];

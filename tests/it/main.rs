@@ -18,6 +18,7 @@ mod engine_flutter;
 mod engine_flutter_possio;
 mod engine_hinf;
 mod engine_lags;
+mod engine_lpv;
 mod engine_minimal_states;
 mod engine_parametric;
 mod engine_physical_beam;

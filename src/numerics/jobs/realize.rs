@@ -57,7 +57,8 @@ pub fn realize(
         (None, true) => Err(Error::option(
             "parametric",
             "is required for a parametric dataset: {\"method\": \"global_basis\"} or \
-             {\"method\": \"tm_interpolation\"} or {\"method\": \"common_poles\"} with `states`",
+             {\"method\": \"tm_interpolation\"}, {\"method\": \"common_poles\"} with `states` or \
+             {\"method\": \"lpv\", \"degree\": d} with `states`",
         )),
         (Some(method), true) => {
             let model = parametric::build(data, method, &job.options, monitor)?;
@@ -127,11 +128,12 @@ pub fn check_memory(shape: DataShape, job: &RealizeJob, limit: u64) -> Result<Pl
 }
 
 /// The worst training-Mach figures, with the error at each.
-/// A common-pole model adds its number of states and the leave-one-Mach-out error.
+/// A common-pole or LPV model adds its number of states (and the former the
+/// leave-one-Mach-out error).
 fn parametric_quality(model: &ParametricModel) -> Quality {
     let worst =
         |f: fn(&parametric::TrainingFit) -> f64| model.per_mach.iter().map(f).fold(0.0, f64::max);
-    let common = model.method == Method::CommonPoles;
+    let common = matches!(model.method, Method::CommonPoles | Method::Lpv { .. });
     Quality {
         states: if common {
             model.pole_count.unwrap_or(0)

@@ -1,9 +1,10 @@
 //! Dense building blocks written once and shared by every method family: singular subspaces,
 //! eigenvalues and their condition numbers, balancing, the matrix exponential, real Schur
 //! forms and their reordering, Sylvester and Lyapunov solvers, the resolvent integrals of
-//! frequency-limited Gramians (a matrix logarithm), least squares and linear solves, a
-//! reproducible random generator.
+//! frequency-limited Gramians (a matrix logarithm), least squares and linear solves, the linear
+//! assignment problem, a reproducible random generator.
 
+pub mod assignment;
 pub mod balance;
 pub mod eigen;
 pub mod eigenvalue_condition;

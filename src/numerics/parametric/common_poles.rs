@@ -70,18 +70,43 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
         degree,
         optimize,
     };
-    let weights = mach_weights(&model.omegas, &model.samples, &spec, monitor)?;
-    checkpoint(monitor, 0.2)?;
-    let shared = joint_fit(&model.omegas, &model.samples, &weights, &spec, monitor)?;
-    checkpoint(monitor, 0.3)?;
-    model.local_ode = per_mach(&model.omegas, &model.samples, &shared)?;
-    model.pole_count = Some(shared.roots.len());
+    let (local, weights) = fitted(model, &spec, monitor)?;
+    model.pole_count = Some(local.first().map_or(0, PoleResidue::order));
+    model.local_ode = local;
     model.validation = if model.options.validate {
         leave_one_mach_out(model, &weights, &spec, monitor)?
     } else {
         None
     };
     Ok(())
+}
+
+/// Every training Mach's minimum-state model with the common lags and E (what `build` keeps),
+/// without the leave-one-Mach-out error: the local models of an LPV model.
+pub fn local_models(
+    model: &ParametricModel,
+    monitor: &dyn Monitor,
+) -> Result<Vec<PoleResidue>, Error> {
+    let (lags, optimize) = lag_spec(&model.options)?;
+    let spec = LagChoice {
+        lags: &lags,
+        degree: model.options.polynomial_degree,
+        optimize,
+    };
+    Ok(fitted(model, &spec, monitor)?.0)
+}
+
+/// The per-Mach models and the Mach weights of the joint fit.
+fn fitted(
+    model: &ParametricModel,
+    spec: &LagChoice<'_>,
+    monitor: &dyn Monitor,
+) -> Result<(Vec<PoleResidue>, Vec<f64>), Error> {
+    let weights = mach_weights(&model.omegas, &model.samples, spec, monitor)?;
+    checkpoint(monitor, 0.2)?;
+    let shared = joint_fit(&model.omegas, &model.samples, &weights, spec, monitor)?;
+    checkpoint(monitor, 0.3)?;
+    Ok((per_mach(&model.omegas, &model.samples, &shared)?, weights))
 }
 
 /// The lags asked for, the polynomial degree and whether the lags are optimized.

@@ -15,7 +15,8 @@ use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::{Descriptor, StateSpace};
 use crate::numerics::monitor::checkpoint;
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
-use crate::numerics::parametric::{common_poles, global_basis, tm_interpolation};
+use crate::numerics::parametric::lpv::Lpv;
+use crate::numerics::parametric::{common_poles, global_basis, lpv, tm_interpolation};
 use crate::numerics::realization::model_selection::{choose_count, fit_pole_residue};
 use crate::numerics::realization::ode_form::{ode_form, FitSet};
 use crate::numerics::realization::realize::Selection;
@@ -28,6 +29,10 @@ pub enum Method {
     TmInterpolation,
     /// one set of minimum-state lags for every Mach (`common_poles`)
     CommonPoles,
+    /// consistent modal bases and matrices polynomial in Mach of this degree (`lpv`)
+    Lpv {
+        degree: usize,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -59,6 +64,8 @@ pub struct ParametricModel {
     pub local_ode: Vec<PoleResidue>,
     /// common poles: the leave-one-Mach-out error (None: not asked for, or too few Mach values)
     pub validation: Option<HeldOut>,
+    /// LPV: the coefficient matrices
+    pub lpv: Option<Lpv>,
 }
 
 /// How an instance at a training Mach reproduces that Mach's data.
@@ -125,11 +132,13 @@ pub fn build(
         units: None,
         local_ode: Vec::new(),
         validation: None,
+        lpv: None,
     };
     match method {
         Method::GlobalBasis => global_basis::build(&mut model, monitor)?,
         Method::TmInterpolation => tm_interpolation::build(&mut model, monitor)?,
         Method::CommonPoles => common_poles::build(&mut model, monitor)?,
+        Method::Lpv { degree } => lpv::build(&mut model, degree, monitor)?,
     }
     checkpoint(monitor, 0.6)?;
     choose_states(&mut model, monitor)?;
@@ -172,6 +181,14 @@ impl ParametricModel {
                     descriptor: ode.to_state_space(),
                     ode,
                 });
+            }
+            Method::Lpv { .. } => {
+                return match &self.lpv {
+                    Some(lpv) => Ok(lpv.instance(mach)),
+                    None => Err(Error::InvalidData(
+                        "an LPV model without its coefficient matrices".into(),
+                    )),
+                }
             }
         };
         if let Selection::States(states) = self.options.selection {
@@ -248,8 +265,8 @@ impl ParametricModel {
 /// `max_states` is decided once, at the middle training Mach (by held-out error on its data),
 /// and then holds at every Mach; `"auto"` keeps the tolerance rule for parametric models.
 fn choose_states(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), Error> {
-    if model.method == Method::CommonPoles {
-        // one state per lag, fixed by `states` or `lags`
+    if matches!(model.method, Method::CommonPoles | Method::Lpv { .. }) {
+        // one state per lag, fixed by `states` or `lags`; the LPV form's by `states`
         return Ok(());
     }
     match model.options.selection {
