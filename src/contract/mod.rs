@@ -12,6 +12,7 @@ pub mod instance;
 pub mod job_request;
 pub mod jobs;
 pub mod json;
+pub mod lpv;
 pub mod matrix;
 pub mod model;
 pub mod names;

@@ -8,6 +8,7 @@ use serde_json::Value;
 
 use crate::contract::dataset::Dataset;
 use crate::contract::instance::Instance;
+use crate::contract::lpv::{LpvContext, LpvModel};
 use crate::contract::options::{parse_realize_options, resolved_options_json, RealizeOptions};
 use crate::contract::quality::quality_json;
 use crate::contract::Problem;
@@ -281,6 +282,34 @@ impl StoredModel {
 
     pub fn quality_json(&self) -> Option<Value> {
         self.quality.clone()
+    }
+
+    /// The coefficient matrices of an LPV model (`GET /v1/models/{id}/lpv`); a 404 naming
+    /// what the model is for any other.
+    pub fn lpv(&self, model_id: &str) -> Result<LpvModel, Problem> {
+        let not_lpv = |what: String| {
+            Problem::not_found(format!(
+                "model {model_id} is {what}, not an LPV model: coefficient matrices exist for \
+                 the models of a realize job with \"parametric\": {{\"method\": \"lpv\"}}"
+            ))
+        };
+        let Realizations::Parametric(set) = &self.realizations else {
+            return Err(not_lpv("a state-space model".into()));
+        };
+        let Some(lpv) = &set.lpv else {
+            return Err(not_lpv(format!("a parametric model ({})", set.method)));
+        };
+        let range = [set.mach[0], set.mach[set.mach.len() - 1]];
+        LpvModel::new(
+            lpv,
+            LpvContext {
+                model_id,
+                frequency_unit: &self.frequency_unit,
+                inputs: self.inputs.clone(),
+                outputs: self.outputs.clone(),
+                mach_range: range,
+            },
+        )
     }
 
     /// One realization of this model at `mach` in `form` (default: the built form).

@@ -168,6 +168,13 @@ pub fn instantiate(body: &str, mach: Option<f64>, form: Option<&str>) -> ApiResu
     Ok(model.instantiate(mach, form)?)
 }
 
+/// The coefficients of a stored LPV model (`GET /v1/models/{id}/lpv`).
+pub fn lpv(body: &str, model_id: &str) -> ApiResult<crate::contract::lpv::LpvModel> {
+    let model: StoredModel = serde_json::from_str(body)
+        .map_err(|e| ApiError::internal(format!("the stored model cannot be read: {e}")))?;
+    Ok(model.lpv(model_id)?)
+}
+
 pub fn state_space(instance: &Instance, model_id: &str) -> Value {
     instance.state_space_json(model_id)
 }

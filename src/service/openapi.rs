@@ -22,7 +22,7 @@ use crate::service::schema;
         datasets::create, datasets::list, datasets::get, datasets::data, datasets::delete,
         models::import, models::list, models::get, models::delete, models::state_space,
         models::state_space_mat, models::state_space_npz,
-        models::evaluate, models::simulate,
+        models::evaluate, models::simulate, models::lpv,
         plots::plot,
         jobs::create, jobs::list, jobs::get, jobs::cancel,
         job_result::result, job_result::delete_result, job_result::plot, structures::from_op4,
@@ -56,6 +56,8 @@ use crate::service::schema;
         crate::contract::discretize::DiscretizeOptionsBody, crate::contract::names::DiscretizeMethod, crate::contract::quality::DiscretizationQuality,
         crate::contract::quality::DiscretizationGrid, crate::contract::quality::LoewnerDiscretization, crate::contract::quality::DiscretizationStageSeconds,
         models::BinaryFile, crate::plots::PlotKind,
+        crate::contract::lpv::LpvModel, crate::contract::lpv::LpvTerm,
+        crate::contract::lpv::LpvVariable, crate::contract::lpv::PolynomialBasis,
     )),
     modifiers(&Security, &Guards, &QuotaMembers),
     tags(

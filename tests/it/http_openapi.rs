@@ -225,7 +225,7 @@ fn resolve<'a>(doc: &'a Value, schema: &'a Value) -> &'a Value {
 
 /// Paths API.md already gives for work that has not landed, with the issue that builds it;
 /// like the names below, each goes when its issue lands.
-const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("/v1/models/{id}/lpv", 26)];
+const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[];
 
 /// Names API.md already gives for work that has not landed, with the issue that builds it.
 /// The service must not advertise what it does not do; each entry goes when its issue lands

@@ -175,3 +175,101 @@ fn dense_at_check_frequencies(ss: &Value, check: &Value) -> Vec<Vec<Vec<C>>> {
         .map(|&k| dense_response(ss, sample_point("reduced", k)))
         .collect()
 }
+
+/// T₀(x), …, T_d(x) by the three-term recurrence, written here from the definition the
+/// document gives.
+fn chebyshev(x: f64, degree: usize) -> Vec<f64> {
+    let mut t = vec![1.0, x];
+    while t.len() <= degree {
+        let k = t.len();
+        t.push(2.0 * x * t[k - 1] - t[k - 2]);
+    }
+    t.truncate(degree + 1);
+    t
+}
+
+/// An LPV model over HTTP (issue 26 item 2): `degree` is checked at job creation against the
+/// dataset, naming options.parametric.degree; GET /v1/models/{id}/lpv gives the coefficient
+/// matrices, whose Chebyshev sum — evaluated here at Mach 0.37 and 0.52 — is the state space
+/// GET …/state-space?mach= returns, to rounding; a model that is not LPV answers 404.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn possio_lpv_over_http() {
+    let server = Server::start(&[]);
+    let train = read_data("possio_train.json");
+    let dataset_id = server.create_dataset(&train).await;
+    for options in [
+        json!({"parametric": {"method": "lpv", "degree": 19}, "states": 8}),
+        json!({"parametric": {"method": "lpv"}, "states": 8}),
+        json!({"parametric": {"method": "global_basis", "degree": 2}}),
+    ] {
+        let r = server
+            .post(
+                "/v1/jobs",
+                &json!({"kind": "realize", "dataset_id": dataset_id, "options": options}),
+            )
+            .await;
+        assert_problem(r, 422, Some("options.parametric.degree")).await;
+    }
+    let degree = 8;
+    let options = json!({"parametric": {"method": "lpv", "degree": degree}, "states": 8,
+                         "validation": false});
+    let job_id = server.create_job(&dataset_id, options).await;
+    let job = server
+        .wait_job(&job_id, None, Duration::from_secs(600))
+        .await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["options"]["parametric"]["degree"], degree);
+    let model_id = job["model_id"].as_str().unwrap().to_string();
+
+    let lpv = server.get_json(&format!("/v1/models/{model_id}/lpv")).await;
+    assert_eq!(lpv["basis"], "chebyshev");
+    assert_eq!(lpv["degree"], degree);
+    assert_eq!(lpv["order"], 8);
+    let terms = lpv["terms"].as_array().expect("terms");
+    assert_eq!(terms.len(), degree + 1);
+    let (centre, half_width) = (
+        lpv["variable"]["centre"].as_f64().unwrap(),
+        lpv["variable"]["half_width"].as_f64().unwrap(),
+    );
+    assert!((centre - 0.4).abs() < 1e-12 && (half_width - 0.3).abs() < 1e-12);
+    for mach in [0.37, 0.52] {
+        let t = chebyshev((mach - centre) / half_width, degree);
+        let ss = server
+            .get_json(&format!("/v1/models/{model_id}/state-space?mach={mach}"))
+            .await;
+        for key in ["A", "B", "C", "D", "D1", "D2"] {
+            let got = matrix(&ss[key]);
+            let coefficients: Vec<Vec<Vec<f64>>> = terms.iter().map(|c| matrix(&c[key])).collect();
+            for (i, row) in got.iter().enumerate() {
+                for (j, &value) in row.iter().enumerate() {
+                    let want: f64 = coefficients.iter().zip(&t).map(|(c, w)| c[i][j] * w).sum();
+                    // rounding is relative to the terms of the sum (a few ulps each, and one
+                    // more where the served form scales a pair's factors by √2 and back)
+                    let size: f64 = coefficients
+                        .iter()
+                        .zip(&t)
+                        .map(|(c, w)| (c[i][j] * w).abs())
+                        .sum();
+                    assert!(
+                        (value - want).abs() <= 32.0 * f64::EPSILON * size,
+                        "Mach {mach}: {key}[{i}][{j}] = {value}, Σ Tᵢ(x) {key}ᵢ = {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    let imported = server
+        .import_model(
+            &json!({"name": "one pole", "time": "continuous", "frequency_unit": "rad/s",
+                              "A": [[-1.0]], "B": [[1.0]], "C": [[1.0]], "D": [[0.0]]}),
+        )
+        .await;
+    assert_problem(
+        server.get(&format!("/v1/models/{imported}/lpv")).await,
+        404,
+        None,
+    )
+    .await;
+    assert_problem(server.get("/v1/models/no-such-model/lpv").await, 404, None).await;
+}

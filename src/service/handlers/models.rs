@@ -12,6 +12,7 @@ use serde_json::Value;
 use crate::contract::aeroelastic_options::{SimulateRequest, SimulateResponse};
 use crate::contract::import::ModelImport;
 use crate::contract::instance::{EvaluateRequest, EvaluateResponse, StateSpace};
+use crate::contract::lpv::LpvModel;
 use crate::contract::names::Form;
 use crate::contract::state_space_export::{export_file_name, export_state_space, ExportFormat};
 use crate::service::app::AppState;
@@ -290,6 +291,36 @@ async fn state_space_file(
         bytes,
     )
         .into_response())
+}
+
+#[utoipa::path(
+    get, path = "/v1/models/{id}/lpv", operation_id = "get_lpv", tag = "models",
+    summary = "The coefficient matrices of an LPV model",
+    description = "A realize job with \"parametric\": {\"method\": \"lpv\"} makes a model whose \
+        state space at Mach M is Σᵢ Tᵢ(x)·(Aᵢ, Bᵢ, Cᵢ, Dᵢ, D1ᵢ, D2ᵢ), Tᵢ the Chebyshev \
+        polynomials and x = (M − centre)/half_width: what GET /v1/models/{id}/state-space?mach=M \
+        returns, to rounding.",
+    params(("id" = String, Path, description = "model id")),
+    responses(
+        (status = 200, body = LpvModel),
+        (status = 404, description = "unknown id, or a model that is not an LPV model (the detail says what it is)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn lpv(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Json<LpvModel>> {
+    query.only(&[])?;
+    let body = state
+        .store
+        .get_model_body(&caller.tenant, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    // the stored model is parsed on the pool: its training data are megabytes of JSON
+    let coefficients = state.compute.run(move || engine::lpv(&body, &id)).await?;
+    Ok(Json(coefficients))
 }
 
 /// A file's bytes (for the document).
