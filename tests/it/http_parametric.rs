@@ -191,7 +191,8 @@ fn chebyshev(x: f64, degree: usize) -> Vec<f64> {
 /// An LPV model over HTTP (issue 26 item 2): `degree` is checked at job creation against the
 /// dataset, naming options.parametric.degree; GET /v1/models/{id}/lpv gives the coefficient
 /// matrices, whose Chebyshev sum — evaluated here at Mach 0.37 and 0.52 — is the state space
-/// GET …/state-space?mach= returns, to rounding; a model that is not LPV answers 404.
+/// GET …/state-space?mach= returns, to rounding; the Mach-sweep plot draws it; a model that
+/// is not LPV answers 404.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn possio_lpv_over_http() {
     let server = Server::start(&[]);
@@ -258,6 +259,15 @@ async fn possio_lpv_over_http() {
             }
         }
     }
+
+    // the Mach sweep draws the instances of the LPV model like any parametric model's
+    let sweep = server
+        .get(&format!(
+            "/v1/models/{model_id}/plots/mach-sweep.svg?mach=0.2,0.37,0.6"
+        ))
+        .await;
+    assert_eq!(sweep.status(), 200);
+    assert!(sweep.text().await.unwrap().contains("<svg"));
 
     let imported = server
         .import_model(
