@@ -225,13 +225,9 @@ fn resolve<'a>(doc: &'a Value, schema: &'a Value) -> &'a Value {
 
 /// Paths API.md already gives for work that has not landed, with the issue that builds it;
 /// like the names below, each goes when its issue lands.
-const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[("/v1/models/{id}/lpv", 26)];
+const PATHS_AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[];
 
 /// Names API.md already gives for work that has not landed, with the issue that builds it.
 /// The service must not advertise what it does not do; each entry goes when its issue lands
 /// (the test fails until it is removed).
-const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[
-    // constant-size models over the Mach range (paper 003)
-    ("lpv", 26),
-    ("degree", 26),
-];
+const AWAITING_AN_OPEN_ISSUE: &[(&str, u32)] = &[];
