@@ -1,6 +1,8 @@
 //! The linear assignment problem (Kuhn 1955; Munkres 1957), in the O(n³) shortest augmenting
 //! path form with row and column potentials (Jonker and Volgenant 1987): the permutation σ
-//! minimizing Σᵢ cost[i][σ(i)] of a square cost matrix.
+//! minimizing Σᵢ cost[i][σ(i)] of a square cost matrix. Written here because the registry's
+//! implementation (`pathfinding::kuhn_munkres`) takes `Ord` weights (integers): relative pole
+//! distances would have to be quantized, and two close poles could tie where they differ.
 
 /// For each row i the column σ(i) of a minimum-cost assignment. Costs must be finite.
 pub fn assign(cost: &[Vec<f64>]) -> Vec<usize> {
