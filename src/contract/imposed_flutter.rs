@@ -13,7 +13,7 @@
 //! p̄ = p·b/V, with b the flutter job's `reference_length` and V the requested velocity.
 
 use faer::c64;
-use serde_json::{json, Value};
+use serde_json::Value;
 
 use crate::contract::aeroelastic_options::FlutterOptionsBody;
 use crate::contract::flutter_result::{FlutterCaseView, FlutterModeView, FlutterResult};
@@ -120,10 +120,12 @@ pub fn resolve_flutter_poles(
         _ => 1.0,
     };
     let mut out = options.clone();
-    out["imposed_poles"] = json!({
-        "re": poles.iter().map(|p| p.re * scale).collect::<Vec<_>>(),
-        "im": poles.iter().map(|p| p.im * scale).collect::<Vec<_>>(),
-    });
+    let resolved = ImposedPolesInput {
+        re: Some(poles.iter().map(|p| p.re * scale).collect()),
+        im: Some(poles.iter().map(|p| p.im * scale).collect()),
+        ..ImposedPolesInput::default()
+    };
+    out["imposed_poles"] = serde_json::to_value(resolved).map_err(|e| corrupt(&e))?;
     Ok(out)
 }
 
@@ -190,6 +192,7 @@ fn corrupt(e: &dyn std::fmt::Display) -> Problem {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     fn result() -> String {
         json!({

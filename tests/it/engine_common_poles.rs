@@ -164,12 +164,6 @@ fn common_pole_options_are_checked_naming_the_field() {
             "options.method",
         ),
     ] {
-        let problem = parse_realize_options(Some(&options)).expect_err("refused");
-        assert_eq!(problem.status, 422, "{options}");
-        assert!(
-            problem.errors.iter().any(|e| e.field == field),
-            "{options}: {:?}",
-            problem.errors
-        );
+        assert_options_refused_at(&options, field);
     }
 }

@@ -255,13 +255,7 @@ fn lpv_options_are_checked_naming_the_field() {
             "options.parametric.degree",
         ),
     ] {
-        let problem = parse_realize_options(Some(&options)).expect_err("refused");
-        assert_eq!(problem.status, 422, "{options}");
-        assert!(
-            problem.errors.iter().any(|e| e.field == field),
-            "{options}: {:?}",
-            problem.errors
-        );
+        assert_options_refused_at(&options, field);
     }
     // 19 training Mach numbers: degree 19 is refused by the engine, naming the field
     let dataset = load_dataset("possio_train.json");

@@ -837,12 +837,7 @@ fn sizing_and_method_options_are_checked_field_by_field() {
         ),
     ];
     for (options, field) in cases {
-        let problem = parse_realize_options(Some(&options)).expect_err("invalid options");
-        assert_eq!(problem.status, 422, "{options}");
-        assert!(
-            problem.errors.iter().any(|e| e.field == field),
-            "{options}: {problem:?}"
-        );
+        assert_options_refused_at(&options, field);
     }
     // a number of states the method cannot make is a 422 naming `options.states` once the
     // data's shape is known (Roger: min(n_y, n_u) = 4 states per lag here)

@@ -442,3 +442,15 @@ pub fn dataset_body(unit: &str, frequencies: &[f64], values: &[Vec<Vec<C>>]) -> 
     json!({"frequency_unit": unit, "frequencies": frequencies,
            "samples": [{"re": part(|z| z.re), "im": part(|z| z.im)}]})
 }
+
+/// `options` are refused by the realize options parser with a 422 that names `field`.
+pub fn assert_options_refused_at(options: &Value, field: &str) {
+    let problem =
+        aerorom::contract::options::parse_realize_options(Some(options)).expect_err("refused");
+    assert_eq!(problem.status, 422, "{options}");
+    assert!(
+        problem.errors.iter().any(|e| e.field == field),
+        "{options}: {:?}",
+        problem.errors
+    );
+}
