@@ -65,8 +65,8 @@ pub struct ImposedPolesInput {
     /// Im < 0, else every pair is given both ways.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub im: Option<Vec<f64>>,
-    /// Instead of `re`/`im`: the id of a succeeded flutter job of the caller's tenant with one
-    /// (Mach, density) case, whose structural roots at `velocity` are imposed.
+    /// Instead of `re`/`im`: the id of a succeeded flutter job of the caller's tenant, whose
+    /// structural roots at `velocity` in one of its (Mach, density) cases are imposed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flutter_job_id: Option<String>,
     /// With `flutter_job_id`: the velocity, within the analysed ones (linear interpolation of
@@ -78,6 +78,43 @@ pub struct ImposedPolesInput {
     /// 001 imposes the aeroelastic roots.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub modes: Option<Vec<u64>>,
+    /// With `flutter_job_id`: the Mach number of the case whose roots are imposed (equal to
+    /// the result's to 1e-9 relative); required when the flutter job analysed several Mach
+    /// numbers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mach: Option<f64>,
+    /// With `flutter_job_id`: the density of the case whose roots are imposed (equal to the
+    /// result's to 1e-9 relative); required when the flutter job analysed several densities
+    /// (at the selected Mach number).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// Written by the service, never sent: on a job (and its model's `source.options`) whose
+    /// `re`/`im` were resolved from a flutter job, where they come from. The engine reads the
+    /// `re`/`im` only; a request that carries this field is refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub from_flutter: Option<ImposedFlutterRoots>,
+}
+
+/// Where resolved `imposed_poles` come from (`imposed_poles.from_flutter` of a job's
+/// options): the flutter job, the case and velocity whose structural roots they are, one
+/// pole per mode of `modes`, in order.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ImposedFlutterRoots {
+    /// The flutter job whose result was read at `POST /v1/jobs`.
+    pub flutter_job_id: String,
+    /// The velocity of the roots, in the flutter job's unit.
+    pub velocity: f64,
+    /// The result's mode indices imposed, `re[i]`/`im[i]` being the root of `modes[i]`.
+    pub modes: Vec<u64>,
+    /// The case's Mach number as the result stores it (null: the flutter job read a
+    /// non-parametric model or dataset).
+    pub mach: Option<f64>,
+    /// The case's density as the result stores it.
+    pub density: f64,
+    /// The factor from the analysis' rad/s to the data's variable: 1 for `hz` and `rad/s`
+    /// data, b/V (the flutter job's `reference_length` over `velocity`) for `reduced` data.
+    pub scale: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -326,8 +363,9 @@ pub struct RealizeOptionsBody {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement_iterations: Option<u64>,
     /// `sidort` and `sidpev` only, required: poles the model contains exactly, `{"re": [...],
-    /// "im": [...]}` or `{"flutter_job_id": "...", "velocity": V}` (recorded on the job as the
-    /// `re`/`im` it resolves to; docs/methods/subspace.md).
+    /// "im": [...]}` or `{"flutter_job_id": "...", "velocity": V}` (with `mach`, `density` for
+    /// one case of several; recorded on the job as the `re`/`im` it resolves to, with their
+    /// origin in `from_flutter`; docs/methods/subspace.md).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub imposed_poles: Option<ImposedPolesInput>,
     /// `sidort` only, default `left_eigenvectors`.
@@ -821,12 +859,13 @@ fn imposed_poles(input: &ImposedPolesInput, errors: &mut Errors) -> Vec<c64> {
         flutter_form_unresolved(input, errors);
         return Vec::new();
     }
-    if input.velocity.is_some() || input.modes.is_some() {
-        let field = if input.velocity.is_some() {
-            "velocity"
-        } else {
-            "modes"
-        };
+    let flutter_fields = [
+        ("velocity", input.velocity.is_some()),
+        ("modes", input.modes.is_some()),
+        ("mach", input.mach.is_some()),
+        ("density", input.density.is_some()),
+    ];
+    if let Some((field, _)) = flutter_fields.iter().find(|(_, given)| *given) {
         errors.push(
             format!("options.imposed_poles.{field}"),
             "goes with `flutter_job_id`",

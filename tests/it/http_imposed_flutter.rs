@@ -329,3 +329,144 @@ async fn between_the_velocities_and_the_refusals_of_the_flutter_form() {
         assert_problem(r, 422, Some(field)).await;
     }
 }
+
+/// Issue 25: a flutter job of two (Mach, density) cases — here two densities — and the case
+/// selected by `density`: each selection imposes that case's root, computed here from the
+/// result document, and the job (and its model's `source.options`) record where the poles
+/// come from in `imposed_poles.from_flutter`. A missing or unknown selector is a 422 naming
+/// it with the analysed values, `mach` on a job without Mach numbers too, a `from_flutter`
+/// sent in a request is refused, and a parametric dataset (several Mach numbers, realized by
+/// methods that impose no poles) is refused at `options.imposed_poles`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_case_of_a_two_density_flutter_job_is_selected_and_its_origin_recorded() {
+    let server = Server::start(&[]);
+    let aero = server.import_model(&aero_model()).await;
+    let densities = [RHO, 0.5 * RHO];
+    let options = json!({
+        "structure": structure(), "reference_length": B, "density": densities,
+        "velocities": {"from": 2.0, "to": 40.0, "count": 39},
+    });
+    let job = run_job(
+        &server,
+        json!({"kind": "flutter", "model_id": aero, "options": options}),
+    )
+    .await;
+    let flutter_id = job["id"].as_str().unwrap().to_string();
+    let result = server
+        .get_json(&format!("/v1/jobs/{flutter_id}/result"))
+        .await;
+    let cases = result["cases"].as_array().expect("two cases").clone();
+    assert_eq!(cases.len(), 2, "{result}");
+    let truth = aeroelastic(&server, &aero, 10.0).await;
+    let data = aeroelastic_data(&truth);
+    let dataset = server.create_dataset(&data).await;
+    let body = |imposed: Value| {
+        json!({"kind": "realize", "dataset_id": dataset,
+               "options": {"method": "sidort", "order": ORDER, "validation": false,
+                           "imposed_poles": imposed}})
+    };
+
+    // V = 10 is analysed (index 8): mode 0's root of each case, p = 2πf·(g/2 + i)
+    for (k, case) in cases.iter().enumerate() {
+        let density = case["density"].as_f64().unwrap();
+        assert_eq!(density, densities[k]);
+        assert_eq!(case["velocities"][8], 10.0);
+        let m = &case["modes"][0];
+        let w = std::f64::consts::TAU * m["frequency_hz"][8].as_f64().unwrap();
+        let want = C::new(0.5 * m["damping"][8].as_f64().unwrap() * w, w);
+        let imposed = json!({"flutter_job_id": flutter_id, "velocity": 10.0, "modes": [0],
+                             "density": density});
+        let r = server.post("/v1/jobs", &body(imposed)).await;
+        assert_eq!(r.status(), 202);
+        let job: Value = r.json().await.unwrap();
+        let pair = recorded_pair(&job);
+        println!("density {density}: mode 0 at V = 10 is {want:?}, imposed {pair:?}");
+        assert!(
+            (pair - want).abs() <= 1e-12 * want.abs(),
+            "case {k}: {pair:?} vs {want:?}"
+        );
+        let origin = &job["options"]["imposed_poles"]["from_flutter"];
+        println!("from_flutter: {origin}");
+        assert_eq!(
+            origin,
+            &json!({"flutter_job_id": flutter_id, "velocity": 10.0, "modes": [0],
+                    "mach": null, "density": density, "scale": 1.0})
+        );
+        // the recorded origin is on the job resource and on the model the job makes (the
+        // data are those of the first case: its job is the one run to the end)
+        if k > 0 {
+            continue;
+        }
+        let id = job["id"].as_str().unwrap();
+        let done = server.wait_job(id, None, Duration::from_secs(300)).await;
+        assert_eq!(done["status"], "succeeded", "{done}");
+        assert_eq!(&done["options"]["imposed_poles"]["from_flutter"], origin);
+        let model = server
+            .get_json(&format!(
+                "/v1/models/{}",
+                done["model_id"].as_str().unwrap()
+            ))
+            .await;
+        assert_eq!(
+            &model["source"]["options"]["imposed_poles"]["from_flutter"], origin,
+            "{model}"
+        );
+    }
+    // the two cases' roots differ: the selection is not a no-op
+    let root = |k: usize| cases[k]["modes"][0]["damping"][8].as_f64().unwrap();
+    assert!((root(0) - root(1)).abs() > 1e-6 * root(0).abs());
+
+    let density = "options.imposed_poles.density";
+    let mach = "options.imposed_poles.mach";
+    for (imposed, field, names) in [
+        (
+            json!({"flutter_job_id": flutter_id, "velocity": 10.0}),
+            density,
+            "1.2, 0.6",
+        ),
+        (
+            json!({"flutter_job_id": flutter_id, "velocity": 10.0, "density": 0.9}),
+            density,
+            "1.2, 0.6",
+        ),
+        (
+            json!({"flutter_job_id": flutter_id, "velocity": 10.0, "density": RHO,
+                   "mach": 0.5}),
+            mach,
+            "no Mach",
+        ),
+    ] {
+        let r = server.post("/v1/jobs", &body(imposed.clone())).await;
+        let problem = assert_problem(r, 422, Some(field)).await;
+        let message = problem["errors"][0]["message"].as_str().unwrap_or("");
+        assert!(message.contains(names), "{imposed}: {problem}");
+    }
+    // what the service writes is not for a request to claim
+    let forged = json!({"re": [-1.0], "im": [30.0], "from_flutter": {
+        "flutter_job_id": flutter_id, "velocity": 10.0, "modes": [0], "mach": null,
+        "density": RHO, "scale": 1.0}});
+    let r = server.post("/v1/jobs", &body(forged)).await;
+    assert_problem(r, 422, Some("options.imposed_poles.from_flutter")).await;
+
+    // a parametric dataset: the same response at two Mach numbers
+    let mut parametric = data.clone();
+    let sample = data["samples"][0].clone();
+    let at = |m: f64| {
+        let mut s = sample.clone();
+        s["mach"] = json!(m);
+        s
+    };
+    parametric["parameter"] = json!("mach");
+    parametric["samples"] = json!([at(0.3), at(0.5)]);
+    let parametric = server.create_dataset(&parametric).await;
+    let mut request = body(json!({"flutter_job_id": flutter_id, "velocity": 10.0,
+                                  "density": RHO}));
+    request["dataset_id"] = json!(parametric);
+    let problem = assert_problem(server.post("/v1/jobs", &request).await, 422, None).await;
+    assert_eq!(
+        problem["errors"][0]["field"], "options.imposed_poles",
+        "{problem}"
+    );
+    let message = problem["errors"][0]["message"].as_str().unwrap_or("");
+    assert!(message.contains("parametric (Mach 0.3, 0.5)"), "{problem}");
+}

@@ -10,6 +10,7 @@ use crate::contract::aeroelastic::DatasetFacts;
 use crate::contract::imposed_flutter;
 use crate::contract::job_request::{parse_job_request, JobInputId, JobRequest};
 use crate::contract::jobs::{self, InputFacts, JobKind};
+use crate::contract::options::ImposedFlutterRoots;
 use crate::contract::reduce::ModelFacts;
 use crate::numerics::jobs::realize::DataShape;
 use crate::service::app::AppState;
@@ -33,7 +34,7 @@ use crate::service::store::{
         (status = 400, description = "malformed JSON", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "unknown dataset_id or model_id (or `options.imposed_poles.flutter_job_id`)", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "not application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce or discretize, too few `points` for a discretize `states`, an `imposed_poles.flutter_job_id` of a flutter job that has not succeeded or has no result, a `velocity` outside its analysed ones)", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "invalid request or options (unknown names included), options that do not fit the input (e.g. `mach` for a non-parametric model, a discrete-time model to reduce or discretize, too few `points` for a discretize `states`, an `imposed_poles.flutter_job_id` of a flutter job that has not succeeded or has no result, a `velocity` outside its analysed ones, a `mach` or `density` that no case of it has or that is needed to pick one of its cases, the flutter form on a parametric dataset, a `from_flutter` sent)", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "queue full", body = Problem, content_type = "application/problem+json",
          headers(("Retry-After" = u64, description = "seconds"))),
     )
@@ -58,10 +59,15 @@ pub async fn create(
     let facts = input_facts(&state, &caller.tenant, &input).await?;
     // the job's model will be stored in the tenant: refused while it is at its quota
     quota::check(&state, &caller.tenant, 0).await?;
-    let options = flutter_poles(&state, &caller.tenant, kind, parsed.options, &facts).await?;
+    let (options, origin) =
+        flutter_poles(&state, &caller.tenant, kind, parsed.options, &facts).await?;
     let options = options.as_ref();
     let (request_options, resolved_options) =
         engine::job_options(kind, options, &facts, state.config.jobs.memory_limit_bytes)?;
+    let resolved_options = match origin {
+        Some(origin) => imposed_flutter::record_origin(&resolved_options, origin)?,
+        None => resolved_options,
+    };
     check_matrices(&state, &caller.tenant, kind, &input, options).await?;
     let job = NewJob {
         id: uuid::Uuid::new_v4().to_string(),
@@ -181,20 +187,22 @@ async fn input_facts(state: &AppState, tenant: &str, input: &JobInput) -> ApiRes
 
 /// A realize job imposing a flutter job's roots (`imposed_poles.flutter_job_id`): the flutter
 /// job is looked up in the caller's tenant now and its roots written into the options, which
-/// the job then records and runs with — it does not read the flutter job again.
+/// the job then runs with — it does not read the flutter job again; where they come from is
+/// returned for the job's record.
 async fn flutter_poles(
     state: &AppState,
     tenant: &str,
     kind: JobKind,
     options: Option<Value>,
     facts: &InputFacts,
-) -> ApiResult<Option<Value>> {
+) -> ApiResult<(Option<Value>, Option<ImposedFlutterRoots>)> {
     let (JobKind::Realize, InputFacts::Dataset { facts: dataset, .. }) = (kind, facts) else {
-        return Ok(options);
+        return Ok((options, None));
     };
     let Some(request) = imposed_flutter::flutter_poles_request(options.as_ref())? else {
-        return Ok(options);
+        return Ok((options, None));
     };
+    imposed_flutter::check_not_parametric(dataset.mach.as_deref(), request.mach)?;
     let id = &request.job_id;
     let job = state.store.get_job(tenant, id).await?;
     let job = job.ok_or_else(|| unknown_flutter_job(id))?;
@@ -225,9 +233,9 @@ async fn flutter_poles(
         options: &job.resolved_options,
     };
     let body = options.unwrap_or_default();
-    let resolved =
+    let (resolved, origin) =
         imposed_flutter::resolve_flutter_poles(&body, &request, &source, &dataset.frequency_unit)?;
-    Ok(Some(resolved))
+    Ok((Some(resolved), Some(origin)))
 }
 
 /// As an unknown dataset or model: another tenant's job is as unknown as a missing one.
