@@ -105,6 +105,7 @@ fn a_refused_large_body_is_read_before_the_answer() {
     }
     let text = String::from_utf8_lossy(&answer);
     assert!(text.starts_with("HTTP/1.1 403"), "{text}");
+    crate::support::conformance::check_raw("POST", "/v1/datasets", &answer);
     assert!(text.contains("application/problem+json"), "{text}");
     assert!(text.contains("\"status\":403"), "{text}");
 }

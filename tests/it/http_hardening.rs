@@ -8,6 +8,7 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
+use crate::support::conformance::{check_raw, checked};
 use crate::support::server::*;
 use crate::support::*;
 use serde_json::{json, Value};
@@ -51,9 +52,13 @@ fn header_of<'a>(response: &'a str, name: &str) -> Option<&'a str> {
     })
 }
 
+/// GET `path` with a Host header of the test's choice; the answer is checked against the
+/// OpenAPI document (support::conformance), the 421 of a foreign host included.
 fn get_with_host(server: &Server, path: &str, host: &str) -> String {
     let request = format!("GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n");
-    raw(server, request.as_bytes(), Duration::from_secs(10))
+    let response = raw(server, request.as_bytes(), Duration::from_secs(10));
+    check_raw("GET", path, response.as_bytes());
+    response
 }
 
 fn assert_raw_problem(response: &str, status: u16) -> Value {
@@ -116,6 +121,7 @@ async fn unsafe_request_ids_are_replaced_and_safe_ones_kept() {
         .send()
         .await
         .unwrap();
+    let r = checked("GET", "/v1/datasets", r).await;
     assert_eq!(r.headers()["x-request-id"], "ci-run-42.step:3");
     let mut last_id = String::new();
     for bad in [
@@ -130,6 +136,7 @@ async fn unsafe_request_ids_are_replaced_and_safe_ones_kept() {
             .send()
             .await
             .unwrap();
+        let r = checked("GET", "/v1/datasets", r).await;
         let id = r.headers()["x-request-id"].to_str().unwrap().to_string();
         assert_ne!(id, bad);
         assert!(
@@ -226,6 +233,7 @@ async fn long_targets_and_headers_are_problem_documents() {
         .send()
         .await
         .unwrap();
+    let r = checked("GET", "/v1/datasets", r).await;
     let body = assert_problem(r, 431, None).await;
     assert!(body["detail"]
         .as_str()
@@ -239,6 +247,7 @@ async fn long_targets_and_headers_are_problem_documents() {
         .send()
         .await
         .unwrap();
+    let r = checked("GET", "/v1/datasets", r).await;
     assert_eq!(r.status(), 200);
 }
 
@@ -248,7 +257,9 @@ async fn slow_or_idle_connections_are_closed_and_do_not_block_others() {
         ("AEROROM_SERVER__HEADER_TIMEOUT_SECONDS", "1"),
         ("AEROROM_SERVER__MAX_CONNECTIONS", "32"),
     ]);
-    // a head that never ends: closed after the header timeout, not held for minutes
+    // a head that never ends: closed after the header timeout, not held for minutes (not
+    // checked against the OpenAPI document: the request never ends, so no operation of the
+    // document is asked for, and the connection may close with no answer at all)
     let started = Instant::now();
     let r = raw(
         &server,
@@ -272,6 +283,7 @@ async fn slow_or_idle_connections_are_closed_and_do_not_block_others() {
     let _ = stream.read_to_end(&mut all);
     let text = String::from_utf8_lossy(&all);
     assert!(text.starts_with("HTTP/1.1 200"), "{text}");
+    check_raw("GET", "/healthz", &all);
     assert!(
         started.elapsed() < Duration::from_secs(10),
         "idle connection kept"
@@ -297,6 +309,7 @@ async fn slow_or_idle_connections_are_closed_and_do_not_block_others() {
     .await
     .unwrap();
     assert!(r.starts_with("HTTP/1.1 200"), "{r}");
+    check_raw("GET", "/healthz", r.as_bytes());
     // 64 idle connections over a limit of 32 are dropped within two header timeouts
     assert!(
         started.elapsed() < Duration::from_secs(10),
@@ -313,6 +326,7 @@ async fn a_body_that_stalls_is_a_408() {
     let started = Instant::now();
     let r = raw(&server, request, Duration::from_secs(20));
     assert_raw_problem(&r, 408);
+    check_raw("POST", "/v1/datasets", r.as_bytes());
     assert!(started.elapsed() < Duration::from_secs(10));
     // nothing was stored
     let page = server.get_json("/v1/datasets").await;
@@ -380,6 +394,9 @@ async fn get_concurrently(client: &reqwest::Client, url: &str, count: usize) -> 
         let (client, url) = (client.clone(), url.to_string());
         set.spawn(async move {
             let r = client.get(&url).send().await.unwrap();
+            // the path after http://host:port
+            let path = format!("/{}", url.splitn(4, '/').nth(3).unwrap_or(""));
+            let r = checked("GET", &path, r).await;
             assert_eq!(r.status(), 200);
             r.json::<Value>().await.unwrap()
         });

@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::support::conformance;
 use crate::support::server::*;
 use crate::support::*;
 use serde_json::{json, Value};
@@ -62,6 +63,7 @@ fn probe_health(address: String, run: Arc<AtomicBool>) -> Vec<Duration> {
             .write_all(b"GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
             .expect("write");
         let mut length = 0usize;
+        let mut content_type = None;
         let mut line = String::new();
         reader.read_line(&mut line).expect("status line");
         assert!(line.starts_with("HTTP/1.1 200"), "{line}");
@@ -71,13 +73,22 @@ fn probe_health(address: String, run: Arc<AtomicBool>) -> Vec<Duration> {
             if line == "\r\n" {
                 break;
             }
-            if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
+            let lower = line.to_ascii_lowercase();
+            if let Some(v) = lower.strip_prefix("content-length:") {
                 length = v.trim().parse().expect("length");
+            }
+            if let Some(v) = lower.strip_prefix("content-type:") {
+                content_type = Some(v.trim().to_string());
             }
         }
         let mut body = vec![0; length];
         reader.read_exact(&mut body).expect("body");
         samples.push(started.elapsed());
+        // after the clock: the answer against the OpenAPI document (support::conformance)
+        let ct = content_type.as_deref();
+        if let Err(problem) = conformance::check("GET", "/healthz", 200, ct, &body) {
+            panic!("GET /healthz answered what the OpenAPI document does not describe: {problem}");
+        }
         std::thread::sleep(Duration::from_millis(10));
     }
     samples
@@ -115,9 +126,11 @@ async fn heavy_evaluations_do_not_delay_health_checks_or_stop_jobs() {
         move || probe_health(address, run)
     });
     let mut clients = tokio::task::JoinSet::new();
-    let url = server.url(&format!("/v1/models/{model}/evaluate"));
+    let path = format!("/v1/models/{model}/evaluate");
+    let url = server.url(&path);
     for _ in 0..CLIENTS {
         let (client, url, body) = (server.client.clone(), url.clone(), request.clone());
+        let path = path.clone();
         let (run, served) = (run.clone(), served.clone());
         clients.spawn(async move {
             while run.load(Ordering::SeqCst) {
@@ -128,6 +141,8 @@ async fn heavy_evaluations_do_not_delay_health_checks_or_stop_jobs() {
                     .send()
                     .await
                     .expect("evaluate");
+                // the 200s and the 503s of the overloaded pool, against the document
+                let r = conformance::checked("POST", &path, r).await;
                 let status = r.status();
                 let _ = r.bytes().await;
                 assert!(status == 200 || status == 503, "{status}");

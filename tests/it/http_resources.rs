@@ -166,6 +166,7 @@ async fn health_readiness_request_ids_and_metrics() {
         .send()
         .await
         .unwrap();
+    let r = crate::support::conformance::checked("GET", "/healthz", r).await;
     assert_eq!(r.headers()["x-request-id"], "trace-me-42");
     // Errors carry one too.
     assert!(server
@@ -216,6 +217,8 @@ async fn health_readiness_request_ids_and_metrics() {
     assert!(html.contains("/openapi.json"));
     assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("src="));
 
+    // a method the document does not give for the path: not its to describe, so the raw
+    // client is not checked against it (support::conformance skips it anyway)
     assert_problem(
         server
             .client
@@ -308,6 +311,7 @@ async fn config_file_then_environment_and_json_logs() {
         .send()
         .await
         .unwrap();
+    let r = crate::support::conformance::checked("GET", "/v1/datasets", r).await;
     assert_eq!(r.status(), 200);
     let dataset_id = server.create_dataset(&siso_dataset("logs")).await;
     let job_id = server.create_job(&dataset_id, json!({})).await;

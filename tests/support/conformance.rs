@@ -185,3 +185,98 @@ fn the_checker_refuses_what_the_document_does_not_describe() {
     // routes the document does not have are not its to describe
     assert_eq!(check("GET", "/nowhere", 404, None, b""), Ok(()));
 }
+
+/// A response as a raw HTTP/1.1 client read it (tests that speak over a socket what a client
+/// library would not send): status, Content-Type and the body, de-chunked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawResponse {
+    pub status: u16,
+    pub content_type: Option<String>,
+    pub body: Vec<u8>,
+}
+
+/// The first response in `bytes`; None when they do not hold a whole status line and head
+/// (the server closed the connection without an answer).
+pub fn parse_raw(bytes: &[u8]) -> Option<RawResponse> {
+    let end = bytes.windows(4).position(|w| w == b"\r\n\r\n")?;
+    let head = std::str::from_utf8(&bytes[..end]).ok()?;
+    let mut lines = head.split("\r\n");
+    let status = lines.next()?.split_whitespace().nth(1)?.parse().ok()?;
+    let headers: Vec<(String, String)> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(n, v)| (n.trim().to_ascii_lowercase(), v.trim().to_string()))
+        .collect();
+    let header = |name: &str| {
+        headers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.clone())
+    };
+    let rest = &bytes[end + 4..];
+    let chunked = header("transfer-encoding").is_some_and(|t| t.contains("chunked"));
+    let body = match header("content-length").and_then(|n| n.parse::<usize>().ok()) {
+        _ if chunked => dechunked(rest)?,
+        Some(n) => rest.get(..n)?.to_vec(),
+        None => rest.to_vec(),
+    };
+    Some(RawResponse {
+        status,
+        content_type: header("content-type"),
+        body,
+    })
+}
+
+/// A chunked body's data; None when it is cut short.
+fn dechunked(mut rest: &[u8]) -> Option<Vec<u8>> {
+    let mut out = Vec::new();
+    loop {
+        let line_end = rest.windows(2).position(|w| w == b"\r\n")?;
+        let size_text = std::str::from_utf8(&rest[..line_end]).ok()?;
+        let size = usize::from_str_radix(size_text.split(';').next()?.trim(), 16).ok()?;
+        rest = &rest[line_end + 2..];
+        if size == 0 {
+            return Some(out);
+        }
+        out.extend_from_slice(rest.get(..size)?);
+        rest = rest.get(size + 2..)?;
+    }
+}
+
+/// A raw response to `method path`, checked against the document as `checked` checks the
+/// test client's: a test fails on what the document does not describe, and on bytes that
+/// hold no whole response (a test that expects none does not call this).
+pub fn check_raw(method: &str, path: &str, bytes: &[u8]) -> RawResponse {
+    let Some(response) = parse_raw(bytes) else {
+        panic!(
+            "{method} {path}: no whole HTTP response in {:?}",
+            String::from_utf8_lossy(bytes)
+        );
+    };
+    let content_type = response.content_type.as_deref();
+    if let Err(problem) = check(method, path, response.status, content_type, &response.body) {
+        panic!("{method} {path} answered what the OpenAPI document does not describe: {problem}");
+    }
+    response
+}
+
+#[test]
+fn raw_responses_are_parsed_and_checked_as_the_client_s() {
+    let problem = r#"{"type":"about:blank","title":"Not Found","status":404,"detail":"x"}"#;
+    let plain = format!(
+        "HTTP/1.1 404 Not Found\r\ncontent-type: application/problem+json\r\n\
+         content-length: {}\r\n\r\n{problem}",
+        problem.len()
+    );
+    let r = check_raw("GET", "/v1/datasets/abc", plain.as_bytes());
+    assert_eq!(r.status, 404);
+    assert_eq!(r.body, problem.as_bytes());
+    let (a, b) = problem.split_at(10);
+    let chunked = format!(
+        "HTTP/1.1 404 Not Found\r\nContent-Type: application/problem+json\r\n\
+         Transfer-Encoding: chunked\r\n\r\n{:x}\r\n{a}\r\n{:x}\r\n{b}\r\n0\r\n\r\n",
+        a.len(),
+        b.len()
+    );
+    assert_eq!(parse_raw(chunked.as_bytes()), Some(r));
+    assert_eq!(parse_raw(b"HTTP/1.1 200 OK\r\ncontent-le"), None);
+}
