@@ -463,6 +463,33 @@ mod tests {
         Ok((im / std::f64::consts::TAU, origin))
     }
 
+    /// The job's record parses back: the command line runs a job's options as recorded, the
+    /// `from_flutter` beside the `re`/`im` it explains.
+    #[test]
+    fn the_recorded_origin_parses_back_to_the_same_poles() {
+        use crate::contract::options::{parse_realize_options, resolved_options_json};
+        let (options, origin) = {
+            let text = result();
+            let flutter = flutter_options();
+            let source = FlutterSource {
+                result: &text,
+                options: &flutter,
+            };
+            let body = json!({"method": "sidort", "order": 4});
+            resolve_flutter_poles(&body, &request(20.0, Some(vec![1])), &source, "hz").unwrap()
+        };
+        let parsed = parse_realize_options(Some(&options)).unwrap();
+        let recorded = record_origin(&resolved_options_json(&parsed), origin.clone()).unwrap();
+        assert_eq!(
+            recorded["imposed_poles"]["from_flutter"]["modes"],
+            json!([1])
+        );
+        let again = parse_realize_options(Some(&recorded)).unwrap();
+        assert_eq!(again, parsed);
+        assert_eq!(origin.density, 1.2);
+        assert_eq!(origin.mach, None);
+    }
+
     #[test]
     fn a_case_of_several_is_selected_by_mach_and_density_and_recorded() {
         let (f, origin) = select(Some(0.5), Some(0.6)).unwrap();

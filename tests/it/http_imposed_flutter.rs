@@ -470,3 +470,116 @@ async fn a_case_of_a_two_density_flutter_job_is_selected_and_its_origin_recorded
     let message = problem["errors"][0]["message"].as_str().unwrap_or("");
     assert!(message.contains("parametric (Mach 0.3, 0.5)"), "{problem}");
 }
+
+/// A flutter job of two Mach numbers: p-k on a parametric dataset of http_flutter.rs's
+/// constant forces, Prandtl–Glauert scaled (Q/√(1 − M²)) at Mach 0.3 and 0.5. `mach` selects
+/// the case whose root is imposed (computed here from the result document) and is recorded in
+/// `from_flutter`; without it, or with a Mach the job did not analyse, the request is a 422
+/// naming `options.imposed_poles.mach` with the analysed ones. Realizing that parametric
+/// dataset with the flutter form is refused, pointing at its sample at the case's Mach.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_mach_case_of_a_two_mach_flutter_job_is_selected_and_recorded() {
+    let server = Server::start(&[]);
+    let machs = [0.3, 0.5];
+    let mut forces = crate::http_flutter::dataset();
+    let sample = forces["samples"][0].clone();
+    let at = |m: f64| {
+        let scale = 1.0 / (1.0 - m * m).sqrt();
+        let re: Vec<Value> = sample["re"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| {
+                let q: Vec<Vec<f64>> = serde_json::from_value(q.clone()).unwrap();
+                json!(q
+                    .iter()
+                    .map(|row| row.iter().map(|x| x * scale).collect::<Vec<f64>>())
+                    .collect::<Vec<_>>())
+            })
+            .collect();
+        json!({"mach": m, "re": re, "im": sample["im"]})
+    };
+    forces["parameter"] = json!("mach");
+    forces["samples"] = json!([at(machs[0]), at(machs[1])]);
+    let forces = server.create_dataset(&forces).await;
+    let mut options = crate::http_flutter::options();
+    options["mach"] = json!(machs);
+    let job = run_job(
+        &server,
+        json!({"kind": "flutter", "dataset_id": forces, "options": options}),
+    )
+    .await;
+    let flutter_id = job["id"].as_str().unwrap().to_string();
+    let result = server
+        .get_json(&format!("/v1/jobs/{flutter_id}/result"))
+        .await;
+    let cases = result["cases"].as_array().expect("two cases").clone();
+    assert_eq!(cases.len(), 2, "{result}");
+
+    let aero = server.import_model(&aero_model()).await;
+    let data = aeroelastic_data(&aeroelastic(&server, &aero, 10.0).await);
+    let dataset = server.create_dataset(&data).await;
+    let body = |imposed: Value| {
+        json!({"kind": "realize", "dataset_id": dataset,
+               "options": {"method": "sidort", "order": ORDER, "validation": false,
+                           "imposed_poles": imposed}})
+    };
+    // an analysed velocity nearer flutter, where the Mach numbers' roots are well apart;
+    // mode 0: p = 2πf·(g/2 + i)
+    const AT: usize = 20;
+    let v = cases[0]["velocities"][AT].as_f64().unwrap();
+    let mut roots = Vec::new();
+    for (k, case) in cases.iter().enumerate() {
+        assert_eq!(case["mach"], machs[k]);
+        let m = &case["modes"][0];
+        assert_eq!(case["velocities"][AT], v);
+        let w = std::f64::consts::TAU * m["frequency_hz"][AT].as_f64().unwrap();
+        let want = C::new(0.5 * m["damping"][AT].as_f64().unwrap() * w, w);
+        let imposed = json!({"flutter_job_id": flutter_id, "velocity": v, "modes": [0],
+                             "mach": machs[k]});
+        let r = server.post("/v1/jobs", &body(imposed)).await;
+        assert_eq!(r.status(), 202);
+        let job: Value = r.json().await.unwrap();
+        let pair = recorded_pair(&job);
+        println!(
+            "Mach {}: mode 0 at V = {v} is {want:?}, imposed {pair:?}",
+            machs[k]
+        );
+        assert!(
+            (pair - want).abs() <= 1e-12 * want.abs(),
+            "case {k}: {pair:?} vs {want:?}"
+        );
+        assert_eq!(
+            job["options"]["imposed_poles"]["from_flutter"],
+            json!({"flutter_job_id": flutter_id, "velocity": v, "modes": [0],
+                   "mach": machs[k], "density": RHO, "scale": 1.0})
+        );
+        roots.push(pair);
+    }
+    assert!(
+        (roots[0] - roots[1]).abs() > 1e-3 * roots[0].abs(),
+        "{roots:?}"
+    );
+
+    let mach = "options.imposed_poles.mach";
+    for imposed in [
+        json!({"flutter_job_id": flutter_id, "velocity": v}),
+        json!({"flutter_job_id": flutter_id, "velocity": v, "mach": 0.4}),
+    ] {
+        let r = server.post("/v1/jobs", &body(imposed.clone())).await;
+        let problem = assert_problem(r, 422, Some(mach)).await;
+        let message = problem["errors"][0]["message"].as_str().unwrap_or("");
+        assert!(message.contains("0.3, 0.5"), "{imposed}: {problem}");
+    }
+    // the parametric dataset itself: its models impose no poles, and the case's roots hold
+    // at one of its Mach numbers
+    let mut request = body(json!({"flutter_job_id": flutter_id, "velocity": v, "mach": 0.5}));
+    request["dataset_id"] = json!(forces);
+    let problem = assert_problem(server.post("/v1/jobs", &request).await, 422, None).await;
+    assert_eq!(
+        problem["errors"][0]["field"], "options.imposed_poles",
+        "{problem}"
+    );
+    let message = problem["errors"][0]["message"].as_str().unwrap_or("");
+    assert!(message.contains("sample 1 is at that Mach"), "{problem}");
+}
