@@ -40,10 +40,10 @@ fn check_error(ss: &Value, k: usize) -> f64 {
 
 /// Issue 26's figure: with 8 and 12 states, within 1.5× of the oracle at Mach 0.15 and 0.52,
 /// every instance stable with exactly that many states; the table and the leave-one-Mach-out
-/// error are printed (--ignored --nocapture). Not met yet: the ratios measured are 1.95 and
-/// 2.13 with 8 states, 2.11 and 1.30 with 12 (Mach 0.15, 0.52).
+/// error are printed (--nocapture). Measured ratios: 1.18 and 1.47 with 8 states, 1.26 and
+/// 0.74 with 12 (Mach 0.15, 0.52); before the Lawson reweighting of the joint fit, 1.95 and
+/// 2.13, 2.11 and 1.30.
 #[test]
-#[ignore = "issue 26's 1.5× of the oracle is not met yet (ratios 1.3 to 2.1)"]
 fn common_poles_are_within_one_and_a_half_of_the_oracle_at_the_check_mach_numbers() {
     let train = read_data("possio_train.json");
     let check = read_data("possio_check.json");

@@ -41,6 +41,8 @@ pub use lags::Lags;
 pub(crate) use lags::Weighted;
 pub use loewner_realization::{loewner_pencil, ode_settings, realize_response};
 pub use minimal_state::{fit_states, fit_states_seeded, unknowns, Search, START_ITERATIONS};
+#[cfg(test)]
+pub(crate) use minimum_state::alternate;
 pub use minimum_state::{minimum_state, MinimumStateOptions};
 pub(crate) use minimum_state::{minimum_state_fit, to_pole_residue};
 pub use model_selection::{choose_count, compare, fit_pole_residue, realize_selected};
