@@ -663,10 +663,15 @@ fn shape(values: &[Mat<c64>]) -> (usize, usize) {
 }
 
 /// Loewner orders tried as starts: `states` itself, and larger ones, because the polynomial
-/// part takes up to (degree + 1)·min(n_y, n_u) of a descriptor model's states.
+/// part takes up to (degree + 1)·min(n_y, n_u) = (degree + 1)·m of a descriptor model's
+/// states: `states + m` and `states + (degree + 1)·m`. The orders between (`states + q·m`,
+/// 1 < q ≤ degree) were starts too until measured (issue 24): over the 551 fits of
+/// `bench_states` on issue 8's sets, `states` won 56, `states + m` 7 and `states + 3m` 40
+/// (degree 2), `states + 2m` none, nor came within 1 % of the best, so each fit ran one
+/// refinement for nothing.
 fn loewner_orders(states: usize, n_y: usize, n_u: usize, degree: usize) -> Vec<usize> {
     let m = n_y.min(n_u);
-    let mut orders: Vec<usize> = (0..=degree + 1).map(|q| states + q * m).collect();
+    let mut orders = vec![states, states + m, states + (degree + 1) * m];
     orders.dedup();
     orders
 }
