@@ -108,14 +108,16 @@ async fn cache_counts(server: &Server) -> (f64, f64) {
 /// A common-pole model over HTTP (issue 26 item 1): the job records its method, every
 /// instance has the asked number of states and stable poles (computed in the test from the
 /// returned matrices), the poles are the same at two Mach numbers, and `evaluate` agrees with
-/// a dense solve of the returned matrices.
+/// a dense solve of the returned matrices. Without the leave-one-Mach-out validation (17 more
+/// joint fits), which engine_common_poles checks.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn possio_common_poles_over_http() {
     let server = Server::start(&[]);
     let train = read_data("possio_train.json");
     let check = read_data("possio_check.json");
     let dataset_id = server.create_dataset(&train).await;
-    let options = json!({"parametric": {"method": "common_poles"}, "states": 8});
+    let options =
+        json!({"parametric": {"method": "common_poles"}, "states": 8, "validation": false});
     let job_id = server.create_job(&dataset_id, options).await;
     let job = server
         .wait_job(&job_id, None, Duration::from_secs(600))
