@@ -59,11 +59,16 @@ async fn flutter(server: &Server, aero: &str) -> (String, Value) {
         "structure": structure(), "reference_length": B, "density": RHO,
         "velocities": {"from": 2.0, "to": 40.0, "count": 39},
     });
-    let job = run_job(
+    flutter_job(
         server,
         json!({"kind": "flutter", "model_id": aero, "options": options}),
     )
-    .await;
+    .await
+}
+
+/// A flutter job run to success: (job id, result document).
+async fn flutter_job(server: &Server, body: Value) -> (String, Value) {
+    let job = run_job(server, body).await;
     let id = job["id"].as_str().unwrap().to_string();
     let result = server.get_json(&format!("/v1/jobs/{id}/result")).await;
     (id, result)
@@ -346,15 +351,11 @@ async fn a_case_of_a_two_density_flutter_job_is_selected_and_its_origin_recorded
         "structure": structure(), "reference_length": B, "density": densities,
         "velocities": {"from": 2.0, "to": 40.0, "count": 39},
     });
-    let job = run_job(
+    let (flutter_id, result) = flutter_job(
         &server,
         json!({"kind": "flutter", "model_id": aero, "options": options}),
     )
     .await;
-    let flutter_id = job["id"].as_str().unwrap().to_string();
-    let result = server
-        .get_json(&format!("/v1/jobs/{flutter_id}/result"))
-        .await;
     let cases = result["cases"].as_array().expect("two cases").clone();
     assert_eq!(cases.len(), 2, "{result}");
     let truth = aeroelastic(&server, &aero, 10.0).await;
@@ -504,15 +505,11 @@ async fn a_mach_case_of_a_two_mach_flutter_job_is_selected_and_recorded() {
     let forces = server.create_dataset(&forces).await;
     let mut options = crate::http_flutter::options();
     options["mach"] = json!(machs);
-    let job = run_job(
+    let (flutter_id, result) = flutter_job(
         &server,
         json!({"kind": "flutter", "dataset_id": forces, "options": options}),
     )
     .await;
-    let flutter_id = job["id"].as_str().unwrap().to_string();
-    let result = server
-        .get_json(&format!("/v1/jobs/{flutter_id}/result"))
-        .await;
     let cases = result["cases"].as_array().expect("two cases").clone();
     assert_eq!(cases.len(), 2, "{result}");
 
