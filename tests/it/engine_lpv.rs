@@ -266,3 +266,71 @@ fn lpv_options_are_checked_naming_the_field() {
         "{error}"
     );
 }
+
+/// Leave-one-Mach-out of an LPV model, computed here in closed form. H(s, M) = r(M)/(s + 1)
+/// with r(M) = 1/(1.3 − M) at 7 Chebyshev–Lobatto Mach numbers of [0.1, 0.7]: each
+/// one-state Loewner fit is exact, its consistent basis has b = 1 (unit input factor) and
+/// c = r(M), so the model of degree 5 built without Mach m has c(M) = the Lagrange
+/// interpolant L_m of r at the six others, and its normalized error (paper 001 eq. 53) at M_m
+/// is |L_m(M_m) − r(M_m)|/|r(M_m)| at every frequency. The reported figure is the worst over
+/// the five interior Mach numbers (the ends would be extrapolated); about 10⁻³ here, well
+/// above the fits' rounding.
+#[test]
+fn the_lpv_leave_one_mach_out_error_is_the_interpolation_error_of_the_residues() {
+    let nodes = 7;
+    let mach: Vec<f64> = (0..nodes)
+        .map(|k| 0.4 - 0.3 * (std::f64::consts::PI * k as f64 / (nodes - 1) as f64).cos())
+        .collect();
+    let r = |m: f64| 1.0 / (1.3 - m);
+    let omegas: Vec<f64> = (0..13).map(|k| 10f64.powf(-1.0 + k as f64 / 6.0)).collect();
+    let samples: Vec<Value> = mach
+        .iter()
+        .map(|&m| {
+            let part = |f: &dyn Fn(f64) -> f64| -> Value {
+                json!(omegas.iter().map(|&w| vec![vec![f(w)]]).collect::<Vec<_>>())
+            };
+            let re = part(&|w| r(m) / (1.0 + w * w));
+            let im = part(&|w| -r(m) * w / (1.0 + w * w));
+            json!({"mach": m, "re": re, "im": im})
+        })
+        .collect();
+    let dataset = json!({"name": "r(M)/(s + 1)", "frequency_unit": "rad/s", "frequencies": omegas,
+                         "parameter": "mach", "samples": samples});
+    let dataset = aerorom::contract::dataset::validate_dataset(&dataset).expect("dataset");
+    let options = json!({"parametric": {"method": "lpv", "degree": 6}, "states": 1,
+                         "method": "loewner"});
+    let options = parse_realize_options(Some(&options)).expect("options");
+    let model = run_realize(&dataset, &options, &NoMonitor).expect("LPV model");
+
+    let lagrange_without = |left_out: usize| {
+        let x = mach[left_out];
+        (0..nodes)
+            .filter(|&j| j != left_out)
+            .map(|j| {
+                let basis: f64 = (0..nodes)
+                    .filter(|&i| i != j && i != left_out)
+                    .map(|i| (x - mach[i]) / (mach[j] - mach[i]))
+                    .product();
+                r(mach[j]) * basis
+            })
+            .sum::<f64>()
+    };
+    let expected = (1..nodes - 1)
+        .map(|m| (lagrange_without(m) - r(mach[m])).abs() / r(mach[m]))
+        .fold(0.0, f64::max);
+    let quality = model.quality_json().expect("quality");
+    let held_out = &quality["validation_error"];
+    let value = held_out["value"]
+        .as_f64()
+        .expect("a leave-one-Mach-out error");
+    println!("LPV leave-one-Mach-out {value:.6e}, interpolation error {expected:.6e}: {held_out}");
+    assert!(
+        expected > 1e-6,
+        "the check needs an error above rounding: {expected}"
+    );
+    assert!(
+        (value - expected).abs() <= 1e-6 * expected,
+        "{value} against {expected}"
+    );
+    assert_eq!(quality["stable"], true, "{quality}");
+}

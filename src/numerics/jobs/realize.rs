@@ -127,6 +127,20 @@ pub fn check_memory(shape: DataShape, job: &RealizeJob, limit: u64) -> Result<Pl
     Ok(plan)
 }
 
+/// An LPV model's polynomials can leave the left half plane between the training Mach
+/// numbers although every local model is stable: said in words, with where and how far.
+fn unstable_between(lpv: &crate::numerics::parametric::lpv::Lpv) -> Option<String> {
+    let (real_part, mach) = lpv.spectral_abscissa();
+    (real_part >= 0.0).then(|| {
+        format!(
+            "the LPV model is unstable between the training Mach numbers: at Mach {mach:.4} a \
+             pole has real part {real_part:.3e} (the largest over the training range); a lower \
+             `parametric.degree` smooths the polynomials, and `\"method\": \"minimum_state\"` \
+             local fits have the same stable poles at every Mach"
+        )
+    })
+}
+
 /// The worst training-Mach figures, with the error at each.
 /// A common-pole or LPV model adds its number of states (and the former the
 /// leave-one-Mach-out error).
@@ -134,6 +148,7 @@ fn parametric_quality(model: &ParametricModel) -> Quality {
     let worst =
         |f: fn(&parametric::TrainingFit) -> f64| model.per_mach.iter().map(f).fold(0.0, f64::max);
     let common = matches!(model.method, Method::CommonPoles | Method::Lpv { .. });
+    let between = model.lpv.as_ref().and_then(unstable_between);
     Quality {
         states: if common {
             model.pole_count.unwrap_or(0)
@@ -149,7 +164,8 @@ fn parametric_quality(model: &ParametricModel) -> Quality {
         normalized_error: worst(|t| t.normalized_error),
         max_abs_error: worst(|t| t.max_abs_error),
         singular_values: model.singular_values.clone(),
-        stable: model.per_mach.iter().all(|t| t.stable),
+        stable: model.per_mach.iter().all(|t| t.stable) && between.is_none(),
+        warnings: between.into_iter().collect(),
         per_mach: model
             .per_mach
             .iter()

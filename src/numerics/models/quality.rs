@@ -211,6 +211,26 @@ pub struct HeldOut {
     pub alternatives: Vec<(Refinement, f64)>,
 }
 
+impl HeldOut {
+    /// The leave-one-Mach-out figures of a parametric model: `errors` the normalized error at
+    /// each left-out training Mach, each over `frequencies` points.
+    pub fn over_mach(errors: &[f64], frequencies: usize) -> HeldOut {
+        let n = errors.len() as f64;
+        let mean = errors.iter().sum::<f64>() / n;
+        let spread = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        HeldOut {
+            error: errors.iter().copied().fold(0.0, f64::max),
+            mean,
+            standard_error: (spread / n).sqrt(),
+            scheme: Scheme::LeaveOneMachOut,
+            refits: errors.len(),
+            points: errors.len() * frequencies,
+            refinement: None,
+            alternatives: Vec::new(),
+        }
+    }
+}
+
 /// One number of states a selection tried.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Candidate {

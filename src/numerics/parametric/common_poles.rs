@@ -20,9 +20,9 @@ use faer::{c64, Mat};
 use crate::numerics::models::evaluate::Evaluator;
 use crate::numerics::models::metrics::normalized_error;
 use crate::numerics::models::pole_residue::PoleResidue;
-use crate::numerics::models::quality::{HeldOut, Scheme};
 use crate::numerics::monitor::{checkpoint, CancelOnly};
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
+use crate::numerics::parametric::model::leave_one_mach_out;
 use crate::numerics::parametric::ParametricModel;
 #[cfg(test)]
 use crate::numerics::realization::alternate;
@@ -77,7 +77,9 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
     model.pole_count = Some(local.first().map_or(0, PoleResidue::order));
     model.local_ode = local;
     model.validation = if model.options.validate {
-        leave_one_mach_out(model, &factors, &spec, monitor)?
+        leave_one_mach_out(model, monitor, |m, monitor| {
+            held_out_at(model, m, &factors, &spec, monitor)
+        })?
     } else {
         None
     };
@@ -85,9 +87,28 @@ pub fn build(model: &mut ParametricModel, monitor: &dyn Monitor) -> Result<(), E
 }
 
 /// Every training Mach's minimum-state model with the common lags and E (what `build` keeps),
-/// without the leave-one-Mach-out error: the local models of an LPV model.
+/// without the leave-one-Mach-out error, and the Mach factors of the joint fit: the local
+/// models of an LPV model.
 pub fn local_models(
     model: &ParametricModel,
+    monitor: &dyn Monitor,
+) -> Result<(Vec<PoleResidue>, Vec<f64>), Error> {
+    let (lags, optimize) = lag_spec(&model.options)?;
+    let spec = LagChoice {
+        lags: &lags,
+        degree: model.options.polynomial_degree,
+        optimize,
+    };
+    fitted(model, &spec, monitor)
+}
+
+/// The local models of the training Mach numbers other than `m`, with the lags and E fitted
+/// jointly to them alone (the full fit's Mach `factors`): what a model built without Mach `m`
+/// would hold.
+pub fn local_models_without(
+    model: &ParametricModel,
+    m: usize,
+    factors: &[f64],
     monitor: &dyn Monitor,
 ) -> Result<Vec<PoleResidue>, Error> {
     let (lags, optimize) = lag_spec(&model.options)?;
@@ -96,7 +117,7 @@ pub fn local_models(
         degree: model.options.polynomial_degree,
         optimize,
     };
-    Ok(fitted(model, &spec, monitor)?.0)
+    Ok(refitted_without(model, m, factors, &spec, monitor)?.1)
 }
 
 /// The per-Mach models and the Mach factors of the joint fit.
@@ -315,49 +336,8 @@ pub fn interpolate(local: &[PoleResidue], phi: &[f64]) -> PoleResidue {
     out
 }
 
-/// Each interior training Mach left out in turn: the lags, E and coefficients refitted to the
-/// others, the instance at the left-out Mach interpolated from them and compared with its data
-/// (normalized error, paper 001 eq. 53). The end Mach values are not left out: without them
-/// the instance would be extrapolated, which a model over [M_min, M_max] never is. None with
-/// fewer than three training Mach values.
-fn leave_one_mach_out(
-    model: &ParametricModel,
-    factors: &[f64],
-    spec: &LagChoice<'_>,
-    monitor: &dyn Monitor,
-) -> Result<Option<HeldOut>, Error> {
-    let count = model.mach.len();
-    if count < 3 {
-        return Ok(None);
-    }
-    let interior: Vec<usize> = (1..count - 1).collect();
-    let cancel = CancelOnly(monitor);
-    let errors: Vec<Result<f64, Error>> = crate::numerics::threads::map_parallel(
-        &interior,
-        |&m| held_out_at(model, m, factors, spec, &cancel),
-        || {
-            Err(Error::NoConvergence(
-                "a leave-one-Mach-out fit (it panicked)",
-            ))
-        },
-    );
-    let errors: Vec<f64> = errors.into_iter().collect::<Result<_, _>>()?;
-    let n = errors.len() as f64;
-    let mean = errors.iter().sum::<f64>() / n;
-    let spread = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    Ok(Some(HeldOut {
-        error: errors.iter().copied().fold(0.0, f64::max),
-        mean,
-        standard_error: (spread / n).sqrt(),
-        scheme: Scheme::LeaveOneMachOut,
-        refits: errors.len(),
-        points: errors.len() * model.omegas.len(),
-        refinement: None,
-        alternatives: Vec::new(),
-    }))
-}
-
-/// The normalized error at training Mach `m` of the model fitted without it.
+/// The normalized error at training Mach `m` of the model fitted without it: the lags, E and
+/// coefficients refitted to the others, the instance at M_m interpolated from them.
 fn held_out_at(
     model: &ParametricModel,
     m: usize,
@@ -365,6 +345,22 @@ fn held_out_at(
     spec: &LagChoice<'_>,
     monitor: &dyn Monitor,
 ) -> Result<f64, Error> {
+    let (mach, local) = refitted_without(model, m, factors, spec, monitor)?;
+    let phi = lagrange_coefficients(&mach, &barycentric_weights(&mach), model.mach[m]);
+    let values = Evaluator::from_pole_residue(&interpolate(&local, &phi))
+        .eval_imaginary_axis(&model.omegas)?;
+    normalized_error(&model.samples[m], &values)
+}
+
+/// The training Mach numbers other than `m` and their local models, the lags and E refitted
+/// to them with the full fit's factors.
+fn refitted_without(
+    model: &ParametricModel,
+    m: usize,
+    factors: &[f64],
+    spec: &LagChoice<'_>,
+    monitor: &dyn Monitor,
+) -> Result<(Vec<f64>, Vec<PoleResidue>), Error> {
     let keep = |k: &usize| *k != m;
     let samples: Vec<Vec<Mat<c64>>> = (0..model.mach.len())
         .filter(keep)
@@ -380,10 +376,7 @@ fn held_out_at(
         .collect();
     let shared = joint_fit(&model.omegas, &samples, &weights, spec, monitor)?;
     let local = per_mach(&model.omegas, &samples, &shared)?;
-    let phi = lagrange_coefficients(&mach, &barycentric_weights(&mach), model.mach[m]);
-    let values = Evaluator::from_pole_residue(&interpolate(&local, &phi))
-        .eval_imaginary_axis(&model.omegas)?;
-    normalized_error(&model.samples[m], &values)
+    Ok((mach, local))
 }
 
 #[cfg(test)]

@@ -15,11 +15,14 @@ use faer::Mat;
 
 use crate::numerics::linalg::solve::least_squares;
 use crate::numerics::models::data::Response;
+use crate::numerics::models::evaluate::Evaluator;
+use crate::numerics::models::metrics::normalized_error;
 use crate::numerics::models::pole_residue::{PairTerm, PoleResidue, RealTerm};
 use crate::numerics::models::state_space::StateSpace;
 use crate::numerics::monitor::{checkpoint, CancelOnly};
 use crate::numerics::parametric::common_poles;
 use crate::numerics::parametric::consistent_basis::consistent_basis;
+use crate::numerics::parametric::model::leave_one_mach_out;
 use crate::numerics::parametric::{MachInstance, ParametricModel};
 use crate::numerics::realization::fit_pole_residue;
 use crate::numerics::realization::{FitMethod, Selection};
@@ -63,10 +66,26 @@ pub fn build(
     }
     let local = local_fits(model, states, monitor)?;
     checkpoint(monitor, 0.4)?;
-    let family = consistent_basis(&local, &model.mach)?;
-    model.lpv = Some(fit(&model.mach, &family, degree, local)?);
+    let family = consistent_basis(&local.models, &model.mach)?;
+    model.lpv = Some(fit(&model.mach, &family, degree, local.models.clone())?);
     model.pole_count = Some(states);
+    model.validation = if model.options.validate {
+        let degree = degree.min(model.mach.len().saturating_sub(2));
+        leave_one_mach_out(model, monitor, |m, monitor| {
+            held_out_at(model, m, degree, &local, monitor)
+        })?
+    } else {
+        None
+    };
     Ok(())
+}
+
+/// The training Mach numbers' local models, and what refitting them without one Mach needs.
+struct LocalFits {
+    models: Vec<StateSpace>,
+    /// common-pole fits: the Mach factors of the joint fit (None: independent fits, which a
+    /// left-out Mach does not change)
+    joint_factors: Option<Vec<f64>>,
 }
 
 /// Every training Mach's local model: for `minimum_state`, the common-pole fits (one set of
@@ -86,14 +105,47 @@ fn local_fits(
     model: &ParametricModel,
     states: usize,
     monitor: &dyn Monitor,
-) -> Result<Vec<StateSpace>, Error> {
+) -> Result<LocalFits, Error> {
     match model.options.method {
-        FitMethod::MinimumState { .. } => Ok(common_poles::local_models(model, monitor)?
+        FitMethod::MinimumState { .. } => {
+            let (local, factors) = common_poles::local_models(model, monitor)?;
+            Ok(LocalFits {
+                models: local.iter().map(PoleResidue::to_state_space).collect(),
+                joint_factors: Some(factors),
+            })
+        }
+        _ => Ok(LocalFits {
+            models: independent_fits(model, states, monitor)?,
+            joint_factors: None,
+        }),
+    }
+}
+
+/// The normalized error at training Mach `m` of the LPV model built without it: the local
+/// models of the others (common-pole fits refitted to them; independent fits as they are),
+/// their consistent basis and polynomials of `degree` — min(d, P − 2): with one Mach fewer,
+/// d = P − 1 cannot interpolate — and the instance at M_m compared with its data.
+fn held_out_at(
+    model: &ParametricModel,
+    m: usize,
+    degree: usize,
+    local: &LocalFits,
+    monitor: &dyn Monitor,
+) -> Result<f64, Error> {
+    let others: Vec<usize> = (0..model.mach.len()).filter(|&k| k != m).collect();
+    let mach: Vec<f64> = others.iter().map(|&k| model.mach[k]).collect();
+    let models: Vec<StateSpace> = match &local.joint_factors {
+        Some(factors) => common_poles::local_models_without(model, m, factors, monitor)?
             .iter()
             .map(PoleResidue::to_state_space)
-            .collect()),
-        _ => independent_fits(model, states, monitor),
-    }
+            .collect(),
+        None => others.iter().map(|&k| local.models[k].clone()).collect(),
+    };
+    let family = consistent_basis(&models, &mach)?;
+    let lpv = fit(&mach, &family, degree, models)?;
+    let values = Evaluator::from_pole_residue(&lpv.instance(model.mach[m]).ode)
+        .eval_imaginary_axis(&model.omegas)?;
+    normalized_error(&model.samples[m], &values)
 }
 
 /// Every training Mach's fit with `states` states by the method of the options (the
@@ -263,6 +315,26 @@ impl Lpv {
         }
     }
 
+    /// The largest real part of any instance's poles over the training range, and the Mach
+    /// number where it is reached. The basis is modal at every Mach (A(M) block diagonal, the
+    /// real poles and each pair's σ on its diagonal), so the real parts are the diagonal
+    /// entries of A(M), each a Chebyshev series in x: each is sampled at 64(d + 1) + 1
+    /// Chebyshev–Lobatto points of [−1, 1] — a polynomial of degree d cannot peak between
+    /// points that dense without being caught near its peak — and the best sample refined by
+    /// golden-section search between its neighbours.
+    pub fn spectral_abscissa(&self) -> (f64, f64) {
+        let n = self.terms.first().map_or(0, StateSpace::order);
+        let mut worst = (f64::NEG_INFINITY, self.centre);
+        for j in 0..n {
+            let coefficients: Vec<f64> = self.terms.iter().map(|t| t.a[(j, j)]).collect();
+            let (value, x) = series_maximum(&coefficients);
+            if value > worst.0 {
+                worst = (value, self.centre + self.half_width * x);
+            }
+        }
+        worst
+    }
+
     /// The instance at `mach`: the evaluated matrices, and their pole–residue form read off
     /// the block structure (no eigendecomposition: the basis is modal at every Mach).
     pub fn instance(&self, mach: f64) -> MachInstance {
@@ -312,9 +384,56 @@ impl Lpv {
     }
 }
 
+/// Σᵢ cᵢ Tᵢ(x).
+fn series(coefficients: &[f64], x: f64) -> f64 {
+    let t = chebyshev(x, coefficients.len().saturating_sub(1));
+    coefficients.iter().zip(&t).map(|(c, t)| c * t).sum()
+}
+
+/// The largest value of a Chebyshev series on [−1, 1] and its x.
+fn series_maximum(coefficients: &[f64]) -> (f64, f64) {
+    let points = 64 * coefficients.len().max(1);
+    let at = |k: usize| (std::f64::consts::PI * k as f64 / points as f64).cos();
+    let best = (0..=points)
+        .map(|k| (series(coefficients, at(k)), k))
+        .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });
+    let (mut lo, mut hi) = (at((best.1 + 1).min(points)), at(best.1.saturating_sub(1)));
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    let mut peak = (best.0, at(best.1));
+    // 60 golden sections shrink the bracket by 0.618⁶⁰ ≈ 3·10⁻¹³
+    for _ in 0..60 {
+        let x1 = hi - ratio * (hi - lo);
+        let x2 = lo + ratio * (hi - lo);
+        let (f1, f2) = (series(coefficients, x1), series(coefficients, x2));
+        for (f, x) in [(f1, x1), (f2, x2)] {
+            if f > peak.0 {
+                peak = (f, x);
+            }
+        }
+        if f1 > f2 {
+            hi = x2;
+        } else {
+            lo = x1;
+        }
+    }
+    peak
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The maximum of 1 − 2x² + 0.3x, i.e. −T₂(x) + 0.3 T₁(x) (coefficients 0, 0.3, −1), is
+    /// at x = 0.075 with value 1.01125·… : 1 − 2x² + 0.3x at its vertex x = 0.3/4.
+    #[test]
+    fn the_series_maximum_is_found_between_samples() {
+        let (value, x) = series_maximum(&[0.0, 0.3, -1.0]);
+        assert!((x - 0.075).abs() < 1e-7, "{x}");
+        assert!((value - (1.0 - 2.0 * 0.075f64.powi(2) + 0.3 * 0.075)).abs() < 1e-13);
+        // a maximum at the end of the range: T₁ = x peaks at x = 1
+        let (value, x) = series_maximum(&[0.0, 1.0]);
+        assert_eq!((value, x), (1.0, 1.0));
+    }
 
     /// T₅(cos θ) = cos 5θ.
     #[test]
@@ -322,6 +441,75 @@ mod tests {
         for theta in [0.0, 0.3, 1.1, 2.9] {
             let t = chebyshev(f64::cos(theta), 5);
             assert!((t[5] - (5.0 * theta).cos()).abs() < 1e-14);
+        }
+    }
+
+    /// A pair whose σ(x) = 0.15 − 0.25·T₄(x) is −0.1 at the training ends and the centre but
+    /// 0.4 at x = ±cos(π/4), where T₄ = −1: an LPV model stable at three training Mach numbers
+    /// (x = −1, 0, 1) and unstable between them. The peak is checked against dense eigenvalues of A(M).
+    #[test]
+    fn the_spectral_abscissa_finds_instability_between_the_training_mach() {
+        let (centre, half_width) = (0.6, 0.3);
+        // inputs and outputs only in T₀: they do not move the poles
+        let term = |real: f64, sigma: f64, omega: f64, io: f64| {
+            let a = Mat::from_fn(3, 3, |i, j| match (i, j) {
+                (0, 0) => real,
+                (1, 1) | (2, 2) => sigma,
+                (1, 2) => -omega,
+                (2, 1) => omega,
+                _ => 0.0,
+            });
+            StateSpace {
+                e: None,
+                a,
+                b: Mat::from_fn(3, 1, |i, _| io * (i + 1) as f64),
+                c: Mat::from_fn(1, 3, |_, j| io * (1.0 + j as f64)),
+                d: Mat::zeros(1, 1),
+                d1: None,
+                d2: None,
+            }
+        };
+        // σ and the real pole in T₀ and T₄; ω = 2 + 0.5·T₁ moves too
+        let terms = vec![
+            term(-0.5, 0.15, 2.0, 1.0),
+            term(0.0, 0.0, 0.5, 0.0),
+            term(0.0, 0.0, 0.0, 0.0),
+            term(0.0, 0.0, 0.0, 0.0),
+            term(0.0, -0.25, 0.0, 0.0),
+        ];
+        let lpv = Lpv {
+            degree: 4,
+            centre,
+            half_width,
+            real_modes: 1,
+            terms,
+            local: Vec::new(),
+        };
+        let (value, mach) = lpv.spectral_abscissa();
+        // the two peaks are equal: either is the answer
+        let offset = half_width * std::f64::consts::FRAC_1_SQRT_2;
+        assert!((value - 0.4).abs() < 1e-12, "{value}");
+        assert!(
+            ((mach - centre).abs() - offset).abs() < 1e-7,
+            "{mach} against {centre} ± {offset}"
+        );
+        let dense_abscissa = |m: f64| {
+            crate::numerics::linalg::eigen::eigenvalues(lpv.at(m).a.as_ref())
+                .map(|poles| poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max))
+        };
+        let dense = dense_abscissa(mach).unwrap_or(f64::NAN);
+        assert!((dense - value).abs() < 1e-12, "{dense} against {value}");
+        // no Mach of a fine grid has a pole further right, and the training nodes are stable
+        for k in 0..=600 {
+            let m = centre - half_width + 2.0 * half_width * k as f64 / 600.0;
+            assert!(
+                dense_abscissa(m).unwrap_or(f64::NAN) <= value + 1e-12,
+                "Mach {m}"
+            );
+        }
+        for x in [-1.0, 0.0, 1.0] {
+            let abscissa = dense_abscissa(centre + half_width * x).unwrap_or(f64::NAN);
+            assert!((abscissa - -0.1).abs() < 1e-12, "x = {x}: {abscissa}");
         }
     }
 }

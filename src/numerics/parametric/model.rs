@@ -13,7 +13,7 @@ use crate::numerics::models::response::{descriptor_response, fit_grid, frequency
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::stability::is_stable;
 use crate::numerics::models::state_space::{Descriptor, StateSpace};
-use crate::numerics::monitor::checkpoint;
+use crate::numerics::monitor::{checkpoint, CancelOnly};
 use crate::numerics::parametric::lagrange::{barycentric_weights, lagrange_coefficients};
 use crate::numerics::parametric::lpv::Lpv;
 use crate::numerics::parametric::{common_poles, global_basis, lpv, tm_interpolation};
@@ -339,4 +339,32 @@ pub fn realize_at(
     response: &Response,
 ) -> Result<crate::numerics::RealizedModel, Error> {
     realize_response(response, &model.options, &crate::numerics::NoMonitor)
+}
+
+/// Each interior training Mach left out in turn, `held_out_at(m, monitor)` the normalized error
+/// (paper 001 eq. 53) at training Mach m of the model built without it, in parallel. The end
+/// Mach numbers are not left out: their instance would be extrapolated, which a model over
+/// [M_min, M_max] never is. None with fewer than three training Mach numbers.
+pub(crate) fn leave_one_mach_out(
+    model: &ParametricModel,
+    monitor: &dyn Monitor,
+    held_out_at: impl Fn(usize, &dyn Monitor) -> Result<f64, Error> + Sync,
+) -> Result<Option<HeldOut>, Error> {
+    let count = model.mach.len();
+    if count < 3 {
+        return Ok(None);
+    }
+    let interior: Vec<usize> = (1..count - 1).collect();
+    let cancel = CancelOnly(monitor);
+    let errors: Vec<Result<f64, Error>> = crate::numerics::threads::map_parallel(
+        &interior,
+        |&m| held_out_at(m, &cancel),
+        || {
+            Err(Error::NoConvergence(
+                "a leave-one-Mach-out fit (it panicked)",
+            ))
+        },
+    );
+    let errors: Vec<f64> = errors.into_iter().collect::<Result<_, _>>()?;
+    Ok(Some(HeldOut::over_mach(&errors, model.omegas.len())))
 }
