@@ -6,6 +6,7 @@ use utoipa::ToSchema;
 
 use crate::contract::model::{LpvSet, MatrixSet};
 use crate::contract::names;
+use crate::contract::typed::rows;
 use crate::contract::Problem;
 use crate::numerics::FrequencyUnit;
 
@@ -109,11 +110,6 @@ impl LpvModel {
 
 fn term(index: usize, set: &MatrixSet) -> Result<LpvTerm, Problem> {
     let ss = set.to_state_space()?;
-    let rows = |m: &faer::Mat<f64>| -> Vec<Vec<f64>> {
-        (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-            .collect()
-    };
     let zero = faer::Mat::<f64>::zeros(ss.d.nrows(), ss.d.ncols());
     Ok(LpvTerm {
         index: index as u64,

@@ -13,6 +13,7 @@ pub mod instance;
 pub mod job_request;
 pub mod jobs;
 pub mod json;
+pub mod lfr;
 pub mod lpv;
 pub mod matrix;
 pub mod model;

@@ -8,7 +8,8 @@ use serde_json::Value;
 
 use crate::contract::dataset::Dataset;
 use crate::contract::instance::Instance;
-use crate::contract::lpv::{LpvContext, LpvModel};
+use crate::contract::lfr::{LfrContext, LfrModel};
+use crate::contract::lpv::{LpvContext, LpvModel, LpvVariable};
 use crate::contract::options::{parse_realize_options, resolved_options_json, RealizeOptions};
 use crate::contract::quality::quality_json;
 use crate::contract::Problem;
@@ -17,6 +18,7 @@ use crate::numerics::model::Parametric;
 use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
 use crate::numerics::models::scaling::Scaling;
 use crate::numerics::models::state_space::{Descriptor, TimeDomain};
+use crate::numerics::parametric::lfr::lfr;
 use crate::numerics::parametric::lpv::Lpv;
 use crate::numerics::parametric::{Method, ParametricModel};
 use crate::numerics::{self, Form, FrequencyUnit, LinearModel, Model, Monitor, StateSpace};
@@ -284,13 +286,13 @@ impl StoredModel {
         self.quality.clone()
     }
 
-    /// The coefficient matrices of an LPV model (`GET /v1/models/{id}/lpv`); a 404 naming
-    /// what the model is for any other.
-    pub fn lpv(&self, model_id: &str) -> Result<LpvModel, Problem> {
-        let not_lpv = |what: String| {
+    /// The stored LPV coefficients and the training Mach range; a 404 naming what the model
+    /// is for any other model (`what`: the endpoint's body, e.g. "coefficient matrices").
+    fn lpv_set(&self, model_id: &str, what: &str) -> Result<(&LpvSet, [f64; 2]), Problem> {
+        let not_lpv = |kind: String| {
             Problem::not_found(format!(
-                "model {model_id} is {what}, not an LPV model: coefficient matrices exist for \
-                 the models of a realize job with \"parametric\": {{\"method\": \"lpv\"}}"
+                "model {model_id} is {kind}, not an LPV model: {what} exist for the models of \
+                 a realize job with \"parametric\": {{\"method\": \"lpv\"}}"
             ))
         };
         let Realizations::Parametric(set) = &self.realizations else {
@@ -299,7 +301,12 @@ impl StoredModel {
         let Some(lpv) = &set.lpv else {
             return Err(not_lpv(format!("a parametric model ({})", set.method)));
         };
-        let range = [set.mach[0], set.mach[set.mach.len() - 1]];
+        Ok((lpv, [set.mach[0], set.mach[set.mach.len() - 1]]))
+    }
+
+    /// The coefficient matrices of an LPV model (`GET /v1/models/{id}/lpv`).
+    pub fn lpv(&self, model_id: &str) -> Result<LpvModel, Problem> {
+        let (lpv, range) = self.lpv_set(model_id, "coefficient matrices")?;
         LpvModel::new(
             lpv,
             LpvContext {
@@ -310,6 +317,30 @@ impl StoredModel {
                 mach_range: range,
             },
         )
+    }
+
+    /// An LPV model as a linear fractional representation (`GET /v1/models/{id}/lfr`).
+    pub fn lfr(&self, model_id: &str) -> Result<LfrModel, Problem> {
+        let (set, range) = self.lpv_set(model_id, "linear fractional representations")?;
+        let lpv = set.to_engine()?;
+        let unit = FrequencyUnit::parse(&self.frequency_unit).ok_or_else(|| {
+            Problem::new(500, "corrupt model", "unknown frequency unit".to_string())
+        })?;
+        Ok(LfrModel::new(
+            &lfr(&lpv),
+            LfrContext {
+                model_id,
+                frequency_unit: unit.into(),
+                inputs: self.inputs.clone(),
+                outputs: self.outputs.clone(),
+                order: lpv.terms.first().map_or(0, StateSpace::order),
+                mach_range: range,
+                variable: LpvVariable {
+                    centre: lpv.centre,
+                    half_width: lpv.half_width,
+                },
+            },
+        ))
     }
 
     /// One realization of this model at `mach` in `form` (default: the built form).

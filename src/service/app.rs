@@ -90,6 +90,7 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/models/{id}", get(models::get).delete(models::delete))
         .route("/v1/models/{id}/state-space", get(models::state_space))
         .route("/v1/models/{id}/lpv", get(models::lpv))
+        .route("/v1/models/{id}/lfr", get(models::lfr))
         .route(
             "/v1/models/{id}/state-space.mat",
             get(models::state_space_mat),

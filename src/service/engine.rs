@@ -175,6 +175,13 @@ pub fn lpv(body: &str, model_id: &str) -> ApiResult<crate::contract::lpv::LpvMod
     Ok(model.lpv(model_id)?)
 }
 
+/// A stored LPV model as an LFR (`GET /v1/models/{id}/lfr`).
+pub fn lfr(body: &str, model_id: &str) -> ApiResult<crate::contract::lfr::LfrModel> {
+    let model: StoredModel = serde_json::from_str(body)
+        .map_err(|e| ApiError::internal(format!("the stored model cannot be read: {e}")))?;
+    Ok(model.lfr(model_id)?)
+}
+
 pub fn state_space(instance: &Instance, model_id: &str) -> Value {
     instance.state_space_json(model_id)
 }

@@ -262,6 +262,8 @@ async fn possio_lpv_over_http() {
         }
     }
 
+    check_lfr(&server, &model_id, &terms_system_matrices(terms)).await;
+
     // the Mach sweep draws the instances of the LPV model like any parametric model's
     let sweep = server
         .get(&format!(
@@ -284,4 +286,105 @@ async fn possio_lpv_over_http() {
     )
     .await;
     assert_problem(server.get("/v1/models/no-such-model/lpv").await, 404, None).await;
+    assert_problem(
+        server.get(&format!("/v1/models/{imported}/lfr")).await,
+        404,
+        None,
+    )
+    .await;
+}
+
+/// S = [[A, B, 0, 0], [C, D, D1, D2]] of a JSON state space or LPV term.
+fn system_matrix(ss: &Value) -> Vec<Vec<f64>> {
+    let part = |key: &str| matrix(&ss[key]);
+    let (a, b, c, d, d1, d2) = (
+        part("A"),
+        part("B"),
+        part("C"),
+        part("D"),
+        part("D1"),
+        part("D2"),
+    );
+    let zero = vec![0.0; b[0].len() * 2];
+    let top = a
+        .iter()
+        .zip(&b)
+        .map(|(a, b)| [a.clone(), b.clone(), zero.clone()].concat());
+    let bottom =
+        (0..c.len()).map(|i| [c[i].clone(), d[i].clone(), d1[i].clone(), d2[i].clone()].concat());
+    top.chain(bottom).collect()
+}
+
+fn terms_system_matrices(terms: &[Value]) -> Vec<Vec<Vec<f64>>> {
+    terms.iter().map(system_matrix).collect()
+}
+
+fn frobenius(m: &[Vec<f64>]) -> f64 {
+    m.iter().flatten().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// GET /v1/models/{id}/lfr: S(x) = M11 + x·M12·(I − x·M22)⁻¹·M21, evaluated here by forward
+/// substitution (M22 is the chains' shift, strictly lower triangular), is the state space
+/// served at Mach 0.37 and 0.52. Rounding: the conversion of the Chebyshev sum to powers of x
+/// multiplies the terms' roundings by at most Σⱼ|tᵢⱼ| ≤ (1 + √2)ᵈ (about 1.2·10³ for d = 8),
+/// so the difference is bounded by 8 (1 + √2)ᵈ ε Σᵢ‖Sᵢ‖ (Sᵢ the Chebyshev terms' system
+/// matrices; measured: 0.1–0.3 ε Σᵢ‖Sᵢ‖, a few ε of ‖S‖).
+async fn check_lfr(server: &Server, model_id: &str, chebyshev_terms: &[Vec<Vec<f64>>]) {
+    let lfr = server.get_json(&format!("/v1/models/{model_id}/lfr")).await;
+    let (m11, m12, m21, m22) = (
+        matrix(&lfr["M11"]),
+        matrix(&lfr["M12"]),
+        matrix(&lfr["M21"]),
+        matrix(&lfr["M22"]),
+    );
+    let size = lfr["delta_size"].as_u64().expect("delta_size") as usize;
+    let blocks = lfr["blocks"].as_array().expect("blocks");
+    let rows_of_delta: u64 = blocks
+        .iter()
+        .map(|b| b["power"].as_u64().unwrap() * b["rank"].as_u64().unwrap())
+        .sum();
+    assert_eq!(rows_of_delta as usize, size, "{blocks:?}");
+    assert_eq!((m22.len(), m21.len(), m12[0].len()), (size, size, size));
+    for (i, row) in m22.iter().enumerate() {
+        assert!(
+            row[i..].iter().all(|&x| x == 0.0),
+            "M22 row {i} is not strictly lower"
+        );
+    }
+    let scale: f64 = chebyshev_terms.iter().map(|s| frobenius(s)).sum();
+    let degree = chebyshev_terms.len() as i32 - 1;
+    // 8 roundings of each converted term: the SVD's, the products' and the sums'
+    let bound = 8.0 * (1.0 + 2f64.sqrt()).powi(degree) * f64::EPSILON * scale;
+    let (centre, half_width) = (
+        lfr["variable"]["centre"].as_f64().unwrap(),
+        lfr["variable"]["half_width"].as_f64().unwrap(),
+    );
+    for mach in [0.37, 0.52] {
+        let x = (mach - centre) / half_width;
+        let ss = server
+            .get_json(&format!("/v1/models/{model_id}/state-space?mach={mach}"))
+            .await;
+        let want = system_matrix(&ss);
+        let mut difference = 0.0;
+        for column in 0..m11[0].len() {
+            // (I − x·M22)·w = x·M21[:, column], forward substitution
+            let mut w = vec![0.0; size];
+            for i in 0..size {
+                let below: f64 = (0..i).map(|k| m22[i][k] * w[k]).sum();
+                w[i] = x * (m21[i][column] + below);
+            }
+            for (i, row) in m12.iter().enumerate() {
+                let got = m11[i][column] + row.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>();
+                difference += (got - want[i][column]).powi(2);
+            }
+        }
+        let difference = difference.sqrt();
+        println!(
+            "LFR at Mach {mach}: Δ of size {size}, ‖S_lfr − S‖ = {difference:.2e} = {:.1} ε Σ‖Sᵢ‖ \
+             (‖S‖ = {:.2e}, Σ‖Sᵢ‖ = {scale:.2e})",
+            difference / (f64::EPSILON * scale),
+            frobenius(&want)
+        );
+        assert!(difference <= bound, "Mach {mach}: {difference} > {bound}");
+    }
 }

@@ -1,11 +1,12 @@
 //! Models over Mach (paper 000 §3.3): the parametric model and its instances, barycentric
 //! Lagrange interpolation, the global-basis, transfer-matrix-interpolation and common-pole
-//! methods, consistent bases and the LPV form (paper 003).
+//! methods, consistent bases, the LPV form and its LFR (paper 003).
 
 pub mod common_poles;
 pub mod consistent_basis;
 pub mod global_basis;
 pub mod lagrange;
+pub mod lfr;
 pub mod lpv;
 pub mod model;
 pub mod tm_interpolation;

@@ -12,6 +12,7 @@ use serde_json::Value;
 use crate::contract::aeroelastic_options::{SimulateRequest, SimulateResponse};
 use crate::contract::import::ModelImport;
 use crate::contract::instance::{EvaluateRequest, EvaluateResponse, StateSpace};
+use crate::contract::lfr::LfrModel;
 use crate::contract::lpv::LpvModel;
 use crate::contract::names::Form;
 use crate::contract::state_space_export::{export_file_name, export_state_space, ExportFormat};
@@ -313,14 +314,44 @@ pub async fn lpv(
     query: QueryPairs,
 ) -> ApiResult<Json<LpvModel>> {
     query.only(&[])?;
-    let body = state
-        .store
-        .get_model_body(&caller.tenant, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    let body = model_body(&state, &caller.tenant, &id).await?;
     // the stored model is parsed on the pool: its training data are megabytes of JSON
     let coefficients = state.compute.run(move || engine::lpv(&body, &id)).await?;
     Ok(Json(coefficients))
+}
+
+#[utoipa::path(
+    get, path = "/v1/models/{id}/lfr", operation_id = "get_lfr", tag = "models",
+    summary = "An LPV model as a linear fractional representation",
+    description = "The system matrix S(x) = [[A, B, 0, 0], [C, D, D1, D2]] of an LPV model \
+        (GET /v1/models/{id}/lpv) as M11 + M12·Δ·(I − M22·Δ)⁻¹·M21 with Δ = x·I, \
+        x = (M − centre)/half_width: paper 003's generalized Morton method, one chain of \
+        blocks of x per power of x, each of the rank of that power's coefficient matrix.",
+    params(("id" = String, Path, description = "model id")),
+    responses(
+        (status = 200, body = LfrModel),
+        (status = 404, description = "unknown id, or a model that is not an LPV model (the detail says what it is)", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn lfr(
+    State(state): State<AppState>,
+    Caller(caller): Caller,
+    PathId(id): PathId,
+    query: QueryPairs,
+) -> ApiResult<Json<LfrModel>> {
+    query.only(&[])?;
+    let body = model_body(&state, &caller.tenant, &id).await?;
+    let representation = state.compute.run(move || engine::lfr(&body, &id)).await?;
+    Ok(Json(representation))
+}
+
+/// A stored model's body, or the 404 naming its id.
+pub(crate) async fn model_body(state: &AppState, tenant: &str, id: &str) -> ApiResult<String> {
+    state
+        .store
+        .get_model_body(tenant, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", id))
 }
 
 /// A file's bytes (for the document).
@@ -424,11 +455,7 @@ async fn build_instance(
     if let Some(hit) = state.cache.peek(key) {
         return Ok(hit);
     }
-    let body = state
-        .store
-        .get_model_body(&key.tenant, &key.model_id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("model", &key.model_id))?;
+    let body = model_body(state, &key.tenant, &key.model_id).await?;
     let built = state
         .compute
         .run(move || engine::instantiate(&body, mach, form.as_deref()))
@@ -468,11 +495,7 @@ pub async fn simulate(
         state.config.server.simulate_max_steps,
         "server.simulate_max_steps",
     )?;
-    let model_body = state
-        .store
-        .get_model_body(&caller.tenant, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    let model_body = model_body(&state, &caller.tenant, &id).await?;
     // parsed, integrated and written out on the pool: 10⁶ steps are tens of megabytes
     let body = state
         .compute

@@ -14,7 +14,7 @@ use crate::service::auth::Caller;
 use crate::service::engine;
 use crate::service::error::{ApiError, ApiResult};
 use crate::service::extract::QueryPairs;
-use crate::service::handlers::models::BinaryFile;
+use crate::service::handlers::models::{self, BinaryFile};
 use crate::service::schema::Problem;
 
 pub const SVG: &str = "image/svg+xml";
@@ -72,11 +72,7 @@ pub async fn plot(
         .get_model(&caller.tenant, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("model", &id))?;
-    let body = state
-        .store
-        .get_model_body(&caller.tenant, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    let body = models::model_body(&state, &caller.tenant, &id).await?;
     let (dataset, no_data) = dataset_of(&state, &caller.tenant, record.source.as_ref()).await?;
     let svg = state
         .compute

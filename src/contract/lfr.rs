@@ -1,0 +1,90 @@
+//! Body of `GET /v1/models/{id}/lfr`: an LPV model as a linear fractional representation
+//! (`numerics::parametric::lfr`, paper 003's generalized Morton method), the form μ-analysis
+//! and LFT-based gain scheduling take.
+
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use crate::contract::lpv::LpvVariable;
+use crate::contract::names;
+use crate::contract::typed::rows;
+use crate::numerics::parametric::lfr::Lfr;
+
+/// One power of x in Δ: `power` repeated blocks of x·I of size `rank` (a chain).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct LfrBlock {
+    /// j: the chain realizes xʲ·Pⱼ
+    pub power: u64,
+    /// rⱼ, the rank of Pⱼ: the chain takes j·rⱼ rows of Δ
+    pub rank: u64,
+}
+
+/// S(x) = M11 + M12·Δ·(I − M22·Δ)⁻¹·M21 with Δ = x·I (`delta_size` rows), x = (mach −
+/// centre)/half_width. S is the system matrix [[A, B, 0, 0], [C, D, D1, D2]] (order + outputs
+/// rows, order + 3·inputs columns: it maps (state, u, s·u, s²·u) to (ds/dt of the state, y)),
+/// the LPV model of `GET /v1/models/{id}/lpv` to rounding: its Chebyshev polynomials turned
+/// into powers of x, each power's matrix factored by its SVD.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct LfrModel {
+    pub model_id: String,
+    pub frequency_unit: names::FrequencyUnit,
+    /// The model's input names; null when it has none.
+    pub inputs: Option<Vec<String>>,
+    /// The model's output names; null when it has none.
+    pub outputs: Option<Vec<String>>,
+    /// states, the same at every Mach
+    pub order: u64,
+    /// [lo, hi]: the training range, where the LPV model holds
+    pub mach_range: [f64; 2],
+    pub variable: LpvVariable,
+    /// the size of Δ: Σ power·rank over `blocks`
+    pub delta_size: u64,
+    /// Δ's rows in order, chain by chain (each chain's first `rank` rows first)
+    pub blocks: Vec<LfrBlock>,
+    #[serde(rename = "M11")]
+    pub m11: Vec<Vec<f64>>,
+    #[serde(rename = "M12")]
+    pub m12: Vec<Vec<f64>>,
+    #[serde(rename = "M21")]
+    pub m21: Vec<Vec<f64>>,
+    #[serde(rename = "M22")]
+    pub m22: Vec<Vec<f64>>,
+}
+
+/// What the body needs besides the LFR.
+pub struct LfrContext<'a> {
+    pub model_id: &'a str,
+    pub frequency_unit: names::FrequencyUnit,
+    pub inputs: Option<Vec<String>>,
+    pub outputs: Option<Vec<String>>,
+    pub order: usize,
+    pub mach_range: [f64; 2],
+    pub variable: LpvVariable,
+}
+
+impl LfrModel {
+    pub fn new(lfr: &Lfr, context: LfrContext<'_>) -> LfrModel {
+        LfrModel {
+            model_id: context.model_id.to_string(),
+            frequency_unit: context.frequency_unit,
+            inputs: context.inputs,
+            outputs: context.outputs,
+            order: context.order as u64,
+            mach_range: context.mach_range,
+            variable: context.variable,
+            delta_size: lfr.delta_size() as u64,
+            blocks: lfr
+                .blocks
+                .iter()
+                .map(|&(power, rank)| LfrBlock {
+                    power: power as u64,
+                    rank: rank as u64,
+                })
+                .collect(),
+            m11: rows(&lfr.m11),
+            m12: rows(&lfr.m12),
+            m21: rows(&lfr.m21),
+            m22: rows(&lfr.m22),
+        }
+    }
+}
