@@ -17,6 +17,18 @@ fn realize(dataset: &Value, options: Value) -> StoredModel {
     run_realize(&dataset, &options, &NoMonitor).expect("model")
 }
 
+/// The common-pole model of possio_train.json with 8 states and its leave-one-Mach-out
+/// validation, built once for the tests that read it.
+fn eight_states() -> &'static StoredModel {
+    static MODEL: std::sync::OnceLock<StoredModel> = std::sync::OnceLock::new();
+    MODEL.get_or_init(|| {
+        realize(
+            &read_data("possio_train.json"),
+            json!({"parametric": {"method": "common_poles"}, "states": 8}),
+        )
+    })
+}
+
 /// The check data at sample `k` as a non-parametric dataset.
 fn check_at(k: usize) -> Value {
     let mut data = read_data("possio_check.json");
@@ -40,7 +52,8 @@ fn check_error(ss: &Value, k: usize) -> f64 {
 
 /// Issue 26's figure: with 8 and 12 states, within 1.5× of the oracle at Mach 0.15 and 0.52,
 /// every instance stable with exactly that many states; the table and the leave-one-Mach-out
-/// error are printed (--nocapture). Measured ratios: 1.18 and 1.47 with 8 states, 1.26 and
+/// error of the 8-state model are printed (--nocapture; the figure's arithmetic is checked in
+/// closed form below, the 12-state model is built without it). Measured ratios: 1.18 and 1.47 with 8 states, 1.26 and
 /// 0.74 with 12 (Mach 0.15, 0.52); before the Lawson reweighting of the joint fit, 1.95 and
 /// 2.13, 2.11 and 1.30.
 #[test]
@@ -50,10 +63,17 @@ fn common_poles_are_within_one_and_a_half_of_the_oracle_at_the_check_mach_number
     let mut table = Vec::new();
     for states in [8usize, 12] {
         let clock = std::time::Instant::now();
-        let model = realize(
-            &train,
-            json!({"parametric": {"method": "common_poles"}, "states": states}),
-        );
+        let built_here;
+        let model = if states == 8 {
+            eight_states()
+        } else {
+            built_here = realize(
+                &train,
+                json!({"parametric": {"method": "common_poles"}, "states": states,
+                       "validation": false}),
+            );
+            &built_here
+        };
         let built = clock.elapsed();
         let quality = model.quality_json().expect("quality");
         let held_out = quality["validation_error"]["value"].as_f64();
@@ -62,7 +82,9 @@ fn common_poles_are_within_one_and_a_half_of_the_oracle_at_the_check_mach_number
              leave-one-Mach-out {held_out:?} ({})",
             quality["normalized_error"], quality["validation_error"]["method"]
         );
-        assert!(held_out.is_some_and(f64::is_finite), "{quality}");
+        if states == 8 {
+            assert!(held_out.is_some_and(f64::is_finite), "{quality}");
+        }
         for k in 0..2 {
             let mach = check["samples"][k]["mach"].as_f64().unwrap();
             let clock = std::time::Instant::now();
@@ -105,14 +127,24 @@ fn common_poles_are_within_one_and_a_half_of_the_oracle_at_the_check_mach_number
     }
 }
 
+/// The common-pole leave-one-Mach-out error in closed form (`one_pole_over_mach`): the joint
+/// fit finds the one pole exactly and each Mach's residue r(M) by least squares, and the
+/// model without Mach m interpolates the others' residues (Lagrange), so its error at M_m is
+/// the relative interpolation error there.
+#[test]
+fn the_common_pole_leave_one_mach_out_error_is_the_interpolation_error_of_the_residues() {
+    let data = one_pole_over_mach();
+    let model = realize(
+        &data.dataset,
+        json!({"parametric": {"method": "common_poles"}, "states": 1}),
+    );
+    data.check_held_out(&model.quality_json().expect("quality"));
+}
+
 /// 100 instances over the training range share the poles of the model, and all are stable.
 #[test]
 fn common_pole_instances_share_their_poles_over_the_mach_range() {
-    let train = read_data("possio_train.json");
-    let model = realize(
-        &train,
-        json!({"parametric": {"method": "common_poles"}, "states": 8, "validation": false}),
-    );
+    let model = eight_states();
     let sorted = |ss: &Value| {
         let mut p: Vec<f64> = poles_of(ss).iter().map(|p| p.re).collect();
         p.sort_by(f64::total_cmp);

@@ -7,13 +7,26 @@ use serde_json::{json, Value};
 
 use aerorom::contract::model::{run_realize, StoredModel};
 use aerorom::contract::options::parse_realize_options;
-use aerorom::numerics::parametric::lpv::Lpv;
+use aerorom::numerics::parametric::lpv::{self, Lpv};
 use aerorom::numerics::{Model, NoMonitor, StateSpace};
 
 fn build(options: Value) -> StoredModel {
     let dataset = load_dataset("possio_train.json");
     let options = parse_realize_options(Some(&options)).expect("valid options");
     run_realize(&dataset, &options, &NoMonitor).expect("parametric model")
+}
+
+/// The degree-18 LPV models with 8 and 12 states, built once for the tests that read them (the
+/// builds are most of their time; the local fits do not depend on the degree, so the degree-8
+/// models are made from these models' local fits by `lpv::from_local`).
+fn interpolating_models() -> &'static [(usize, StoredModel)] {
+    static MODELS: std::sync::OnceLock<Vec<(usize, StoredModel)>> = std::sync::OnceLock::new();
+    MODELS.get_or_init(|| {
+        [8, 12]
+            .into_iter()
+            .map(|states| (states, build(lpv_options(states, 18))))
+            .collect()
+    })
 }
 
 fn lpv_options(states: usize, degree: usize) -> Value {
@@ -120,9 +133,9 @@ fn at_the_training_mach_numbers_the_lpv_model_is_the_local_model() {
         .map(|k| train["samples"][k]["mach"].as_f64().unwrap())
         .collect();
     let grid = dense_grid(&train);
-    for states in [8, 12] {
-        let model = build(lpv_options(states, 18));
-        let lpv = lpv_of(&model);
+    for (states, model) in interpolating_models() {
+        let (states, model) = (*states, model);
+        let lpv = lpv_of(model);
         let sizes: Vec<f64> = grid
             .iter()
             .map(|&f| {
@@ -134,7 +147,7 @@ fn at_the_training_mach_numbers_the_lpv_model_is_the_local_model() {
             .collect();
         let (mut relative, mut in_ulps): (f64, f64) = (0.0, 0.0);
         for (k, &m) in mach.iter().enumerate() {
-            let instance = state_space(&model, m);
+            let instance = state_space(model, m);
             assert_eq!(instance["order"], states, "Mach {m}");
             let local = body(&lpv.local[k]);
             let got = responses(&instance, "reduced", &grid);
@@ -155,7 +168,11 @@ fn at_the_training_mach_numbers_the_lpv_model_is_the_local_model() {
 /// Issue 26's table: the LPV model's error at Mach 0.15 and 0.52 (possio_check.json, not in
 /// training) for 8 and 12 states and degrees 8 and 18, next to the global basis's (tolerance
 /// 1e-6, as `engine_parametric` builds it) and to the errors of the local fits, printed with
-/// --nocapture; 61 instances over the Mach range stable (poles of the returned A).
+/// --nocapture; 61 instances over the Mach range stable (poles of A). The degree-8 models are
+/// fitted to the degree-18 models' local fits (`lpv::from_local`: what a build with degree 8
+/// does after the same local fits, which do not depend on the degree), and the instances are
+/// the coefficients' Chebyshev sums (`Lpv::at`), which http_parametric checks are what
+/// `state-space?mach=` serves.
 ///
 /// The bound: a model over Mach earns its place between the training Mach numbers by doing
 /// better there than the nearest training Mach's own local model, used as it is (a table
@@ -178,10 +195,14 @@ fn at_the_check_mach_numbers_the_lpv_model_beats_the_nearest_local_model() {
         })
         .collect();
     let mut failures = Vec::new();
-    for states in [8usize, 12] {
-        for degree in [8usize, 18] {
-            let model = build(lpv_options(states, degree));
-            let lpv = lpv_of(&model);
+    for (states, model) in interpolating_models() {
+        let states = *states;
+        let interpolating = lpv_of(model);
+        let by_least_squares =
+            lpv::from_local(&mach, interpolating.local.clone(), 8).expect("degree 8");
+        for (degree, lpv) in [(8usize, by_least_squares), (18, interpolating)] {
+            // the state space at Mach m, as GET …/state-space?mach= serves it
+            let at = |m: f64| body(&lpv.at(m));
             for k in 0..2 {
                 let m = check["samples"][k]["mach"].as_f64().unwrap();
                 let above = mach.iter().position(|&t| t > m).expect("inside the range");
@@ -193,7 +214,7 @@ fn at_the_check_mach_numbers_the_lpv_model_beats_the_nearest_local_model() {
                     above
                 };
                 let lookup = error_against(&body(&lpv.local[nearest]), &check, k);
-                let error = error_against(&state_space(&model, m), &check, k);
+                let error = error_against(&at(m), &check, k);
                 println!(
                     "states {states:>2}  degree {degree:>2}  Mach {m:.2}  LPV {error:.3e}  \
                      global basis {:.3e}  local fits around it {around:.3e}  nearest local \
@@ -208,8 +229,8 @@ fn at_the_check_mach_numbers_the_lpv_model_beats_the_nearest_local_model() {
             }
             for i in 0..61 {
                 let m = 0.1 + 0.01 * i as f64;
-                let ss = state_space(&model, m);
-                assert_eq!(ss["order"], states, "Mach {m}");
+                let ss = at(m);
+                assert_eq!(matrix(&ss["A"]).len(), states, "Mach {m}");
                 assert!(
                     is_stable(&ss),
                     "{states} states, degree {degree}, Mach {m}: {:?}",
@@ -267,70 +288,18 @@ fn lpv_options_are_checked_naming_the_field() {
     );
 }
 
-/// Leave-one-Mach-out of an LPV model, computed here in closed form. H(s, M) = r(M)/(s + 1)
-/// with r(M) = 1/(1.3 − M) at 7 Chebyshev–Lobatto Mach numbers of [0.1, 0.7]: each
-/// one-state Loewner fit is exact, its consistent basis has b = 1 (unit input factor) and
+/// Leave-one-Mach-out of an LPV model, computed here in closed form (`one_pole_over_mach`):
+/// each one-state Loewner fit is exact, its consistent basis has b = 1 (unit input factor) and
 /// c = r(M), so the model of degree 5 built without Mach m has c(M) = the Lagrange
-/// interpolant L_m of r at the six others, and its normalized error (paper 001 eq. 53) at M_m
-/// is |L_m(M_m) − r(M_m)|/|r(M_m)| at every frequency. The reported figure is the worst over
-/// the five interior Mach numbers (the ends would be extrapolated); about 10⁻³ here, well
-/// above the fits' rounding.
+/// interpolant of r at the six others, and its normalized error at M_m is the relative
+/// interpolation error there.
 #[test]
 fn the_lpv_leave_one_mach_out_error_is_the_interpolation_error_of_the_residues() {
-    let nodes = 7;
-    let mach: Vec<f64> = (0..nodes)
-        .map(|k| 0.4 - 0.3 * (std::f64::consts::PI * k as f64 / (nodes - 1) as f64).cos())
-        .collect();
-    let r = |m: f64| 1.0 / (1.3 - m);
-    let omegas: Vec<f64> = (0..13).map(|k| 10f64.powf(-1.0 + k as f64 / 6.0)).collect();
-    let samples: Vec<Value> = mach
-        .iter()
-        .map(|&m| {
-            let part = |f: &dyn Fn(f64) -> f64| -> Value {
-                json!(omegas.iter().map(|&w| vec![vec![f(w)]]).collect::<Vec<_>>())
-            };
-            let re = part(&|w| r(m) / (1.0 + w * w));
-            let im = part(&|w| -r(m) * w / (1.0 + w * w));
-            json!({"mach": m, "re": re, "im": im})
-        })
-        .collect();
-    let dataset = json!({"name": "r(M)/(s + 1)", "frequency_unit": "rad/s", "frequencies": omegas,
-                         "parameter": "mach", "samples": samples});
-    let dataset = aerorom::contract::dataset::validate_dataset(&dataset).expect("dataset");
+    let data = one_pole_over_mach();
+    let dataset = aerorom::contract::dataset::validate_dataset(&data.dataset).expect("dataset");
     let options = json!({"parametric": {"method": "lpv", "degree": 6}, "states": 1,
                          "method": "loewner"});
     let options = parse_realize_options(Some(&options)).expect("options");
     let model = run_realize(&dataset, &options, &NoMonitor).expect("LPV model");
-
-    let lagrange_without = |left_out: usize| {
-        let x = mach[left_out];
-        (0..nodes)
-            .filter(|&j| j != left_out)
-            .map(|j| {
-                let basis: f64 = (0..nodes)
-                    .filter(|&i| i != j && i != left_out)
-                    .map(|i| (x - mach[i]) / (mach[j] - mach[i]))
-                    .product();
-                r(mach[j]) * basis
-            })
-            .sum::<f64>()
-    };
-    let expected = (1..nodes - 1)
-        .map(|m| (lagrange_without(m) - r(mach[m])).abs() / r(mach[m]))
-        .fold(0.0, f64::max);
-    let quality = model.quality_json().expect("quality");
-    let held_out = &quality["validation_error"];
-    let value = held_out["value"]
-        .as_f64()
-        .expect("a leave-one-Mach-out error");
-    println!("LPV leave-one-Mach-out {value:.6e}, interpolation error {expected:.6e}: {held_out}");
-    assert!(
-        expected > 1e-6,
-        "the check needs an error above rounding: {expected}"
-    );
-    assert!(
-        (value - expected).abs() <= 1e-6 * expected,
-        "{value} against {expected}"
-    );
-    assert_eq!(quality["stable"], true, "{quality}");
+    data.check_held_out(&model.quality_json().expect("quality"));
 }

@@ -454,3 +454,80 @@ pub fn assert_options_refused_at(options: &Value, field: &str) {
         problem.errors
     );
 }
+
+/// H(s, M) = r(M)/(s + 1), r(M) = 1/(1.3 − M), at 7 Chebyshev–Lobatto Mach numbers of
+/// [0.1, 0.7] and 13 frequencies (rad/s) from 0.1 to 10: a model over Mach whose one pole is
+/// exact at every Mach and whose residue is interpolated in Mach has, left out at interior node
+/// m, the normalized error (paper 001 eq. 53) |L_m(M_m) − r(M_m)|/|r(M_m)| at every frequency,
+/// L_m the Lagrange interpolant of r at the other six nodes. `expected_held_out` is the worst
+/// over the five interior nodes (the ends would be extrapolated): 4.18·10⁻⁴, well above the
+/// fits' rounding.
+pub struct OnePoleOverMach {
+    pub dataset: Value,
+    pub expected_held_out: f64,
+}
+
+pub fn one_pole_over_mach() -> OnePoleOverMach {
+    let nodes = 7;
+    let mach: Vec<f64> = (0..nodes)
+        .map(|k| 0.4 - 0.3 * (std::f64::consts::PI * k as f64 / (nodes - 1) as f64).cos())
+        .collect();
+    let r = |m: f64| 1.0 / (1.3 - m);
+    let omegas: Vec<f64> = (0..13).map(|k| 10f64.powf(-1.0 + k as f64 / 6.0)).collect();
+    let samples: Vec<Value> = mach
+        .iter()
+        .map(|&m| {
+            let part = |f: &dyn Fn(f64) -> f64| -> Value {
+                json!(omegas.iter().map(|&w| vec![vec![f(w)]]).collect::<Vec<_>>())
+            };
+            let re = part(&|w| r(m) / (1.0 + w * w));
+            let im = part(&|w| -r(m) * w / (1.0 + w * w));
+            json!({"mach": m, "re": re, "im": im})
+        })
+        .collect();
+    let dataset = json!({"name": "r(M)/(s + 1)", "frequency_unit": "rad/s",
+                         "frequencies": omegas, "parameter": "mach", "samples": samples});
+    let lagrange_without = |left_out: usize| {
+        let x = mach[left_out];
+        (0..nodes)
+            .filter(|&j| j != left_out)
+            .map(|j| {
+                let basis: f64 = (0..nodes)
+                    .filter(|&i| i != j && i != left_out)
+                    .map(|i| (x - mach[i]) / (mach[j] - mach[i]))
+                    .product();
+                r(mach[j]) * basis
+            })
+            .sum::<f64>()
+    };
+    let expected_held_out = (1..nodes - 1)
+        .map(|m| (lagrange_without(m) - r(mach[m])).abs() / r(mach[m]))
+        .fold(0.0, f64::max);
+    OnePoleOverMach {
+        dataset,
+        expected_held_out,
+    }
+}
+
+impl OnePoleOverMach {
+    /// The model's `quality` reports the expected leave-one-Mach-out error (to 10⁻⁶ relative)
+    /// and a stable model.
+    pub fn check_held_out(&self, quality: &Value) {
+        let expected = self.expected_held_out;
+        let held_out = &quality["validation_error"];
+        assert_eq!(held_out["method"], "leave_one_mach_out", "{quality}");
+        let value = held_out["value"]
+            .as_f64()
+            .expect("a leave-one-Mach-out error");
+        println!("leave-one-Mach-out {value:.6e}, interpolation error {expected:.6e}");
+        assert!(
+            expected > 1e-6,
+            "the check needs an error above rounding: {expected}"
+        );
+        assert!(
+            (value - expected).abs() <= 1e-6 * expected,
+            "{value} against {expected}"
+        );
+        assert_eq!(quality["stable"], true, "{quality}");
+    }
+}

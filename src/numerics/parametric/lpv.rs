@@ -66,8 +66,7 @@ pub fn build(
     }
     let local = local_fits(model, states, monitor)?;
     checkpoint(monitor, 0.4)?;
-    let family = consistent_basis(&local.models, &model.mach)?;
-    model.lpv = Some(fit(&model.mach, &family, degree, local.models.clone())?);
+    model.lpv = Some(from_local(&model.mach, local.models.clone(), degree)?);
     model.pole_count = Some(states);
     model.validation = if model.options.validate {
         let degree = degree.min(model.mach.len().saturating_sub(2));
@@ -78,6 +77,23 @@ pub fn build(
         None
     };
     Ok(())
+}
+
+/// The LPV model of `degree` through local models at `mach` (increasing): their consistent
+/// basis and the polynomials of every entry. The local models do not depend on the degree, so
+/// one set serves every degree.
+pub fn from_local(mach: &[f64], local: Vec<StateSpace>, degree: usize) -> Result<Lpv, Error> {
+    if degree >= mach.len() || local.len() != mach.len() {
+        return Err(Error::option(
+            "parametric.degree",
+            format!(
+                "must be less than the number of Mach numbers ({}), each with a local model",
+                mach.len()
+            ),
+        ));
+    }
+    let family = consistent_basis(&local, mach)?;
+    fit(mach, &family, degree, local)
 }
 
 /// The training Mach numbers' local models, and what refitting them without one Mach needs.
@@ -141,8 +157,7 @@ fn held_out_at(
             .collect(),
         None => others.iter().map(|&k| local.models[k].clone()).collect(),
     };
-    let family = consistent_basis(&models, &mach)?;
-    let lpv = fit(&mach, &family, degree, models)?;
+    let lpv = from_local(&mach, models, degree)?;
     let values = Evaluator::from_pole_residue(&lpv.instance(model.mach[m]).ode)
         .eval_imaginary_axis(&model.omegas)?;
     normalized_error(&model.samples[m], &values)
