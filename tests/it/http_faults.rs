@@ -22,6 +22,8 @@ async fn killed_process_job_is_claimed_again_and_succeeds() {
     assert_eq!(running["attempts"], 1);
 
     server.kill();
+    // the slow checkpoints kept the job running until the kill; the rerun need not wait
+    server.set_env("AEROROM_TEST_CHECKPOINT_DELAY_MS", "0");
     server.restart();
     // The dead process's lease expires within a second; the new process claims it again.
     let job = server.wait_job(&job_id, None, MINUTE).await;
@@ -185,8 +187,9 @@ async fn sigterm_releases_a_running_job_that_outlives_the_grace_period() {
     assert!(took < Duration::from_secs(10), "shutdown took {took:?}");
     assert!(server.log().contains("lease released"), "{}", server.log());
 
-    // Released, not abandoned: the next start runs it at once, and the interrupted attempt
-    // does not count.
+    // Released, not abandoned: the next start runs it at once (without the slow checkpoints
+    // that kept it running past the grace period), and the interrupted attempt does not count.
+    server.set_env("AEROROM_TEST_CHECKPOINT_DELAY_MS", "0");
     server.restart();
     let job = server.wait_job(&job_id, None, MINUTE).await;
     assert_eq!(job["status"], "succeeded", "{job}");

@@ -63,6 +63,12 @@ impl Server {
         server
     }
 
+    /// Changes one `AEROROM_*` setting for the next `restart`.
+    pub fn set_env(&mut self, key: &str, value: &str) {
+        self.env.retain(|(k, _)| k != key);
+        self.env.push((key.to_string(), value.to_string()));
+    }
+
     /// Starts the process again on the same store (after `kill` or `terminate`).
     pub fn restart(&mut self) {
         assert!(self.child.is_none(), "stop the server before restarting it");
