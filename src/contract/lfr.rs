@@ -10,20 +10,22 @@ use crate::contract::names;
 use crate::contract::typed::rows;
 use crate::numerics::parametric::lfr::Lfr;
 
-/// One power of x in Δ: `power` repeated blocks of x·I of size `rank` (a chain).
+/// A chain of Δ: `length` blocks x·I of `size` rows each, each block's input the previous
+/// block's output (so the k-th block's output is xᵏ times the chain's input); it takes
+/// length·size consecutive rows of Δ.
 #[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct LfrBlock {
-    /// j: the chain realizes xʲ·Pⱼ
-    pub power: u64,
-    /// rⱼ, the rank of Pⱼ: the chain takes j·rⱼ rows of Δ
-    pub rank: u64,
+pub struct LfrChain {
+    pub length: u64,
+    pub size: u64,
 }
 
 /// S(x) = M11 + M12·Δ·(I − M22·Δ)⁻¹·M21 with Δ = x·I (`delta_size` rows), x = (mach −
 /// centre)/half_width. S is the system matrix [[A, B, 0, 0], [C, D, D1, D2]] (order + outputs
 /// rows, order + 3·inputs columns: it maps (state, u, s·u, s²·u) to (ds/dt of the state, y)),
 /// the LPV model of `GET /v1/models/{id}/lpv` to rounding: its Chebyshev polynomials turned
-/// into powers of x, each power's matrix factored by its SVD.
+/// into powers of x Σⱼ Pⱼxʲ, realized either with one chain per power j of the rank of Pⱼ
+/// (paper 003's generalized Morton method, each Pⱼ factored by its SVD) or with one chain of
+/// length d shared by every power on the smaller side of S, whichever Δ is smaller.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct LfrModel {
     pub model_id: String,
@@ -37,10 +39,10 @@ pub struct LfrModel {
     /// [lo, hi]: the training range, where the LPV model holds
     pub mach_range: [f64; 2],
     pub variable: LpvVariable,
-    /// the size of Δ: Σ power·rank over `blocks`
+    /// the size of Δ: Σ length·size over `chains`
     pub delta_size: u64,
-    /// Δ's rows in order, chain by chain (each chain's first `rank` rows first)
-    pub blocks: Vec<LfrBlock>,
+    /// Δ's rows in order, chain by chain
+    pub chains: Vec<LfrChain>,
     #[serde(rename = "M11")]
     pub m11: Vec<Vec<f64>>,
     #[serde(rename = "M12")]
@@ -73,12 +75,12 @@ impl LfrModel {
             mach_range: context.mach_range,
             variable: context.variable,
             delta_size: lfr.delta_size() as u64,
-            blocks: lfr
-                .blocks
+            chains: lfr
+                .chains
                 .iter()
-                .map(|&(power, rank)| LfrBlock {
-                    power: power as u64,
-                    rank: rank as u64,
+                .map(|&(length, size)| LfrChain {
+                    length: length as u64,
+                    size: size as u64,
                 })
                 .collect(),
             m11: rows(&lfr.m11),

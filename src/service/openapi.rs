@@ -57,7 +57,7 @@ use crate::service::schema;
         crate::contract::quality::DiscretizationGrid, crate::contract::quality::LoewnerDiscretization, crate::contract::quality::DiscretizationStageSeconds,
         models::BinaryFile, crate::plots::PlotKind,
         crate::contract::lpv::LpvModel, crate::contract::lpv::LpvTerm,
-        crate::contract::lfr::LfrModel, crate::contract::lfr::LfrBlock,
+        crate::contract::lfr::LfrModel, crate::contract::lfr::LfrChain,
         crate::contract::lpv::LpvVariable, crate::contract::lpv::PolynomialBasis,
     )),
     modifiers(&Security, &Guards, &QuotaMembers),

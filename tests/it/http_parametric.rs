@@ -338,12 +338,12 @@ async fn check_lfr(server: &Server, model_id: &str, chebyshev_terms: &[Vec<Vec<f
         matrix(&lfr["M22"]),
     );
     let size = lfr["delta_size"].as_u64().expect("delta_size") as usize;
-    let blocks = lfr["blocks"].as_array().expect("blocks");
-    let rows_of_delta: u64 = blocks
+    let chains = lfr["chains"].as_array().expect("chains");
+    let rows_of_delta: u64 = chains
         .iter()
-        .map(|b| b["power"].as_u64().unwrap() * b["rank"].as_u64().unwrap())
+        .map(|c| c["length"].as_u64().unwrap() * c["size"].as_u64().unwrap())
         .sum();
-    assert_eq!(rows_of_delta as usize, size, "{blocks:?}");
+    assert_eq!(rows_of_delta as usize, size, "{chains:?}");
     assert_eq!((m22.len(), m21.len(), m12[0].len()), (size, size, size));
     for (i, row) in m22.iter().enumerate() {
         assert!(

@@ -6,8 +6,12 @@
 //! (|x| ≤ 1 on the training range, where the monomial sum loses at most Σⱼ|tᵢⱼ| ≤ (1 + √2)ᵈ
 //! roundings of the Chebyshev one). Each Pⱼ, j ≥ 1, of rank rⱼ is factored Pⱼ = RⱼLⱼ by its SVD
 //! (Rⱼ = UΣ^½, Lⱼ = Σ^½Vᵀ, singular values at rounding size of S dropped), and xʲLⱼξ is a
-//! chain of j blocks of Δ: w₁ = x·Lⱼξ, wₖ = x·wₖ₋₁, Pⱼxʲξ = Rⱼwⱼ. Δ has Σⱼ j·rⱼ rows; M₂₂ is
-//! the chains' shifts, nilpotent, so I − M₂₂Δ is invertible at every x.
+//! chain of j blocks of Δ: w₁ = x·Lⱼξ, wₖ = x·wₖ₋₁, Pⱼxʲξ = Rⱼwⱼ. Δ has Σⱼ j·rⱼ rows.
+//! Where the coefficients have nearly full rank that grows as d² while one chain shared by
+//! every power — wₖ = xᵏξ, S(x)ξ = P₀ξ + Σₖ Pₖwₖ, the Horner-like form — takes d·c rows, c the
+//! smaller of S's two sizes (the chain runs on S's columns, or on its rows through the
+//! transposed LFR): the smaller of the two is returned. Either way M₂₂ is the chains' shifts,
+//! strictly lower triangular, so I − M₂₂Δ is invertible at every x.
 
 use faer::prelude::Solve;
 use faer::Mat;
@@ -19,9 +23,9 @@ use crate::numerics::Error;
 /// S(x) = M₁₁ + M₁₂Δ(I − M₂₂Δ)⁻¹M₂₁ with Δ = x·I, x the LPV model's variable.
 #[derive(Debug, Clone)]
 pub struct Lfr {
-    /// one block per power xʲ with a nonzero coefficient: (j, rⱼ), in the order of Δ's rows
-    /// (block j takes j·rⱼ of them, its chain's first rⱼ rows first)
-    pub blocks: Vec<(usize, usize)>,
+    /// Δ's chains in the order of its rows: (length, size), each taking length·size rows,
+    /// `length` blocks x·I of `size` rows, each block's input the previous block's output
+    pub chains: Vec<(usize, usize)>,
     pub m11: Mat<f64>,
     pub m12: Mat<f64>,
     pub m21: Mat<f64>,
@@ -68,13 +72,29 @@ pub fn system_matrix(ss: &StateSpace) -> Mat<f64> {
     })
 }
 
-/// The LFR of an LPV model's system matrix in its variable x.
+/// The LFR of an LPV model's system matrix in its variable x: the generalized Morton form
+/// or the shared chain, whichever has the smaller Δ.
 pub fn lfr(lpv: &Lpv) -> Lfr {
     let chebyshev: Vec<Mat<f64>> = lpv.terms.iter().map(system_matrix).collect();
     let monomial = to_monomials(&chebyshev);
     let (rows, cols) = (monomial[0].nrows(), monomial[0].ncols());
     let scale: f64 = monomial.iter().map(|p| p.norm_l2()).sum();
     let cutoff = f64::EPSILON * rows.max(cols) as f64 * scale;
+    let morton = morton(&monomial, cutoff);
+    let highest = (1..monomial.len())
+        .rev()
+        .find(|&j| monomial[j].norm_l2() > cutoff)
+        .unwrap_or(0);
+    if highest * rows.min(cols) < morton.delta_size() {
+        shared_chain(&monomial[..=highest])
+    } else {
+        morton
+    }
+}
+
+/// Paper 003's generalized Morton form: per power j a chain of j blocks of the rank of Pⱼ.
+fn morton(monomial: &[Mat<f64>], cutoff: f64) -> Lfr {
+    let (rows, cols) = (monomial[0].nrows(), monomial[0].ncols());
     let factors: Vec<(usize, Mat<f64>, Mat<f64>)> = monomial
         .iter()
         .enumerate()
@@ -88,7 +108,7 @@ pub fn lfr(lpv: &Lpv) -> Lfr {
     let mut m12 = Mat::<f64>::zeros(rows, size);
     let mut m21 = Mat::<f64>::zeros(size, cols);
     let mut m22 = Mat::<f64>::zeros(size, size);
-    let mut blocks = Vec::with_capacity(factors.len());
+    let mut chains = Vec::with_capacity(factors.len());
     let mut start = 0;
     for (power, right, left) in &factors {
         let rank = right.ncols();
@@ -96,23 +116,70 @@ pub fn lfr(lpv: &Lpv) -> Lfr {
         m21.as_mut()
             .submatrix_mut(start, 0, rank, cols)
             .copy_from(left);
-        for k in 1..*power {
-            for i in 0..rank {
-                m22[(start + k * rank + i, start + (k - 1) * rank + i)] = 1.0;
-            }
-        }
+        shift(&mut m22, start, *power, rank);
         m12.as_mut()
             .submatrix_mut(0, start + (power - 1) * rank, rows, rank)
             .copy_from(right);
-        blocks.push((*power, rank));
+        chains.push((*power, rank));
         start += power * rank;
     }
     Lfr {
-        blocks,
+        chains,
         m11: monomial[0].clone(),
         m12,
         m21,
         m22,
+    }
+}
+
+/// Block k of a chain at row `start` takes block k − 1's output: M₂₂'s sub-diagonal identities.
+fn shift(m22: &mut Mat<f64>, start: usize, length: usize, size: usize) {
+    for k in 1..length {
+        for i in 0..size {
+            m22[(start + k * size + i, start + (k - 1) * size + i)] = 1.0;
+        }
+    }
+}
+
+/// One chain for every power: w₁ = xξ, wₖ = x·wₖ₋₁ = xᵏξ, S(x)ξ = P₀ξ + Σₖ Pₖwₖ — on S's
+/// columns, or, when S has fewer rows, on the rows of Sᵀ = Σ Pₖᵀxᵏ and transposed back.
+fn shared_chain(monomial: &[Mat<f64>]) -> Lfr {
+    let (rows, cols) = (monomial[0].nrows(), monomial[0].ncols());
+    if rows < cols {
+        let transposed: Vec<Mat<f64>> = monomial.iter().map(|p| p.transpose().to_owned()).collect();
+        return transposed_lfr(&shared_chain(&transposed));
+    }
+    let degree = monomial.len() - 1;
+    let size = degree * cols;
+    let mut m12 = Mat::<f64>::zeros(rows, size);
+    for (k, p) in monomial.iter().enumerate().skip(1) {
+        m12.as_mut()
+            .submatrix_mut(0, (k - 1) * cols, rows, cols)
+            .copy_from(p);
+    }
+    let m21 = Mat::from_fn(size, cols, |i, j| f64::from(u8::from(i == j)));
+    let mut m22 = Mat::<f64>::zeros(size, size);
+    shift(&mut m22, 0, degree, cols);
+    Lfr {
+        chains: vec![(degree, cols)],
+        m11: monomial[0].clone(),
+        m12,
+        m21,
+        m22,
+    }
+}
+
+/// The LFR of Sᵀ from that of S: with Δ = x·I, Sᵀ = M₁₁ᵀ + M₂₁ᵀΔ(I − M₂₂ᵀΔ)⁻¹M₁₂ᵀ, and Δ's rows
+/// reversed (J, the reversal) so that J·M₂₂ᵀ·J stays strictly lower triangular.
+fn transposed_lfr(lfr: &Lfr) -> Lfr {
+    let size = lfr.delta_size();
+    let reversed = |i: usize| size - 1 - i;
+    Lfr {
+        chains: lfr.chains.iter().rev().copied().collect(),
+        m11: lfr.m11.transpose().to_owned(),
+        m12: Mat::from_fn(lfr.m21.ncols(), size, |i, k| lfr.m21[(reversed(k), i)]),
+        m21: Mat::from_fn(size, lfr.m12.nrows(), |k, j| lfr.m12[(j, reversed(k))]),
+        m22: Mat::from_fn(size, size, |i, k| lfr.m22[(reversed(k), reversed(i))]),
     }
 }
 
@@ -221,12 +288,13 @@ mod tests {
     /// of [−1, 1], and its Δ has the sizes the ranks give. With T₅ = 16x⁵ − 20x³ + 5x,
     /// T₄ = 8x⁴ − 8x² + 1, T₃ = 4x³ − 3x: x⁵ comes from the rank-one T₅ term alone (rank 1),
     /// x⁴ from the zero T₄ (absent), x³ from T₃ and T₅ (rank 2), x² from T₂ (rank 6, the rows
-    /// of S) and x from T₁, T₃, T₅ (rank 6): Δ has 6·1 + 6·2 + 2·3 + 1·5 = 29 rows.
+    /// of S) and x from T₁, T₃, T₅ (rank 6): Δ has 6·1 + 6·2 + 2·3 + 1·5 = 29 rows, one fewer
+    /// than the shared chain's 5·6.
     #[test]
     fn the_lfr_reproduces_the_polynomial_matrices() {
         let lpv = random_lpv();
         let lfr = lfr(&lpv);
-        assert_eq!(lfr.blocks, vec![(1, 6), (2, 6), (3, 2), (5, 1)]);
+        assert_eq!(lfr.chains, vec![(1, 6), (2, 6), (3, 2), (5, 1)]);
         assert_eq!(lfr.delta_size(), 29);
         for x in [-1.0, -0.37, 0.0, 0.5, 1.0] {
             let direct = system_matrix(&lpv.at(lpv.centre + lpv.half_width * x));
@@ -281,11 +349,56 @@ mod tests {
             local: Vec::new(),
         };
         let lfr = lfr(&lpv);
-        assert_eq!(lfr.blocks, vec![(2, 1)]);
+        assert_eq!(lfr.chains, vec![(2, 1)]);
         for x in [-0.8, 0.3, 1.0] {
             let expected = &base + &rank_one * faer::Scale(x * x);
             let error = (&expected - &lfr.evaluate(x).unwrap()).norm_max();
             assert!(error < 1e-14 * expected.norm_max(), "{error:e}");
+        }
+    }
+
+    /// Full-rank coefficients: the Morton form of degree 3 would take (1 + 2 + 3)·6 = 36 rows
+    /// of Δ, the shared chain on the 6 rows of S (fewer than its 13 columns: the transposed
+    /// construction) 3·6 = 18; M₂₂ strictly lower triangular, and the Chebyshev sum reproduced.
+    #[test]
+    fn full_rank_coefficients_share_one_chain() {
+        let mut lpv = random_lpv();
+        lpv.terms.truncate(4);
+        lpv.degree = 3;
+        let lfr = lfr(&lpv);
+        assert_eq!(lfr.chains, vec![(3, 6)]);
+        assert_eq!(lfr.delta_size(), 18);
+        for i in 0..18 {
+            for k in i..18 {
+                assert_eq!(lfr.m22[(i, k)], 0.0, "M22[{i}][{k}]");
+            }
+        }
+        for x in [-1.0, -0.2, 0.7, 1.0] {
+            let direct = system_matrix(&lpv.at(lpv.centre + lpv.half_width * x));
+            let error = (&direct - &lfr.evaluate(x).unwrap()).norm_max();
+            assert!(error < 1e-12 * direct.norm_max(), "x = {x}: {error:e}");
+        }
+    }
+
+    /// The shared chain on the columns (more rows than columns): Σₖ Pₖxᵏ of random Pₖ.
+    #[test]
+    fn the_shared_chain_runs_on_the_smaller_side() {
+        let mut rng = Rng::new(11);
+        for (rows, cols) in [(7, 3), (3, 7)] {
+            let monomial: Vec<Mat<f64>> = (0..4).map(|_| random(&mut rng, rows, cols)).collect();
+            let lfr = shared_chain(&monomial);
+            assert_eq!(lfr.chains, vec![(3, rows.min(cols))]);
+            for x in [-0.9f64, 0.4] {
+                let mut direct = Mat::<f64>::zeros(rows, cols);
+                for (k, p) in monomial.iter().enumerate() {
+                    direct += p * faer::Scale(x.powi(k as i32));
+                }
+                let error = (&direct - &lfr.evaluate(x).unwrap()).norm_max();
+                assert!(
+                    error < 1e-13 * direct.norm_max(),
+                    "{rows}×{cols}, x = {x}: {error:e}"
+                );
+            }
         }
     }
 }

@@ -325,8 +325,9 @@ pub async fn lpv(
     summary = "An LPV model as a linear fractional representation",
     description = "The system matrix S(x) = [[A, B, 0, 0], [C, D, D1, D2]] of an LPV model \
         (GET /v1/models/{id}/lpv) as M11 + M12·Δ·(I − M22·Δ)⁻¹·M21 with Δ = x·I, \
-        x = (M − centre)/half_width: paper 003's generalized Morton method, one chain of \
-        blocks of x per power of x, each of the rank of that power's coefficient matrix.",
+        x = (M − centre)/half_width: paper 003's generalized Morton method (one chain of \
+        blocks of x per power of x, each of the rank of that power's coefficient matrix) or \
+        one chain shared by every power, whichever Δ is smaller.",
     params(("id" = String, Path, description = "model id")),
     responses(
         (status = 200, body = LfrModel),
