@@ -51,7 +51,8 @@ pub struct Quality {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub per_mach: Option<Vec<PerMach>>,
     /// What was changed in the data to make them usable (e.g. imaginary parts at s = 0 of
-    /// rounding size set to zero), in words; absent when nothing was.
+    /// rounding size set to zero), or what the model's figures do not show (an LPV model
+    /// unstable between its training Mach numbers), in words; absent when nothing was.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub warnings: Option<Vec<String>>,
     /// States of the returned model (non-parametric models).
@@ -89,7 +90,8 @@ pub struct ValidationError {
     pub standard_error: f64,
     /// `leave_one_out` (each interior frequency once, up to 40 of them),
     /// `interleaved_folds` (every tenth interior frequency together, 10 refits) or, for a
-    /// common-pole parametric model, `leave_one_mach_out` (each interior training Mach once).
+    /// common-pole or LPV parametric model, `leave_one_mach_out` (each interior training Mach
+    /// once).
     pub method: String,
     pub refits: usize,
     /// Frequencies left out in all.

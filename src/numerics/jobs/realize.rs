@@ -142,8 +142,8 @@ fn unstable_between(lpv: &crate::numerics::parametric::lpv::Lpv) -> Option<Strin
 }
 
 /// The worst training-Mach figures, with the error at each.
-/// A common-pole or LPV model adds its number of states (and the former the
-/// leave-one-Mach-out error).
+/// A common-pole or LPV model adds its number of states and its leave-one-Mach-out error; an
+/// LPV model unstable between the training Mach numbers is not `stable`, with a warning.
 fn parametric_quality(model: &ParametricModel) -> Quality {
     let worst =
         |f: fn(&parametric::TrainingFit) -> f64| model.per_mach.iter().map(f).fold(0.0, f64::max);
