@@ -5,7 +5,7 @@
 use serde::Serialize;
 use utoipa::ToSchema;
 
-use crate::contract::lpv::LpvVariable;
+use crate::contract::lpv::{LpvModel, LpvVariable};
 use crate::contract::names;
 use crate::contract::typed::rows;
 use crate::numerics::parametric::lfr::Lfr;
@@ -53,27 +53,17 @@ pub struct LfrModel {
     pub m22: Vec<Vec<f64>>,
 }
 
-/// What the body needs besides the LFR.
-pub struct LfrContext<'a> {
-    pub model_id: &'a str,
-    pub frequency_unit: names::FrequencyUnit,
-    pub inputs: Option<Vec<String>>,
-    pub outputs: Option<Vec<String>>,
-    pub order: usize,
-    pub mach_range: [f64; 2],
-    pub variable: LpvVariable,
-}
-
 impl LfrModel {
-    pub fn new(lfr: &Lfr, context: LfrContext<'_>) -> LfrModel {
+    /// The LFR with the description of the model it represents (the LPV body's header).
+    pub fn new(lpv: LpvModel, lfr: &Lfr) -> LfrModel {
         LfrModel {
-            model_id: context.model_id.to_string(),
-            frequency_unit: context.frequency_unit,
-            inputs: context.inputs,
-            outputs: context.outputs,
-            order: context.order as u64,
-            mach_range: context.mach_range,
-            variable: context.variable,
+            model_id: lpv.model_id,
+            frequency_unit: lpv.frequency_unit,
+            inputs: lpv.inputs,
+            outputs: lpv.outputs,
+            order: lpv.order,
+            mach_range: lpv.mach_range,
+            variable: lpv.variable,
             delta_size: lfr.delta_size() as u64,
             chains: lfr
                 .chains

@@ -8,8 +8,8 @@ use serde_json::Value;
 
 use crate::contract::dataset::Dataset;
 use crate::contract::instance::Instance;
-use crate::contract::lfr::{LfrContext, LfrModel};
-use crate::contract::lpv::{LpvContext, LpvModel, LpvVariable};
+use crate::contract::lfr::LfrModel;
+use crate::contract::lpv::{LpvContext, LpvModel};
 use crate::contract::options::{parse_realize_options, resolved_options_json, RealizeOptions};
 use crate::contract::quality::quality_json;
 use crate::contract::Problem;
@@ -321,26 +321,9 @@ impl StoredModel {
 
     /// An LPV model as a linear fractional representation (`GET /v1/models/{id}/lfr`).
     pub fn lfr(&self, model_id: &str) -> Result<LfrModel, Problem> {
-        let (set, range) = self.lpv_set(model_id, "linear fractional representations")?;
+        let (set, _) = self.lpv_set(model_id, "linear fractional representations")?;
         let lpv = set.to_engine()?;
-        let unit = FrequencyUnit::parse(&self.frequency_unit).ok_or_else(|| {
-            Problem::new(500, "corrupt model", "unknown frequency unit".to_string())
-        })?;
-        Ok(LfrModel::new(
-            &lfr(&lpv),
-            LfrContext {
-                model_id,
-                frequency_unit: unit.into(),
-                inputs: self.inputs.clone(),
-                outputs: self.outputs.clone(),
-                order: lpv.terms.first().map_or(0, StateSpace::order),
-                mach_range: range,
-                variable: LpvVariable {
-                    centre: lpv.centre,
-                    half_width: lpv.half_width,
-                },
-            },
-        ))
+        Ok(LfrModel::new(self.lpv(model_id)?, &lfr(&lpv)))
     }
 
     /// One realization of this model at `mach` in `form` (default: the built form).
