@@ -222,10 +222,26 @@ pub fn loewner_driven(
     let nyquist = std::f64::consts::PI / h;
     let mut omegas = sample_frequencies(h, method.points);
     let check = sample_frequencies(h, MIN_GRID_POINTS);
-    let seed = discrete_poles_in_w(continuous_poles, h);
+    // the first fit searches from the holds' poles and the data's own starts; each round after
+    // it adds a few samples between the old ones and continues from the fit before (a full
+    // search per round cost as much again each time, and on the reduced flexible300 and
+    // random40 models the continued start was the one that won the full search)
+    let mut seed = discrete_poles_in_w(continuous_poles, h);
+    let mut search = Search::Thorough;
     let mut best: Option<(f64, ProperModel)> = None;
     for _ in 0..=REFINEMENT_ROUNDS {
-        let model = fit_once(continuous, h, &omegas, method, size, &seed, monitor)?;
+        let (model, poles) = fit_once(
+            continuous,
+            h,
+            &omegas,
+            method,
+            size,
+            (search, &seed),
+            monitor,
+        )?;
+        if !poles.is_empty() {
+            (seed, search) = (poles, Search::Continued);
+        }
         let discrete = Evaluator::from_state_space(&model.clone().into_state_space());
         let curve = error_curve(continuous, &discrete, h, &check)?;
         let between = curve.iter().copied().fold(0.0, f64::max);
@@ -312,38 +328,33 @@ fn discrete_poles_in_w(continuous_poles: &[c64], h: f64) -> Vec<c64> {
         .collect()
 }
 
-/// One fit on the samples `omegas`.
+/// One fit on the samples `omegas`, from the `states` fit's search and seed: the model, and
+/// the poles in w of a `states` fit (the next round's seed; none for an `order`).
 fn fit_once(
     continuous: &Evaluator,
     h: f64,
     omegas: &[f64],
     method: &LoewnerDriven,
     size: LoewnerSize,
-    seed: &[c64],
+    (search, seed): (Search, &[c64]),
     monitor: &dyn Monitor,
-) -> Result<ProperModel, Error> {
+) -> Result<(ProperModel, Vec<c64>), Error> {
     let flipped = nyquist_at_zero(size);
     let (data, weights) = bilinear_data(continuous, h, omegas, flipped)?;
     let options = realize_options(method, size);
-    let g = match size {
+    let (g, poles) = match size {
         LoewnerSize::States(n) => {
             // |R(iω_k)|·‖K_d − R⁻¹K‖ = ‖R·K_d − K‖: the minimax fit of these weighted
             // residuals is the minimum of eq. (36) over the samples
-            let fit = fit_states_seeded(
-                &data,
-                Some(&weights),
-                n,
-                &options,
-                Search::Thorough,
-                seed,
-                monitor,
-            )?;
-            without_infinite_poles(fit.model, h).to_state_space()
+            let fit = fit_states_seeded(&data, Some(&weights), n, &options, search, seed, monitor)?;
+            let poles = fit.model.poles();
+            (without_infinite_poles(fit.model, h).to_state_space(), poles)
         }
-        LoewnerSize::Order(_) => {
+        LoewnerSize::Order(_) => (
             without_infinite_poles(realize_selected(&data, &options, monitor)?.ode, h)
-                .to_state_space()
-        }
+                .to_state_space(),
+            Vec::new(),
+        ),
     };
     let polynomial = [&g.d1, &g.d2]
         .iter()
@@ -363,13 +374,14 @@ fn fit_once(
         2.0 / h,
     )?;
     if !flipped {
-        return Ok(tustin);
+        return Ok((tustin, poles));
     }
     // K_d(z) = T(−z) for the Tustin image T = (A, B, C, D): (−A, B, −C, D)
-    Ok(ProperModel {
+    let model = ProperModel {
         a: -&tustin.a,
         b: tustin.b,
         c: -&tustin.c,
         d: tustin.d,
-    })
+    };
+    Ok((model, poles))
 }

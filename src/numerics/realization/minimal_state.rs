@@ -25,6 +25,7 @@ use crate::numerics::realization::pole_refinement::{
 };
 use crate::numerics::realization::residue_fit::FitSet;
 use crate::numerics::realization::roger::{roger, RogerOptions};
+use crate::numerics::threads::map_parallel;
 use crate::numerics::{Error, Form, Monitor, NoMonitor};
 
 /// Alternations of the two linear steps before the joint refinement: enough to make the
@@ -47,10 +48,15 @@ const PATH_ITERATIONS: [usize; 6] = [0, 1, 2, 4, 8, 16];
 /// held-out fold, so it takes the quick search; a model that is returned (and its own
 /// held-out error) takes the thorough one, which on sparse data adds Karpel's minimum-state
 /// fit with optimized lags as a start: several times the cost of the others together.
+///
+/// `Continued` starts from the seed alone: a continuation of a fit of nearly the same data (a
+/// refinement round that added a few samples between the old ones), whose poles are where the
+/// new minimum is; without a seed it is the quick search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Search {
     Quick,
     Thorough,
+    Continued,
 }
 
 /// A model with exactly `states` states and its weighted fit cost, in the data's variable.
@@ -205,7 +211,6 @@ fn fit_states_in(
     }
     check_determined(&prepared, states, options.polynomial_degree)?;
     let mut singular_values = Vec::new();
-    let optimize_lags = search == Search::Thorough && prepared.sparse;
     let seed = seeded_poles(seed, prepared.scale, states, &prepared.omegas);
     let grown = least_squares_fit(
         &prepared,
@@ -213,7 +218,7 @@ fn fit_states_in(
         options,
         &mut singular_values,
         monitor,
-        optimize_lags,
+        search,
         &seed,
         cache,
     )?;
@@ -282,46 +287,68 @@ fn least_squares_fit(
     options: &RealizeOptions,
     singular_values: &mut Vec<f64>,
     monitor: &dyn Monitor,
-    optimize_lags: bool,
+    search: Search,
     seed: &PoleSet,
     cache: Option<&FitCache>,
 ) -> Result<LeastSquaresFit, Error> {
+    let optimize_lags = search == Search::Thorough && prepared.sparse;
     let data = prepared.weighted();
-    let (mut starts, loewner_values) = starts(prepared, states, options, cache)?;
-    if !seed.is_empty() {
-        let poles = seed;
-        let (n_y, n_u) = shape(&prepared.values);
-        let degree = options.polynomial_degree;
-        starts.push(with_residues(poles.clone(), prepared, n_y, n_u, degree));
-    }
-    if singular_values.is_empty() {
-        *singular_values = loewner_values;
-    }
     let degree = options.polynomial_degree;
-    let karpel = minimum_state_start(prepared, states, degree, optimize_lags, monitor)?;
-    let karpel_index = karpel.is_some().then_some(starts.len());
-    starts.extend(karpel);
-    let roger = roger_start(prepared, states, degree);
-    let roger_index = roger.is_some().then_some(starts.len());
-    starts.extend(roger);
-    let mut refined = Vec::with_capacity(starts.len());
+    let (n_y, n_u) = shape(&prepared.values);
+    let seeded =
+        (!seed.is_empty()).then(|| with_residues(seed.clone(), prepared, n_y, n_u, degree));
+    let (starts, karpel_index, roger_index) = match seeded {
+        Some(start) if search == Search::Continued => (vec![start], None, None),
+        seeded => {
+            let (mut starts, loewner_values) = starts(prepared, states, options, cache)?;
+            starts.extend(seeded);
+            if singular_values.is_empty() {
+                *singular_values = loewner_values;
+            }
+            let karpel = minimum_state_start(prepared, states, degree, optimize_lags, monitor)?;
+            let karpel_index = karpel.is_some().then_some(starts.len());
+            starts.extend(karpel);
+            let roger = roger_start(prepared, states, degree);
+            let roger_index = roger.is_some().then_some(starts.len());
+            starts.extend(roger);
+            (starts, karpel_index, roger_index)
+        }
+    };
+    // the starts are independent: refined side by side within the thread budget (inside a
+    // sweep's parallel folds the budget is one, and they run one after the other as before);
+    // the workers only see cancellation, progress is reported here as the starts come back
+    checkpoint(monitor, 0.0)?;
+    let cancel = CancelOnly(monitor);
+    let indexed: Vec<(usize, RankOneModel)> = starts.into_iter().enumerate().collect();
+    let outcomes = map_parallel(
+        &indexed,
+        |(n, start)| {
+            check_cancelled(&cancel)?;
+            let consistent = alternate(start.clone(), &data, &cancel)?;
+            let incumbent = [karpel_index, roger_index].contains(&Some(*n));
+            let snapshots = if incumbent {
+                path_iterations(options)
+            } else {
+                Vec::new()
+            };
+            let (model, path) =
+                refine_path(consistent, &data, START_ITERATIONS, &snapshots, &cancel)?;
+            let path: Vec<RankOneModel> = path
+                .into_iter()
+                .take_while(|m| data.cost(m).is_finite())
+                .collect();
+            Ok((model, path))
+        },
+        || {
+            Err(Error::NoConvergence(
+                "the refinement of a start (it panicked)",
+            ))
+        },
+    );
+    let mut refined = Vec::with_capacity(outcomes.len());
     let (mut minimum_state_path, mut roger_path) = (Vec::new(), Vec::new());
-    let count = starts.len();
-    for (n, start) in starts.into_iter().enumerate() {
-        check_cancelled(monitor)?;
-        checkpoint(monitor, n as f64 / count as f64)?;
-        let consistent = alternate(start, &data, monitor)?;
-        let incumbent = [karpel_index, roger_index].contains(&Some(n));
-        let snapshots = if incumbent {
-            path_iterations(options)
-        } else {
-            Vec::new()
-        };
-        let (model, path) = refine_path(consistent, &data, START_ITERATIONS, &snapshots, monitor)?;
-        let path: Vec<RankOneModel> = path
-            .into_iter()
-            .take_while(|m| data.cost(m).is_finite())
-            .collect();
+    for (n, outcome) in outcomes.into_iter().enumerate() {
+        let (model, path) = outcome?;
         if karpel_index == Some(n) {
             minimum_state_path = path;
         } else if roger_index == Some(n) {
@@ -329,6 +356,7 @@ fn least_squares_fit(
         }
         refined.push(model);
     }
+    checkpoint(monitor, 1.0)?;
     // a start whose least squares broke down (a non-finite cost) is no candidate: total_cmp
     // would rank a negative NaN first
     let best = refined

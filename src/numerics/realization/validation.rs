@@ -148,7 +148,10 @@ pub fn held_out_errors_unless(
     };
     let done: Mutex<Vec<FoldErrors>> = Mutex::new(Vec::new());
     let stop = AtomicBool::new(false);
-    let threads = crate::numerics::threads::budget().min(folds.len()).max(1);
+    let total_threads = crate::numerics::threads::budget();
+    let threads = total_threads.min(folds.len()).max(1);
+    // each fold thread's own parallel parts (a fit's starts) share the rest of the budget
+    let share = (total_threads / threads).max(1);
     let chunk = folds.len().div_ceil(threads);
     let per_thread: Vec<Result<Vec<(usize, FoldErrors)>, Error>> = std::thread::scope(|scope| {
         let (done, stop, one_fold, partial_of) = (&done, &stop, &one_fold, &partial_of);
@@ -157,21 +160,23 @@ pub fn held_out_errors_unless(
             .enumerate()
             .map(|(c, part)| {
                 scope.spawn(move || {
-                    let mut mine = Vec::with_capacity(part.len());
-                    for (n, fold) in part.iter().enumerate() {
-                        if stop.load(Ordering::Relaxed) {
-                            break;
+                    crate::numerics::threads::with_budget(share, || {
+                        let mut mine = Vec::with_capacity(part.len());
+                        for (n, fold) in part.iter().enumerate() {
+                            if stop.load(Ordering::Relaxed) {
+                                break;
+                            }
+                            let errors = one_fold(fold)?;
+                            let mut all = done.lock().unwrap_or_else(|p| p.into_inner());
+                            all.push(errors.clone());
+                            if abandon(&partial_of(&all)) {
+                                stop.store(true, Ordering::Relaxed);
+                            }
+                            drop(all);
+                            mine.push((c * chunk + n, errors));
                         }
-                        let errors = one_fold(fold)?;
-                        let mut all = done.lock().unwrap_or_else(|p| p.into_inner());
-                        all.push(errors.clone());
-                        if abandon(&partial_of(&all)) {
-                            stop.store(true, Ordering::Relaxed);
-                        }
-                        drop(all);
-                        mine.push((c * chunk + n, errors));
-                    }
-                    Ok(mine)
+                        Ok(mine)
+                    })
                 })
             })
             .collect();
