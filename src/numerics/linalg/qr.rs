@@ -23,10 +23,7 @@ impl HouseholderQr {
         let mut start = 0;
         while start < n.min(m) {
             let width = PANEL.min(n.min(m) - start);
-            for (j, tau) in taus.iter_mut().enumerate().skip(start).take(width) {
-                *tau = reflect_column(&mut factors, j);
-                apply_reflector(&mut factors, j, *tau, j + 1, start + width);
-            }
+            factor_panel(&mut factors, &mut taus, start, width);
             if start + width < n {
                 let block = Block::of(&factors, &taus, start, width);
                 block.apply_transpose(&mut factors, start + width, n);
@@ -61,6 +58,28 @@ impl HouseholderQr {
         q
     }
 }
+
+/// Columns start..start+width factored recursively (Elmroth and Gustavson 2000, LAPACK's
+/// dgeqrt3): the left half, its reflectors applied to the right half as one block (a GEMM),
+/// then the right half. The reflectors are those of the column-by-column loop, which is left
+/// for LEAF columns or fewer: a tall sketch block is one panel, and column by column it was
+/// all level-2 work.
+fn factor_panel(factors: &mut Mat<f64>, taus: &mut [f64], start: usize, width: usize) {
+    if width <= LEAF {
+        for j in start..start + width {
+            taus[j] = reflect_column(factors, j);
+            apply_reflector(factors, j, taus[j], j + 1, start + width);
+        }
+        return;
+    }
+    let left = width / 2;
+    factor_panel(factors, taus, start, left);
+    Block::of(factors, taus, start, left).apply_transpose(factors, start + left, start + width);
+    factor_panel(factors, taus, start + left, width - left);
+}
+
+/// Columns factored one by one at the bottom of the recursion.
+const LEAF: usize = 8;
 
 /// Turns column j (rows j..m) into β·e_j by the reflector I − τvvᵀ (v_j = 1, stored below the
 /// diagonal, LAPACK dlarfg); τ = 0 only when the column below the diagonal is exactly zero.
@@ -206,6 +225,37 @@ mod tests {
             for j in 0..n {
                 for i in j + 1..n {
                     assert_eq!(r[(i, j)], 0.0);
+                }
+            }
+        }
+    }
+
+    /// The recursive panel gives the column-by-column loop's R (the same reflectors, other
+    /// rounding), also on graded columns down to 1e-20 of the first, whose small directions
+    /// it must keep.
+    #[test]
+    fn the_recursive_panel_is_the_column_loop() {
+        let mut rng = Rng::new(17);
+        for (m, n) in [(200, 40), (97, 31), (64, 9)] {
+            let a = Mat::from_fn(m, n, |_, j| {
+                rng.normal() * 10f64.powf(-20.0 * j as f64 / n as f64)
+            });
+            let mut looped = a.clone();
+            for j in 0..n {
+                let tau = reflect_column(&mut looped, j);
+                apply_reflector(&mut looped, j, tau, j + 1, n);
+            }
+            let r = HouseholderQr::new(a.as_ref()).r();
+            for j in 0..n {
+                for i in 0..=j {
+                    let scale = looped[(j, j)].abs().max(looped[(i, j)].abs());
+                    assert!(
+                        (r[(i, j)] - looped[(i, j)]).abs()
+                            <= 1e-12 * scale + 1e-12 * a.col(j).norm_l2(),
+                        "{m}×{n}: R[{i},{j}] = {:e} against {:e}",
+                        r[(i, j)],
+                        looped[(i, j)]
+                    );
                 }
             }
         }
