@@ -671,8 +671,11 @@ fn took_sign_path(r: &Reduction) -> bool {
         .any(|(s, _)| *s == "eigenvalues")
 }
 
-/// Hankel values of the two paths: relative difference ≤ `tolerance` for σ > 1e-8·σ₁ (below,
-/// both are dominated by the factors' rounding, ε‖X‖ normwise).
+/// Hankel values of the two paths for σ > 1e-8·σ₁: relative difference ≤ `tolerance`, or
+/// within the rounding of the factors where that is larger. Each path's factors carry a
+/// normwise backward error of n·ε (the Lyapunov residuals' bound below), which moves every σ
+/// of the square-root method by up to about n·ε·σ₁ (Weyl): a relative 1e-10 is beyond what
+/// either path can promise below n·ε·1e10·σ₁ (1e-3·σ₁ at n = 500), however often it holds.
 fn assert_same_hankel_values(sign: &Reduction, schur: &Reduction, tolerance: f64, what: &str) {
     let (s, h) = (
         &sign.quality.hankel_singular_values,
@@ -680,12 +683,13 @@ fn assert_same_hankel_values(sign: &Reduction, schur: &Reduction, tolerance: f64
     );
     assert_eq!(s.len(), h.len(), "{what}");
     let first = h[0];
+    let rounding = h.len() as f64 * f64::EPSILON * first;
     let mut compared = 0;
     for k in 0..h.len() {
         if h[k] > 1e-8 * first {
             let gap = (s[k] - h[k]).abs() / h[k];
             assert!(
-                gap <= tolerance,
+                gap <= tolerance.max(rounding / h[k]),
                 "{what}: σ_{k} {:e} vs {:e} ({gap:e})",
                 s[k],
                 h[k]
