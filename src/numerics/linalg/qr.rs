@@ -66,9 +66,9 @@ impl HouseholderQr {
 /// all level-2 work.
 fn factor_panel(factors: &mut Mat<f64>, taus: &mut [f64], start: usize, width: usize) {
     if width <= LEAF {
-        for j in start..start + width {
-            taus[j] = reflect_column(factors, j);
-            apply_reflector(factors, j, taus[j], j + 1, start + width);
+        for (j, tau) in taus.iter_mut().enumerate().skip(start).take(width) {
+            *tau = reflect_column(factors, j);
+            apply_reflector(factors, j, *tau, j + 1, start + width);
         }
         return;
     }
