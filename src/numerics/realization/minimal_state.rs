@@ -316,7 +316,7 @@ fn least_squares_fit(
     };
     // the starts are independent: refined side by side within the thread budget (inside a
     // sweep's parallel folds the budget is one, and they run one after the other as before);
-    // the workers only see cancellation, progress is reported here as the starts come back
+    // the workers only see cancellation; progress is reported here, before and after them
     checkpoint(monitor, 0.0)?;
     let cancel = CancelOnly(monitor);
     let indexed: Vec<(usize, RankOneModel)> = starts.into_iter().enumerate().collect();
