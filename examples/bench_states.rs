@@ -115,8 +115,11 @@ fn main() {
                 Err(e) => println!("  defaults: {e}"),
             }
         }
-        // ONLY_LOEWNER=1: the Loewner rows alone; SET=n: the n-th set alone
-        let methods: Vec<FitMethod> = if std::env::var("ONLY_LOEWNER").is_ok() {
+        // ONLY_LOEWNER=1: the Loewner rows alone; ONLY_AUTO=1: the defaults alone; SET=n: the
+        // n-th set alone
+        let methods: Vec<FitMethod> = if std::env::var("ONLY_AUTO").is_ok() {
+            Vec::new()
+        } else if std::env::var("ONLY_LOEWNER").is_ok() {
             vec![FitMethod::Loewner]
         } else {
             methods.to_vec()

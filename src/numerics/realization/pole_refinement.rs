@@ -78,9 +78,9 @@ pub fn refine_path(
             *s = f64::max(*s, normal[(k, k)]);
         }
         let floor = scales.iter().copied().fold(0.0, f64::max) * f64::EPSILON;
+        let scaling = (scales.as_slice(), floor);
         let mut accepted = false;
         while damping <= MAX_DAMPING {
-            let scaling = (scales.as_slice(), floor);
             if let Some(step) = damped_step(&normal, &gradient, scaling, damping, &mut work) {
                 let trial_x: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
                 let trial = layout.unpack(&trial_x, &model);
@@ -186,11 +186,16 @@ fn normal_equations(j: &Mat<f64>, r: &[f64], layout: &Layout) -> (Mat<f64>, Mat<
     (normal, gradient)
 }
 
-/// JᵀJ and Jᵀr built entry block by entry block, without the dense Jacobian: the block of
-/// entry (i, l) holds that entry's rows (two per frequency) and `Layout::entry_columns(i, l)`,
-/// with the values `jacobian` puts there, so the sums are those of `normal_equations` term for
-/// term. The dense Jacobian is mostly zeros (n_y·n_u − 1 of every n_y·n_u rows of a column),
-/// and writing and gathering it was a fifth of a refinement's time.
+/// JᵀJ and Jᵀr without forming J. Every column of an entry's block of J is a real
+/// combination of at most two vectors over the frequencies that do not depend on the entry
+/// (`derivative_basis`): wₖ/(iωₖ − p) and wₖ/(iωₖ − p)² of each real pole, their conjugate sums
+/// and differences for a pair, wₖ(iωₖ)^q for the polynomial; the entry only sets the
+/// coefficients (products of c_i, b_l and the pole: `entry_terms`). So the Gram matrix of the
+/// basis, taken once, gives each entry's block of JᵀJ from a few products per element, and the
+/// basis against every entry's residual gives Jᵀr: the same sums as the blocks' products,
+/// regrouped. Forming each entry's block and its product instead took as long as the damped
+/// solves (measured: 1.22 s against 0.55 s in `{"states": 16}` on the 12-frequency 4 × 4
+/// wing, 5 479 iterations, the same iterates).
 fn entry_normal_equations(
     model: &RankOneModel,
     layout: &Layout,
@@ -198,112 +203,131 @@ fn entry_normal_equations(
     r: &[f64],
 ) -> (Mat<f64>, Mat<f64>) {
     let (n_y, n_u) = (layout.n_y, layout.n_u);
+    let n_entries = n_y * n_u;
     let p = layout.len();
-    let n_frequencies = data.omegas.len();
+    let basis = derivative_basis(model, layout, data);
+    let gram = sequential_product(&basis, &basis);
+    // column e = i·n_u + l: the residual rows of entry (i, l), real and imaginary parts
+    let residuals = Mat::from_fn(basis.nrows(), n_entries, |row, e| {
+        r[((row / 2) * n_entries + e) * 2 + row % 2]
+    });
+    let projected = sequential_product(&basis, &residuals);
+    // which basis vectors a column combines is the same for every entry, only the weights
+    // differ: the Gram entries each pair of columns needs, gathered once
+    let kinds: Vec<[usize; 2]> = entry_terms(model, layout, 0, 0)
+        .iter()
+        .map(|t| [t[0].0, t[1].0])
+        .collect();
+    let n_columns = kinds.len();
+    let mut pair_gram = vec![0.0; n_columns * n_columns * 4];
+    for (b, kb) in kinds.iter().enumerate() {
+        for (a, ka) in kinds.iter().enumerate() {
+            let at = (b * n_columns + a) * 4;
+            for (t, &pa) in ka.iter().enumerate() {
+                for (u, &pb) in kb.iter().enumerate() {
+                    pair_gram[at + 2 * t + u] = gram[(pa, pb)];
+                }
+            }
+        }
+    }
     let mut normal = Mat::<f64>::zeros(p, p);
     let mut gradient = Mat::<f64>::zeros(p, 1);
-    let i_unit = c64::new(0.0, 1.0);
-    // per frequency and state: the factors every entry's derivatives are made of
-    let real_factors: Vec<Vec<(c64, c64)>> = data
-        .omegas
-        .iter()
-        .enumerate()
-        .map(|(k, &w)| {
-            let s = c64::new(0.0, w);
-            let weight = data.weights[k];
-            model
-                .reals
-                .iter()
-                .map(|st| {
-                    let f = weight / (s - st.pole);
-                    (f, f / (s - st.pole))
-                })
-                .collect()
-        })
-        .collect();
-    let pair_factors: Vec<Vec<(c64, c64, c64, c64)>> = data
-        .omegas
-        .iter()
-        .enumerate()
-        .map(|(k, &w)| {
-            let s = c64::new(0.0, w);
-            let weight = data.weights[k];
-            model
-                .pairs
-                .iter()
-                .map(|pr| {
-                    let f = weight / (s - pr.pole);
-                    let g = weight / (s - pr.pole.conj());
-                    (f, g, f / (s - pr.pole), g / (s - pr.pole.conj()))
-                })
-                .collect()
-        })
-        .collect();
-    let powers: Vec<Vec<c64>> = data
-        .omegas
-        .iter()
-        .enumerate()
-        .map(|(k, &w)| {
-            let s = c64::new(0.0, w);
-            let mut power = c64::new(data.weights[k], 0.0);
-            (0..=layout.degree)
-                .map(|_| {
-                    let v = power;
-                    power *= s;
-                    v
-                })
-                .collect()
-        })
-        .collect();
-    let n_columns = 3 * layout.n_real + 6 * layout.n_pair + layout.degree + 1;
-    let mut block = Mat::<f64>::zeros(2 * n_frequencies, n_columns);
-    let mut block_r = Mat::<f64>::zeros(2 * n_frequencies, 1);
     for i in 0..n_y {
         for l in 0..n_u {
+            let e = i * n_u + l;
             let columns = layout.entry_columns(i, l);
-            for k in 0..n_frequencies {
-                let mut put = |col: usize, v: c64| {
-                    block[(2 * k, col)] = v.re;
-                    block[(2 * k + 1, col)] = v.im;
-                };
-                let mut col = 0;
-                for (st, &(f, f2)) in model.reals.iter().zip(&real_factors[k]) {
-                    put(col, f2 * (st.c[i] * st.b[l] * st.pole));
-                    put(col + 1, f * st.b[l]);
-                    put(col + 2, f * st.c[i]);
-                    col += 3;
-                }
-                for (pr, &(f, g, f2, g2)) in model.pairs.iter().zip(&pair_factors[k]) {
-                    let res = pr.c[i] * pr.b[l];
-                    let d_sigma = f2 * res + g2 * res.conj();
-                    put(col, d_sigma * pr.pole.re);
-                    put(col + 1, i_unit * (f2 * res - g2 * res.conj()));
-                    let (b, c) = (pr.b[l], pr.c[i]);
-                    put(col + 2, f * b + g * b.conj());
-                    put(col + 3, i_unit * (f * b - g * b.conj()));
-                    put(col + 4, f * c + g * c.conj());
-                    put(col + 5, i_unit * (f * c - g * c.conj()));
-                    col += 6;
-                }
-                for &v in &powers[k] {
-                    put(col, v);
-                    col += 1;
-                }
-                let row = ((k * n_y + i) * n_u + l) * 2;
-                block_r[(2 * k, 0)] = r[row];
-                block_r[(2 * k + 1, 0)] = r[row + 1];
+            let weights: Vec<[f64; 2]> = entry_terms(model, layout, i, l)
+                .iter()
+                .map(|t| [t[0].1, t[1].1])
+                .collect();
+            for (&ca, (w, k)) in columns.iter().zip(weights.iter().zip(&kinds)) {
+                gradient[(ca, 0)] += w[0] * projected[(k[0], e)] + w[1] * projected[(k[1], e)];
             }
-            let gram = sequential_product(&block, &block);
-            let g = sequential_product(&block, &block_r);
-            for (a, &ca) in columns.iter().enumerate() {
-                gradient[(ca, 0)] += g[(a, 0)];
-                for (b, &cb) in columns.iter().enumerate() {
-                    normal[(ca, cb)] += gram[(a, b)];
+            for (b, (&cb, wb)) in columns.iter().zip(&weights).enumerate() {
+                let column = normal.col_as_slice_mut(cb);
+                let gathered = &pair_gram[b * n_columns * 4..(b + 1) * n_columns * 4];
+                for ((&ca, wa), g) in columns.iter().zip(&weights).zip(gathered.chunks_exact(4)) {
+                    column[ca] += wa[0] * (wb[0] * g[0] + wb[1] * g[1])
+                        + wa[1] * (wb[0] * g[2] + wb[1] * g[3]);
                 }
             }
         }
     }
     (normal, gradient)
+}
+
+/// The vectors every column of J combines, real and imaginary parts in alternate rows: per
+/// real state f₂ = w/(s − p)² and f = w/(s − p); per pair f + g, i(f − g), f₂ + g₂ and
+/// i(f₂ − g₂), with g and g₂ those of the conjugate pole; then w·s^q for each power of the
+/// polynomial.
+fn derivative_basis(model: &RankOneModel, layout: &Layout, data: &WeightedData<'_>) -> Mat<f64> {
+    let count = 2 * layout.n_real + 4 * layout.n_pair + layout.degree + 1;
+    let mut basis = Mat::<f64>::zeros(2 * data.omegas.len(), count);
+    let i_unit = c64::new(0.0, 1.0);
+    for (k, &w) in data.omegas.iter().enumerate() {
+        let s = c64::new(0.0, w);
+        let weight = data.weights[k];
+        let mut put = |col: usize, v: c64| {
+            basis[(2 * k, col)] = v.re;
+            basis[(2 * k + 1, col)] = v.im;
+        };
+        for (j, st) in model.reals.iter().enumerate() {
+            let f = weight / (s - st.pole);
+            put(2 * j, f / (s - st.pole));
+            put(2 * j + 1, f);
+        }
+        let pairs_at = 2 * layout.n_real;
+        for (j, pr) in model.pairs.iter().enumerate() {
+            let f = weight / (s - pr.pole);
+            let g = weight / (s - pr.pole.conj());
+            let (f2, g2) = (f / (s - pr.pole), g / (s - pr.pole.conj()));
+            let at = pairs_at + 4 * j;
+            put(at, f + g);
+            put(at + 1, i_unit * (f - g));
+            put(at + 2, f2 + g2);
+            put(at + 3, i_unit * (f2 - g2));
+        }
+        let mut power = c64::new(weight, 0.0);
+        for q in 0..=layout.degree {
+            put(pairs_at + 4 * layout.n_pair + q, power);
+            power *= s;
+        }
+    }
+    basis
+}
+
+/// A column of J on one entry's rows: Σ coefficient · basis column, over at most two terms.
+type Terms = [(usize, f64); 2];
+
+/// The columns of entry (i, l), in `Layout::entry_columns` order, as combinations of the
+/// `derivative_basis`. With res = c_i b_l of a pair, f·res + g·conj(res) = Re(res)(f + g) +
+/// Im(res)·i(f − g), and the other columns alike.
+fn entry_terms(model: &RankOneModel, layout: &Layout, i: usize, l: usize) -> Vec<Terms> {
+    let mut terms = Vec::with_capacity(3 * layout.n_real + 6 * layout.n_pair + layout.degree + 1);
+    for (j, st) in model.reals.iter().enumerate() {
+        let (f2, f) = (2 * j, 2 * j + 1);
+        terms.push([(f2, st.c[i] * st.b[l] * st.pole), (f2, 0.0)]);
+        terms.push([(f, st.b[l]), (f, 0.0)]);
+        terms.push([(f, st.c[i]), (f, 0.0)]);
+    }
+    for (j, pr) in model.pairs.iter().enumerate() {
+        let at = 2 * layout.n_real + 4 * j;
+        let (sum, difference, sum2, difference2) = (at, at + 1, at + 2, at + 3);
+        let res = pr.c[i] * pr.b[l];
+        let (b, c) = (pr.b[l], pr.c[i]);
+        let sigma = pr.pole.re;
+        terms.push([(sum2, sigma * res.re), (difference2, sigma * res.im)]);
+        terms.push([(sum2, -res.im), (difference2, res.re)]);
+        terms.push([(sum, b.re), (difference, b.im)]);
+        terms.push([(sum, -b.im), (difference, b.re)]);
+        terms.push([(sum, c.re), (difference, c.im)]);
+        terms.push([(sum, -c.im), (difference, c.re)]);
+    }
+    let poly_at = 2 * layout.n_real + 4 * layout.n_pair;
+    for q in 0..=layout.degree {
+        terms.push([(poly_at + q, 1.0), (poly_at + q, 0.0)]);
+    }
+    terms
 }
 
 /// Solves (JᵀJ + μ diag(scales)) δ = −Jᵀr; None when the damped matrix is not positive
@@ -339,17 +363,29 @@ struct Layout {
     n_real: usize,
     n_pair: usize,
     degree: usize,
+    /// `entry_columns` of entry e = i·n_u + l, listed once: every iteration walks them
+    columns: Vec<Vec<usize>>,
 }
 
 impl Layout {
     fn of(model: &RankOneModel) -> Layout {
-        Layout {
+        let mut layout = Layout {
             n_y: model.n_outputs(),
             n_u: model.n_inputs(),
             n_real: model.reals.len(),
             n_pair: model.pairs.len(),
             degree: model.degree(),
-        }
+            columns: Vec::new(),
+        };
+        layout.columns = (0..layout.n_y)
+            .flat_map(|i| (0..layout.n_u).map(move |l| (i, l)))
+            .map(|(i, l)| layout.list_columns(i, l))
+            .collect();
+        layout
+    }
+
+    fn entry_columns(&self, i: usize, l: usize) -> &[usize] {
+        &self.columns[i * self.n_u + l]
     }
 
     fn real_size(&self) -> usize {
@@ -374,7 +410,7 @@ impl Layout {
 
     /// The parameters entry (i, l) of H depends on, increasing: each state's pole, c_i and
     /// b_l, and entry (i, l) of each D_q.
-    fn entry_columns(&self, i: usize, l: usize) -> Vec<usize> {
+    fn list_columns(&self, i: usize, l: usize) -> Vec<usize> {
         let (n_y, n_u) = (self.n_y, self.n_u);
         let mut columns = Vec::new();
         for m in 0..self.n_real {
@@ -578,15 +614,40 @@ mod tests {
         }
     }
 
-    /// The normal equations from the entry blocks equal the dense products JᵀJ and Jᵀr, and
-    /// the columns outside an entry's list are zero on its rows.
+    /// Three real states and no pair, 3 × 1, a polynomial of degree 2: every kind of column
+    /// `entry_terms` writes, in another shape than `example`'s.
+    fn reals_only() -> RankOneModel {
+        RankOneModel {
+            reals: (0..3)
+                .map(|j| RealState {
+                    pole: -0.2 - 0.7 * j as f64,
+                    c: vec![1.0 - 0.3 * j as f64, 0.4, -0.8 + j as f64],
+                    b: vec![0.6 + 0.5 * j as f64],
+                })
+                .collect(),
+            pairs: Vec::new(),
+            poly: (0..3)
+                .map(|q| Mat::from_fn(3, 1, |i, _| 0.5 - 0.2 * (q + i) as f64))
+                .collect(),
+        }
+    }
+
+    /// The normal equations without J equal the blocks' products and the dense products JᵀJ
+    /// and Jᵀr to rounding, and the columns outside an entry's list are zero on its rows.
     #[test]
     fn blockwise_normal_equations_equal_the_dense_products() {
-        let model = example();
+        for model in [example(), reals_only()] {
+            normal_equations_of(&model);
+        }
+    }
+
+    fn normal_equations_of(model: &RankOneModel) {
+        let model = model.clone();
+        let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
         let omegas: Vec<f64> = (0..7).map(|k| 0.3 * k as f64 + 0.1).collect();
         let values: Vec<Mat<c64>> = omegas
             .iter()
-            .map(|w| Mat::from_fn(2, 2, |i, l| c64::new(w * (i + 1) as f64, l as f64 - w)))
+            .map(|w| Mat::from_fn(n_y, n_u, |i, l| c64::new(w * (i + 1) as f64, l as f64 - w)))
             .collect();
         let weights: Vec<f64> = (0..omegas.len()).map(|k| 1.0 + 0.2 * k as f64).collect();
         let data = WeightedData {
@@ -599,22 +660,19 @@ mod tests {
         let r = residual(&model, &data);
         let (normal, gradient) = normal_equations(&j, &r, &layout);
         let (direct, direct_g) = entry_normal_equations(&model, &layout, &data, &r);
-        assert_eq!(
-            (&direct - &normal).norm_max(),
-            0.0,
-            "the same sums, term for term"
-        );
-        assert_eq!((&direct_g - &gradient).norm_max(), 0.0);
         let dense = sequential_product(&j, &j);
         let dense_g = sequential_product(&j, &Mat::from_fn(r.len(), 1, |i, _| r[i]));
         let scale = dense.norm_max();
+        // the same sums regrouped: equal to rounding
+        assert!((&direct - &normal).norm_max() <= 1e-13 * scale);
+        assert!((&direct_g - &gradient).norm_max() <= 1e-13 * dense_g.norm_max().max(scale));
         assert!((&normal - &dense).norm_max() <= 1e-13 * scale);
         assert!((&gradient - &dense_g).norm_max() <= 1e-13 * dense_g.norm_max().max(scale));
-        for i in 0..2 {
-            for l in 0..2 {
+        for i in 0..n_y {
+            for l in 0..n_u {
                 let columns = layout.entry_columns(i, l);
                 for k in 0..omegas.len() {
-                    let row = ((k * 2 + i) * 2 + l) * 2;
+                    let row = ((k * n_y + i) * n_u + l) * 2;
                     for col in (0..j.ncols()).filter(|c| !columns.contains(c)) {
                         assert_eq!((j[(row, col)], j[(row + 1, col)]), (0.0, 0.0));
                     }
