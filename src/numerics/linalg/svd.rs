@@ -170,23 +170,46 @@ fn adaptive_range(
     let mut rng = Rng::new(seed);
     let mut q = Mat::<f64>::zeros(m.nrows(), 0);
     let mut block = FIRST_BLOCK.min(switch);
-    let mut sigma_1 = 0.0f64;
+    let mut first = Vec::new();
     while q.ncols() + block <= switch && block > 0 {
         check_cancelled(monitor)?;
         let new = sketch_block(m, &q, block, &mut rng, monitor)?;
         if q.ncols() == 0 {
-            sigma_1 = largest_singular_value(m, &new)?;
-            if sigma_1 == 0.0 {
+            first = singular_values_on(m, &new)?;
+            if first.first().is_none_or(|&s| s == 0.0) {
                 return Ok(Some(new));
             }
         }
         q = concat(&q, &new);
-        if residual_bound(m, &q, &mut rng) <= RESIDUAL_MARGIN * tolerance * sigma_1 {
+        let target = RESIDUAL_MARGIN * tolerance * first[0];
+        let residual = residual_bound(m, &q, &mut rng);
+        if residual <= target {
             return Ok(Some(q));
         }
-        block = (2 * block).min(switch - q.ncols());
+        block = next_block(block, &first, residual, target).min(switch - q.ncols());
     }
     Ok(None)
+}
+
+/// How many directions to sketch next: as many as the decay of the first block's singular
+/// values says the residual needs to fall to the target, plus OVERSAMPLING, and at most twice
+/// the last block (HMT's doubling, which is all there is to go by when the first block shows
+/// no decay). Doubling alone sketched 32 + 64 directions where the delayed 1 000-point set
+/// needs about 60; a block too small costs one more block, and the residual's certificate,
+/// not this estimate, decides when to stop.
+fn next_block(block: usize, first: &[f64], residual: f64, target: f64) -> usize {
+    let doubled = 2 * block;
+    let half = first.len() / 2;
+    let (Some(&last), Some(&middle)) = (first.last(), first.get(half)) else {
+        return doubled;
+    };
+    // the logarithmic decay per direction over the block's second half
+    let rate = (last / middle).ln() / (first.len() - 1 - half).max(1) as f64;
+    let needed = ((target / residual).ln() / rate).ceil();
+    if !(rate < 0.0 && needed.is_finite() && needed >= 0.0) {
+        return doubled;
+    }
+    (needed as usize + OVERSAMPLING).min(doubled)
 }
 
 /// `size` new orthonormal directions of the range of (I − QQᵀ)M.
@@ -207,14 +230,14 @@ fn sketch_block(
     Ok(y)
 }
 
-/// σ₁ of M from its projection on the first block, which subspace iteration aligns with the
-/// dominant direction to full precision.
-fn largest_singular_value(m: MatRef<'_, f64>, q: &Mat<f64>) -> Result<f64, Error> {
+/// The singular values of M's projection on the first block, largest first: σ₁ to full
+/// precision (subspace iteration aligns the block with the dominant direction), the others
+/// as the block resolves them, enough to see how fast they decay.
+fn singular_values_on(m: MatRef<'_, f64>, q: &Mat<f64>) -> Result<Vec<f64>, Error> {
     let projected = q.transpose() * m;
-    let values = projected
+    projected
         .singular_values()
-        .map_err(|_| Error::NoConvergence("singular value decomposition"))?;
-    Ok(values.first().copied().unwrap_or(0.0))
+        .map_err(|_| Error::NoConvergence("singular value decomposition"))
 }
 
 /// HMT Lemma 4.1: an upper bound of ‖(I − QQᵀ)M‖ from Gaussian probes.
