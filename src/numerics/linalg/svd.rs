@@ -209,7 +209,8 @@ fn next_block(block: usize, first: &[f64], residual: f64, target: f64) -> usize 
     if !(rate < 0.0 && needed.is_finite() && needed >= 0.0) {
         return doubled;
     }
-    (needed as usize + OVERSAMPLING).min(doubled)
+    // a nearly flat block gives a huge count, which saturates rather than overflows
+    (needed as usize).saturating_add(OVERSAMPLING).min(doubled)
 }
 
 /// `size` new orthonormal directions of the range of (I − QQᵀ)M.
