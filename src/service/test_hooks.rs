@@ -1,6 +1,6 @@
-//! Fault-injection hooks for the service's own tests, compiled only with the `test-hooks`
-//! feature (which `cargo test` turns on through the crate's dev-dependency on itself), so the
-//! production binary has none of them.
+//! Fault-injection hooks for the service's own tests, compiled into debug builds (which
+//! `cargo test` makes) and, for tests of a release build, with the `test-hooks` feature: the
+//! release binary users run has none of them. They act only when their variable is set.
 //!
 //! - `AEROROM_TEST_CHECKPOINT_DELAY_MS`: every progress report of a job sleeps this long, so
 //!   a small job runs long enough to be cancelled, timed out or interrupted — and it stops at
@@ -9,21 +9,21 @@
 //! - `AEROROM_TEST_COMPUTE_DELAY_MS`: every task of the compute pool sleeps this long on its
 //!   thread first, so that a cheap request is as slow as a heavy one (timeouts, single flight).
 
-#[cfg(feature = "test-hooks")]
+#[cfg(any(debug_assertions, feature = "test-hooks"))]
 use std::time::Duration;
 
 #[derive(Debug, Clone, Default)]
 pub struct TestHooks {
-    #[cfg(feature = "test-hooks")]
+    #[cfg(any(debug_assertions, feature = "test-hooks"))]
     checkpoint_delay: Option<Duration>,
-    #[cfg(feature = "test-hooks")]
+    #[cfg(any(debug_assertions, feature = "test-hooks"))]
     panic_dataset: Option<String>,
-    #[cfg(feature = "test-hooks")]
+    #[cfg(any(debug_assertions, feature = "test-hooks"))]
     compute_delay: Option<Duration>,
 }
 
 impl TestHooks {
-    #[cfg(feature = "test-hooks")]
+    #[cfg(any(debug_assertions, feature = "test-hooks"))]
     pub fn from_env() -> TestHooks {
         let millis = |name: &str| {
             std::env::var(name)
@@ -38,14 +38,14 @@ impl TestHooks {
         }
     }
 
-    #[cfg(not(feature = "test-hooks"))]
+    #[cfg(not(any(debug_assertions, feature = "test-hooks")))]
     pub fn from_env() -> TestHooks {
         TestHooks::default()
     }
 
     /// Called at every progress report of a job.
     pub fn at_checkpoint(&self) {
-        #[cfg(feature = "test-hooks")]
+        #[cfg(any(debug_assertions, feature = "test-hooks"))]
         if let Some(delay) = self.checkpoint_delay {
             std::thread::sleep(delay);
         }
@@ -53,7 +53,7 @@ impl TestHooks {
 
     /// Called on the compute pool's thread before each task.
     pub fn before_compute(&self) {
-        #[cfg(feature = "test-hooks")]
+        #[cfg(any(debug_assertions, feature = "test-hooks"))]
         if let Some(delay) = self.compute_delay {
             std::thread::sleep(delay);
         }
@@ -61,7 +61,7 @@ impl TestHooks {
 
     /// Called with the job's input before it runs.
     pub fn before_job(&self, _input_body: &str) {
-        #[cfg(feature = "test-hooks")]
+        #[cfg(any(debug_assertions, feature = "test-hooks"))]
         if let Some(name) = &self.panic_dataset {
             let named = serde_json::from_str::<serde_json::Value>(_input_body)
                 .ok()

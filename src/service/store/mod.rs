@@ -11,9 +11,9 @@ pub mod sqlite;
 
 #[cfg(test)]
 mod conformance;
-/// Fresh PostgreSQL databases for the tests (the unit tests and, through the `test-hooks`
-/// feature, the integration tests).
-#[cfg(any(test, feature = "test-hooks"))]
+/// Fresh PostgreSQL databases for the tests: the unit tests and the integration tests, which
+/// `cargo test` builds against the debug build of the library (or `test-hooks` in a release).
+#[cfg(any(test, debug_assertions, feature = "test-hooks"))]
 pub mod pg_test;
 
 use std::future::Future;
