@@ -201,6 +201,7 @@ fn select(
                 ratio,
                 best_mean,
                 target,
+                mean_matters: mean_matters(target, since_best, counts.len() - n - 1),
             });
         let settled = match fit_and_validate(
             response,
@@ -592,12 +593,26 @@ struct Settled {
 /// the stage's fit error — takes no part. If also no stage can reach `target` and the errors
 /// measured so far already make every stage's mean at least `best_mean` (the sweep's best so
 /// far, whose patience it would reset), the remaining refits cannot change what the sweep
-/// chooses, nor where it stops: they are not made.
+/// chooses, nor where it stops: they are not made. Where the sweep stops cannot depend on the
+/// mean at all when it goes on to its last size whether or not the patience is reset
+/// (`mean_matters`): then the first condition settles it.
 #[derive(Debug, Clone, Copy)]
 struct Abandon {
     ratio: f64,
     best_mean: f64,
     target: Option<f64>,
+    mean_matters: bool,
+}
+
+/// Whether a new best mean at this size could change which sizes the sweep tries next, with
+/// `since_best` sizes since the best so far and `remaining` sizes after this one. With a
+/// target the sweep never stops on patience. Without one, a size that is no new best leaves
+/// PATIENCE − since_best − 1 more sizes to try, one that is leaves PATIENCE: they differ only
+/// if more sizes than the first number remain. (A stale `best_mean` then only makes later sizes
+/// harder to abandon, and a size that is abandoned anyway is outside the ratio, so it never
+/// takes part in the choice: the choice is the same.)
+fn mean_matters(target: Option<f64>, since_best: usize, remaining: usize) -> bool {
+    target.is_none() && since_best + 1 + remaining > PATIENCE
 }
 
 impl Abandon {
@@ -614,7 +629,7 @@ impl Abandon {
                 (Some(fit), Some(worst), Some(sum)) => {
                     worst > self.ratio * fit
                         && self.target.is_none_or(|t| worst > t)
-                        && sum >= self.best_mean * total
+                        && (!self.mean_matters || sum >= self.best_mean * total)
                 }
                 // a stage the fit or a fold could not make has no held-out error
                 _ => true,
@@ -895,6 +910,44 @@ mod tests {
             points: 10,
             refinement: None,
             alternatives: Vec::new(),
+        }
+    }
+
+    /// How many of the `later` sizes a sweep tries after one that was a new best (`reset`) or
+    /// not, `since_best` sizes after the best before it: the loop's rule, size by size, each
+    /// later size a new best or not as `later` says.
+    fn sizes_tried_after(since_best: usize, reset: bool, later: &[bool]) -> usize {
+        let mut since = if reset { 0 } else { since_best + 1 };
+        if since >= PATIENCE {
+            return 0;
+        }
+        for (tried, &best) in later.iter().enumerate() {
+            since = if best { 0 } else { since + 1 };
+            if since >= PATIENCE {
+                return tried + 1;
+            }
+        }
+        later.len()
+    }
+
+    /// The mean of a size matters exactly when, for some pattern of new bests among the sizes
+    /// after it, the sweep tries a different number of them with it a new best than without.
+    #[test]
+    fn the_mean_matters_only_where_it_changes_the_sizes_tried() {
+        for since_best in 0..PATIENCE {
+            for remaining in 0..7 {
+                let differs = (0..1u32 << remaining).any(|pattern| {
+                    let later: Vec<bool> = (0..remaining).map(|i| pattern >> i & 1 == 1).collect();
+                    sizes_tried_after(since_best, true, &later)
+                        != sizes_tried_after(since_best, false, &later)
+                });
+                assert_eq!(
+                    mean_matters(None, since_best, remaining),
+                    differs,
+                    "since_best {since_best}, remaining {remaining}"
+                );
+                assert!(!mean_matters(Some(1e-2), since_best, remaining));
+            }
         }
     }
 

@@ -1,7 +1,7 @@
 //! Held-out error: leave interior frequencies out, refit with the same options, measure the
 //! relative error ‖Ĥ(iωᵢ) − H(iωᵢ)‖_F / ‖H(iωᵢ)‖_F at them (issue 8's definition), worst over i.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use faer::{c64, Mat};
@@ -148,32 +148,34 @@ pub fn held_out_errors_unless(
     };
     let done: Mutex<Vec<FoldErrors>> = Mutex::new(Vec::new());
     let stop = AtomicBool::new(false);
+    // the folds most likely to settle an abandonment first, each thread taking the next one
+    // when it is free: the order changes when a refit is made, never what it measures
+    let order = hardest_first(response, &folds);
+    let next = AtomicUsize::new(0);
     let total_threads = crate::numerics::threads::budget();
     let threads = total_threads.min(folds.len()).max(1);
     // each fold thread's own parallel parts (a fit's starts) share the rest of the budget
     let share = (total_threads / threads).max(1);
-    let chunk = folds.len().div_ceil(threads);
     let per_thread: Vec<Result<Vec<(usize, FoldErrors)>, Error>> = std::thread::scope(|scope| {
         let (done, stop, one_fold, partial_of) = (&done, &stop, &one_fold, &partial_of);
-        let handles: Vec<_> = folds
-            .chunks(chunk)
-            .enumerate()
-            .map(|(c, part)| {
+        let (order, next, folds) = (&order, &next, &folds);
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
                 scope.spawn(move || {
                     crate::numerics::threads::with_budget(share, || {
-                        let mut mine = Vec::with_capacity(part.len());
-                        for (n, fold) in part.iter().enumerate() {
-                            if stop.load(Ordering::Relaxed) {
+                        let mut mine = Vec::new();
+                        while !stop.load(Ordering::Relaxed) {
+                            let Some(&f) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
                                 break;
-                            }
-                            let errors = one_fold(fold)?;
+                            };
+                            let errors = one_fold(&folds[f])?;
                             let mut all = done.lock().unwrap_or_else(|p| p.into_inner());
                             all.push(errors.clone());
                             if abandon(&partial_of(&all)) {
                                 stop.store(true, Ordering::Relaxed);
                             }
                             drop(all);
-                            mine.push((c * chunk + n, errors));
+                            mine.push((f, errors));
                         }
                         Ok(mine)
                     })
@@ -225,6 +227,42 @@ fn summarize(errors: &[f64], scheme: Scheme, refits: usize) -> HeldOut {
         refinement: None,
         alternatives: Vec::new(),
     }
+}
+
+/// The folds' indices, those whose points the data's neighbours predict worst first: the
+/// relative error ‖H_k − L_k‖_F/‖H_k‖_F of the straight line L_k in ω through the samples
+/// on either side of k, the worst over the fold's points. Where a straight line predicts badly
+/// a refit without the point usually does too, so an abandonment (`held_out_errors_unless`),
+/// which waits for an error above a bound, is settled by the first refits.
+fn hardest_first(response: &Response, folds: &[Vec<usize>]) -> Vec<usize> {
+    let mut by_frequency: Vec<usize> = (0..response.omegas.len()).collect();
+    by_frequency.sort_by(|&a, &b| response.omegas[a].total_cmp(&response.omegas[b]));
+    let mut difficulty = vec![0.0; response.omegas.len()];
+    for window in by_frequency.windows(3) {
+        let (lo, k, hi) = (window[0], window[1], window[2]);
+        let (w_lo, w, w_hi) = (response.omegas[lo], response.omegas[k], response.omegas[hi]);
+        let t = if w_hi > w_lo {
+            (w - w_lo) / (w_hi - w_lo)
+        } else {
+            0.5
+        };
+        let (h_lo, h, h_hi) = (
+            &response.values[lo],
+            &response.values[k],
+            &response.values[hi],
+        );
+        let line = h_lo + (h_hi - h_lo) * faer::Scale(c64::new(t, 0.0));
+        let scale = h.norm_l2();
+        difficulty[k] = if scale > 0.0 {
+            (h - line).norm_l2() / scale
+        } else {
+            (h - line).norm_l2()
+        };
+    }
+    let worst = |fold: &Vec<usize>| fold.iter().map(|&k| difficulty[k]).fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..folds.len()).collect();
+    order.sort_by(|&a, &b| worst(&folds[b]).total_cmp(&worst(&folds[a])));
+    order
 }
 
 /// Indices of all but the lowest and highest frequency, in increasing frequency.
@@ -341,5 +379,63 @@ mod tests {
         assert!((first.error - 0.5).abs() < 1e-14 && (second.error - 0.1).abs() < 1e-14);
         assert_eq!((first.points, second.points), (7, 7));
         assert!(all[2].is_none());
+    }
+
+    /// Data of 1/(s + 1) at 12 frequencies but for a bump (1.5 times the value) at the fifth:
+    /// the straight line through its neighbours misses it by a third of its value, theirs by a
+    /// quarter (and the others by less than a percent), so its fold is refitted first, and an
+    /// abandonment waiting for an error above 0.3 stops after that one refit. Without the
+    /// abandonment every fold is refitted once, whatever the order.
+    #[test]
+    fn the_fold_the_neighbours_predict_worst_is_refitted_first() {
+        let bump = 4;
+        let omegas: Vec<f64> = (0..12).map(|k| 0.1 * k as f64).collect();
+        let values = omegas
+            .iter()
+            .enumerate()
+            .map(|(k, &w)| {
+                let gain = if k == bump { 1.5 } else { 1.0 };
+                Mat::from_fn(1, 1, |_, _| gain / c64::new(1.0, w))
+            })
+            .collect();
+        let response = Response { omegas, values };
+        let folds: Vec<Vec<usize>> = (1..11).map(|k| vec![k]).collect();
+        let order = hardest_first(&response, &folds);
+        assert_eq!(folds[order[0]], vec![bump]);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..folds.len()).collect::<Vec<_>>());
+
+        let model = PoleResidue {
+            real_terms: vec![RealTerm {
+                pole: -1.0,
+                c: Mat::from_fn(1, 1, |_, _| 1.0),
+                b: Mat::from_fn(1, 1, |_, _| 1.0),
+            }],
+            pair_terms: vec![],
+            d0: Mat::zeros(1, 1),
+            d1: Mat::zeros(1, 1),
+            d2: Mat::zeros(1, 1),
+        };
+        let refits_made = std::sync::atomic::AtomicUsize::new(0);
+        let refits = |_: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
+            refits_made.fetch_add(1, Ordering::Relaxed);
+            Ok(vec![Some(Evaluator::from_pole_residue(&model))])
+        };
+        // the model misses the bump by 1/3 of its value and the other points not at all
+        let above = |partial: &Partial| partial.worst[0].is_some_and(|w| w > 0.3);
+        let outcome = crate::numerics::threads::with_budget(1, || {
+            held_out_errors_unless(&response, &refits, 1, &above, &NoMonitor)
+        });
+        let Some(Err(partial)) = outcome.unwrap() else {
+            panic!("the bump's fold settles the abandonment");
+        };
+        assert_eq!(refits_made.load(Ordering::Relaxed), 1);
+        assert!((partial.worst[0].unwrap() - 1.0 / 3.0).abs() < 1e-14);
+        let all = held_out_errors(&response, &refits, 1, &NoMonitor)
+            .unwrap()
+            .unwrap();
+        assert_eq!(refits_made.load(Ordering::Relaxed), 1 + folds.len());
+        assert!((all[0].as_ref().unwrap().error - 1.0 / 3.0).abs() < 1e-14);
     }
 }
