@@ -1,7 +1,7 @@
 //! Peak memory of reading a large `POST /v1/datasets` body two ways (issue 23, item 1): the
 //! streaming seed the service uses, and serde's derived reading of the documented type.
 //!
-//!     cargo run --release --example bench_dataset_memory -- seed|derive [N_FREQ N_Y N_U]
+//!     cargo run --release --features bench --example bench_dataset_memory -- seed|derive [N_FREQ N_Y N_U]
 //!
 //! One reader per process (the kernel's high-water mark, VmHWM, only grows). The body is a
 //! single-response dataset of N_FREQ frequencies (default 400 000) of N_Y × N_U (default

@@ -2,7 +2,7 @@
 //! sampling times): paper 004 eq. (36) error, states, largest pole modulus and wall time; for
 //! the Loewner-driven method also several `points` and `states`.
 //!
-//!     cargo run --release --example bench_discretize [-- h…]
+//!     cargo run --release --features bench --example bench_discretize [-- h…]
 
 use std::time::Instant;
 

@@ -3,7 +3,7 @@
 //! 100 velocities, by the state-space eigenvalues and by p-k on the model sampled at 30
 //! reduced frequencies.
 //!
-//!     cargo run --release --example bench_flutter
+//!     cargo run --release --features bench --example bench_flutter
 
 use std::time::Instant;
 

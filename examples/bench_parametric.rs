@@ -1,6 +1,6 @@
 //! Release-mode benchmark of the parametric models (not a test).
 //!
-//! cargo run --release --example bench_parametric
+//! cargo run --release --features bench --example bench_parametric
 //!
 //! On possio_train.json: building the model, instantiating it at a new Mach (interpolation plus
 //! ODE form: the step on the service's request path), and evaluating an instance at 10 000

@@ -1,6 +1,6 @@
 //! Release-mode benchmark of the rank decision and its cost (asserts nothing about time).
 //!
-//! cargo run --release --example bench_rank [N ...]
+//! cargo run --release --features bench --example bench_rank [N ...]
 //!
 //! For the delayed flexible 3 × 2 set (paper 004 §2) at N = 250 … 4000 frequencies and each
 //! direction mode, `realize` with {"tolerance": 1e-8, "form": "descriptor"}: wall time, order

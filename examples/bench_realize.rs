@@ -1,12 +1,12 @@
 //! Release-mode benchmark of `realize` (not a test: it asserts nothing about time).
 //!
-//! cargo run --release --example bench_realize
+//! cargo run --release --features bench --example bench_realize
 //!
 //! Cases: random40 with block and with svd directions, and a synthetic irrational 3 × 2 set of
 //! 2000 frequencies (a flexible model with an input delay, paper 004 §2) with svd directions.
 //! For each: median wall time over repetitions, the time per stage, and the accuracy reached.
 //!
-//! cargo run --release --example bench_realize -- --pymor PYTHON
+//! cargo run --release --features bench --example bench_realize -- --pymor PYTHON
 //!
 //! also runs pyMOR's Loewner reductor (examples/bench_loewner_pymor.py, with the PYTHON of a
 //! venv that has pymor) on the 1000-point delayed set in the same run and prints the ratio.

@@ -12,7 +12,7 @@
 //! which also computes every reduced model's relative H2 error the same independent way.
 //! `--crossover` times both paths at 100…500 states instead (DENSE_MIN_ORDER).
 //!
-//!     BENCH_PYTHON=/path/to/venv/bin/python cargo run --release --example bench_reduce \
+//!     BENCH_PYTHON=/path/to/venv/bin/python cargo run --release --features bench --example bench_reduce \
 //!         [-- sizes…] [--dense sizes…] [--crossover]
 
 use std::time::Instant;

@@ -1,7 +1,7 @@
 //! The rows of issue 24's speed table that concern model selection (item 1) and the
 //! Loewner-driven discretization (item 3), timed, with fit and held-out errors.
 //!
-//!     cargo run --release --example bench_speed [-- ROW...]
+//!     cargo run --release --features bench --example bench_speed [-- ROW...]
 //!
 //! ROW is one of `defaults`, `states8`, `states16` (the 12-frequency 4 × 4 strip wing of
 //! examples/common/wing.rs), `qhh` (the defaults on a 10 × 10, 15-frequency strip-wing set

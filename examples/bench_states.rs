@@ -1,6 +1,6 @@
 //! Fit and held-out error per number of states on sparse aerodynamic data (issue 8).
 //!
-//! cargo run --release --example bench_states [-- STATES... | theodorsen]
+//! cargo run --release --features bench --example bench_states [-- STATES... | theodorsen]
 //!
 //! For each set: what the defaults give, then every method at every number of states with its
 //! fit error (worst relative error at the data) and held-out error (leave one interior

@@ -1,7 +1,7 @@
 //! Release-mode timings of the subspace family (issue 25; asserts nothing about time).
 //!
-//! cargo run --release --example bench_subspace [ORDER]
-//! cargo run --release --example bench_subspace -- --fsid FSID_DIR PYTHON
+//! cargo run --release --features bench --example bench_subspace [ORDER]
+//! cargo run --release --features bench --example bench_subspace -- --fsid FSID_DIR PYTHON
 //!
 //! The second form times `subspace` on random40.json at order 40 and, in the same run,
 //! McKelvey's fsid (`examples/bench_subspace_fsid.py`, with the folder holding fsid.py and the
