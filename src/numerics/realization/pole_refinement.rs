@@ -1,5 +1,5 @@
-//! Refinement of poles, rank-one residues and the polynomial part together: Levenberg–Marquardt
-//! (Moré 1978) on the weighted response residual wₖ(Ĥ(iωₖ) − Hₖ), poles kept stable as −e^θ.
+//! Poles, rank-one residues and polynomial part refined together by Levenberg–Marquardt (Moré
+//! 1978; Nielsen's damping, Madsen et al. 2004 §3.1) on wₖ(Ĥ(iωₖ) − Hₖ), poles stable as −e^θ.
 
 use faer::{c64, Mat};
 
@@ -80,6 +80,7 @@ pub fn refine_path(
         let floor = scales.iter().copied().fold(0.0, f64::max) * f64::EPSILON;
         let scaling = (scales.as_slice(), floor);
         let mut accepted = false;
+        let mut growth = 2.0;
         while damping <= MAX_DAMPING {
             if let Some(step) = damped_step(&normal, &gradient, scaling, damping, &mut work) {
                 let trial_x: Vec<f64> = x.iter().zip(&step).map(|(a, d)| a + d).collect();
@@ -93,13 +94,16 @@ pub fn refine_path(
                     } else {
                         0
                     };
+                    let predicted = predicted_decrease(&step, &gradient, scaling, damping);
+                    let gain = (cost - trial_cost) / predicted.max(f64::MIN_POSITIVE);
                     (x, model, r, cost) = (trial_x, trial, trial_r, trial_cost);
-                    damping = (damping / 3.0).max(MIN_DAMPING);
+                    damping = (damping * nielsen_factor(gain)).max(MIN_DAMPING);
                     accepted = true;
                     break;
                 }
             }
-            damping *= 4.0;
+            damping *= growth;
+            growth *= 2.0;
         }
         if !accepted || small_steps >= 2 || cost == 0.0 {
             break;
@@ -348,6 +352,29 @@ fn damped_step(
     spd_solve_in_place(work.as_mut(), step.as_mut())?;
     let step: Vec<f64> = (0..n).map(|i| -step[(i, 0)]).collect();
     step.iter().all(|v| v.is_finite()).then_some(step)
+}
+
+/// The decrease of the cost ‖r + Jδ‖² the linear model predicts for the damped step δ:
+/// −2gᵀδ − δᵀJᵀJδ = δᵀ(μDδ − g), since (JᵀJ + μD)δ = −g (g = Jᵀr, D = diag(scales)).
+fn predicted_decrease(
+    step: &[f64],
+    gradient: &Mat<f64>,
+    (scales, floor): (&[f64], f64),
+    damping: f64,
+) -> f64 {
+    step.iter()
+        .zip(scales)
+        .enumerate()
+        .map(|(i, (d, s))| d * (damping * s.max(floor) * d - gradient[(i, 0)]))
+        .sum()
+}
+
+/// Nielsen's update of the damping after an accepted step (Madsen, Nielsen & Tingleff 2004,
+/// eq. 2.21): by the gain ratio ρ of the actual to the predicted decrease, down to a third
+/// when the linear model predicted well (ρ near 1) and hardly at all when it did not, so that
+/// the next step is rarely refused; a refused step doubles the growth of the next (the loop).
+fn nielsen_factor(gain: f64) -> f64 {
+    f64::max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0).powi(3))
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -679,6 +706,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The decrease the damping rule credits a step with is that of the linear model, computed
+    /// here from the dense Jacobian: ‖r‖² − ‖r + Jδ‖² for the damped step δ, at small and large
+    /// damping; and Nielsen's factor is a third for a gain of one or more, one at one half and
+    /// two at zero (eq. 2.21 of Madsen, Nielsen & Tingleff).
+    #[test]
+    fn predicted_decrease_is_the_linear_models() {
+        let model = example();
+        let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
+        let omegas: Vec<f64> = (0..7).map(|k| 0.3 * k as f64 + 0.1).collect();
+        let values: Vec<Mat<c64>> = omegas
+            .iter()
+            .map(|w| Mat::from_fn(n_y, n_u, |i, l| c64::new(w * (i + 1) as f64, l as f64 - w)))
+            .collect();
+        let weights = vec![1.0; omegas.len()];
+        let data = WeightedData {
+            omegas: &omegas,
+            values: &values,
+            weights: &weights,
+        };
+        let layout = Layout::of(&model);
+        let j = jacobian(&model, &layout, &data);
+        let r = residual(&model, &data);
+        let (normal, gradient) = entry_normal_equations(&model, &layout, &data, &r);
+        let scales: Vec<f64> = (0..normal.nrows()).map(|k| normal[(k, k)]).collect();
+        let mut work = Mat::zeros(normal.nrows(), normal.ncols());
+        for damping in [1e-6, 1e-2, 10.0] {
+            let step = damped_step(&normal, &gradient, (&scales, 0.0), damping, &mut work).unwrap();
+            let linear: Vec<f64> = (0..r.len())
+                .map(|row| r[row] + (0..step.len()).map(|c| j[(row, c)] * step[c]).sum::<f64>())
+                .collect();
+            let expected = dot(&r, &r) - dot(&linear, &linear);
+            let got = predicted_decrease(&step, &gradient, (&scales, 0.0), damping);
+            assert!(expected > 0.0);
+            assert!(
+                (got - expected).abs() <= 1e-9 * dot(&r, &r),
+                "{got} vs {expected}"
+            );
+        }
+        assert_eq!(nielsen_factor(1.0), 1.0 / 3.0);
+        assert_eq!(nielsen_factor(5.0), 1.0 / 3.0);
+        assert_eq!(nielsen_factor(0.5), 1.0);
+        assert_eq!(nielsen_factor(0.0), 2.0);
     }
 
     /// The analytic Jacobian equals central differences of the residual.
