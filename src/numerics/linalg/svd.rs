@@ -3,6 +3,8 @@
 //! the a-posteriori error estimate of their Lemma 4.1), which grows its basis until what is
 //! left of the matrix is certified to lie below the tolerance.
 
+use std::cell::Cell;
+
 use faer::{Mat, MatRef};
 
 use crate::numerics::linalg::jacobi::accurate_left_svd;
@@ -90,13 +92,15 @@ pub fn dominant_left_subspace(
 
 /// The SVD of the whole matrix: accurate to rounding (`linalg::jacobi`) where that is cheap,
 /// faer's SVD (whose tail is only good to about 1e-12·σ₁) for the large matrices that reach
-/// here only when their rank is a large part of their size.
+/// here only when their rank is a large part of their size, and for a fixed order inside
+/// `seeding` (a start of a nonlinear fit, which the fit refines).
 pub fn dense_left_subspace(
     m: MatRef<'_, f64>,
     rule: RankRule,
     monitor: &dyn Monitor,
 ) -> Result<DominantSubspace, Error> {
-    let (u, sigmas) = if m.nrows().min(m.ncols()) <= DENSE_LIMIT {
+    let accurate = rule.order.is_none() || !SEEDING.with(Cell::get);
+    let (u, sigmas) = if accurate && m.nrows().min(m.ncols()) <= DENSE_LIMIT {
         accurate_left_svd(m, resolution(rule), monitor)?
     } else {
         let svd = m
@@ -113,6 +117,29 @@ pub fn dense_left_subspace(
         basis: u.subcols(0, rank).to_owned(),
         sigmas,
     })
+}
+
+thread_local! {
+    static SEEDING: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `work` with fixed-order dense bases from faer's SVD instead of the Jacobi sweeps that
+/// make them accurate to rounding. For realizations that only seed a nonlinear fit (the
+/// minimal-state starts), which refines the poles they give: there the sweeps were a third of
+/// a sweep's time over numbers of states on 10 × 10 data. Elsewhere the sweeps are needed: a
+/// fixed order deep in the spectrum (a global parametric basis of order 40) has directions
+/// whose accuracy faer's tail of about 1e-12·σ₁ over a small gap does not give (measured: 3.4e-6
+/// against 7.8e-7 at a training Mach number).
+pub fn seeding<R>(work: impl FnOnce() -> R) -> R {
+    let previous = SEEDING.with(|s| s.replace(true));
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SEEDING.with(|s| s.set(self.0));
+        }
+    }
+    let _restore = Restore(previous);
+    work()
 }
 
 /// Singular values below this fraction of σ₁ cannot change what the rule selects, so they need

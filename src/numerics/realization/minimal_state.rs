@@ -8,6 +8,7 @@ use std::sync::{Mutex, MutexGuard};
 use faer::{c64, Mat};
 
 use crate::numerics::linalg::solve::least_squares;
+use crate::numerics::linalg::svd::seeding;
 use crate::numerics::models::data::Response;
 use crate::numerics::models::metrics::relative_weights;
 use crate::numerics::models::pchip;
@@ -724,8 +725,9 @@ fn starts(
                 selection: Selection::Loewner,
                 ..options.clone()
             };
-            // an order the data cannot support is simply not a start
-            realize_response(&response, &loewner, &NoMonitor)
+            // an order the data cannot support is simply not a start; the refinement makes up
+            // for bases that are not accurate to rounding (`svd::seeding`)
+            seeding(|| realize_response(&response, &loewner, &NoMonitor))
                 .ok()
                 .map(|realized| LoewnerStart {
                     ode: realized.ode,
