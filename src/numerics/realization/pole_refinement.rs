@@ -668,14 +668,20 @@ mod tests {
         }
     }
 
-    fn normal_equations_of(model: &RankOneModel) {
-        let model = model.clone();
-        let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
+    /// Seven frequencies and an n_y × n_u value at each that no model of few states fits.
+    fn seven_samples(n_y: usize, n_u: usize) -> (Vec<f64>, Vec<Mat<c64>>) {
         let omegas: Vec<f64> = (0..7).map(|k| 0.3 * k as f64 + 0.1).collect();
-        let values: Vec<Mat<c64>> = omegas
+        let values = omegas
             .iter()
             .map(|w| Mat::from_fn(n_y, n_u, |i, l| c64::new(w * (i + 1) as f64, l as f64 - w)))
             .collect();
+        (omegas, values)
+    }
+
+    fn normal_equations_of(model: &RankOneModel) {
+        let model = model.clone();
+        let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
+        let (omegas, values) = seven_samples(n_y, n_u);
         let weights: Vec<f64> = (0..omegas.len()).map(|k| 1.0 + 0.2 * k as f64).collect();
         let data = WeightedData {
             omegas: &omegas,
@@ -716,11 +722,7 @@ mod tests {
     fn predicted_decrease_is_the_linear_models() {
         let model = example();
         let (n_y, n_u) = (model.n_outputs(), model.n_inputs());
-        let omegas: Vec<f64> = (0..7).map(|k| 0.3 * k as f64 + 0.1).collect();
-        let values: Vec<Mat<c64>> = omegas
-            .iter()
-            .map(|w| Mat::from_fn(n_y, n_u, |i, l| c64::new(w * (i + 1) as f64, l as f64 - w)))
-            .collect();
+        let (omegas, values) = seven_samples(n_y, n_u);
         let weights = vec![1.0; omegas.len()];
         let data = WeightedData {
             omegas: &omegas,

@@ -295,22 +295,27 @@ mod tests {
     use crate::numerics::models::pole_residue::{PoleResidue, RealTerm};
     use crate::numerics::NoMonitor;
 
-    /// A "fit" that always returns 1/(s + 1) on data of 2/(s + 1): the relative error at
-    /// every left-out point is exactly 1/2, the first and last frequency are never left out,
-    /// and above the limit ten interleaved folds cover every interior frequency once.
-    #[test]
-    fn folds_and_the_error_they_measure() {
-        let model = PoleResidue {
+    /// g/(s + 1)
+    fn first_order(g: f64) -> PoleResidue {
+        PoleResidue {
             real_terms: vec![RealTerm {
                 pole: -1.0,
-                c: Mat::from_fn(1, 1, |_, _| 1.0),
+                c: Mat::from_fn(1, 1, |_, _| g),
                 b: Mat::from_fn(1, 1, |_, _| 1.0),
             }],
             pair_terms: vec![],
             d0: Mat::zeros(1, 1),
             d1: Mat::zeros(1, 1),
             d2: Mat::zeros(1, 1),
-        };
+        }
+    }
+
+    /// A "fit" that always returns 1/(s + 1) on data of 2/(s + 1): the relative error at
+    /// every left-out point is exactly 1/2, the first and last frequency are never left out,
+    /// and above the limit ten interleaved folds cover every interior frequency once.
+    #[test]
+    fn folds_and_the_error_they_measure() {
+        let model = first_order(1.0);
         for n in [3, 12, 42, 100] {
             let omegas: Vec<f64> = (0..n).rev().map(|k| k as f64 * 0.1).collect();
             let values = omegas
@@ -346,19 +351,7 @@ mod tests {
     /// cannot make has no held-out error.
     #[test]
     fn several_models_from_the_same_refits() {
-        let gain = |g: f64| {
-            Evaluator::from_pole_residue(&PoleResidue {
-                real_terms: vec![RealTerm {
-                    pole: -1.0,
-                    c: Mat::from_fn(1, 1, |_, _| g),
-                    b: Mat::from_fn(1, 1, |_, _| 1.0),
-                }],
-                pair_terms: vec![],
-                d0: Mat::zeros(1, 1),
-                d1: Mat::zeros(1, 1),
-                d2: Mat::zeros(1, 1),
-            })
-        };
+        let gain = |g: f64| Evaluator::from_pole_residue(&first_order(g));
         let omegas: Vec<f64> = (0..9).map(|k| k as f64 * 0.25).collect();
         let values = omegas
             .iter()
@@ -406,17 +399,7 @@ mod tests {
         sorted.sort_unstable();
         assert_eq!(sorted, (0..folds.len()).collect::<Vec<_>>());
 
-        let model = PoleResidue {
-            real_terms: vec![RealTerm {
-                pole: -1.0,
-                c: Mat::from_fn(1, 1, |_, _| 1.0),
-                b: Mat::from_fn(1, 1, |_, _| 1.0),
-            }],
-            pair_terms: vec![],
-            d0: Mat::zeros(1, 1),
-            d1: Mat::zeros(1, 1),
-            d2: Mat::zeros(1, 1),
-        };
+        let model = first_order(1.0);
         let refits_made = std::sync::atomic::AtomicUsize::new(0);
         let refits = |_: &Response| -> Result<Vec<Option<Evaluator>>, Error> {
             refits_made.fetch_add(1, Ordering::Relaxed);
